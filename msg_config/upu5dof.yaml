@@ -1,0 +1,23 @@
+# Default configuration of upu5dof_ros: the paper's prototype (Lu et al. 2012) in SI units.
+# ROS 2 parameter-file format: `--ros-args --params-file msg_config/upu5dof.yaml` for both nodes,
+# `upu5dof ... --config msg_config/upu5dof.yaml` for the CLI. test_config checks it equals the built-in defaults.
+/**:
+  ros__parameters:
+    geometry:
+      base_side: 1.0        # L (m); E = L / sqrt(3)
+      platform_side: 0.6    # l (m); e = l / sqrt(3)
+    limits:
+      leg_min: 1.0          # r_min (m)
+      leg_max: 1.3          # r_max (m)
+      alpha: [-0.6, 0.6]    # rad
+      beta: [-0.6, 0.6]     # rad
+      lambda: [-0.6, 0.6]   # rad
+      max_condition: 1000.0 # unit-free condition number of J (see README)
+    base_frame: base_link
+    platform_frame: platform
+    joint_names: [r1, r2, r3, alpha, lambda]
+    constraint_policy: reject     # reject | project
+    constraint_tolerance: 1.0e-6  # m (pose Xo), m/s (twist), m/s^2 (acceleration)
+    input_timeout: 0.5            # s
+    home: [0.15, 0.0, 0.2, 0.0, 1.1]   # alpha, beta, lambda (rad), Yo, Zo (m): regular, off the singular slice
+    max_branch_jump: 0.2          # unit-free pose distance (rad; m / e)

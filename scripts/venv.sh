@@ -1,0 +1,24 @@
+# Sourced by the other scripts: create or reuse .venv/ at the repository root, install what the project needs,
+# and set the DDS isolation every run here must have. Python 3.10+ and git are all a fresh machine needs.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+VENV="$ROOT/.venv"
+PY="${PYTHON:-python3}"
+if [ ! -x "$VENV/bin/python" ]; then
+  echo "[setup] creating $VENV" >&2
+  "$PY" -m venv "$VENV"
+fi
+STAMP="$VENV/.requirements.sha"
+WANT="$(sha256sum "$ROOT/requirements.txt" | cut -d' ' -f1)"
+if [ "$(cat "$STAMP" 2>/dev/null || true)" != "$WANT" ]; then
+  echo "[setup] installing requirements (about a minute the first time)" >&2
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r "$ROOT/requirements.txt"
+  echo "$WANT" > "$STAMP"
+fi
+# The package itself, non-editable (an editable install drops data_files: see README); quick when unchanged.
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation "$ROOT" >/dev/null
+export PATH="$VENV/bin:$PATH"
+# DDS isolation: discovery stays on loopback; a domain id of our own unless the caller chose one.
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 90) + 5 ))}"
+export ROS_LOG_DIR="${ROS_LOG_DIR:-$(mktemp -d -t upu5dof-roslog-XXXXXX)}"

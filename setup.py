@@ -1,0 +1,32 @@
+"""ament_python package upu5dof_ros: `colcon build` + `ros2 run upu5dof_ros <node>`, or `pip install .`."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "upu5dof_ros"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(include=[package_name, f"{package_name}.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
+        (f"share/{package_name}", ["package.xml"]),
+        (f"share/{package_name}/msg_config", glob("msg_config/*.yaml")),
+    ],
+    install_requires=["setuptools", "numpy", "pyyaml"],
+    zip_safe=True,
+    maintainer="upu5dof_ros developers",
+    maintainer_email="upu5dof@example.com",
+    description="Kinematics, statics and ROS 2 nodes for the 2SPS+UPU 5-DoF parallel manipulator",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    entry_points={
+        "console_scripts": [
+            "upu5dof = upu5dof_ros.cli:main",
+            "upu5dof_inverse = upu5dof_ros.nodes.inverse_node:main",
+            "upu5dof_forward = upu5dof_ros.nodes.forward_node:main",
+            "upu5dof_launch = upu5dof_ros.launch:main",
+        ],
+    },
+)

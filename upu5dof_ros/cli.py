@@ -1,0 +1,176 @@
+"""`upu5dof` command line: offline inverse and forward kinematics/statics with tables or JSON.
+
+Exit status 0 on success, 2 on invalid input (one line on stderr). Non-finite numbers never reach the JSON:
+what cannot be computed (efforts at a singular pose, ...) is null, with the reason in `warnings`.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any, Optional, Sequence
+
+import numpy as np
+
+from .config import Settings, load_settings
+from .core.errors import Upu5dofError
+from .core.forward import STATUS_OK
+from .core.inverse import actuator_positions
+from .core.solve import forward_modes, solve_inverse
+from .core.pose import POLICY_PROJECT, POLICY_REJECT
+
+
+def jsonable(x: Any) -> Any:
+    """Nested dicts/lists/arrays as plain JSON values; non-finite floats become None (JSON has no NaN/Inf)."""
+    if isinstance(x, dict):
+        return {k: jsonable(v) for k, v in x.items()}
+    if isinstance(x, np.ndarray):
+        x = x.tolist()
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def _limit_warnings(settings: Settings, q: np.ndarray, legs: np.ndarray, cond: float) -> list[str]:
+    out = [f"outside limits: {v}" for v in settings.limits.violations(q, legs)]
+    if not cond <= settings.limits.max_condition:
+        out.append(f"condition number {cond:.4g} above limits.max_condition {settings.limits.max_condition:g}")
+    return out
+
+
+def inverse_report(settings: Settings, q: Sequence[float], twist=None, accel=None, wrench=None,
+                   project: bool = False) -> dict:
+    """The JSON-able result of `upu5dof inverse`."""
+    s = solve_inverse(settings.geometry, q, twist, accel, wrench,
+                      policy=POLICY_PROJECT if project else POLICY_REJECT,
+                      twist_tolerance=settings.constraint_tolerance, accel_tolerance=settings.constraint_tolerance)
+    warnings = list(s.notes) + _limit_warnings(settings, s.ik.q, s.ik.legs, s.condition)
+    effort = None if s.efforts is None else s.efforts[:5]
+    return {
+        "pose": {"q": s.ik.q, "position": s.ik.o, "quaternion_xyzw": s.quaternion},
+        "twist": s.twist, "accel": s.accel, "wrench": s.wrench,
+        "actuators": {"names": list(settings.joint_names), "position": s.ik.actuators, "velocity": s.velocity,
+                      "acceleration": s.acceleration, "effort": effort},
+        "constraint": {
+            "force": None if s.efforts is None else float(s.efforts[5]),
+            "direction": s.line.c, "point": s.line.Q, "Tc": s.Tc, "Tb": s.Tb,
+            "rod_torsion": None if s.rod is None else float(s.rod.torsion),
+            "bending_moment_platform": None if s.rod is None else float(s.rod.bending_platform_norm),
+            "bending_moment_base": None if s.rod is None else float(s.rod.bending_base_norm),
+        },
+        "jacobian": s.J, "det_j": s.det, "condition_number": s.condition,
+        "warnings": warnings + ([] if math.isfinite(s.condition) else ["J is exactly singular"]),
+    }
+
+
+def forward_report(settings: Settings, actuators: Sequence[float], rates=None, accels=None) -> dict:
+    """The JSON-able result of `upu5dof forward`."""
+    status, modes, outside = forward_modes(settings.geometry, actuators, rates, accels)
+    warnings: list[str] = []
+    if status == "continuum":
+        warnings.append("alpha = lambda = 0 with r1 = r3: the platform has a self-motion (a continuum of poses)")
+    if outside:
+        warnings.append(f"{outside} further real solution(s) with |beta| >= 90 deg are not reported")
+    sols = []
+    for k, m in enumerate(modes):
+        legs = actuator_positions(settings.geometry, m.q)[:3]
+        w = _limit_warnings(settings, m.q, legs, m.condition)
+        warnings += [f"solution {k}: {x}" for x in w + m.notes]
+        entry = {"q": m.q, "position": m.position, "quaternion_xyzw": m.quaternion,
+                 "condition_number": m.condition, "within_limits": not w}
+        if rates is not None:
+            entry["twist"] = m.twist
+        if accels is not None:
+            entry["accel"] = m.accel
+        sols.append(entry)
+    return {"status": status, "actuators": {"names": list(settings.joint_names), "position": list(actuators)},
+            "solutions": sols, "warnings": warnings}
+
+
+def _fmt(v: Any, width: int = 12) -> str:
+    if v is None:
+        return "null".rjust(width)
+    return " ".join(f"{x:>{width}.6g}" for x in np.atleast_1d(v))
+
+
+def print_inverse_table(r: dict) -> None:
+    p, a, c = r["pose"], r["actuators"], r["constraint"]
+    print("pose q (alpha, beta, lambda [rad], Yo, Zo [m]):", _fmt(p["q"]))
+    print("position o [m]:                              ", _fmt(p["position"]))
+    print("quaternion (x, y, z, w):                     ", _fmt(p["quaternion_xyzw"]))
+    units = ["m", "m", "m", "rad", "rad"]
+    eff_units = ["N", "N", "N", "N m", "N m"]
+    print(f"{'actuator':>9} {'position':>14} {'velocity':>14} {'accel':>14} {'effort':>14}")
+    for k, name in enumerate(a["names"]):
+        eff = "null" if a["effort"] is None else f"{a['effort'][k]:.6g} {eff_units[k]}"
+        print(f"{name:>9} {a['position'][k]:>10.6g} {units[k]:<3} {a['velocity'][k]:>10.6g} {units[k] + '/s':<5}"
+              f"{a['acceleration'][k]:>10.6g} {units[k] + '/s2':<6}{eff:>16}")
+    print(f"constraint force Fc [N]: {c['force']}, direction c: {_fmt(c['direction'], 9)}, point Q [m]: "
+          f"{_fmt(c['point'], 9)}")
+    print(f"Tc (Eq. 12c) [N m]: {c['Tc']}   Tb = Fc r2 [N m]: {c['Tb']}   rod torsion [N m]: {c['rod_torsion']}")
+    print(f"bending moment at a2 / A2 [N m]: {c['bending_moment_platform']} / {c['bending_moment_base']}")
+    print(f"det J: {r['det_j']:.6g}   condition number (unit-free): {r['condition_number']:.6g}")
+    for w in r["warnings"]:
+        print("warning:", w)
+
+
+def print_forward_table(r: dict) -> None:
+    print(f"status: {r['status']}, {len(r['solutions'])} assembly mode(s)")
+    for k, s in enumerate(r["solutions"]):
+        print(f"[{k}] q (alpha, beta, lambda [rad], Yo, Zo [m]):", _fmt(s["q"]))
+        print("    position [m]:", _fmt(s["position"]), "  quaternion xyzw:", _fmt(s["quaternion_xyzw"]))
+        if "twist" in s:
+            print("    twist [m/s, rad/s]:", _fmt(s["twist"]))
+        if "accel" in s:
+            print("    accel [m/s2, rad/s2]:", _fmt(s["accel"]))
+    for w in r["warnings"]:
+        print("warning:", w)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="upu5dof", description="Kinematics and statics of the 2SPS+UPU manipulator "
+                                "(Lu et al., Robotica 2012), SI units, base frame.")
+    sub = p.add_subparsers(dest="command", required=True)
+    inv = sub.add_parser("inverse", help="pose -> actuators, efforts, constraint loads")
+    inv.add_argument("--q", nargs=5, type=float, required=True, metavar=("ALPHA", "BETA", "LAMBDA", "YO", "ZO"))
+    inv.add_argument("--twist", nargs=6, type=float, metavar="V", help="vx vy vz wx wy wz (m/s, rad/s)")
+    inv.add_argument("--accel", nargs=6, type=float, metavar="A", help="ax ay az ex ey ez (m/s2, rad/s2)")
+    inv.add_argument("--wrench", nargs=6, type=float, metavar="W", help="Fx Fy Fz Tx Ty Tz on the platform at o (N, N m)")
+    inv.add_argument("--project", action="store_true", help="project an inadmissible twist/accel instead of refusing")
+    fwd = sub.add_parser("forward", help="actuators -> every assembly mode")
+    fwd.add_argument("--actuators", nargs=5, type=float, required=True, metavar=("R1", "R2", "R3", "ALPHA", "LAMBDA"))
+    fwd.add_argument("--rates", nargs=5, type=float, metavar="RATE", help="actuator rates (m/s, rad/s)")
+    fwd.add_argument("--accels", nargs=5, type=float, metavar="ACC", help="actuator accelerations (m/s2, rad/s2)")
+    for s in (inv, fwd):
+        s.add_argument("--config", help="ROS 2 parameter file (default: built-in = msg_config/upu5dof.yaml)")
+        s.add_argument("--json", action="store_true", help="print one JSON object")
+    return p
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        settings = load_settings(args.config, node_names=("upu5dof_inverse", "upu5dof_forward"))
+        if args.command == "inverse":
+            report = inverse_report(settings, args.q, args.twist, args.accel, args.wrench, args.project)
+            printer = print_inverse_table
+        else:
+            report = forward_report(settings, args.actuators, args.rates, args.accels)
+            printer = print_forward_table
+    except (Upu5dofError, ValueError, OSError) as exc:
+        print(f"upu5dof: error: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(jsonable(report), allow_nan=False))
+    else:
+        printer(report)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,152 @@
+"""The project's parameters: one table (name, default, description, range) shared by the nodes and the CLI,
+and loading of ROS 2 parameter files (`/**: ros__parameters: ...`) into Geometry, Limits and settings.
+
+No rclpy import here: the nodes turn PARAMETERS into declared parameters with ParameterDescriptors.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
+
+import yaml
+
+from .core.errors import GeometryError
+from .core.geometry import Geometry, Limits
+from .core.pose import POLICIES
+
+CONFIG_NAME = "upu5dof.yaml"
+
+
+def default_params_file() -> Optional[Path]:
+    """msg_config/upu5dof.yaml: installed under share/upu5dof_ros/ (pip or colcon), or beside the source tree."""
+    import sys
+    candidates = [Path(sys.prefix) / "share" / "upu5dof_ros" / "msg_config" / CONFIG_NAME,
+                  Path(__file__).resolve().parent.parent / "msg_config" / CONFIG_NAME]
+    return next((p for p in candidates if p.is_file()), None)
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One parameter: default value, one-line description, and an inclusive numeric range (None if none)."""
+
+    name: str
+    default: Any
+    description: str
+    low: Optional[float] = None
+    high: Optional[float] = None
+
+
+PARAMETERS: Tuple[ParameterSpec, ...] = (
+    ParameterSpec("geometry.base_side", 1.0, "base triangle side L (m)", 1e-3, 100.0),
+    ParameterSpec("geometry.platform_side", 0.6, "platform triangle side l (m)", 1e-3, 100.0),
+    ParameterSpec("limits.leg_min", 1.0, "shortest leg length r_min (m)", 1e-3, 100.0),
+    ParameterSpec("limits.leg_max", 1.3, "longest leg length r_max (m)", 1e-3, 100.0),
+    ParameterSpec("limits.alpha", [-0.6, 0.6], "[min, max] of alpha, the R1 motor angle (rad)", -1.57, 1.57),
+    ParameterSpec("limits.beta", [-0.6, 0.6], "[min, max] of beta, the passive R2 angle (rad)", -1.57, 1.57),
+    ParameterSpec("limits.lambda", [-0.6, 0.6], "[min, max] of lambda, the R4 motor angle (rad)", -1.57, 1.57),
+    ParameterSpec("limits.max_condition", 1000.0, "largest accepted unit-free condition number of J", 1.0, 1e12),
+    ParameterSpec("base_frame", "base_link", "frame of the fixed base {B}, origin O"),
+    ParameterSpec("platform_frame", "platform", "frame of the moving platform {m}, origin o"),
+    ParameterSpec("joint_names", ["r1", "r2", "r3", "alpha", "lambda"], "actuator names, in the order r1 r2 r3 alpha lambda"),
+    ParameterSpec("constraint_policy", "reject", "off-constraint pose/twist/accel targets: 'reject' or 'project'"),
+    ParameterSpec("constraint_tolerance", 1e-6, "accepted 5-DoF constraint residual (m, m/s, m/s^2)", 0.0, 1.0),
+    ParameterSpec("input_timeout", 0.5, "age (s) after which the latest twist/accel/wrench counts as zero", 0.0, 3600.0),
+    ParameterSpec("home", [0.15, 0.0, 0.2, 0.0, 1.1], "home pose [alpha, beta, lambda, Yo, Zo] (rad, rad, rad, m, m)"),
+    ParameterSpec("max_branch_jump", 0.2, "largest pose change between FK updates before it is a branch jump "
+                  "(unit-free: rad, and m divided by the platform radius e)", 0.0, 100.0),
+)
+SPEC_BY_NAME: Dict[str, ParameterSpec] = {p.name: p for p in PARAMETERS}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Validated configuration of the machine and of the nodes' behaviour."""
+
+    geometry: Geometry
+    limits: Limits
+    base_frame: str
+    platform_frame: str
+    joint_names: Tuple[str, ...]
+    constraint_policy: str
+    constraint_tolerance: float
+    input_timeout: float
+    home: Tuple[float, ...]
+    max_branch_jump: float
+
+
+def defaults() -> Dict[str, Any]:
+    return {p.name: p.default for p in PARAMETERS}
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> Dict[str, Any]:
+    """{'geometry': {'base_side': 1}} -> {'geometry.base_side': 1} (ROS parameter-file nesting)."""
+    out: Dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def read_parameter_file(path: str | Path, node_names: Iterable[str] = ()) -> Dict[str, Any]:
+    """Flat parameters of a ROS 2 parameter file: the `/**` section, then each named node's section over it."""
+    with open(path, encoding="utf-8") as fh:
+        data = yaml.safe_load(fh) or {}
+    if not isinstance(data, Mapping):
+        raise GeometryError(f"{path}: not a ROS 2 parameter file (top level must be a mapping)")
+    values: Dict[str, Any] = {}
+    for section in ("/**", *node_names, *(f"/{n}" for n in node_names)):
+        body = data.get(section)
+        if isinstance(body, Mapping) and isinstance(body.get("ros__parameters"), Mapping):
+            values.update(flatten(body["ros__parameters"]))
+    unknown = sorted(set(values) - set(SPEC_BY_NAME))
+    if unknown:
+        raise GeometryError(f"{path}: unknown parameter(s) {', '.join(unknown)}")
+    return values
+
+
+def _pair(values: Mapping[str, Any], name: str) -> Tuple[float, float]:
+    v = values[name]
+    if not isinstance(v, (list, tuple)) or len(v) != 2:
+        raise GeometryError(f"{name} must be [min, max], got {v!r}")
+    return float(v[0]), float(v[1])
+
+
+def settings_from_values(values: Mapping[str, Any]) -> Settings:
+    """Validate a flat parameter mapping (missing names take defaults); GeometryError with the reason if invalid."""
+    v = {**defaults(), **values}
+    for spec in PARAMETERS:
+        x = v[spec.name]
+        if spec.low is not None and isinstance(x, (int, float)) and not isinstance(x, bool):
+            if not spec.low <= x <= spec.high:
+                raise GeometryError(f"{spec.name} = {x} outside its range [{spec.low}, {spec.high}]")
+    geometry = Geometry(float(v["geometry.base_side"]), float(v["geometry.platform_side"]))
+    limits = Limits(leg_min=float(v["limits.leg_min"]), leg_max=float(v["limits.leg_max"]),
+                    alpha=_pair(v, "limits.alpha"), beta=_pair(v, "limits.beta"),
+                    lambda_=_pair(v, "limits.lambda"), max_condition=float(v["limits.max_condition"]))
+    names = tuple(str(n) for n in v["joint_names"])
+    if len(names) != 5 or len(set(names)) != 5 or not all(names):
+        raise GeometryError(f"joint_names must be 5 distinct non-empty names, got {list(names)}")
+    if v["constraint_policy"] not in POLICIES:
+        raise GeometryError(f"constraint_policy must be one of {POLICIES}, got {v['constraint_policy']!r}")
+    home = tuple(float(x) for x in v["home"])
+    if len(home) != 5:
+        raise GeometryError(f"home must be [alpha, beta, lambda, Yo, Zo], got {list(home)}")
+    for frame in ("base_frame", "platform_frame"):
+        if not isinstance(v[frame], str) or not v[frame]:
+            raise GeometryError(f"{frame} must be a non-empty frame id")
+    return Settings(geometry=geometry, limits=limits, base_frame=v["base_frame"], platform_frame=v["platform_frame"],
+                    joint_names=names, constraint_policy=v["constraint_policy"],
+                    constraint_tolerance=float(v["constraint_tolerance"]), input_timeout=float(v["input_timeout"]),
+                    home=home, max_branch_jump=float(v["max_branch_jump"]))
+
+
+def load_settings(path: str | Path | None = None, node_names: Iterable[str] = ()) -> Settings:
+    """Settings from a parameter file; the built-in defaults (equal to msg_config/upu5dof.yaml) when path is None."""
+    return settings_from_values({} if path is None else read_parameter_file(path, node_names))
+
+
+__all__ = ["PARAMETERS", "Settings", "load_settings", "settings_from_values", "read_parameter_file", "replace"]

@@ -1,0 +1,33 @@
+"""Exception types raised by the core: every bad input is one of these, with a message saying what and why."""
+
+
+class Upu5dofError(ValueError):
+    """Base class of every error the core raises on bad input."""
+
+
+class NonFiniteInputError(Upu5dofError):
+    """An input holds NaN or Inf."""
+
+
+class InputShapeError(Upu5dofError):
+    """An input array has the wrong shape."""
+
+
+class GeometryError(Upu5dofError):
+    """Geometry or limits are not physically meaningful (non-positive sides, min > max, ...)."""
+
+
+class PoseDomainError(Upu5dofError):
+    """A pose is outside the domain of the (alpha, beta, lambda, Yo, Zo) parametrisation (|alpha| or |beta| at 90 deg)."""
+
+
+class LegLengthError(Upu5dofError):
+    """A leg length is zero or negative."""
+
+
+class SingularPoseError(Upu5dofError):
+    """J is (numerically) singular where J^-1 is needed (forward velocity/acceleration, statics)."""
+
+
+class InadmissibleMotionError(Upu5dofError):
+    """A 6-D twist or acceleration violates the 5-DoF constraint (row 6 of J)."""

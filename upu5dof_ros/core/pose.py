@@ -1,0 +1,137 @@
+"""Pose parameters q = (alpha, beta, lambda, Yo, Zo) <-> (o, R) <-> (position, quaternion xyzw); Eqs. 4a, 4c.
+
+All functions broadcast over leading axes: q may be (5,) or (N, 5).
+"""
+from __future__ import annotations
+
+from typing import Tuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import PoseDomainError
+from .geometry import Geometry
+from .linalg import vector
+from .validation import as_array, first_bad
+
+#: |alpha| and |beta| must stay this far below pi/2 (tan alpha and 1/cos beta appear in Eqs. 4c, 10d, 11e).
+ANGLE_MARGIN = 1e-6
+
+
+def validate_q(q: ArrayLike) -> NDArray[np.float64]:
+    """Check q (..., 5) is finite and inside |alpha|, |beta| < pi/2 - ANGLE_MARGIN; return it as float64."""
+    q = as_array(q, 5, "pose parameters q")
+    for idx, name in ((0, "alpha"), (1, "beta")):
+        bad = np.abs(q[..., idx]) >= np.pi / 2 - ANGLE_MARGIN
+        if np.any(bad):
+            raise PoseDomainError(f"|{name}| must be below 90 deg (pi/2 - {ANGLE_MARGIN:g} rad): the 5-DoF "
+                                  f"parametrisation is singular there{first_bad(bad)}")
+    return q
+
+
+def rotation_matrix(alpha: ArrayLike, beta: ArrayLike, lam: ArrayLike) -> NDArray[np.float64]:
+    """R = Rz(alpha) Rx(beta) Ry(lambda) (Eq. 4a), shape (..., 3, 3)."""
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    cb, sb = np.cos(beta), np.sin(beta)
+    cl, sl = np.cos(lam), np.sin(lam)
+    R = np.empty(np.shape(ca) + (3, 3))
+    R[..., 0, 0] = ca * cl - sa * sb * sl
+    R[..., 0, 1] = -sa * cb
+    R[..., 0, 2] = ca * sl + sa * sb * cl
+    R[..., 1, 0] = sa * cl + ca * sb * sl
+    R[..., 1, 1] = ca * cb
+    R[..., 1, 2] = sa * sl - ca * sb * cl
+    R[..., 2, 0] = -cb * sl
+    R[..., 2, 1] = sb
+    R[..., 2, 2] = cb * cl
+    return R
+
+
+def position_from_q(geom: Geometry, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """o = ((E - Yo) tan alpha, Yo, Zo) (Eq. 4c), shape (..., 3)."""
+    return vector((geom.E - q[..., 3]) * np.tan(q[..., 0]), q[..., 3], q[..., 4])
+
+
+def pose_from_q(geom: Geometry, q: ArrayLike) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(o, R) of the platform for pose parameters q (Eqs. 4a, 4c)."""
+    q = validate_q(q)
+    return position_from_q(geom, q), rotation_matrix(q[..., 0], q[..., 1], q[..., 2])
+
+
+def euler_zxy_from_matrix(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(alpha, beta, lambda) with R = Rz(alpha) Rx(beta) Ry(lambda) and |beta| <= pi/2, shape (..., 3)."""
+    alpha = np.arctan2(-R[..., 0, 1], R[..., 1, 1])
+    beta = np.arctan2(R[..., 2, 1], np.hypot(R[..., 0, 1], R[..., 1, 1]))
+    lam = np.arctan2(-R[..., 2, 0], R[..., 2, 2])
+    return np.stack([alpha, beta, lam], axis=-1)
+
+
+def q_from_pose(geom: Geometry, o: ArrayLike, R: ArrayLike) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Decompose a general pose: q and the Xo residual o_x - (E - Yo) tan(alpha) in metres (0 on the 5-DoF set).
+
+    q uses Yo, Zo of o as given; callers either reject a residual above their tolerance or accept q, which is the
+    projection that recomputes Xo from the constraint (Eq. 4c).
+    """
+    o = as_array(o, 3, "position")
+    R = np.asarray(R, dtype=np.float64)
+    if R.shape[-2:] != (3, 3) or not np.all(np.isfinite(R)):
+        raise PoseDomainError(f"rotation must be finite with shape (..., 3, 3), got {R.shape}")
+    angles = euler_zxy_from_matrix(R)
+    q = np.concatenate([angles, o[..., 1:3]], axis=-1)
+    validate_q(q)
+    residual = o[..., 0] - position_from_q(geom, q)[..., 0]
+    return q, residual
+
+
+def quaternion_from_matrix(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit quaternion (x, y, z, w), w >= 0, of rotation matrices (..., 3, 3) (Shepperd's method, batch)."""
+    R = np.asarray(R, dtype=np.float64)
+    tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
+    # Four candidate forms; pick per element the numerically largest denominator.
+    cand = np.stack([
+        np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1], 1 + tr], -1),
+        np.stack([1 + 2 * R[..., 0, 0] - tr, R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0],
+                  R[..., 2, 1] - R[..., 1, 2]], -1),
+        np.stack([R[..., 0, 1] + R[..., 1, 0], 1 + 2 * R[..., 1, 1] - tr, R[..., 1, 2] + R[..., 2, 1],
+                  R[..., 0, 2] - R[..., 2, 0]], -1),
+        np.stack([R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1], 1 + 2 * R[..., 2, 2] - tr,
+                  R[..., 1, 0] - R[..., 0, 1]], -1),
+    ], axis=-2)
+    pick = np.argmax(np.stack([tr, R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]], -1), axis=-1)
+    quat = np.take_along_axis(cand, pick[..., None, None], axis=-2)[..., 0, :]
+    quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
+    return np.where(quat[..., 3:4] < 0, -quat, quat)
+
+
+def matrix_from_quaternion(quat: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation matrices (..., 3, 3) of unit quaternions (x, y, z, w) (..., 4)."""
+    x, y, z, w = (quat[..., k] for k in range(4))
+    R = np.empty(quat.shape[:-1] + (3, 3))
+    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    R[..., 0, 1] = 2 * (x * y - z * w)
+    R[..., 0, 2] = 2 * (x * z + y * w)
+    R[..., 1, 0] = 2 * (x * y + z * w)
+    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    R[..., 1, 2] = 2 * (y * z - x * w)
+    R[..., 2, 0] = 2 * (x * z - y * w)
+    R[..., 2, 1] = 2 * (y * z + x * w)
+    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def q_to_position_quaternion(geom: Geometry, q: ArrayLike) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(position (..., 3), quaternion xyzw (..., 4)) of pose parameters q."""
+    o, R = pose_from_q(geom, q)
+    return o, quaternion_from_matrix(R)
+
+
+def position_quaternion_to_q(geom: Geometry, position: ArrayLike, quat: ArrayLike
+                             ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(q, Xo residual) of a position and a unit quaternion xyzw; the quaternion must already be normalised."""
+    quat = as_array(quat, 4, "quaternion")
+    return q_from_pose(geom, position, matrix_from_quaternion(quat))
+
+
+#: Policies for a target that is off the 5-DoF constraint (pose Xo residual, twist or acceleration row 6).
+POLICY_REJECT, POLICY_PROJECT = "reject", "project"
+POLICIES = (POLICY_REJECT, POLICY_PROJECT)

@@ -1,0 +1,30 @@
+"""Input checks shared by the core functions: shapes and finiteness, with messages that name the offending row."""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InputShapeError, NonFiniteInputError
+
+
+def as_array(x: ArrayLike, last: int, name: str) -> NDArray[np.float64]:
+    """Return x as float64 with trailing dimension `last`, refusing NaN/Inf."""
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim == 0 or a.shape[-1] != last:
+        raise InputShapeError(f"{name} must have {last} values in its last axis, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise NonFiniteInputError(f"{name} contains NaN or Inf{_where(~np.isfinite(a).all(axis=-1))}")
+    return a
+
+
+def _where(bad: NDArray[np.bool_]) -> str:
+    """' (first at index k)' for batch inputs, '' for a single one."""
+    if bad.ndim == 0:
+        return ""
+    idx = np.argwhere(bad)[0]
+    return f" (first at index {tuple(int(i) for i in idx) if len(idx) > 1 else int(idx[0])})"
+
+
+def first_bad(bad: NDArray[np.bool_]) -> str:
+    """Public form of the index suffix used in error messages."""
+    return _where(bad)
