@@ -21,3 +21,4 @@
     input_timeout: 0.5            # s
     home: [0.15, 0.0, 0.2, 0.0, 1.1]   # alpha, beta, lambda (rad), Yo, Zo (m): regular, off the singular slice
     max_branch_jump: 0.2          # unit-free pose distance (rad; m / e)
+    marker_rate: 20.0             # Hz, 0 disables the RViz markers

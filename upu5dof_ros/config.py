@@ -19,10 +19,10 @@ CONFIG_NAME = "upu5dof.yaml"
 
 
 def default_params_file() -> Optional[Path]:
-    """msg_config/upu5dof.yaml: installed under share/upu5dof_ros/ (pip or colcon), or beside the source tree."""
+    """msg_config/upu5dof.yaml beside the source tree, else as installed under share/upu5dof_ros/ (pip or colcon)."""
     import sys
-    candidates = [Path(sys.prefix) / "share" / "upu5dof_ros" / "msg_config" / CONFIG_NAME,
-                  Path(__file__).resolve().parent.parent / "msg_config" / CONFIG_NAME]
+    candidates = [Path(__file__).resolve().parent.parent / "msg_config" / CONFIG_NAME,   # a source checkout
+                  Path(sys.prefix) / "share" / "upu5dof_ros" / "msg_config" / CONFIG_NAME]
     return next((p for p in candidates if p.is_file()), None)
 
 
@@ -55,6 +55,7 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("home", [0.15, 0.0, 0.2, 0.0, 1.1], "home pose [alpha, beta, lambda, Yo, Zo] (rad, rad, rad, m, m)"),
     ParameterSpec("max_branch_jump", 0.2, "largest pose change between FK updates before it is a branch jump "
                   "(unit-free: rad, and m divided by the platform radius e)", 0.0, 100.0),
+    ParameterSpec("marker_rate", 20.0, "largest rate (Hz) of RViz marker updates; 0 disables markers", 0.0, 1000.0),
 )
 SPEC_BY_NAME: Dict[str, ParameterSpec] = {p.name: p for p in PARAMETERS}
 
@@ -73,6 +74,7 @@ class Settings:
     input_timeout: float
     home: Tuple[float, ...]
     max_branch_jump: float
+    marker_rate: float
 
 
 def defaults() -> Dict[str, Any]:
@@ -141,7 +143,8 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
     return Settings(geometry=geometry, limits=limits, base_frame=v["base_frame"], platform_frame=v["platform_frame"],
                     joint_names=names, constraint_policy=v["constraint_policy"],
                     constraint_tolerance=float(v["constraint_tolerance"]), input_timeout=float(v["input_timeout"]),
-                    home=home, max_branch_jump=float(v["max_branch_jump"]))
+                    home=home, max_branch_jump=float(v["max_branch_jump"]),
+                    marker_rate=float(v["marker_rate"]))
 
 
 def load_settings(path: str | Path | None = None, node_names: Iterable[str] = ()) -> Settings:

@@ -18,7 +18,7 @@ from .geometry import Geometry
 from .inverse import InverseDisplacement, inverse_displacement
 from .jacobian import (ConstraintLine, constraint_line, forward_velocity, inverse_velocity, jacobian,
                        project_twist)
-from .linalg import is_singular
+from .linalg import cross, is_singular
 from .pose import POLICY_PROJECT, POLICY_REJECT, POLICIES, quaternion_from_matrix
 from .singularity import condition_number, jacobian_determinant
 from .statics import RodLoads, actuator_efforts, paper_constraint_torque, rod_loads
@@ -65,11 +65,21 @@ class InverseSolution:
     def quaternion(self) -> NDArray[np.float64]:
         return quaternion_from_matrix(self.ik.R)
 
+    @property
+    def constraint_wrench(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The UPU constraint force on the platform, Fc c (N), and its moment about o, d x Fc c (N m)."""
+        force = self.efforts[5] * self.line.c
+        return force, cross(self.line.d, force)
+
 
 def solve_inverse(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None, accel: ArrayLike | None = None,
                   wrench: ArrayLike | None = None, policy: str = POLICY_REJECT, twist_tolerance: float = 1e-9,
                   accel_tolerance: float = 1e-9) -> InverseSolution:
-    """IK, J, actuator rates and accelerations, efforts and rod loads for one pose q (5,)."""
+    """IK, J, actuator rates and accelerations, efforts and rod loads for one pose q (5,).
+
+    A missing twist is zero. A missing acceleration is the admissible one with epsilon = a_y = a_z = 0 (a_x follows
+    from the constraint): with V != 0 a plain zero acceleration would leave the 5-DoF motion.
+    """
     check_policy(policy)
     q = as_array(q, 5, "pose parameters q")
     if q.ndim != 1:
@@ -84,6 +94,8 @@ def solve_inverse(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None, 
     if apply_policy(float(J[5] @ V), twist_tolerance, policy, "twist", "m/s", notes):
         V = project_twist(J, V)
     bias = velocity_bias_direct(geom, ik, line, V)
+    if accel is None:
+        A = project_acceleration(J, bias, A)
     a_in = inverse_acceleration(J, bias, A)
     if apply_policy(float(a_in[5]), accel_tolerance, policy, "acceleration", "m/s^2", notes):
         A = project_acceleration(J, bias, A)

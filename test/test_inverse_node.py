@@ -1,0 +1,263 @@
+"""upu5dof_inverse through real DDS: every topic, bad inputs, parameters and services."""
+import numpy as np
+import pytest
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.srv import SelfTest
+from geometry_msgs.msg import AccelStamped, PoseStamped, Transform, Twist, TwistStamped, WrenchStamped
+from helpers import GEOM, PAPER_WRENCH, Trajectory
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from ros_harness import Harness
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from visualization_msgs.msg import MarkerArray
+
+from upu5dof_ros.core.geometry import Geometry
+from upu5dof_ros.core.inverse import actuator_positions
+from upu5dof_ros.core.pose import q_to_position_quaternion
+from upu5dof_ros.core.solve import solve_inverse
+from upu5dof_ros.nodes.inverse_node import InverseNode
+from upu5dof_ros.nodes.messages import duration, fill_pose, fill_transform, fill_twist, fill_wrench
+
+HOME = np.array([0.15, 0.0, 0.2, 0.0, 1.1])
+QD = np.array([0.1, -0.05, 0.08, 0.02, -0.01])
+QDD = np.array([-0.05, 0.04, 0.02, -0.01, 0.01])
+
+
+@pytest.fixture(scope="module")
+def h():
+    rclpy.init()
+    harness = Harness(InverseNode())
+    yield harness
+    harness.close()
+    rclpy.shutdown()
+
+
+@pytest.fixture(autouse=True)
+def fresh(h):
+    h.call(SetBool, "/upu5dof_inverse/enable", SetBool.Request(data=True))
+    set_params(h, [Parameter("constraint_policy", value="reject")])
+    h.call(Trigger, "/upu5dof_inverse/reset", Trigger.Request())
+    yield
+
+
+def set_params(h, params):
+    req = SetParameters.Request(parameters=[p.to_parameter_msg() for p in params])
+    return h.call(SetParameters, "/upu5dof_inverse/set_parameters", req).results
+
+
+def pose_msg(q, stamp_sec=1, frame="base_link", position=None, quat=None, geom=GEOM):
+    pos, qx = q_to_position_quaternion(geom, q)
+    msg = PoseStamped()
+    msg.header.stamp, msg.header.frame_id = Time(sec=stamp_sec, nanosec=500), frame
+    fill_pose(msg.pose, pos if position is None else position, qx if quat is None else quat)
+    return msg
+
+
+def stamped(cls, field, values, frame="base_link"):
+    msg = cls()
+    msg.header.frame_id = frame
+    target = getattr(msg, field)
+    if cls is WrenchStamped:
+        fill_wrench(target, values[:3], values[3:])
+    else:
+        fill_twist(target, values)
+    return msg
+
+
+def send_pose(h, msg, topic="actuator/command"):
+    box = h.collect(JointTrajectory, topic)
+    n = len(box)
+    h.publish("target/pose", msg)
+    return h.wait_new(box, n)[-1]
+
+
+def expect_rejection(h, msg, match, topic="target/pose"):
+    """Publish a bad message: no command comes out, diagnostics say ERROR with the reason, rejected grows."""
+    cmds = h.collect(JointTrajectory, "actuator/command")
+    diags = h.collect(DiagnosticArray, "/diagnostics")
+    n_cmd, n_diag = len(cmds), len(diags)
+    h.publish(topic, msg)
+
+    def seen():
+        return any(d.status[0].level == b"\x02" and match in d.status[0].message for d in diags[n_diag:]
+                   if d.status and "upu5dof_inverse" in d.status[0].name)
+    assert h.spin_until(seen, 5.0), f"no ERROR diagnostics containing {match!r}"
+    h.spin_for(0.1)
+    assert len(cmds) == n_cmd
+    status = [d for d in diags if d.status and "upu5dof_inverse" in d.status[0].name][-1].status[0]
+    assert int(dict((v.key, v.value) for v in status.values)["rejected"]) >= 1
+
+
+def test_pose_with_twist_accel_wrench_gives_every_output(h):
+    tr = Trajectory(GEOM, HOME, QD, QDD)
+    V, A = tr.twist(), tr.accel()
+    setp, cons = h.collect(JointState, "actuator/setpoint"), h.collect(WrenchStamped, "constraint/wrench")
+    markers = h.collect(MarkerArray, "markers")
+    n_s, n_c = len(setp), len(cons)
+    for topic, msg in (("target/twist", stamped(TwistStamped, "twist", V)),
+                       ("target/accel", stamped(AccelStamped, "accel", A)),
+                       ("target/wrench", stamped(WrenchStamped, "wrench", PAPER_WRENCH))):
+        h.publish(topic, msg)
+    h.spin_for(0.2)
+    cmd = send_pose(h, pose_msg(HOME, stamp_sec=42))
+    assert cmd.header.stamp.sec == 42 and cmd.header.stamp.nanosec == 500 and cmd.header.frame_id == "base_link"
+    assert cmd.joint_names == ["r1", "r2", "r3", "alpha", "lambda"]
+    p = cmd.points[0]
+    np.testing.assert_allclose(p.positions, actuator_positions(GEOM, HOME), atol=1e-12)
+    np.testing.assert_allclose(p.velocities, tr.actuator_rates(), atol=1e-8)       # finite differences
+    np.testing.assert_allclose(p.accelerations, tr.actuator_accels(), atol=1e-7)
+    ref = solve_inverse(GEOM, HOME, V, A, PAPER_WRENCH)
+    np.testing.assert_allclose(p.effort, ref.efforts[:5], rtol=1e-9)
+    assert h.spin_until(lambda: len(setp) > n_s and len(cons) > n_c)
+    js = setp[-1]
+    assert js.header.stamp.sec == 42 and list(js.name) == cmd.joint_names
+    np.testing.assert_allclose(js.position, p.positions)
+    w = cons[-1].wrench
+    F = np.array([w.force.x, w.force.y, w.force.z])
+    np.testing.assert_allclose(F, ref.efforts[5] * ref.line.c, rtol=1e-9)
+    np.testing.assert_allclose([w.torque.x, w.torque.y, w.torque.z], np.cross(ref.line.Q - ref.ik.o, F),
+                               atol=1e-12 * np.linalg.norm(F))
+    assert h.spin_until(lambda: len(markers) > 0)
+    assert {mk.ns for mk in markers[-1].markers} >= {"base", "platform", "legs", "constraint_force"}
+
+
+def test_stale_inputs_are_zero_and_flagged(h):
+    set_params(h, [Parameter("input_timeout", value=0.0)])
+    try:
+        h.publish("target/twist", stamped(TwistStamped, "twist", Trajectory(GEOM, HOME, QD, QDD).twist()))
+        h.spin_for(0.1)
+        cmd = send_pose(h, pose_msg(HOME))
+        assert cmd.points[0].velocities == pytest.approx([0.0] * 5)
+        diags = h.collect(DiagnosticArray, "/diagnostics")
+        assert h.spin_until(lambda: any("no twist within input_timeout" in d.status[0].message for d in diags), 3)
+    finally:
+        set_params(h, [Parameter("input_timeout", value=0.5)])
+
+
+def test_trajectory_one_output_point_per_input_point(h):
+    msg = MultiDOFJointTrajectory()
+    msg.header.frame_id = "base_link"
+    msg.header.stamp = Time(sec=7)
+    qs = [HOME + k * np.array([0.01, 0.01, 0.01, 0.005, 0.005]) for k in range(3)]
+    for k, q in enumerate(qs):
+        pt = MultiDOFJointTrajectoryPoint(time_from_start=duration(0.1 * (k + 1)))
+        pos, qx = q_to_position_quaternion(GEOM, q)
+        pt.transforms = [fill_transform(Transform(), pos, qx)]
+        pt.velocities = [fill_twist(Twist(), Trajectory(GEOM, q, QD, QDD).twist())]
+        msg.points.append(pt)
+    box = h.collect(JointTrajectory, "actuator/command")
+    n = len(box)
+    h.publish("target/trajectory", msg)
+    out = h.wait_new(box, n)[-1]
+    assert out.header.stamp.sec == 7 and len(out.points) == 3
+    for k, (pt, q) in enumerate(zip(out.points, qs)):
+        assert pt.time_from_start.sec == 0 and abs(pt.time_from_start.nanosec - int(1e8 * (k + 1))) <= 1
+        np.testing.assert_allclose(pt.positions, actuator_positions(GEOM, q), atol=1e-12)
+        np.testing.assert_allclose(pt.velocities, Trajectory(GEOM, q, QD, QDD).actuator_rates(), atol=1e-8)
+
+
+def bad_pose_cases():
+    pos, qx = q_to_position_quaternion(GEOM, HOME)
+    off = pos + [0.01, 0, 0]
+    return [
+        ("nan", pose_msg(HOME, position=[np.nan, 0, 1]), "NaN or Inf"),
+        ("non-unit quaternion", pose_msg(HOME, quat=qx * 1.01), "unit quaternion is required"),
+        ("zero quaternion", pose_msg(HOME, quat=[0, 0, 0, 0]), "unit quaternion is required"),
+        ("wrong frame", pose_msg(HOME, frame="world"), "expected 'base_link'"),
+        ("off constraint", pose_msg(HOME, position=off), "off the 5-DoF constraint"),
+        ("unreachable", pose_msg([0.15, 0.0, 0.2, 0.0, 2.0]), "unreachable: leg r1"),
+        ("angle limit", pose_msg([0.7, 0.0, 0.2, 0.0, 1.1]), "alpha = 0.700000 rad outside"),
+        ("singular slice", pose_msg([0.0, 0.0, 0.0, 0.0, 1.15]), "near-singular pose"),
+    ]
+
+
+@pytest.mark.parametrize("name, msg, match", bad_pose_cases(), ids=[c[0] for c in bad_pose_cases()])
+def test_bad_pose_rejected_then_next_valid_served(h, name, msg, match):
+    expect_rejection(h, msg, match)
+    cmd = send_pose(h, pose_msg(HOME))
+    np.testing.assert_allclose(cmd.points[0].positions, actuator_positions(GEOM, HOME), atol=1e-12)
+
+
+def test_inadmissible_twist_rejected_and_projected_under_policy(h):
+    bad = Trajectory(GEOM, HOME, QD, QDD).twist() + [0.05, 0, 0, 0, 0, 0]
+    h.publish("target/twist", stamped(TwistStamped, "twist", bad))
+    h.spin_for(0.1)
+    expect_rejection(h, pose_msg(HOME), "twist is off the 5-DoF constraint")
+    assert set_params(h, [Parameter("constraint_policy", value="project")])[0].successful
+    cmd = send_pose(h, pose_msg(HOME))
+    np.testing.assert_allclose(cmd.points[0].velocities, Trajectory(GEOM, HOME, QD, QDD).actuator_rates(), atol=1e-8)
+    diags = h.collect(DiagnosticArray, "/diagnostics")
+    assert h.spin_until(lambda: any("twist projected" in d.status[0].message for d in diags), 3.0)
+
+
+def test_off_constraint_pose_projected_under_policy(h):
+    assert set_params(h, [Parameter("constraint_policy", value="project")])[0].successful
+    pos, qx = q_to_position_quaternion(GEOM, HOME)
+    cmd = send_pose(h, pose_msg(HOME, position=pos + [0.01, 0, 0]))
+    np.testing.assert_allclose(cmd.points[0].positions, actuator_positions(GEOM, HOME), atol=1e-12)
+
+
+@pytest.mark.parametrize("topic, msg, match", [
+    ("target/twist", stamped(TwistStamped, "twist", [np.inf, 0, 0, 0, 0, 0]), "target/twist contains NaN or Inf"),
+    ("target/wrench", stamped(WrenchStamped, "wrench", [0, 0, 0, 0, 0, 0], frame="tool"), "expected 'base_link'"),
+])
+def test_bad_motion_inputs_rejected(h, topic, msg, match):
+    expect_rejection(h, msg, match, topic=topic)
+
+
+def test_non_monotonic_trajectory_rejected(h):
+    msg = MultiDOFJointTrajectory()
+    pos, qx = q_to_position_quaternion(GEOM, HOME)
+    for t in (0.2, 0.1):
+        msg.points.append(MultiDOFJointTrajectoryPoint(transforms=[fill_transform(Transform(), pos, qx)],
+                                                       time_from_start=duration(t)))
+    expect_rejection(h, msg, "is not after point 0", topic="target/trajectory")
+
+
+def test_parameter_changes_validated(h):
+    try:
+        res = set_params(h, [Parameter("limits.leg_min", value=1.5)])
+        assert not res[0].successful and "leg_min < leg_max" in res[0].reason
+        assert h.nodes[0].get_parameter("limits.leg_min").value == 1.0
+        assert set_params(h, [Parameter("geometry.base_side", value=1.1)])[0].successful
+        big = Geometry(1.1, 0.6)
+        cmd = send_pose(h, pose_msg(HOME, geom=big))
+        np.testing.assert_allclose(cmd.points[0].positions, actuator_positions(big, HOME), atol=1e-12)
+    finally:
+        set_params(h, [Parameter("geometry.base_side", value=1.0)])
+
+
+def test_enable_service_stops_commands(h):
+    assert h.call(SetBool, "/upu5dof_inverse/enable", SetBool.Request(data=False)).success
+    box = h.collect(JointTrajectory, "actuator/command")
+    diags = h.collect(DiagnosticArray, "/diagnostics")
+    n = len(box)
+    h.publish("target/pose", pose_msg(HOME))
+    assert h.spin_until(lambda: any("disabled" in d.status[0].message for d in diags), 3.0)
+    h.spin_for(0.3)
+    assert len(box) == n
+    h.call(SetBool, "/upu5dof_inverse/enable", SetBool.Request(data=True))
+    send_pose(h, pose_msg(HOME))
+
+
+def test_self_test_service_passes(h):
+    res = h.call(SelfTest, "/upu5dof_inverse/self_test", SelfTest.Request(), timeout=20)
+    assert res.passed == b"\x01" and len(res.status) == 3
+    assert all(s.level == b"\x00" for s in res.status)
+
+
+def test_diagnostics_values(h):
+    send_pose(h, pose_msg(HOME))
+    diags = h.collect(DiagnosticArray, "/diagnostics")
+    n = len(diags)
+    assert h.spin_until(lambda: len(diags) > n, 3.0)
+    values = {v.key: v.value for v in diags[-1].status[0].values}
+    for key in ("condition_number", "det_j", "stroke_margin_r1_m", "Fc_N", "Tc_Nm", "Tb_Nm", "rod_torsion_Nm",
+                "accepted", "rejected", "rate_hz", "compute_time_us"):
+        assert key in values
+    assert float(values["condition_number"]) == pytest.approx(solve_inverse(GEOM, HOME).condition, rel=1e-5)

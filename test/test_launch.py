@@ -1,0 +1,99 @@
+"""upu5dof_launch as a subprocess: it runs both nodes and the demo, and stops everything on SIGINT, SIGTERM and even
+on SIGKILL of the launcher (parent-death signal), leaving no process behind."""
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:        # a zombie is not a running process
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+class Launch:
+    """The launcher as a subprocess, its output read by a thread into a list of lines."""
+
+    def __init__(self, *args):
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        self.proc = subprocess.Popen([sys.executable, "-m", "upu5dof_ros.launch", *args], cwd=ROOT, env=env,
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.lines = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in iter(self.proc.stdout.readline, ""):
+            self.lines.append(line)
+
+    def wait_for(self, pattern, timeout):
+        deadline, seen = time.monotonic() + timeout, 0
+        while time.monotonic() < deadline:
+            for line in self.lines[seen:]:
+                mt = re.search(pattern, line)
+                if mt:
+                    return mt
+            seen = len(self.lines)
+            if self.proc.poll() is not None and not self._reader.is_alive():
+                break
+            time.sleep(0.05)
+        return None
+
+    def finish(self, timeout=15):
+        try:
+            self.proc.wait(timeout=timeout)
+        finally:
+            if self.proc.poll() is None:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._reader.join(5)
+        return self.proc.returncode
+
+    def output(self):
+        return "".join(self.lines)
+
+
+def wait_gone(pids, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and any(alive(p) for p in pids):
+        time.sleep(0.1)
+    return [p for p in pids if alive(p)]
+
+
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["INT", "TERM", "KILL"])
+def test_demo_runs_and_stops_without_orphans(how):
+    run = Launch("--demo")
+    try:
+        mt = run.wait_for(r"pids ([\d ]+)\)", 20)
+        assert mt, run.output()
+        pids = [int(p) for p in mt.group(1).split()]
+        assert len(pids) == 3
+        assert run.wait_for(r"commands +[1-9]\d* +FK poses +[1-9]\d*", 40), run.output()
+        run.proc.send_signal(how)
+    finally:
+        code = run.finish()
+    if how != signal.SIGKILL:
+        assert code == 0 and f"stopped ({how.name})" in run.output()
+    assert wait_gone(pids) == [], "child processes outlived the launcher"
+
+
+def test_invalid_parameters_file_stops_with_the_reason(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    limits:\n      leg_min: 2.0\n")
+    run = Launch("--params-file", str(bad), "--duration", "20")
+    assert run.finish(timeout=30) == 1
+    assert "leg_min < leg_max" in run.output()

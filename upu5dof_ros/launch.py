@@ -1,0 +1,95 @@
+"""upu5dof_launch: start both nodes (and, with --demo, the target generator) without `ros2 launch`.
+
+    upu5dof_launch [--params-file FILE] [--demo] [--duration S] [--ros-args ...]
+
+Arguments after --ros-args go to every node (remaps, namespaces, log levels). Children run in sessions of their
+own with a parent-death signal, so none outlives the launcher; SIGINT or SIGTERM stops them all cleanly
+(SIGTERM, which each node answers by finishing its callback and exiting; SIGKILL after 5 s).
+"""
+from __future__ import annotations
+
+import argparse
+import ctypes
+import signal
+import subprocess
+import sys
+import time
+from typing import List, Optional, Sequence
+
+from .config import default_params_file
+
+STOP_GRACE_S = 5.0
+
+
+def _die_with_parent() -> None:
+    """preexec_fn: deliver SIGTERM to the child when the launcher dies (Linux prctl PR_SET_PDEATHSIG)."""
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)
+    except OSError:
+        pass
+
+
+def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str]) -> List[List[str]]:
+    """Command lines of the child processes."""
+    ros = ["--ros-args"] + (["--params-file", params_file] if params_file else []) + list(ros_args)
+    py = [sys.executable, "-m"]
+    cmds = [py + ["upu5dof_ros.nodes.inverse_node"] + ros,
+            py + ["upu5dof_ros.nodes.forward_node"] + ros + (["-r", "joint_states:=actuator/setpoint"] if demo else [])]
+    if demo:
+        cmds.append(py + ["upu5dof_ros.nodes.demo_node"] + ["--ros-args"] + list(ros_args))
+    return cmds
+
+
+def stop(children: List[subprocess.Popen]) -> None:
+    for sig, grace in ((signal.SIGTERM, STOP_GRACE_S), (signal.SIGKILL, 2.0)):
+        alive = [c for c in children if c.poll() is None]
+        for c in alive:
+            c.send_signal(sig)
+        deadline = time.monotonic() + grace
+        while any(c.poll() is None for c in alive) and time.monotonic() < deadline:
+            time.sleep(0.05)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args: List[str] = []
+    if "--ros-args" in argv:
+        k = argv.index("--ros-args")
+        argv, ros_args = argv[:k], argv[k + 1:]
+    ap = argparse.ArgumentParser(prog="upu5dof_launch", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--params-file", help="ROS 2 parameter file (default: the package's msg_config/upu5dof.yaml)")
+    ap.add_argument("--demo", action="store_true", help="also run the target generator and print a live summary")
+    ap.add_argument("--duration", type=float, help="stop after this many seconds (default: run until Ctrl-C)")
+    args = ap.parse_args(argv)
+    params = args.params_file or (str(default_params_file()) if default_params_file() else None)
+    stopping = {"why": None}
+
+    def on_signal(signum, _frame):
+        stopping["why"] = signal.Signals(signum).name
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    children = [subprocess.Popen(cmd, start_new_session=True, preexec_fn=_die_with_parent)
+                for cmd in commands(params, args.demo, ros_args)]
+    print(f"upu5dof_launch: started {len(children)} processes (pids {' '.join(str(c.pid) for c in children)}), "
+          f"parameters from {params}", flush=True)
+    deadline = None if args.duration is None else time.monotonic() + args.duration
+    code = 0
+    try:
+        while stopping["why"] is None:
+            dead = [c for c in children if c.poll() is not None]
+            if dead:
+                print(f"upu5dof_launch: process {dead[0].pid} exited with {dead[0].returncode}; stopping", flush=True)
+                code = 1
+                break
+            if deadline is not None and time.monotonic() >= deadline:
+                stopping["why"] = "duration"
+            time.sleep(0.1)
+    finally:
+        stop(children)
+    print(f"upu5dof_launch: stopped ({stopping['why'] or 'child exit'})", flush=True)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,109 @@
+"""What both nodes share: parameters, status and diagnostics, markers throttling, reset and self-test services."""
+from __future__ import annotations
+
+import time
+import traceback
+from typing import Callable, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.srv import SelfTest
+from rclpy.node import Node
+from std_msgs.msg import Header
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
+
+from ..config import Settings
+from . import outputs, qos, ros_params, self_test
+from .messages import InputRejected
+from .status import NodeStatus
+
+#: Immediate diagnostics after a rejection are published at most this often (s); the 1 Hz timer covers the rest.
+REJECTION_DIAGNOSTICS_PERIOD = 0.1
+
+
+class Upu5dofNode(Node):
+    """Base of both nodes. Subclasses set `diagnostic_name` and may override `on_settings` and `on_reset`."""
+
+    diagnostic_name = "upu5dof"
+
+    def __init__(self, name: str, **kwargs) -> None:
+        super().__init__(name, **kwargs)
+        self.settings: Settings = ros_params.declare(self)
+        ros_params.on_change(self, self._set_settings)
+        self.status = NodeStatus()
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", qos.OUT)
+        self.marker_pub = self.create_publisher(MarkerArray, "markers", qos.OUT)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SelfTest, "~/self_test", self._on_self_test)
+        self.create_timer(1.0, self.publish_diagnostics)
+        self._last_marker = 0.0
+        self._last_reject_diag = 0.0
+
+    # -- settings -----------------------------------------------------------------------------------------
+    def _set_settings(self, settings: Settings) -> None:
+        self.settings = settings
+        self.on_settings(settings)
+
+    def on_settings(self, settings: Settings) -> None:
+        """Hook: the parameters changed (already validated)."""
+
+    # -- inputs -------------------------------------------------------------------------------------------
+    def guarded(self, what: str, fn: Callable[[], None]) -> None:
+        """Run a callback body: InputRejected is counted and reported; any other error too, never raised."""
+        try:
+            fn()
+        except InputRejected as exc:
+            self.reject(f"{what}: {exc}")
+        except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
+            self.get_logger().error(f"{what}: internal error {type(exc).__name__}: {exc}\n{traceback.format_exc()}")
+            self.reject(f"{what}: internal error {type(exc).__name__}: {exc}")
+
+    def reject(self, reason: str) -> None:
+        self.status.reject(reason)
+        self.get_logger().warning(f"rejected {reason}", throttle_duration_sec=1.0)
+        now = time.monotonic()
+        if now - self._last_reject_diag >= REJECTION_DIAGNOSTICS_PERIOD:
+            self._last_reject_diag = now
+            self.publish_diagnostics()
+
+    def header(self, stamp) -> Header:
+        return Header(stamp=stamp, frame_id=self.settings.base_frame)
+
+    def markers_due(self) -> bool:
+        rate = self.settings.marker_rate
+        now = time.monotonic()
+        if rate <= 0 or now - self._last_marker < 1.0 / rate:
+            return False
+        self._last_marker = now
+        return True
+
+    # -- diagnostics and services -------------------------------------------------------------------------
+    def disabled_reason(self) -> Optional[str]:
+        return None
+
+    def publish_diagnostics(self) -> None:
+        level, message, values = self.status.summary(self.disabled_reason())
+        header = Header(stamp=self.get_clock().now().to_msg(), frame_id=self.settings.base_frame)
+        self.diag_pub.publish(outputs.diagnostics(header, f"{self.get_name()}: {self.diagnostic_name}", level,
+                                                  message, values))
+
+    def on_reset(self) -> str:
+        """Hook: clear node-specific state; return what was reset."""
+        return ""
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        what = self.on_reset()
+        self.status.reset()
+        response.success, response.message = True, f"reset: counters{', ' + what if what else ''}"
+        self.publish_diagnostics()
+        return response
+
+    def _on_self_test(self, request: SelfTest.Request, response: SelfTest.Response) -> SelfTest.Response:
+        checks = self_test.run_all(self.settings)
+        response.id = self.get_name()
+        response.passed = bytes([1 if all(ok for _, ok, _ in checks) else 0])   # octet: bytes, not int
+        response.status = [DiagnosticStatus(level=DiagnosticStatus.OK if ok else DiagnosticStatus.ERROR,
+                                            name=name, message=msg, hardware_id="2SPS+UPU",
+                                            values=[KeyValue(key="passed", value=str(ok))])
+                           for name, ok, msg in checks]
+        return response

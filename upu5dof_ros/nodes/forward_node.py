@@ -1,0 +1,141 @@
+"""upu5dof_forward: actuator joint states and trajectories -> platform pose, twist, acceleration, every assembly
+mode, markers and diagnostics, tracking the assembly mode continuously (never jumping branch silently)."""
+from __future__ import annotations
+
+import sys
+import time
+from typing import List, Optional
+
+import numpy as np
+from geometry_msgs.msg import AccelStamped, Pose, PoseArray, PoseStamped, Transform, Twist, TwistStamped
+from numpy.typing import NDArray
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from ..config import Settings
+from ..core.inverse import inverse_displacement
+from ..core.pose import q_to_position_quaternion
+from . import messages as m
+from . import outputs, qos
+from .common import Upu5dofNode
+from .runner import run_node
+from .tracking import BranchTracker, TrackedPose
+
+
+class ForwardNode(Upu5dofNode):
+    diagnostic_name = "forward kinematics"
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("upu5dof_forward", **kwargs)
+        self.tracker = BranchTracker(self.settings)        # joint_states stream
+        self.plan_tracker = BranchTracker(self.settings)   # actuator/trajectory stream
+        self.create_subscription(JointState, "joint_states", lambda msg: self.guarded(
+            "joint_states", lambda: self._on_joint_state(msg)), qos.STREAM_IN)
+        self.create_subscription(JointTrajectory, "actuator/trajectory", lambda msg: self.guarded(
+            "actuator/trajectory", lambda: self._on_trajectory(msg)), qos.PLAN_IN)
+        self.pose_pub = self.create_publisher(PoseStamped, "platform/pose", qos.OUT)
+        self.twist_pub = self.create_publisher(TwistStamped, "platform/twist", qos.OUT)
+        self.accel_pub = self.create_publisher(AccelStamped, "platform/accel", qos.OUT)
+        self.traj_pub = self.create_publisher(MultiDOFJointTrajectory, "platform/trajectory", qos.OUT)
+        self.modes_pub = self.create_publisher(PoseArray, "platform/assembly_modes", qos.OUT)
+
+    def on_settings(self, settings: Settings) -> None:
+        self.tracker.settings = self.plan_tracker.settings = settings
+
+    def on_reset(self) -> str:
+        self.tracker.reset()
+        self.plan_tracker.reset()
+        return "assembly-mode tracking (next solution is the one nearest `home`)"
+
+    # -- joint_states ---------------------------------------------------------------------------------------
+    def _on_joint_state(self, msg: JointState) -> None:
+        t0 = time.perf_counter()
+        positions, velocities = m.joint_state(msg, self.settings.joint_names)
+        tracked = self.tracker.update(positions, velocities)
+        self._publish_state(msg.header.stamp, tracked)
+        self.status.accept(time.perf_counter() - t0, self._flags(tracked), self._values(tracked))
+
+    def _publish_state(self, stamp, tracked: TrackedPose) -> None:
+        header = self.header(stamp)
+        mode = tracked.mode
+        self.pose_pub.publish(PoseStamped(header=header, pose=m.fill_pose(Pose(), mode.position, mode.quaternion)))
+        if mode.twist is not None:
+            self.twist_pub.publish(TwistStamped(header=header, twist=m.fill_twist(Twist(), mode.twist)))
+        if mode.accel is not None:
+            msg = AccelStamped(header=header)
+            m.fill_twist(msg.accel, mode.accel)
+            self.accel_pub.publish(msg)
+        pos, quat = q_to_position_quaternion(self.settings.geometry, tracked.all_modes)
+        self.modes_pub.publish(PoseArray(header=header, poses=[m.fill_pose(Pose(), p, qx) for p, qx in zip(pos, quat)]))
+        if self.markers_due():
+            ik = inverse_displacement(self.settings.geometry, mode.q)
+            self.marker_pub.publish(outputs.machine_markers(header, self.settings.geometry.base_joints, ik))
+
+    # -- actuator/trajectory ----------------------------------------------------------------------------
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        t0 = time.perf_counter()
+        if not msg.points:
+            raise m.InputRejected("trajectory has no points")
+        m.check_times([m.seconds(p.time_from_start) for p in msg.points], "trajectory")
+        names = self.settings.joint_names
+        saved = self.plan_tracker.previous
+        out: List[MultiDOFJointTrajectoryPoint] = []
+        tracked: Optional[TrackedPose] = None
+        try:
+            for k, p in enumerate(msg.points):
+                try:
+                    pos = m.joint_vector(msg.joint_names, p.positions, names, "positions")
+                    vel = m.joint_vector(msg.joint_names, p.velocities, names, "velocities") if p.velocities else None
+                    acc = (m.joint_vector(msg.joint_names, p.accelerations, names, "accelerations")
+                           if p.accelerations else None)
+                    tracked = self.plan_tracker.update(pos, vel, acc)
+                except m.InputRejected as exc:
+                    raise m.InputRejected(f"point {k}: {exc}") from None
+                out.append(self._plan_point(tracked, p.time_from_start))
+        except m.InputRejected:
+            self.plan_tracker.previous = saved           # a rejected trajectory leaves the tracking untouched
+            raise
+        header = self.header(msg.header.stamp)
+        self.traj_pub.publish(MultiDOFJointTrajectory(header=header, joint_names=[self.settings.platform_frame],
+                                                      points=out))
+        if len(out) == 1:                                # a streamed set-point: also publish it as the state
+            self._publish_state(msg.header.stamp, tracked)
+        self.status.accept(time.perf_counter() - t0, self._flags(tracked),
+                           {**self._values(tracked), "trajectory_points": len(out)})
+
+    @staticmethod
+    def _plan_point(tracked: TrackedPose, time_from_start) -> MultiDOFJointTrajectoryPoint:
+        mode = tracked.mode
+        point = MultiDOFJointTrajectoryPoint(transforms=[m.fill_transform(Transform(), mode.position, mode.quaternion)],
+                                             time_from_start=time_from_start)
+        if mode.twist is not None:
+            point.velocities = [m.fill_twist(Twist(), mode.twist)]
+        if mode.accel is not None:
+            point.accelerations = [m.fill_twist(Twist(), mode.accel)]
+        return point
+
+    # -- diagnostics --------------------------------------------------------------------------------------
+    def _flags(self, tracked: TrackedPose) -> list[str]:
+        s = self.settings
+        flags = list(tracked.mode.notes)
+        legs = inverse_displacement(s.geometry, tracked.mode.q).legs
+        flags += [f"outside limits: {v}" for v in s.limits.violations(tracked.mode.q, legs)]
+        if tracked.mode.condition > s.limits.max_condition:
+            flags.append(f"condition number {tracked.mode.condition:.4g} above limits.max_condition")
+        if tracked.initialised:
+            flags.append("assembly mode (re)initialised: the solution nearest `home` was chosen")
+        return flags
+
+    @staticmethod
+    def _values(tracked: TrackedPose) -> dict:
+        q = tracked.mode.q
+        return {"condition_number": tracked.mode.condition, "assembly_modes": len(tracked.all_modes),
+                "branch_jump": tracked.jump, "alpha": q[0], "beta": q[1], "lambda": q[2], "Yo": q[3], "Zo": q[4]}
+
+
+def main(args=None) -> int:
+    return run_node(ForwardNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,70 @@
+"""Output messages built from core results: actuator commands, RViz markers, diagnostics. No kinematics here."""
+from __future__ import annotations
+
+from typing import Mapping, Optional, Sequence
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point
+from numpy.typing import NDArray
+from std_msgs.msg import ColorRGBA, Header
+from trajectory_msgs.msg import JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ..core.inverse import InverseDisplacement
+from ..core.solve import InverseSolution
+from .messages import duration, fill_vector3, floats
+
+LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
+
+
+def command_point(sol: InverseSolution, time_from_start: float = 0.0) -> JointTrajectoryPoint:
+    """positions [m, m, m, rad, rad], velocities, accelerations, effort = [Fa1, Fa2, Fa3, T_alpha, T_lambda]."""
+    return JointTrajectoryPoint(positions=floats(sol.ik.actuators), velocities=floats(sol.velocity),
+                                accelerations=floats(sol.acceleration), effort=floats(sol.efforts[:5]),
+                                time_from_start=duration(time_from_start))
+
+
+def _point(p: NDArray[np.float64]) -> Point:
+    pt = Point()
+    fill_vector3(pt, p)
+    return pt
+
+
+def _marker(header: Header, ns: str, mid: int, mtype: int, points: Sequence[NDArray[np.float64]],
+            rgba: Sequence[float], width: float) -> Marker:
+    m = Marker(header=header, ns=ns, id=mid, type=mtype, action=Marker.ADD)
+    m.pose.orientation.w = 1.0
+    m.scale.x = width
+    if mtype == Marker.ARROW:
+        m.scale.y, m.scale.z = 2 * width, 3 * width
+    m.color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+    m.points = [_point(p) for p in points]
+    return m
+
+
+def machine_markers(header: Header, base_joints: NDArray[np.float64], ik: InverseDisplacement,
+                    constraint: Optional[tuple] = None, force_scale: float = 1e-5) -> MarkerArray:
+    """Base and platform triangles, the three legs and (Q, Fc c) as an arrow scaled by force_scale m/N."""
+    a = ik.a
+    ms = [_marker(header, "base", 0, Marker.LINE_STRIP, [*base_joints, base_joints[0]], (0.5, 0.5, 0.5, 1.0), 0.01),
+          _marker(header, "platform", 0, Marker.LINE_STRIP, [*a, a[0]], (0.1, 0.4, 0.9, 1.0), 0.01),
+          _marker(header, "legs", 0, Marker.LINE_LIST, [p for i in range(3) for p in (base_joints[i], a[i])],
+                  (0.9, 0.6, 0.1, 1.0), 0.02)]
+    if constraint is not None:
+        Q, force = constraint
+        ms.append(_marker(header, "constraint_force", 0, Marker.ARROW, [Q, Q + force_scale * force],
+                          (0.9, 0.1, 0.1, 1.0), 0.01))
+    return MarkerArray(markers=ms)
+
+
+def diagnostics(header: Header, name: str, level: str, message: str, values: Mapping[str, object]) -> DiagnosticArray:
+    status = DiagnosticStatus(level=LEVELS[level], name=name, message=message, hardware_id="2SPS+UPU",
+                              values=[KeyValue(key=k, value=_text(v)) for k, v in values.items()])
+    return DiagnosticArray(header=header, status=[status])
+
+
+def _text(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)

@@ -1,0 +1,53 @@
+"""Declare the project's parameters (config.PARAMETERS) on a node, and validate every change as a whole."""
+from __future__ import annotations
+
+import array
+from typing import Any, Callable, Dict, List
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ..config import PARAMETERS, Settings, settings_from_values
+from ..core.errors import GeometryError
+
+
+def _plain(value: Any) -> Any:
+    return list(value) if isinstance(value, (array.array, tuple)) else value
+
+
+def declare(node: Node) -> Settings:
+    """Declare every parameter with a descriptor (description, range); return the validated Settings.
+
+    Raises GeometryError when the values given (for example by --params-file) are invalid as a whole.
+    """
+    for spec in PARAMETERS:
+        desc = ParameterDescriptor(description=spec.description)
+        if spec.low is not None and isinstance(spec.default, float):
+            desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high),
+                                                            step=0.0)]
+        elif spec.low is not None:
+            desc.additional_constraints = f"each value in [{spec.low}, {spec.high}]"
+        node.declare_parameter(spec.name, spec.default, desc)
+    return settings_from_values(current_values(node))
+
+
+def current_values(node: Node) -> Dict[str, Any]:
+    return {p.name: _plain(node.get_parameter(p.name).value) for p in PARAMETERS}
+
+
+def on_change(node: Node, apply: Callable[[Settings], None]) -> None:
+    """Validate each set of changes against all current values; refuse it (old values stay) with the reason."""
+
+    def callback(params: List[Parameter]) -> SetParametersResult:
+        values = current_values(node)
+        values.update({p.name: _plain(p.value) for p in params if p.name in values})
+        try:
+            settings = settings_from_values(values)
+        except (GeometryError, TypeError, ValueError) as exc:
+            node.get_logger().warning(f"parameter change refused: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        apply(settings)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(callback)

@@ -1,0 +1,64 @@
+"""Process entry for the nodes: init, spin with the events executor in a spin_once loop, clean shutdown.
+
+Measured here (shared notes): the EventsExecutor driven by spin_once() has the lowest latency and CPU;
+its spin() busy-waits and ignores signals, and the MultiThreadedExecutor loses messages.
+"""
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from typing import Callable, Optional, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from ..core.errors import GeometryError
+
+
+def make_executor():
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    except ImportError:  # older rclpy without the events executor
+        return rclpy.executors.SingleThreadedExecutor()
+
+
+def spin(node: Node, stop: threading.Event) -> None:
+    """Spin until `stop` is set or the context shuts down (each spin_once returns within 0.1 s)."""
+    executor = make_executor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok() and not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown()
+
+
+def run_node(factory: Callable[[], Node], argv: Optional[Sequence[str]] = None) -> int:
+    """main() of a node: 0 on a clean stop (Ctrl-C, SIGTERM, shutdown), 2 on an invalid configuration.
+
+    SIGINT and SIGTERM only set a flag, so a callback in progress finishes before the node is destroyed
+    (rclpy's own handlers would shut the context down under it, or raise KeyboardInterrupt inside it).
+    """
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    node = None
+    code = 0
+    try:
+        node = factory()
+        spin(node, stop)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except GeometryError as exc:
+        print(f"invalid configuration: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

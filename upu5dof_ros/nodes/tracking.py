@@ -1,0 +1,61 @@
+"""Assembly-mode tracking for the forward node: continuity with the previous solution, branch-jump detection.
+Pure Python + core; no rclpy."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..config import Settings
+from ..core.errors import Upu5dofError
+from ..core.forward import STATUS_CONTINUUM, STATUS_NONE, track_forward
+from ..core.solve import ForwardMode, mode_motion
+from .messages import InputRejected
+
+
+@dataclass(frozen=True)
+class TrackedPose:
+    mode: ForwardMode                       # pose (+ twist, accel) of the chosen assembly mode
+    all_modes: NDArray[np.float64]          # (k, 5) every real solution, chosen one included
+    jump: float                             # distance from the previous pose (0 on (re)initialisation)
+    initialised: bool                       # True when chosen by nearness to `home`, not by continuity
+
+
+class BranchTracker:
+    """Keeps the previous solution; picks the FK solution nearest to it; refuses jumps > max_branch_jump."""
+
+    def __init__(self, settings: Settings):
+        self.settings = settings
+        self.previous: Optional[NDArray[np.float64]] = None
+
+    def reset(self) -> None:
+        self.previous = None
+
+    def update(self, actuators: NDArray[np.float64], rates: Optional[NDArray[np.float64]] = None,
+               accels: Optional[NDArray[np.float64]] = None) -> TrackedPose:
+        """Solve and track one measurement; InputRejected (state unchanged) on no solution or a branch jump."""
+        s = self.settings
+        ref = np.asarray(s.home) if self.previous is None else self.previous
+        try:
+            tr = track_forward(s.geometry, actuators, ref)
+        except Upu5dofError as exc:
+            raise InputRejected(str(exc)) from None
+        if tr.status == STATUS_NONE:
+            raise InputRejected("actuator values have no forward-kinematics solution (no assembly mode)")
+        if tr.status == STATUS_CONTINUUM:
+            raise InputRejected("alpha = lambda = 0 with r1 = r3: a continuum of poses (self-motion), pose undefined")
+        if self.previous is not None and tr.jump > s.max_branch_jump:
+            raise InputRejected(f"branch jump: the nearest assembly mode is {tr.jump:.4g} away from the tracked "
+                                f"pose (max_branch_jump {s.max_branch_jump:g}); call ~/reset to re-initialise")
+        try:
+            mode = mode_motion(s.geometry, tr.q, rates, accels)
+        except Upu5dofError as exc:
+            raise InputRejected(str(exc)) from None
+        if (rates is not None and mode.twist is None) or (accels is not None and mode.accel is None):
+            raise InputRejected("; ".join(mode.notes) or "forward velocity/acceleration undefined at this pose")
+        initialised = self.previous is None
+        self.previous = tr.q
+        return TrackedPose(mode=mode, all_modes=tr.all_solutions, jump=0.0 if initialised else tr.jump,
+                           initialised=initialised)
