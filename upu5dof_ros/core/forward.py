@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import LegLengthError, PoseDomainError
 from .geometry import Geometry
 from .inverse import actuator_positions
+from . import scalar
 from .linalg import vector
 from .pose import ANGLE_MARGIN
 from .validation import as_array, first_bad
@@ -162,6 +163,8 @@ def _pose_parameters(geom: Geometry, act: NDArray[np.float64], beta: NDArray[np.
 def forward_displacement(geom: Geometry, actuators: ArrayLike) -> ForwardSolutions:
     """All real assembly modes for actuators (..., 5) = (r1, r2, r3, alpha, lambda) (m, m, m, rad, rad)."""
     act = _validate_actuators(actuators)
+    if act.ndim == 1:
+        return _forward_one(geom, act)
     K = _leg_coefficients(geom, act)
     z, continuum = _eliminant_roots(K)
     near = np.isfinite(z) & (np.abs(np.abs(z) - 1.0) < _CIRCLE_TOL)
@@ -188,6 +191,19 @@ def forward_displacement(geom: Geometry, actuators: ArrayLike) -> ForwardSolutio
     return ForwardSolutions(q=np.where(in_domain[..., None], q, 0.0), valid=in_domain,
                             count=np.where(continuum, 0, count), status=status,
                             n_outside_domain=np.where(continuum, 0, outside.sum(axis=-1)))
+
+
+def _forward_one(geom: Geometry, act: NDArray[np.float64]) -> ForwardSolutions:
+    """One actuator vector through the float fast path (core.scalar), packed like the batch result."""
+    status, found, outside = scalar.forward_solutions(geom, act.tolist(), ROUND_TRIP_TOL, _CIRCLE_TOL,
+                                                      _CONTINUUM_TOL)
+    q = np.zeros((MAX_SOLUTIONS, 5))
+    valid = np.zeros(MAX_SOLUTIONS, dtype=bool)
+    if found:
+        q[:len(found)] = found
+        valid[:len(found)] = True
+    return ForwardSolutions(q=q, valid=valid, count=np.int64(len(found)), status=np.str_(status),
+                            n_outside_domain=np.int64(outside))
 
 
 def _unique(mask: NDArray[np.bool_], q: NDArray[np.float64]) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:

@@ -69,7 +69,14 @@ class Upu5dofNode(Node):
     def header(self, stamp) -> Header:
         return Header(stamp=stamp, frame_id=self.settings.base_frame)
 
+    @staticmethod
+    def wanted(publisher) -> bool:
+        """True if anyone subscribes: an output nobody receives is not built (saves its cost at 1 kHz)."""
+        return publisher.get_subscription_count() > 0
+
     def markers_due(self) -> bool:
+        if not self.wanted(self.marker_pub):
+            return False
         rate = self.settings.marker_rate
         now = time.monotonic()
         if rate <= 0 or now - self._last_marker < 1.0 / rate:

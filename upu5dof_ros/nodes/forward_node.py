@@ -14,7 +14,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiD
 
 from ..config import Settings
 from ..core.inverse import inverse_displacement
-from ..core.pose import q_to_position_quaternion
+from ..core import scalar
 from . import messages as m
 from . import outputs, qos
 from .common import Upu5dofNode
@@ -53,20 +53,23 @@ class ForwardNode(Upu5dofNode):
         positions, velocities = m.joint_state(msg, self.settings.joint_names)
         tracked = self.tracker.update(positions, velocities)
         self._publish_state(msg.header.stamp, tracked)
-        self.status.accept(time.perf_counter() - t0, self._flags(tracked), self._values(tracked))
+        self.status.accept(time.perf_counter() - t0, self._flags(tracked, positions), lambda: self._values(tracked))
 
     def _publish_state(self, stamp, tracked: TrackedPose) -> None:
         header = self.header(stamp)
         mode = tracked.mode
         self.pose_pub.publish(PoseStamped(header=header, pose=m.fill_pose(Pose(), mode.position, mode.quaternion)))
-        if mode.twist is not None:
+        if mode.twist is not None and self.wanted(self.twist_pub):
             self.twist_pub.publish(TwistStamped(header=header, twist=m.fill_twist(Twist(), mode.twist)))
-        if mode.accel is not None:
+        if mode.accel is not None and self.wanted(self.accel_pub):
             msg = AccelStamped(header=header)
             m.fill_twist(msg.accel, mode.accel)
             self.accel_pub.publish(msg)
-        pos, quat = q_to_position_quaternion(self.settings.geometry, tracked.all_modes)
-        self.modes_pub.publish(PoseArray(header=header, poses=[m.fill_pose(Pose(), p, qx) for p, qx in zip(pos, quat)]))
+        geom = self.settings.geometry
+        if self.wanted(self.modes_pub):
+            self.modes_pub.publish(PoseArray(header=header, poses=[
+                m.fill_pose(Pose(), scalar.position_from_q(geom, q), scalar.quaternion_from_q(q))
+                for q in tracked.all_modes]))
         if self.markers_due():
             ik = inverse_displacement(self.settings.geometry, mode.q)
             self.marker_pub.publish(outputs.machine_markers(header, self.settings.geometry.base_joints, ik))
@@ -100,8 +103,8 @@ class ForwardNode(Upu5dofNode):
                                                       points=out))
         if len(out) == 1:                                # a streamed set-point: also publish it as the state
             self._publish_state(msg.header.stamp, tracked)
-        self.status.accept(time.perf_counter() - t0, self._flags(tracked),
-                           {**self._values(tracked), "trajectory_points": len(out)})
+        self.status.accept(time.perf_counter() - t0, self._flags(tracked, pos),
+                           lambda: {**self._values(tracked), "trajectory_points": len(out)})
 
     @staticmethod
     def _plan_point(tracked: TrackedPose, time_from_start) -> MultiDOFJointTrajectoryPoint:
@@ -115,11 +118,10 @@ class ForwardNode(Upu5dofNode):
         return point
 
     # -- diagnostics --------------------------------------------------------------------------------------
-    def _flags(self, tracked: TrackedPose) -> list[str]:
+    def _flags(self, tracked: TrackedPose, actuators: NDArray[np.float64]) -> list[str]:
         s = self.settings
         flags = list(tracked.mode.notes)
-        legs = inverse_displacement(s.geometry, tracked.mode.q).legs
-        flags += [f"outside limits: {v}" for v in s.limits.violations(tracked.mode.q, legs)]
+        flags += [f"outside limits: {v}" for v in s.limits.violations(tracked.mode.q, actuators[:3])]
         if tracked.mode.condition > s.limits.max_condition:
             flags.append(f"condition number {tracked.mode.condition:.4g} above limits.max_condition")
         if tracked.initialised:

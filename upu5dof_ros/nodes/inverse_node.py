@@ -74,16 +74,18 @@ class InverseNode(Upu5dofNode):
         self.command_pub.publish(JointTrajectory(header=header, joint_names=list(self.settings.joint_names),
                                                  points=[outputs.command_point(sol)]))
         self._publish_setpoint(header, sol)
-        self.status.accept(time.perf_counter() - t0, flags + sol.notes, self._values(sol))
+        self.status.accept(time.perf_counter() - t0, flags + sol.notes, lambda: self._values(sol))
 
     def _publish_setpoint(self, header, sol: InverseSolution) -> None:
         """actuator/setpoint, constraint/wrench and (throttled) markers of one solved target."""
-        names = list(self.settings.joint_names)
-        self.setpoint_pub.publish(JointState(header=header, name=names, position=m.floats(sol.ik.actuators),
-                                             velocity=m.floats(sol.velocity), effort=m.floats(sol.efforts[:5])))
+        if self.wanted(self.setpoint_pub):
+            self.setpoint_pub.publish(JointState(header=header, name=list(self.settings.joint_names),
+                                                 position=m.floats(sol.ik.actuators), velocity=m.floats(sol.velocity),
+                                                 effort=m.floats(sol.efforts[:5])))
         force, moment = sol.constraint_wrench
-        self.constraint_pub.publish(WrenchStamped(header=header, wrench=m.fill_wrench(WrenchStamped().wrench,
-                                                                                      force, moment)))
+        if self.wanted(self.constraint_pub):
+            self.constraint_pub.publish(WrenchStamped(header=header, wrench=m.fill_wrench(WrenchStamped().wrench,
+                                                                                          force, moment)))
         if self.markers_due():
             self.marker_pub.publish(outputs.machine_markers(header, self.settings.geometry.base_joints, sol.ik,
                                                             (sol.line.Q, force)))
@@ -115,7 +117,7 @@ class InverseNode(Upu5dofNode):
         if len(points) == 1:                     # a streamed set-point (pose, twist, accel together)
             self._publish_setpoint(header, sol)
         self.status.accept(time.perf_counter() - t0, [f for f in flags if "wrench" in f] + sol.notes,
-                           {**self._values(sol), "trajectory_points": len(points)})
+                           lambda: {**self._values(sol), "trajectory_points": len(points)})
 
     def _values(self, sol: InverseSolution) -> Dict[str, object]:
         lim = self.settings.limits

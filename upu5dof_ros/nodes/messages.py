@@ -4,6 +4,8 @@ Every reader raises InputRejected with a reason that says what is wrong; every w
 """
 from __future__ import annotations
 
+import array
+
 from typing import Iterable, Optional, Sequence, Tuple
 
 import numpy as np
@@ -129,5 +131,6 @@ def fill_wrench(w: Wrench, force: NDArray[np.float64], torque: NDArray[np.float6
     return w
 
 
-def floats(values: Iterable[float]) -> list[float]:
-    return [float(x) for x in values]
+def floats(values: Iterable[float]) -> array.array:
+    """A float64[] message field: array('d') skips rosidl's per-element type and range checks."""
+    return array.array("d", values)

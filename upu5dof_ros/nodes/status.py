@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Dict, Optional
+from typing import Callable, Dict, Optional, Union
+
+Values = Union[Dict[str, object], Callable[[], Dict[str, object]]]
 
 
 class NodeStatus:
@@ -18,11 +20,12 @@ class NodeStatus:
         self.last_rejection = ""
         self.last_ok = True
         self.flags: list[str] = []
-        self.values: Dict[str, object] = {}
+        self.values: Values = {}
         self._stamps: deque[float] = deque(maxlen=200)
         self.compute_us = 0.0
 
-    def accept(self, compute_s: float, flags: list[str], values: Dict[str, object]) -> None:
+    def accept(self, compute_s: float, flags: list[str], values: Values) -> None:
+        """Count an accepted input; `values` may be a callable, evaluated only when diagnostics are published."""
         self.accepted += 1
         self.last_ok = True
         self.flags = list(flags)
@@ -53,6 +56,7 @@ class NodeStatus:
             level, msg = "OK", "waiting for input"
         else:
             level, msg = "OK", "ok"
-        values = {**self.values, "accepted": self.accepted, "rejected": self.rejected,
+        extra = self.values() if callable(self.values) else self.values
+        values = {**extra, "accepted": self.accepted, "rejected": self.rejected,
                   "last_rejection": self.last_rejection, "rate_hz": self.rate_hz(), "compute_time_us": self.compute_us}
         return level, msg, values
