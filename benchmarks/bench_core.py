@@ -1,4 +1,7 @@
-"""Core throughput: IK + J + statics + accelerations, and FK, per pose, scalar calls vs batch calls.
+"""Core throughput: IK + J + statics + accelerations, and FK, per pose: one call per pose vs batch calls.
+
+"per-pose, generic" calls the batch functions with one pose; "per-pose, fast path" calls solve_inverse (the float
+path of core.scalar that the nodes use, which also does the policy checks and the condition number).
 
 Run: .venv/bin/python benchmarks/bench_core.py [--quick]
 """
@@ -17,6 +20,8 @@ from upu5dof_ros.core.forward import forward_displacement, track_forward  # noqa
 from upu5dof_ros.core.geometry import Geometry  # noqa: E402
 from upu5dof_ros.core.inverse import actuator_positions, inverse_displacement  # noqa: E402
 from upu5dof_ros.core.jacobian import constraint_line, jacobian  # noqa: E402
+from upu5dof_ros.core.rates import twist_from_rates  # noqa: E402
+from upu5dof_ros.core.solve import solve_inverse  # noqa: E402
 from upu5dof_ros.core.statics import actuator_efforts  # noqa: E402
 
 GEOM = Geometry()
@@ -51,11 +56,13 @@ def main() -> None:
         t_batch = median_time(lambda: full_chain(q, V, A), repeat=3, number=max(1, 200 // n))
         m = min(n, 300)
         t_loop = median_time(lambda: [full_chain(q[k], V[k], A[k]) for k in range(m)], repeat=3) / m
-        rows.append([n, t_loop * 1e6, t_batch / n * 1e6, n / t_batch, t_loop * n / t_batch])
-        out[str(n)] = {"scalar_loop_us_per_pose": t_loop * 1e6, "batch_us_per_pose": t_batch / n * 1e6,
-                       "batch_total_s": t_batch}
-    print_table("IK + J + statics + accelerations", ["N", "scalar loop us/pose", "batch us/pose", "batch poses/s",
-                                                     "speed-up"], rows)
+        Vs = twist_from_rates(GEOM, q[:m], np.full((m, 5), 0.1))
+        t_fast = median_time(lambda: [solve_inverse(GEOM, q[k], Vs[k], None, WRENCH) for k in range(m)], repeat=3) / m
+        rows.append([n, t_loop * 1e6, t_fast * 1e6, t_batch / n * 1e6, n / t_batch, t_batch])
+        out[str(n)] = {"per_pose_generic_us": t_loop * 1e6, "per_pose_fast_path_us": t_fast * 1e6,
+                       "batch_us_per_pose": t_batch / n * 1e6, "batch_total_s": t_batch}
+    print_table("IK + J + statics + accelerations", ["N", "per-pose generic us", "per-pose fast path us",
+                                                     "batch us/pose", "batch poses/s", "batch total s"], rows)
     fk_rows, fk = [], {}
     for n in ([1, 1000, 20_000] if args.quick else [1, 1000, 100_000]):
         act = actuator_positions(GEOM, poses(n, 1))
@@ -69,7 +76,8 @@ def main() -> None:
     t_track = median_time(lambda: track_forward(GEOM, a0, q0), repeat=5, number=200)
     fk_rows.append(["track_forward (1)", t_track * 1e6, "-"])
     fk["track_forward_us"] = t_track * 1e6
-    print_table("Forward displacement (all assembly modes)", ["N", "scalar us/solve", "batch us/solve"], fk_rows)
+    print_table("Forward displacement (all assembly modes)", ["N", "one call per solve (fast path) us",
+                                                              "batch us/solve"], fk_rows)
     write_json("core", {"chain": out, "forward": fk})
 
 

@@ -110,3 +110,13 @@ def test_quaternion_from_q_equals_matrix_route():
     _, quat = q_to_position_quaternion(GEOM, q)
     for k in range(len(q)):
         np.testing.assert_allclose(scalar.quaternion_from_q(q[k]), quat[k], atol=1e-15)
+
+
+def test_pose_distance_equals_batch():
+    from upu5dof_ros.core import scalar
+    from upu5dof_ros.core.forward import pose_distance
+    rng = np.random.default_rng(83)
+    a, b = random_poses(rng, 200), random_poses(rng, 200)
+    d = pose_distance(GEOM, a, b)
+    for k in range(200):
+        assert scalar.pose_distance(GEOM, a[k], b[k]) == pytest.approx(d[k], rel=1e-14)

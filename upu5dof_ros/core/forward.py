@@ -162,9 +162,9 @@ def _pose_parameters(geom: Geometry, act: NDArray[np.float64], beta: NDArray[np.
 
 def forward_displacement(geom: Geometry, actuators: ArrayLike) -> ForwardSolutions:
     """All real assembly modes for actuators (..., 5) = (r1, r2, r3, alpha, lambda) (m, m, m, rad, rad)."""
+    if np.ndim(actuators) == 1:
+        return _forward_one(geom, scalar.validate_actuators(actuators))
     act = _validate_actuators(actuators)
-    if act.ndim == 1:
-        return _forward_one(geom, act)
     K = _leg_coefficients(geom, act)
     z, continuum = _eliminant_roots(K)
     near = np.isfinite(z) & (np.abs(np.abs(z) - 1.0) < _CIRCLE_TOL)
@@ -193,10 +193,9 @@ def forward_displacement(geom: Geometry, actuators: ArrayLike) -> ForwardSolutio
                             n_outside_domain=np.where(continuum, 0, outside.sum(axis=-1)))
 
 
-def _forward_one(geom: Geometry, act: NDArray[np.float64]) -> ForwardSolutions:
+def _forward_one(geom: Geometry, act: list[float]) -> ForwardSolutions:
     """One actuator vector through the float fast path (core.scalar), packed like the batch result."""
-    status, found, outside = scalar.forward_solutions(geom, act.tolist(), ROUND_TRIP_TOL, _CIRCLE_TOL,
-                                                      _CONTINUUM_TOL)
+    status, found, outside = scalar.forward_solutions(geom, act, ROUND_TRIP_TOL, _CIRCLE_TOL, _CONTINUUM_TOL)
     q = np.zeros((MAX_SOLUTIONS, 5))
     valid = np.zeros(MAX_SOLUTIONS, dtype=bool)
     if found:
@@ -235,10 +234,12 @@ class TrackedSolution:
 
 def track_forward(geom: Geometry, actuators: ArrayLike, previous_q: ArrayLike) -> TrackedSolution:
     """The FK solution continuous with previous_q: nearest in pose_distance among all real assembly modes."""
-    sols = forward_displacement(geom, actuators)
-    found = sols.solutions()
-    if str(sols.status) != STATUS_OK:
-        return TrackedSolution(str(sols.status), None, float("inf"), found)
-    dist = pose_distance(geom, found, np.asarray(previous_q, dtype=float))
-    k = int(np.argmin(dist))
-    return TrackedSolution(STATUS_OK, found[k], float(dist[k]), found)
+    act = scalar.validate_actuators(actuators)
+    status, found, _ = scalar.forward_solutions(geom, act, ROUND_TRIP_TOL, _CIRCLE_TOL, _CONTINUUM_TOL)
+    modes = np.array(found).reshape(-1, 5)
+    if status != STATUS_OK:
+        return TrackedSolution(status, None, float("inf"), modes)
+    prev = [float(v) for v in previous_q]
+    dist = [scalar.pose_distance(geom, q, prev) for q in found]
+    k = min(range(len(found)), key=dist.__getitem__)
+    return TrackedSolution(STATUS_OK, modes[k], dist[k], modes)

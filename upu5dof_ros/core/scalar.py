@@ -218,7 +218,7 @@ def forward_solutions(geom: Geometry, act: Sequence[float], round_trip_tol: floa
         det = b1 * d3 - b3 * d1
         sign = 1.0 if det >= 0 else -1.0
         theta = math.atan2(sign * (b3 * a1 - b1 * a3), sign * (d1 * a3 - a1 * d3))
-        beta, theta, res = _newton(L1, L3, beta, theta)
+        beta, theta, res = _newton(L1, L3, beta, theta, 1e-14 * kscale)
         if not res <= 1e-9 * kscale:
             continue
         beta = math.atan2(math.sin(beta), math.cos(beta))
@@ -236,29 +236,25 @@ def forward_solutions(geom: Geometry, act: Sequence[float], round_trip_tol: floa
     return ("ok" if found else "no_solution"), found, len(outside)
 
 
-def _newton(L1, L3, beta: float, theta: float, iterations: int = 8):
-    for _ in range(iterations):
+def _newton(L1, L3, beta: float, theta: float, tol: float, iterations: int = 8):
+    """Newton on the two leg equations from (beta, theta); stops once max |f_i| <= tol. Returns beta, theta, res."""
+    for _ in range(iterations + 1):
         cb, sb, ct, st = math.cos(beta), math.sin(beta), math.cos(theta), math.sin(theta)
-        f, fb, ft = [], [], []
-        for L in (L1, L3):
-            a, b, d = _abd(L, cb, sb)
+        abd1, abd3 = _abd(L1, cb, sb), _abd(L3, cb, sb)
+        f = [a + b * ct + d * st for a, b, d in (abd1, abd3)]
+        res = max(abs(f[0]), abs(f[1]))
+        if res <= tol or _ == iterations:
+            break
+        fb, ft = [], []
+        for L, (a, b, d) in ((L1, abd1), (L3, abd3)):
             da, db, dd = _dabd(L, cb, sb)
-            f.append(a + b * ct + d * st)
             fb.append(da + db * ct + dd * st)
             ft.append(-b * st + d * ct)
         det = fb[0] * ft[1] - fb[1] * ft[0]
         if det == 0.0:
             break
-        step_b = (ft[1] * f[0] - ft[0] * f[1]) / det
-        step_t = (-fb[1] * f[0] + fb[0] * f[1]) / det
-        beta, theta = beta - step_b, theta - step_t
-        if abs(step_b) + abs(step_t) <= 1e-13:
-            break
-    cb, sb, ct, st = math.cos(beta), math.sin(beta), math.cos(theta), math.sin(theta)
-    res = 0.0
-    for L in (L1, L3):
-        a, b, d = _abd(L, cb, sb)
-        res = max(res, abs(a + b * ct + d * st))
+        beta -= (ft[1] * f[0] - ft[0] * f[1]) / det
+        theta -= (-fb[1] * f[0] + fb[0] * f[1]) / det
     return beta, theta, res
 
 
@@ -324,3 +320,23 @@ def quaternion_from_q(q: Sequence[float]) -> Tuple[float, float, float, float]:
 def position_from_q(geom: Geometry, q: Sequence[float]) -> Vec:
     """o = ((E - Yo) tan alpha, Yo, Zo) (Eq. 4c)."""
     return ((geom.E - q[3]) * math.tan(q[0]), float(q[3]), float(q[4]))
+
+
+def pose_distance(geom: Geometry, qa: Sequence[float], qb: Sequence[float]) -> float:
+    """Unit-free pose distance (as core.forward.pose_distance): rad, and m divided by the platform radius e."""
+    e = geom.e
+    return math.sqrt((qa[0] - qb[0])**2 + (qa[1] - qb[1])**2 + (qa[2] - qb[2])**2
+                     + ((qa[3] - qb[3]) / e)**2 + ((qa[4] - qb[4]) / e)**2)
+
+
+def validate_actuators(act) -> List[float]:
+    """(r1, r2, r3, alpha, lambda) as floats; the errors of core.forward._validate_actuators."""
+    if len(act) != 5:
+        from .errors import InputShapeError
+        raise InputShapeError(f"actuators (r1, r2, r3, alpha, lambda) must have 5 values, got {len(act)}")
+    out = _finite(act, "actuators (r1, r2, r3, alpha, lambda)")
+    if min(out[0:3]) <= 0.0:
+        raise LegLengthError("leg lengths must be positive")
+    if abs(out[3]) >= _HALF_PI:
+        raise PoseDomainError("|alpha| must be below 90 deg")
+    return out
