@@ -261,3 +261,12 @@ def test_diagnostics_values(h):
                 "accepted", "rejected", "rate_hz", "compute_time_us"):
         assert key in values
     assert float(values["condition_number"]) == pytest.approx(solve_inverse(GEOM, HOME).condition, rel=1e-5)
+
+
+def test_inadmissible_acceleration_rejected(h):
+    """A zero acceleration with a nonzero twist leaves the 5-DoF motion (row 6 of a_in != 0): refused under reject."""
+    tr = Trajectory(GEOM, HOME, QD, QDD)
+    h.publish("target/twist", stamped(TwistStamped, "twist", tr.twist()))
+    h.publish("target/accel", stamped(AccelStamped, "accel", np.zeros(6)))
+    h.spin_for(0.1)
+    expect_rejection(h, pose_msg(HOME), "acceleration is off the 5-DoF constraint")
