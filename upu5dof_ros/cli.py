@@ -9,6 +9,7 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 from typing import Any, Optional, Sequence
 
 import numpy as np
@@ -146,10 +147,65 @@ def build_parser() -> argparse.ArgumentParser:
     fwd.add_argument("--actuators", nargs=5, type=float, required=True, metavar=("R1", "R2", "R3", "ALPHA", "LAMBDA"))
     fwd.add_argument("--rates", nargs=5, type=float, metavar="RATE", help="actuator rates (m/s, rad/s)")
     fwd.add_argument("--accels", nargs=5, type=float, metavar="ACC", help="actuator accelerations (m/s2, rad/s2)")
-    for s in (inv, fwd):
+    wsp = sub.add_parser("workspace", help="reachable workspace: volume, error, extents, symmetry (+ figures)")
+    wsp.add_argument("--leg-min", type=float, help="override limits.leg_min (m)")
+    wsp.add_argument("--leg-max", type=float, help="override limits.leg_max (m)")
+    wsp.add_argument("--angle-limit", type=float, help="joint-cone limit: largest angle of a leg from the base normal (rad)")
+    wsp.add_argument("--max-tilt", type=float, help="largest platform tilt from the base normal (deg)")
+    wsp.add_argument("--resolution", type=float, nargs="+", default=[0.04, 0.02, 0.01],
+                     help="grid steps (m), coarse to fine (default 0.04 0.02 0.01)")
+    wsp.add_argument("--out", help="write workspace_3d.png and workspace_views.png here")
+    rep = sub.add_parser("report", help="Markdown design report with figures")
+    rep.add_argument("--out", required=True, help="output folder")
+    for s in (inv, fwd, wsp, rep):
         s.add_argument("--config", help="ROS 2 parameter file (default: built-in = msg_config/upu5dof.yaml)")
         s.add_argument("--json", action="store_true", help="print one JSON object")
     return p
+
+
+def _progress(enabled: bool):
+    """A one-line progress bar on stderr (None when stderr is not a terminal or under --json)."""
+    if not enabled:
+        return None
+
+    def show(level: int, k: int, n: int) -> None:
+        width = 30
+        done = int(width * k / n)
+        sys.stderr.write(f"\r  grid {level + 1}: [{'#' * done}{'.' * (width - done)}] {k}/{n} slices")
+        if k == n:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    return show
+
+
+def workspace_command(args, settings: Settings) -> dict:
+    from dataclasses import replace
+    from .analysis import plots
+    from .analysis import workspace as ws
+    from .analysis.report import workspace_summary
+    lim = settings.limits
+    lim = replace(lim, leg_min=args.leg_min if args.leg_min is not None else lim.leg_min,
+                  leg_max=args.leg_max if args.leg_max is not None else lim.leg_max)
+    settings = replace(settings, limits=lim)
+    options = ws.WorkspaceOptions(cone_limit=args.angle_limit,
+                                  max_tilt=None if args.max_tilt is None else math.radians(args.max_tilt))
+    study, summary = workspace_summary(settings, options, args.resolution,
+                                       _progress(sys.stderr.isatty() and not args.json))
+    if args.out:
+        summary["figures"] = [str(plots.workspace_3d(study.grids[-1], Path(args.out))),
+                              str(plots.workspace_views(study.grids[-1], Path(args.out)))]
+    return summary
+
+
+def print_workspace_table(r: dict) -> None:
+    print(f"volume: {r['volume_m3']:.5f} m^3 +- {r['volume_error_m3']:.5f} m^3")
+    for c in r["convergence"]:
+        print(f"  grid {c['h_m'] * 100:5.1f} cm: {c['volume_m3']:.5f} m^3")
+    for axis, (lo, hi) in r["extents"].items():
+        print(f"extent {axis}: {lo:.3f} .. {hi:.3f} m")
+    print(f"symmetry mismatch about O-YZ: {r['symmetry_mismatch']:.3g}")
+    for f in r.get("figures", []):
+        print("wrote", f)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -159,9 +215,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if args.command == "inverse":
             report = inverse_report(settings, args.q, args.twist, args.accel, args.wrench, args.project)
             printer = print_inverse_table
-        else:
+        elif args.command == "forward":
             report = forward_report(settings, args.actuators, args.rates, args.accels)
             printer = print_forward_table
+        elif args.command == "workspace":
+            report = workspace_command(args, settings)
+            printer = print_workspace_table
+        else:
+            from .analysis.report import write_report
+            report = write_report(settings, Path(args.out), _progress(sys.stderr.isatty() and not args.json))
+            printer = lambda r: print(f"wrote {Path(args.out) / 'report.md'} in {r['run_time_s']:.0f} s")  # noqa: E731
     except (Upu5dofError, ValueError, OSError) as exc:
         print(f"upu5dof: error: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,143 @@
+"""Workspace analysis: inside verified by IK, outside by a dense independent search, a volume with a known answer,
+symmetry, options, and headless figures and report."""
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from helpers import GEOM
+
+from upu5dof_ros.analysis import design, plots
+from upu5dof_ros.analysis import workspace as ws
+from upu5dof_ros.analysis.report import write_report
+from upu5dof_ros.config import load_settings
+from upu5dof_ros.core.geometry import Geometry, Limits
+from upu5dof_ros.core.inverse import actuator_positions
+
+SETTINGS = load_settings()
+LIM = SETTINGS.limits
+
+
+@pytest.fixture(scope="module")
+def coarse():
+    return ws.compute_grid(GEOM, LIM, ws.bounding_box(GEOM, LIM), 0.06)
+
+
+def dense_search(point, n=161):
+    """Independent membership: every (beta, lambda) on an n x n grid, legs by inverse displacement."""
+    K = GEOM.E - point[1]
+    alpha = np.arctan2(point[0], K)
+    if K <= 0 or not LIM.alpha[0] <= alpha <= LIM.alpha[1]:
+        return False
+    B, L = np.meshgrid(np.linspace(*LIM.beta, n), np.linspace(*LIM.lambda_, n), indexing="ij")
+    q = np.stack([np.full(B.size, alpha), B.ravel(), L.ravel(), np.full(B.size, point[1]),
+                  np.full(B.size, point[2])], -1)
+    legs = actuator_positions(GEOM, q)[:, :3]
+    return bool(np.any(np.all((legs >= LIM.leg_min) & (legs <= LIM.leg_max), axis=1)))
+
+
+def test_inside_points_have_valid_witnesses(coarse):
+    q = coarse.witness[coarse.inside]
+    pts = coarse.points()[coarse.inside]
+    legs = actuator_positions(GEOM, q)[:, :3]
+    assert len(q) > 500
+    assert np.all(LIM.inside(q, legs))
+    np.testing.assert_allclose(q[:, 3:], pts[:, 1:], atol=1e-12)
+    np.testing.assert_allclose((GEOM.E - q[:, 3]) * np.tan(q[:, 0]), pts[:, 0], atol=1e-12)
+
+
+def test_certified_outside_points_confirmed_by_dense_search(coarse):
+    near = design._dilate(coarse.inside) & ~coarse.inside
+    pts = coarse.points()[near]
+    status, wit = ws.certify(GEOM, LIM, pts)
+    assert np.mean(status == 0) > 0.8
+    rng = np.random.default_rng(90)
+    out = pts[status == 0]
+    for p in out[rng.choice(len(out), 60, replace=False)]:
+        assert not dense_search(p), p
+    q = wit[status == 1]
+    assert np.all(LIM.inside(q, actuator_positions(GEOM, q)[:, :3]))
+
+
+def test_regression_thin_beta_window_missed_by_the_plain_grid(coarse):
+    """A boundary position whose feasible beta set is thinner than the 61-point grid spacing: the grid alone says
+    outside, the dense search and certify say inside."""
+    g = coarse
+    near = design._dilate(g.inside) & ~g.inside
+    status, _ = ws.certify(GEOM, LIM, g.points()[near])
+    p = g.points()[near][status == 1][0]
+    assert not ws.classify(GEOM, LIM, p[None])[0][0]
+    assert dense_search(p, n=961)
+
+
+def test_dense_search_agrees_on_inside_boundary_points(coarse):
+    inner = coarse.inside & ~np.logical_and.reduce([np.roll(coarse.inside, s, a) for a in range(3) for s in (-1, 1)])
+    pts = coarse.points()[inner]
+    rng = np.random.default_rng(91)
+    found = [dense_search(p, n=241) for p in pts[rng.choice(len(pts), 40, replace=False)]]
+    assert np.mean(found) > 0.9          # a grid search can miss thin feasible sets; ours never needs luck
+
+
+def test_volume_with_a_known_answer():
+    """A point-like platform (l -> 0): W = {p : r_min <= |p - A_i| <= r_max, E - Yo > 0, z > 0}, whose volume an
+    independent Monte Carlo estimate gives from distances alone."""
+    geom = Geometry(1.0, 1e-6)
+    lim = Limits(leg_min=1.0, leg_max=1.3, alpha=(-1.55, 1.55), beta=(-0.6, 0.6), lambda_=(-0.6, 0.6))
+    grid = ws.compute_grid(geom, lim, ws.bounding_box(geom, lim), 0.02, ws.WorkspaceOptions(n_beta=5))
+    rng = np.random.default_rng(92)
+    box = np.array(ws.bounding_box(geom, lim))
+    n = 2_000_000
+    p = box[:, 0] + rng.random((n, 3)) * (box[:, 1] - box[:, 0])
+    d = np.linalg.norm(p[:, None, :] - geom.base_joints, axis=-1)
+    ok = np.all((d >= 1.0) & (d <= 1.3), axis=1) & (p[:, 1] < geom.E)
+    v_mc = ok.mean() * np.prod(box[:, 1] - box[:, 0])
+    sigma = np.sqrt(ok.mean() * (1 - ok.mean()) / n) * np.prod(box[:, 1] - box[:, 0])
+    assert grid.volume == pytest.approx(v_mc, abs=0.02 * v_mc + 3 * sigma)
+
+
+def test_symmetry_about_oyz(coarse):
+    assert coarse.symmetry_mismatch() == 0.0
+    lopsided = replace(LIM, lambda_=(-0.6, 0.1))
+    g = ws.compute_grid(GEOM, lopsided, ws.bounding_box(GEOM, LIM), 0.06)
+    assert g.symmetry_mismatch() > 0.01           # the mirror maps lambda to -lambda
+
+
+def test_tilt_and_cone_limits_shrink_w_and_hold_at_the_witness(coarse):
+    opts = ws.WorkspaceOptions(max_tilt=np.radians(10), cone_limit=np.radians(30))
+    g = ws.compute_grid(GEOM, LIM, ws.bounding_box(GEOM, LIM), 0.09, opts)
+    assert 0 < g.volume < 0.8 * coarse.volume
+    q = g.witness[g.inside]
+    assert np.all(np.cos(q[:, 1]) * np.cos(q[:, 2]) >= np.cos(np.radians(10)) - 1e-12)
+    assert np.all(ws._cone_ok(GEOM, q[:, 0], q[:, 1], q[:, 2], g.points()[g.inside], np.radians(30)))
+
+
+def test_usable_workspace_is_inside_and_conditioned(coarse):
+    mask, cond = design.usable(GEOM, LIM, coarse, 100.0)
+    assert mask.sum() > 0 and np.all(coarse.inside[mask]) and np.all(cond[mask] <= 100.0)
+
+
+def test_plots_headless(coarse, tmp_path):
+    import matplotlib.image as mpimg
+    for path in (plots.workspace_3d(coarse, tmp_path), plots.workspace_views(coarse, tmp_path)):
+        img = mpimg.imread(path)
+        assert img.shape[0] > 200 and img.std() > 0.01      # a real picture, not a blank canvas
+
+
+def test_report_small(tmp_path):
+    summary = write_report(SETTINGS, tmp_path, resolutions=(0.08, 0.06), workers=1)
+    text = (tmp_path / "report.md").read_text()
+    assert "Reachable workspace" in text and "trajectory.png" in text
+    data = json.loads((tmp_path / "report.json").read_text())
+    assert data["volume_m3"] == pytest.approx(summary["volume_m3"]) and data["volume_m3"] > 0.3
+    assert data["trajectory_extremes"]["forward_velocity_round_trip_error"] < 1e-9
+    for name in ("workspace_3d", "workspace_views", "maps_top", "maps_front", "trajectory"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+
+
+def test_cli_workspace_json(capsys):
+    from upu5dof_ros.cli import main
+    assert main(["workspace", "--resolution", "0.12", "0.09", "--leg-max", "1.25", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    for key in ("volume_m3", "volume_error_m3", "extents", "symmetry_mismatch"):
+        assert key in r
+    assert r["volume_m3"] > 0

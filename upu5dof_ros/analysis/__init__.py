@@ -1,0 +1,1 @@
+"""Design analysis without ROS: reachable and usable workspace, singularity maps, figures and a report."""

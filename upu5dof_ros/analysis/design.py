@@ -1,0 +1,127 @@
+"""Design measures over W: usable workspace (condition number below a threshold), volume with an error estimate
+and a convergence study, and maps of conditioning, det J sign and worst actuator force over slices."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from ..core.geometry import Geometry, Limits
+from ..core.inverse import inverse_displacement
+from ..core.jacobian import jacobian
+from ..core.linalg import is_singular
+from ..core.singularity import condition_number, jacobian_determinant
+from ..core.statics import actuator_efforts
+from . import workspace as ws
+
+
+@dataclass
+class VolumeStudy:
+    grids: list                 # Grid per resolution, coarse to fine
+    volumes: list               # m^3
+    volume: float               # finest grid, with the boundary cells the finer beta search added
+    error: float                # |V(h) - V(2h)| + the volume of the boundary cells left undecided
+    beta_refinement_cells: int  # boundary cells that the rigorous beta search (certify) turned inside
+    undecided_cells: int        # boundary cells neither proved inside nor outside
+    extents: dict
+    symmetry_mismatch: float
+
+
+def volume_study(geom: Geometry, limits: Limits, resolutions=(0.04, 0.02, 0.01),
+                 options: ws.WorkspaceOptions = ws.WorkspaceOptions(), progress: Optional[Callable] = None,
+                 workers: int = 2) -> VolumeStudy:
+    """Volumes at successive resolutions (each on a box fitted to the previous level's extents)."""
+    box = ws.bounding_box(geom, limits)
+    grids, volumes = [], []
+    for level, h in enumerate(resolutions):
+        g = ws.compute_grid(geom, limits, box, h, options, workers=workers,
+                            progress=(lambda k, n, level=level: progress(level, k, n)) if progress else None)
+        grids.append(g)
+        volumes.append(g.volume)
+        e = g.extents()
+        if not e:
+            break
+        pad = 2 * h
+        box = ((e["x"][0] - pad, e["x"][1] + pad), (e["y"][0] - pad, e["y"][1] + pad),
+               (max(0.0, e["z"][0] - pad), e["z"][1] + pad))
+    fine = grids[-1]
+    # The boundary layer (outside cells next to inside ones) gets the rigorous beta search, or, with the cone or
+    # tilt options (where the proof does not apply), a 4x finer beta grid with its cells counted as undecided.
+    near = _dilate(fine.inside) & ~fine.inside
+    pts = fine.points()[near]
+    if options.cone_limit is None and options.max_tilt is None:
+        status, wit = ws.certify(geom, limits, pts, options.n_beta)
+        again = np.flatnonzero(status == -1)
+        if len(again):
+            status[again], wit[again] = ws.certify(geom, limits, pts[again], options.n_beta, max_depth=12,
+                                                   n_lambda=2049)
+    else:
+        fine_opts = ws.WorkspaceOptions(options.cone_limit, options.max_tilt, (options.n_beta - 1) * 4 + 1,
+                                        options.cone_samples)
+        found, wit = ws.classify(geom, limits, pts, fine_opts)
+        status = np.where(found, 1, -1)
+    now = status == 1
+    fine.inside[near] = now                      # verified inside (with witnesses): part of W
+    fine.witness[near] = np.where(now[:, None], wit, fine.witness[near])
+    undecided = int((status == -1).sum())
+    err = abs(fine.volume - volumes[-2]) if len(volumes) > 1 else float("nan")
+    return VolumeStudy(grids=grids, volumes=volumes, volume=fine.volume, error=err + undecided * fine.h**3,
+                       beta_refinement_cells=int(now.sum()), undecided_cells=undecided, extents=fine.extents(),
+                       symmetry_mismatch=fine.symmetry_mismatch())
+
+
+def _dilate(mask):
+    out = mask.copy()
+    for ax in range(3):
+        for sh in (-1, 1):
+            out |= np.roll(mask, sh, axis=ax)
+    return out
+
+
+def usable(geom: Geometry, limits: Limits, grid: ws.Grid, threshold: float,
+           options: ws.WorkspaceOptions = ws.WorkspaceOptions()):
+    """(usable mask, best condition per cell): a cell is usable when some feasible (beta, lambda) found there has a
+    condition number <= threshold (feasible configurations sampled: every feasible beta of the grid)."""
+    idx = np.flatnonzero(grid.inside.ravel())
+    pts = grid.points().reshape(-1, 3)[idx]
+    pairs: list = []
+    ws.classify(geom, limits, pts, options, pairs=pairs)
+    best = np.full(len(idx), np.inf)
+    for pi, q in pairs:
+        for s in range(0, len(q), 50000):
+            qs = q[s:s + 50000]
+            c = condition_number(geom, jacobian(geom, inverse_displacement(geom, qs)))
+            np.minimum.at(best, pi[s:s + 50000], c)
+    cond = np.full(grid.inside.size, np.inf)
+    cond[idx] = best
+    cond = cond.reshape(grid.inside.shape)
+    return grid.inside & (cond <= threshold), cond
+
+
+def slice_maps(geom: Geometry, limits: Limits, q_fixed, axis: str, value: float, extent, h: float,
+               wrench) -> dict:
+    """Maps over a plane (axis 'z': X-Y at Z = value; axis 'y': X-Z at Y = value) at fixed (beta, lambda) =
+    q_fixed: condition number, sign of det J and the worst |actuator force| for `wrench`; NaN outside limits."""
+    a = np.arange(extent[0][0] + h / 2, extent[0][1], h)
+    b = np.arange(extent[1][0] + h / 2, extent[1][1], h)
+    A, B = np.meshgrid(a, b, indexing="ij")
+    if axis == "z":
+        X, Y, Z = A, B, np.full(A.shape, value)
+    else:
+        X, Y, Z = A, np.full(A.shape, value), B
+    K = geom.E - Y
+    ok = K > 0
+    alpha = np.arctan2(X, np.where(ok, K, 1.0))
+    q = np.stack([alpha, np.full(A.shape, q_fixed[0]), np.full(A.shape, q_fixed[1]), Y, Z], -1)
+    ik = inverse_displacement(geom, q)
+    ok &= limits.inside(q, ik.legs)
+    J = jacobian(geom, ik)
+    cond = np.where(ok, condition_number(geom, J), np.nan)
+    det_sign = np.where(ok, np.sign(jacobian_determinant(J)), np.nan)
+    force = np.full(A.shape, np.nan)
+    reg = ok & ~is_singular(J)
+    if np.any(reg):
+        f = actuator_efforts(J[reg], wrench)
+        force[reg] = np.max(np.abs(f[:, 0:3]), axis=-1)
+    return {"a": a, "b": b, "condition": cond, "det_sign": det_sign, "worst_force": force}

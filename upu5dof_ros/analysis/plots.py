@@ -1,0 +1,132 @@
+"""Figures (matplotlib, headless Agg backend): W in 3-D and in the paper's front/top/side views (Fig. 4 b-d),
+conditioning maps over slices, and the example trajectory (Fig. 5 a-h). One PNG per figure, axes with units."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .workspace import Grid  # noqa: E402
+
+
+def _save(fig, out: Path, name: str) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / name
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def workspace_3d(grid: Grid, out: Path) -> Path:
+    """Boundary cells of W as a 3-D point cloud coloured by height."""
+    inside = grid.inside
+    interior = inside.copy()
+    for ax in range(3):
+        for sh in (-1, 1):
+            interior &= np.roll(inside, sh, axis=ax)
+    pts = grid.points()[inside & ~interior]
+    step = max(1, len(pts) // 20000)
+    pts = pts[::step]
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=pts[:, 2], s=1, cmap="viridis")
+    ax.set_xlabel("X (m)")
+    ax.set_ylabel("Y (m)")
+    ax.set_zlabel("Z (m)")
+    ax.set_title(f"Reachable workspace W of o ({grid.volume:.4f} m$^3$, h = {grid.h * 100:.0f} cm)")
+    return _save(fig, out, "workspace_3d.png")
+
+
+def workspace_views(grid: Grid, out: Path) -> Path:
+    """Front (X-Z), top (X-Y) and side (Y-Z) views of W, as in Fig. 4 (b)-(d): projections of the cells."""
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    views = [("front view (X-Z)", 1, grid.x, grid.z, "X (m)", "Z (m)"),
+             ("top view (X-Y)", 2, grid.x, grid.y, "X (m)", "Y (m)"),
+             ("side view (Y-Z)", 0, grid.y, grid.z, "Y (m)", "Z (m)")]
+    for ax, (title, along, u, v, xl, yl) in zip(axes, views):
+        proj = grid.inside.any(axis=along).astype(float)
+        ax.imshow(proj.T, origin="lower", extent=[u[0], u[-1], v[0], v[-1]], cmap="Blues", aspect="equal")
+        ax.set_title(title)
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+    return _save(fig, out, "workspace_views.png")
+
+
+def slice_maps(maps: dict, out: Path, name: str, labels: tuple[str, str], title: str) -> Path:
+    """Condition number (log colour), sign of det J and the worst leg force over one slice."""
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    ext = [maps["a"][0], maps["a"][-1], maps["b"][0], maps["b"][-1]]
+    panels = [("condition number (log10)", np.log10(maps["condition"]), "magma_r"),
+              ("sign of det J", maps["det_sign"], "coolwarm"),
+              ("worst |Fa_i| for the paper's load (log10 kN)", np.log10(maps["worst_force"] / 1e3), "viridis")]
+    for ax, (t, data, cmap) in zip(axes, panels):
+        im = ax.imshow(data.T, origin="lower", extent=ext, cmap=cmap, aspect="equal")
+        fig.colorbar(im, ax=ax, shrink=0.85)
+        ax.set_title(t)
+        ax.set_xlabel(labels[0])
+        ax.set_ylabel(labels[1])
+    fig.suptitle(title)
+    return _save(fig, out, name)
+
+
+def trajectory(study: dict, out: Path) -> Path:
+    """Fig. 5 (a)-(h) in SI: pose parameters, legs, leg velocities and accelerations, forward velocity and
+    acceleration, active forces with Fc, and the torques T_alpha, T_lambda, Tc, Tb and the true rod torsion."""
+    t = study["t"]
+    fig, axes = plt.subplots(5, 2, figsize=(13, 17), sharex=True)
+    ax = axes.ravel()
+    q = study["q"]
+    for k, n in enumerate(["alpha", "beta", "lambda"]):
+        ax[0].plot(t, q[:, k], label=f"{n} (rad)")
+    ax[0].set_ylabel("angle (rad)")
+    ax[0].set_title("(a) pose parameters: angles")
+    for k, n in enumerate(["Yo", "Zo"]):
+        ax[1].plot(t, q[:, 3 + k], label=f"{n} (m)")
+    ax[1].plot(t, (0.5773502691896258 - q[:, 3]) * np.tan(q[:, 0]), label="Xo (m)")
+    ax[1].set_ylabel("position (m)")
+    ax[1].set_title("(b) pose parameters: position of o")
+    for k in range(3):
+        ax[2].plot(t, study["legs"][:, k], label=f"r{k + 1}")
+        ax[3].plot(t, study["leg_velocity"][:, k], label=f"v_r{k + 1}")
+    ax[2].set_ylabel("leg length (m)")
+    ax[2].set_title("(c) leg lengths")
+    ax[3].set_ylabel("leg velocity (m/s)")
+    ax[3].set_title("(d) leg velocities")
+    for k in range(3):
+        ax[4].plot(t, study["leg_acceleration"][:, k], label=f"a_r{k + 1}")
+    ax[4].set_ylabel("leg acceleration (m/s$^2$)")
+    ax[4].set_title("(e) leg accelerations")
+    for k, n in enumerate(["v_x", "v_y", "v_z", "w_x", "w_y", "w_z"]):
+        ax[5].plot(t, study["twist"][:, k], label=f"{n}")
+    ax[5].set_ylabel("forward velocity (m/s, rad/s)")
+    ax[5].set_title("(f) forward velocity V = J$^{-1}$[v_r, alpha', lambda', 0]")
+    for k, n in enumerate(["a_x", "a_y", "a_z", "eps_x", "eps_y", "eps_z"]):
+        ax[6].plot(t, study["accel"][:, k], label=f"{n}")
+    ax[6].set_ylabel("forward acceleration (m/s$^2$, rad/s$^2$)")
+    ax[6].set_title("(f') forward acceleration A = J$^{-1}$(a_in - V$^T$HV)")
+    f = study["efforts"] / 1e3
+    for k in range(3):
+        ax[7].plot(t, f[:, k], label=f"Fa{k + 1}")
+    ax[7].plot(t, f[:, 5], label="Fc", ls="--")
+    ax[7].set_ylabel("force (kN)")
+    ax[7].set_title("(g) active forces and constraint force")
+    for data, n in ((f[:, 3], "T_alpha"), (f[:, 4], "T_lambda"), (study["Tc"] / 1e3, "Tc (Eq. 12c)"),
+                    (study["Tb"] / 1e3, "Tb = Fc r2"), (study["rod_torsion"] / 1e3, "rod torsion")):
+        ax[8].plot(t, data, label=n)
+    ax[8].set_ylabel("torque (kN m)")
+    ax[8].set_title("(h) torques")
+    ax[9].plot(t, study["bending_platform"] / 1e3, label="|M_b| at a2")
+    ax[9].plot(t, study["bending_base"] / 1e3, label="|M_b| at A2")
+    ax[9].plot(t, np.abs(study["Tb"]) / 1e3, label="|Tb| (Eq. 12c)", ls="--")
+    ax[9].set_ylabel("bending moment (kN m)")
+    ax[9].set_title("(h') rod-2 bending moments vs the paper's Tb")
+    for a in ax:
+        a.legend(fontsize=8, loc="best")
+        a.grid(alpha=0.3)
+    ax[8].set_xlabel("time (s)")
+    ax[9].set_xlabel("time (s)")
+    return _save(fig, out, "trajectory.png")

@@ -1,0 +1,119 @@
+"""`upu5dof report`: volumes (reachable, usable), symmetry check, singular set, conditioning maps and the
+example-trajectory extremes for a configuration, as Markdown + PNG figures + JSON."""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Callable, Optional
+
+import numpy as np
+
+from ..config import Settings
+from ..trajectories import PAPER_WRENCH
+from . import design, plots
+from . import workspace as ws
+from .trajectory import extremes, trajectory_study
+
+USABLE_THRESHOLDS = (100.0, 1000.0)
+
+
+def workspace_summary(settings: Settings, options: ws.WorkspaceOptions, resolutions, progress=None,
+                      workers: int = 2) -> tuple[design.VolumeStudy, dict]:
+    study = design.volume_study(settings.geometry, settings.limits, resolutions, options, progress, workers)
+    summary = {"volume_m3": study.volume, "volume_error_m3": study.error, "extents": study.extents,
+               "symmetry_mismatch": study.symmetry_mismatch,
+               "convergence": [{"h_m": g.h, "volume_m3": v} for g, v in zip(study.grids, study.volumes)],
+               "beta_refinement_cells": study.beta_refinement_cells, "undecided_cells": study.undecided_cells}
+    return study, summary
+
+
+def write_report(settings: Settings, out: Path, progress: Optional[Callable] = None,
+                 resolutions=(0.04, 0.02, 0.01), workers: int = 2) -> dict:
+    t0 = time.perf_counter()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    g, lim = settings.geometry, settings.limits
+    study, summary = workspace_summary(settings, ws.WorkspaceOptions(), resolutions, progress, workers)
+    grid_usable = study.grids[min(1, len(study.grids) - 1)]
+    usable = {}
+    for thr in USABLE_THRESHOLDS:
+        mask, cond = design.usable(g, lim, grid_usable, thr)
+        usable[str(thr)] = float(mask.sum() * grid_usable.h**3)
+    summary["usable_volume_m3"] = usable
+    summary["usable_grid_h_m"] = grid_usable.h
+    summary["never_better_than_1000_fraction"] = float((grid_usable.inside & ~(cond <= 1000)).sum()
+                                                       / max(1, grid_usable.inside.sum()))
+    figures = {"workspace_3d": plots.workspace_3d(study.grids[-1], out),
+               "workspace_views": plots.workspace_views(study.grids[-1], out)}
+    home = settings.home
+    e = study.extents
+    h = resolutions[-1]
+    top = design.slice_maps(g, lim, (home[1], home[2]), "z", home[4], (e["x"], e["y"]), h, PAPER_WRENCH)
+    front = design.slice_maps(g, lim, (home[1], home[2]), "y", home[3], (e["x"], e["z"]), h, PAPER_WRENCH)
+    figures["maps_top"] = plots.slice_maps(top, out, "maps_top.png", ("X (m)", "Y (m)"),
+                                           f"slice Z = {home[4]} m at beta = {home[1]}, lambda = {home[2]} rad")
+    figures["maps_front"] = plots.slice_maps(front, out, "maps_front.png", ("X (m)", "Z (m)"),
+                                             f"slice Y = {home[3]} m at beta = {home[1]}, lambda = {home[2]} rad")
+    summary["singular_in_top_slice_fraction"] = _fraction(top["condition"] > lim.max_condition, top["condition"])
+    traj = trajectory_study(g)
+    figures["trajectory"] = plots.trajectory(traj, out)
+    summary["trajectory_extremes"] = extremes(traj)
+    summary["run_time_s"] = time.perf_counter() - t0
+    (out / "report.json").write_text(json.dumps(summary, indent=2))
+    (out / "report.md").write_text(_markdown(settings, summary, figures))
+    return summary
+
+
+def _fraction(mask, data) -> float:
+    valid = np.isfinite(data)
+    return float(mask[valid].sum() / max(1, valid.sum()))
+
+
+def _markdown(settings: Settings, s: dict, figures: dict) -> str:
+    lim = settings.limits
+    conv = "\n".join(f"| {c['h_m'] * 100:.0f} cm | {c['volume_m3']:.5f} |" for c in s["convergence"])
+    ex = s["extents"]
+    tr = s["trajectory_extremes"]
+    fig = "\n\n".join(f"![{k}]({Path(p).name})" for k, p in figures.items())
+    return f"""# 2SPS+UPU design report
+
+Geometry L = {settings.geometry.base_side} m, l = {settings.geometry.platform_side} m; legs
+[{lim.leg_min}, {lim.leg_max}] m; alpha {list(lim.alpha)}, beta {list(lim.beta)}, lambda {list(lim.lambda_)} rad.
+
+## Reachable workspace W of o (above the base)
+
+* Volume: **{s['volume_m3']:.4f} m^3 +- {s['volume_error_m3']:.4f} m^3** (finest grid; error = change from the
+  previous resolution plus the boundary cells left undecided by the rigorous beta search: {s['undecided_cells']};
+  that search moved {s['beta_refinement_cells']} boundary cells inside, each with a verified witness).
+* Extents: X {ex['x'][0]:.3f} .. {ex['x'][1]:.3f} m, Y {ex['y'][0]:.3f} .. {ex['y'][1]:.3f} m,
+  Z {ex['z'][0]:.3f} .. {ex['z'][1]:.3f} m.
+* Symmetry about O-YZ (the paper's claim): mismatch |W xor mirror(W)| / |W| = {s['symmetry_mismatch']:.2e}.
+
+| grid | volume (m^3) |
+|---|---|
+{conv}
+
+## Usable workspace (some feasible orientation with condition number <= threshold; grid {s['usable_grid_h_m'] * 100:.0f} cm)
+
+""" + "\n".join(f"* condition <= {k}: {v:.4f} m^3" for k, v in s["usable_volume_m3"].items()) + f"""
+* Fraction of W where no sampled feasible orientation reaches condition <= 1000: {s['never_better_than_1000_fraction']:.3f}
+* In the top slice at the home orientation, {100 * s['singular_in_top_slice_fraction']:.1f} % of the reachable
+  cells have condition > limits.max_condition: the singular hypersurface through alpha = lambda = 0 crosses W
+  (the paper does not notice it; see the errata).
+
+## Example trajectory (demo trajectory, 10 s, paper's load F = (-20, 30, 60) kN, T = (-300, -300, 1000) N m)
+
+* Legs {tr['leg_length_m'][0]:.4f} .. {tr['leg_length_m'][1]:.4f} m; max |leg velocity| {tr['max_abs_leg_velocity_m_s']:.4f} m/s;
+  max |leg acceleration| {tr['max_abs_leg_acceleration_m_s2']:.4f} m/s^2
+* max |Fa| = {', '.join(f'{x / 1e3:.1f}' for x in tr['max_abs_Fa_N'])} kN; max |Fc| = {tr['max_abs_Fc_N'] / 1e3:.1f} kN;
+  max |T_alpha| = {tr['max_abs_T_alpha_Nm'] / 1e3:.1f} kN m; max |T_lambda| = {tr['max_abs_T_lambda_Nm'] / 1e3:.1f} kN m
+* Eq. 12c: max |Tc| = {tr['max_abs_Tc_Nm'] / 1e3:.1f} kN m, max |Tb| = {tr['max_abs_Tb_Nm'] / 1e3:.1f} kN m; true rod
+  torsion max {tr['max_abs_rod_torsion_Nm'] / 1e3:.1f} kN m, largest bending moment {tr['max_bending_moment_Nm'] / 1e3:.1f} kN m
+  (size the rod with these, not with Tc/Tb)
+* Forward velocity/acceleration round trip: {tr['forward_velocity_round_trip_error']:.1e} / {tr['forward_acceleration_round_trip_error']:.1e}
+
+Run time {s['run_time_s']:.0f} s.
+
+{fig}
+"""
