@@ -44,6 +44,32 @@ def full_chain(q: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
     return f + a_in
 
 
+def compiled_reference(rows) -> dict:
+    """The same chain compiled with numba (benchmarks/compiled_reference.py), checked against the core first."""
+    try:
+        from benchmarks import compiled_reference as cr
+    except ImportError as exc:
+        print(f"\n(numba reference skipped: {exc}; pip install -r requirements-bench.txt)")
+        return {}
+    n = 100_000
+    q, V = poses(n), np.full((n, 6), 0.1)
+    W = np.broadcast_to(WRENCH, (n, 6)).copy()
+    legs, J, f, bias = cr.run(GEOM, q, V, W)                       # also compiles
+    ik = inverse_displacement(GEOM, q)
+    Jc = jacobian(GEOM, ik)
+    fc = actuator_efforts(Jc, WRENCH)
+    assert np.abs(legs - ik.legs).max() < 1e-12 and np.abs(J - Jc).max() < 1e-12
+    assert (np.abs(f - fc) / np.abs(fc).max(1, keepdims=True)).max() < 1e-9
+    assert np.abs(bias - velocity_bias_direct(GEOM, ik, constraint_line(GEOM, ik), V)).max() < 1e-12
+    t_numba = median_time(lambda: cr.run(GEOM, q, V, W), repeat=3)
+    t_batch = next(r[5] for r in rows if r[0] == 100_000)
+    print_table("Compiled reference (numba, one core) vs numpy batch, N = 100 000",
+                ["implementation", "total s", "us/pose", "ratio batch / compiled"],
+                [["numpy batch (this package)", t_batch, t_batch / n * 1e6, t_batch / t_numba],
+                 ["numba loop", t_numba, t_numba / n * 1e6, 1.0]])
+    return {"numba_total_s": t_numba, "batch_total_s": t_batch, "ratio_batch_over_compiled": t_batch / t_numba}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="smaller sizes")
@@ -63,6 +89,7 @@ def main() -> None:
                        "batch_us_per_pose": t_batch / n * 1e6, "batch_total_s": t_batch}
     print_table("IK + J + statics + accelerations", ["N", "per-pose generic us", "per-pose fast path us",
                                                      "batch us/pose", "batch poses/s", "batch total s"], rows)
+    out["compiled"] = compiled_reference(rows)
     fk_rows, fk = [], {}
     for n in ([1, 1000, 20_000] if args.quick else [1, 1000, 100_000]):
         act = actuator_positions(GEOM, poses(n, 1))

@@ -12,7 +12,7 @@ from upu5dof_ros.analysis import workspace as ws
 from upu5dof_ros.analysis.report import write_report
 from upu5dof_ros.config import load_settings
 from upu5dof_ros.core.geometry import Geometry, Limits
-from upu5dof_ros.core.inverse import actuator_positions
+from upu5dof_ros.core.inverse import actuator_positions, inverse_displacement
 
 SETTINGS = load_settings()
 LIM = SETTINGS.limits
@@ -26,8 +26,8 @@ def coarse():
 def dense_search(point, n=161):
     """Independent membership: every (beta, lambda) on an n x n grid, legs by inverse displacement."""
     K = GEOM.E - point[1]
-    alpha = np.arctan2(point[0], K)
-    if K <= 0 or not LIM.alpha[0] <= alpha <= LIM.alpha[1]:
+    alpha = np.arctan(point[0] / K)                 # Eq. 4c, |alpha| < pi/2 (K may be negative)
+    if not LIM.alpha[0] <= alpha <= LIM.alpha[1]:
         return False
     B, L = np.meshgrid(np.linspace(*LIM.beta, n), np.linspace(*LIM.lambda_, n), indexing="ij")
     q = np.stack([np.full(B.size, alpha), B.ravel(), L.ravel(), np.full(B.size, point[1]),
@@ -89,7 +89,7 @@ def test_volume_with_a_known_answer():
     n = 2_000_000
     p = box[:, 0] + rng.random((n, 3)) * (box[:, 1] - box[:, 0])
     d = np.linalg.norm(p[:, None, :] - geom.base_joints, axis=-1)
-    ok = np.all((d >= 1.0) & (d <= 1.3), axis=1) & (p[:, 1] < geom.E)
+    ok = np.all((d >= 1.0) & (d <= 1.3), axis=1) & (np.abs(np.arctan(p[:, 0] / (geom.E - p[:, 1]))) <= 1.55)
     v_mc = ok.mean() * np.prod(box[:, 1] - box[:, 0])
     sigma = np.sqrt(ok.mean() * (1 - ok.mean()) / n) * np.prod(box[:, 1] - box[:, 0])
     assert grid.volume == pytest.approx(v_mc, abs=0.02 * v_mc + 3 * sigma)
@@ -141,3 +141,34 @@ def test_cli_workspace_json(capsys):
     for key in ("volume_m3", "volume_error_m3", "extents", "symmetry_mismatch"):
         assert key in r
     assert r["volume_m3"] > 0
+
+
+def test_paper_construction_poses_are_exact(coarse):
+    from upu5dof_ros.analysis.construction import solve_points
+    theta = np.radians(90.0)
+    q = np.vstack([solve_points(GEOM, LIM, a, 1.0, 1.3, r3, theta) for a in (-0.3, 0.0, 0.2) for r3 in (1.05, 1.2)])
+    assert len(q) >= 4
+    ik = inverse_displacement(GEOM, q)
+    for k in range(len(q)):
+        r3 = ik.legs[k, 2]
+        assert ik.legs[k, 0] == pytest.approx(1.0, abs=1e-9) and ik.legs[k, 1] == pytest.approx(1.3, abs=1e-9)
+        assert min(abs(r3 - 1.05), abs(r3 - 1.2)) < 1e-9
+        cos_theta = ik.delta[k, 1] @ ik.R[k][:, 1]                 # angle between r2 and the platform y axis
+        assert np.degrees(np.arccos(cos_theta)) == pytest.approx(90.0, abs=1e-6)
+    assert np.all((ik.legs >= LIM.leg_min - 1e-9) & (ik.legs <= LIM.leg_max + 1e-9))     # legs at the limits
+    assert np.all((q[:, 1] >= LIM.beta[0]) & (q[:, 1] <= LIM.beta[1]) & (q[:, 2] >= LIM.lambda_[0])
+                  & (q[:, 2] <= LIM.lambda_[1]))
+
+
+def test_regression_positions_beyond_the_r1_axis_belong_to_w():
+    """Regression: membership first required E - Yo > 0 and dropped valid poses with o beyond the R1 axis (found
+    through the paper's construction). Every construction pose must be a member (legs on their limits: 1e-9 m)."""
+    from upu5dof_ros.analysis.construction import solve_points
+    q = np.vstack([solve_points(GEOM, LIM, a, 1.3, 1.0, r3, np.radians(60.0)) for a in (-0.5, -0.2, 0.3)
+                   for r3 in (1.0, 1.1, 1.2)])
+    assert np.any(q[:, 3] > GEOM.E)                   # some lie beyond the R1 axis
+    pts = np.column_stack([(GEOM.E - q[:, 3]) * np.tan(q[:, 0]), q[:, 3], q[:, 4]])
+    loose = replace(LIM, leg_min=LIM.leg_min - 1e-9, leg_max=LIM.leg_max + 1e-9)
+    status, _ = ws.certify(GEOM, loose, pts, n_lambda=2049, max_depth=14)
+    assert np.all(status != 0)                        # never proved outside
+    assert np.mean(status == 1) > 0.9                 # and found (legs exactly on limits make thin sets)

@@ -51,11 +51,11 @@ def volume_study(geom: Geometry, limits: Limits, resolutions=(0.04, 0.02, 0.01),
     near = _dilate(fine.inside) & ~fine.inside
     pts = fine.points()[near]
     if options.cone_limit is None and options.max_tilt is None:
-        status, wit = ws.certify(geom, limits, pts, options.n_beta)
+        status, wit = ws.certify(geom, limits, pts, options.n_beta, workers=workers)
         again = np.flatnonzero(status == -1)
         if len(again):
             status[again], wit[again] = ws.certify(geom, limits, pts[again], options.n_beta, max_depth=12,
-                                                   n_lambda=2049)
+                                                   n_lambda=2049, chunk=100, workers=workers)
     else:
         fine_opts = ws.WorkspaceOptions(options.cone_limit, options.max_tilt, (options.n_beta - 1) * 4 + 1,
                                         options.cone_samples)
@@ -110,9 +110,7 @@ def slice_maps(geom: Geometry, limits: Limits, q_fixed, axis: str, value: float,
         X, Y, Z = A, B, np.full(A.shape, value)
     else:
         X, Y, Z = A, np.full(A.shape, value), B
-    K = geom.E - Y
-    ok = K > 0
-    alpha = np.arctan2(X, np.where(ok, K, 1.0))
+    alpha, ok = ws.alpha_of_position(geom, np.stack([X, Y, Z], -1))
     q = np.stack([alpha, np.full(A.shape, q_fixed[0]), np.full(A.shape, q_fixed[1]), Y, Z], -1)
     ik = inverse_displacement(geom, q)
     ok &= limits.inside(q, ik.legs)

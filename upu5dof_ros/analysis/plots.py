@@ -130,3 +130,22 @@ def trajectory(study: dict, out: Path) -> Path:
     ax[8].set_xlabel("time (s)")
     ax[9].set_xlabel("time (s)")
     return _save(fig, out, "trajectory.png")
+
+
+def construction(surfaces, grid: Grid, out: Path) -> Path:
+    """The paper's boundary-surface family (Steps 1-13) over W's front and side views."""
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5))
+    for ax, (along, i, j, xl, yl) in zip(axes, ((1, 0, 2, "X (m)", "Z (m)"), (0, 1, 2, "Y (m)", "Z (m)"))):
+        u, v = (grid.x, grid.z) if along == 1 else (grid.y, grid.z)
+        ax.imshow(grid.inside.any(axis=along).T.astype(float), origin="lower", extent=[u[0], u[-1], v[0], v[-1]],
+                  cmap="Greys", alpha=0.35, aspect="equal")
+        thetas = sorted({s.theta_deg for s in surfaces})
+        colors = plt.cm.plasma(np.linspace(0, 0.85, len(thetas)))
+        for th, col in zip(thetas, colors):
+            pts = np.vstack([s.points for s in surfaces if s.theta_deg == th] or [np.zeros((0, 3))])
+            ax.scatter(pts[:, i], pts[:, j], s=3, color=col, label=f"theta = {th:.0f} deg")
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+        ax.legend(fontsize=8, markerscale=3)
+    fig.suptitle("Section 6 construction: r1, r3 at r_min/r_max steps, r2 = r_max (upper) / r_min (lower), over W")
+    return _save(fig, out, "construction.png")

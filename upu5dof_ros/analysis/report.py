@@ -13,6 +13,7 @@ from ..config import Settings
 from ..trajectories import PAPER_WRENCH
 from . import design, plots
 from . import workspace as ws
+from .construction import paper_surfaces
 from .trajectory import extremes, trajectory_study
 
 USABLE_THRESHOLDS = (100.0, 1000.0)
@@ -56,6 +57,10 @@ def write_report(settings: Settings, out: Path, progress: Optional[Callable] = N
     figures["maps_front"] = plots.slice_maps(front, out, "maps_front.png", ("X (m)", "Z (m)"),
                                              f"slice Y = {home[3]} m at beta = {home[1]}, lambda = {home[2]} rad")
     summary["singular_in_top_slice_fraction"] = _fraction(top["condition"] > lim.max_condition, top["condition"])
+    surfaces = paper_surfaces(g, lim)
+    figures["construction"] = plots.construction(surfaces, study.grids[-1], out)
+    summary["construction_points"] = int(sum(len(s.q) for s in surfaces))
+    summary["construction_points_inside_W"] = _fraction_inside(g, lim, surfaces)
     traj = trajectory_study(g)
     figures["trajectory"] = plots.trajectory(traj, out)
     summary["trajectory_extremes"] = extremes(traj)
@@ -63,6 +68,19 @@ def write_report(settings: Settings, out: Path, progress: Optional[Callable] = N
     (out / "report.json").write_text(json.dumps(summary, indent=2))
     (out / "report.md").write_text(_markdown(settings, summary, figures))
     return summary
+
+
+def _fraction_inside(geom, limits, surfaces) -> float:
+    """Share of the construction poses whose position the membership test puts in W (legs and alpha allowed 1e-9
+    past the limits: the construction puts them exactly on the limits, where the feasible set is a point)."""
+    from dataclasses import replace
+    pts = np.vstack([s.points for s in surfaces])
+    if not len(pts):
+        return float("nan")
+    loose = replace(limits, leg_min=limits.leg_min - 1e-9, leg_max=limits.leg_max + 1e-9,
+                    alpha=(limits.alpha[0] - 1e-9, limits.alpha[1] + 1e-9))
+    status, _ = ws.certify(geom, loose, pts, n_lambda=2049, max_depth=14)
+    return float(np.mean(status == 1))
 
 
 def _fraction(mask, data) -> float:
@@ -93,6 +111,14 @@ Geometry L = {settings.geometry.base_side} m, l = {settings.geometry.platform_si
 | grid | volume (m^3) |
 |---|---|
 {conv}
+
+## The paper's construction (Section 6, Steps 1-13)
+
+{s['construction_points']} poses solved for theta = 60, 75, 90, 135, 160 deg with r1 in {{r_min, r_max}}, r2 = r_max
+(upper) or r_min (lower), r3 stepped by 5 cm and alpha over its limits (each pose solved exactly and checked by
+IK); the membership test puts {100 * s['construction_points_inside_W']:.1f} % of them in W. These surfaces have legs
+on their limits, so they run through W's boundary region, but they are a family of level sets, not W's boundary:
+W itself comes from the exact membership test. See construction.png.
 
 ## Usable workspace (some feasible orientation with condition number <= threshold; grid {s['usable_grid_h_m'] * 100:.0f} cm)
 

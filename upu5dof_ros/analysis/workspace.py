@@ -1,6 +1,6 @@
 """Reachable workspace W of point o, decided per position (Section 6 of the paper, computed instead of drawn).
 
-For a position p = (Xo, Yo, Zo) the constraint fixes alpha = atan(Xo / (E - Yo)) (Eq. 4c). At fixed beta every
+For a position p = (Xo, Yo, Zo) the constraint fixes alpha = atan(Xo / (E - Yo)) (Eq. 4c; E - Yo may be negative). At fixed beta every
 r_i^2 is A_i + B_i cos(lambda) + C_i sin(lambda) (a_i^m lies in the platform's x-y plane), so the set of lambda
 that keeps leg i inside [r_min, r_max] is found exactly: at most two intervals. Intersected with the lambda limits,
 the platform-tilt limit (also an exact interval) and each other, it decides feasibility at that beta without
@@ -21,6 +21,14 @@ from numpy.typing import NDArray
 from ..core.geometry import Geometry, Limits
 
 TWO_PI = 2 * np.pi
+
+
+def alpha_of_position(geom: Geometry, p: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """alpha fixed by a position through Eq. 4c, Xo = (E - Yo) tan(alpha), |alpha| < pi/2: arctan(Xo / (E - Yo)).
+    E - Yo may be negative (o beyond the R1 axis, leg 2 leaning outward). Returns (alpha, defined)."""
+    K = geom.E - p[..., 1]
+    defined = np.abs(K) > 1e-12
+    return np.arctan(p[..., 0] / np.where(defined, K, 1.0)), defined
 
 
 @dataclass(frozen=True)
@@ -113,9 +121,8 @@ def classify(geom: Geometry, limits: Limits, points: NDArray[np.float64], option
     rmin2, rmax2 = limits.leg_min**2, limits.leg_max**2
     for s in range(0, len(pts), chunk):
         p = pts[s:s + chunk]
-        K = geom.E - p[:, 1]
-        alpha = np.arctan2(p[:, 0], np.where(K > 0, K, 1.0))
-        ok_point = (K > 0) & (alpha >= limits.alpha[0]) & (alpha <= limits.alpha[1])
+        alpha, defined = alpha_of_position(geom, p)
+        ok_point = defined & (alpha >= limits.alpha[0]) & (alpha <= limits.alpha[1])
         al = np.repeat(alpha[:, None], len(betas), 1)              # (P, M)
         be = np.broadcast_to(betas, al.shape)
         A, B, C = _leg_sinusoids(geom, al, be, np.broadcast_to(p[:, None, :], al.shape + (3,)))
@@ -243,9 +250,9 @@ def _classify_job(job):
 
 
 def bounding_box(geom: Geometry, limits: Limits):
-    """A box surely containing W above the base: every leg reaches at most r_max from its base joint."""
+    """A box surely containing W above the base: o is within r_max + e of every base joint."""
     r = limits.leg_max + geom.e
-    return ((-geom.E - r, geom.E + r), (-geom.E - r, geom.E + r), (0.0, limits.leg_max + geom.e))
+    return ((-geom.E - r, geom.E + r), (-geom.E / 2 - r, geom.E + r), (0.0, r))
 
 
 def _margin_sampled(geom: Geometry, limits: Limits, alpha, beta, p, n_lambda: int = 33):
@@ -259,62 +266,92 @@ def _margin_sampled(geom: Geometry, limits: Limits, alpha, beta, p, n_lambda: in
 
 
 def certify(geom: Geometry, limits: Limits, points: NDArray[np.float64], n_beta: int = 61, max_depth: int = 8,
-            n_lambda: int = 33):
+            n_lambda: int = 129, chunk: int = 500, workers: int = 1):
+    """Rigorous membership in beta, in chunks of points (see _certify_chunk); returns (status, witness)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    jobs = [(geom, limits, pts[s:s + chunk], n_beta, max_depth, n_lambda) for s in range(0, len(pts), chunk)]
+    if workers > 1 and len(jobs) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(workers) as pool:
+            results = list(pool.map(_certify_job, jobs))
+    else:
+        results = [_certify_job(j) for j in jobs]
+    if not results:
+        return np.zeros(0, int), np.zeros((0, 5))
+    return np.concatenate([r[0] for r in results]), np.concatenate([r[1] for r in results])
+
+
+def _certify_job(job):
+    return _certify_chunk(*job)
+
+
+def _certify_chunk(geom: Geometry, limits: Limits, points: NDArray[np.float64], n_beta: int, max_depth: int,
+                   n_lambda: int):
     """Rigorous membership in beta (default options: no cone or tilt limit).
 
     Returns (status (N,), witness (N, 5)) with status 1 inside (witness found by the exact lambda test), 0 outside
     (proved), -1 undecided after max_depth bisections. The proof: every r_i^2 is Lipschitz in beta and lambda with
-    constant Lc = 2 e (|o - A_i| + e), so the margin m(beta) = max_lambda min_i s_i is too; on a beta interval of
-    width h, sup m <= max(m_s at its ends) + Lc (dlambda + h) / 2, where m_s samples lambda at spacing dlambda.
-    An interval whose bound is negative holds no feasible beta; the others are bisected and tested exactly.
+    constant Lc = 2 e (|o - A_i| + e), so the margin m(beta) = max_lambda min_i s_i (s_i = min(r_i^2 - r_min^2,
+    r_max^2 - r_i^2)) is too. Two upper bounds of m at a beta: the exact min_i max_lambda s_i (each leg on its own,
+    from A +- rho), and the lambda-sampled margin m_s + Lc dlambda / 2. On a beta interval of width h,
+    sup m <= max(bound at its ends) + Lc h / 2; an interval whose bound is negative holds no feasible beta, the
+    others are bisected and their midpoints tested exactly.
     """
-    pts = np.asarray(points, dtype=float)
+    pts = points
     N = len(pts)
     status = np.zeros(N, int)
     witness = np.zeros((N, 5))
-    K = geom.E - pts[:, 1]
-    alpha = np.arctan2(pts[:, 0], np.where(K > 0, K, 1.0))
-    valid = (K > 0) & (alpha >= limits.alpha[0]) & (alpha <= limits.alpha[1])
-    Lc = 2 * geom.e * (np.linalg.norm(pts[:, None, :] - geom.base_joints, axis=-1).max(-1) + geom.e)
-    dlam = (limits.lambda_[1] - limits.lambda_[0]) / (n_lambda - 1)
-    # open intervals: (point index, beta_a, beta_b, m_s(a), m_s(b))
-    b = np.linspace(*limits.beta, n_beta)
-    idx = np.repeat(np.flatnonzero(valid), n_beta - 1)
-    ba = np.tile(b[:-1], valid.sum())
-    bb = np.tile(b[1:], valid.sum())
     inside, wit = classify(geom, limits, pts, WorkspaceOptions(n_beta=n_beta))
     status[inside] = 1
     witness[inside] = wit[inside]
-    keep = ~inside[idx]
-    idx, ba, bb = idx[keep], ba[keep], bb[keep]
-    ma = _margin_sampled(geom, limits, alpha[idx], ba, pts[idx], n_lambda)
-    mb = _margin_sampled(geom, limits, alpha[idx], bb, pts[idx], n_lambda)
-    for _ in range(max_depth):
-        bound = np.maximum(ma, mb) + Lc[idx] * (dlam + (bb - ba)) / 2
-        open_ = (bound >= 0) & (status[idx] == 0)
-        idx, ba, bb, ma, mb = idx[open_], ba[open_], bb[open_], ma[open_], mb[open_]
-        if len(idx) == 0:
+    alpha, defined = alpha_of_position(geom, pts)
+    todo = np.flatnonzero(~inside & defined & (alpha >= limits.alpha[0]) & (alpha <= limits.alpha[1]))
+    if len(todo) == 0:
+        return status, witness
+    Lc = 2 * geom.e * (np.linalg.norm(pts[:, None, :] - geom.base_joints, axis=-1).max(-1) + geom.e)
+    dlam = (limits.lambda_[1] - limits.lambda_[0]) / (n_lambda - 1)
+    b = np.linspace(*limits.beta, n_beta)
+
+    def leg_bound(idx, beta):
+        """Exact upper bound of the margin: min over legs of max over lambda of s_i."""
+        A, B, C = _leg_sinusoids(geom, alpha[idx], beta, pts[idx])
+        rho = np.hypot(B, C)
+        best = np.minimum(A + rho - limits.leg_min**2, limits.leg_max**2 - (A - rho))
+        return best.min(-1)
+
+    P = len(todo)
+    ub = leg_bound(np.repeat(todo, n_beta), np.tile(b, P)).reshape(P, n_beta)
+    h = b[1] - b[0]
+    keep = np.maximum(ub[:, :-1], ub[:, 1:]) + Lc[todo][:, None] * h / 2 >= 0
+    kp, kb = np.nonzero(keep)
+    idx, ba, bb = todo[kp], b[kb], b[kb + 1]
+    ua, ubb = ub[kp, kb], ub[kp, kb + 1]
+    ma = _margin_sampled(geom, limits, alpha[idx], ba, pts[idx], n_lambda) + Lc[idx] * dlam / 2
+    mb = _margin_sampled(geom, limits, alpha[idx], bb, pts[idx], n_lambda) + Lc[idx] * dlam / 2
+    for depth in range(max_depth + 1):
+        half = Lc[idx] * (bb - ba) / 2
+        open_ = ((np.maximum(ua, ubb) + half >= 0) & (np.maximum(ma, mb) + half >= 0) & (status[idx] == 0))
+        idx, ba, bb, ua, ubb, ma, mb = (x[open_] for x in (idx, ba, bb, ua, ubb, ma, mb))
+        if len(idx) == 0 or depth == max_depth:
             break
         mid = 0.5 * (ba + bb)
         ok, w = _classify_pointwise(geom, limits, pts[idx], mid)
         hit = np.flatnonzero(ok)
         status[idx[hit]] = 1
         witness[idx[hit]] = w[hit]
-        mm = _margin_sampled(geom, limits, alpha[idx], mid, pts[idx], n_lambda)
+        um = leg_bound(idx, mid)
+        mm = _margin_sampled(geom, limits, alpha[idx], mid, pts[idx], n_lambda) + Lc[idx] * dlam / 2
         idx = np.concatenate([idx, idx])
         ba, bb = np.concatenate([ba, mid]), np.concatenate([mid, bb])
+        ua, ubb = np.concatenate([ua, um]), np.concatenate([um, ubb])
         ma, mb = np.concatenate([ma, mm]), np.concatenate([mm, mb])
-    else:
-        bound = np.maximum(ma, mb) + Lc[idx] * (dlam + (bb - ba)) / 2
-        undecided = idx[(bound >= 0) & (status[idx] == 0)]
-        status[undecided] = -1
+    status[np.unique(idx[status[idx] == 0])] = -1
     return status, witness
 
 
 def _classify_pointwise(geom: Geometry, limits: Limits, p, beta):
     """classify() with one beta per point (vectorised over points)."""
-    K = geom.E - p[:, 1]
-    alpha = np.arctan2(p[:, 0], np.where(K > 0, K, 1.0))
+    alpha, _ = alpha_of_position(geom, p)
     A, B, C = _leg_sinusoids(geom, alpha, beta, p)
     L = np.full(len(p), limits.lambda_[0])
     U = np.full(len(p), limits.lambda_[1])
