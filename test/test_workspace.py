@@ -172,3 +172,30 @@ def test_regression_positions_beyond_the_r1_axis_belong_to_w():
     status, _ = ws.certify(GEOM, loose, pts, n_lambda=2049, max_depth=14)
     assert np.all(status != 0)                        # never proved outside
     assert np.mean(status == 1) > 0.9                 # and found (legs exactly on limits make thin sets)
+
+
+def test_min_leg_distance_shrinks_w_and_holds_at_the_witness(coarse):
+    opts = ws.WorkspaceOptions(min_leg_distance=0.5, n_beta=21, cone_samples=8)
+    g = ws.compute_grid(GEOM, LIM, ws.bounding_box(GEOM, LIM), 0.12, opts)
+    free = ws.compute_grid(GEOM, LIM, ws.bounding_box(GEOM, LIM), 0.12, ws.WorkspaceOptions(n_beta=21))
+    assert 0 < g.volume < 0.95 * free.volume
+    q = g.witness[g.inside]
+    ik = inverse_displacement(GEOM, q)
+    # independent distance: dense samples along both leg axes
+    t = np.linspace(0, 1, 201)
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        P = GEOM.base_joints[i] + t[:, None, None] * (ik.a[:, i] - GEOM.base_joints[i])      # (201, n, 3)
+        Q = GEOM.base_joints[j] + t[:, None, None] * (ik.a[:, j] - GEOM.base_joints[j])
+        d = np.linalg.norm(P[:, None] - Q[None], axis=-1).min(axis=(0, 1))
+        assert np.all(d >= 0.5 - 1e-3)
+
+
+def test_segment_distance_against_brute_force():
+    rng = np.random.default_rng(93)
+    p0, p1, q0, q1 = (rng.normal(size=(300, 3)) for _ in range(4))
+    t = np.linspace(0, 1, 401)
+    P = p0 + t[:, None, None] * (p1 - p0)
+    Q = q0 + t[:, None, None] * (q1 - q0)
+    brute = np.linalg.norm(P[:, None] - Q[None], axis=-1).min(axis=(0, 1))
+    d = ws.segment_distance(p0, p1, q0, q1)
+    assert np.all(d <= brute + 1e-12) and np.all(brute - d < 2e-2)

@@ -152,6 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     wsp.add_argument("--leg-max", type=float, help="override limits.leg_max (m)")
     wsp.add_argument("--angle-limit", type=float, help="joint-cone limit: largest angle of a leg from the base normal (rad)")
     wsp.add_argument("--max-tilt", type=float, help="largest platform tilt from the base normal (deg)")
+    wsp.add_argument("--min-leg-distance", type=float, help="smallest distance between the leg axes (m)")
     wsp.add_argument("--resolution", type=float, nargs="+", default=[0.04, 0.02, 0.01],
                      help="grid steps (m), coarse to fine (default 0.04 0.02 0.01)")
     wsp.add_argument("--out", help="write workspace_3d.png and workspace_views.png here")
@@ -188,7 +189,8 @@ def workspace_command(args, settings: Settings) -> dict:
                   leg_max=args.leg_max if args.leg_max is not None else lim.leg_max)
     settings = replace(settings, limits=lim)
     options = ws.WorkspaceOptions(cone_limit=args.angle_limit,
-                                  max_tilt=None if args.max_tilt is None else math.radians(args.max_tilt))
+                                  max_tilt=None if args.max_tilt is None else math.radians(args.max_tilt),
+                                  min_leg_distance=args.min_leg_distance)
     study, summary = workspace_summary(settings, options, args.resolution,
                                        _progress(sys.stderr.isatty() and not args.json))
     if args.out:

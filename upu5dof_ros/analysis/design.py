@@ -50,7 +50,7 @@ def volume_study(geom: Geometry, limits: Limits, resolutions=(0.04, 0.02, 0.01),
     # tilt options (where the proof does not apply), a 4x finer beta grid with its cells counted as undecided.
     near = _dilate(fine.inside) & ~fine.inside
     pts = fine.points()[near]
-    if options.cone_limit is None and options.max_tilt is None:
+    if not options.sampled and options.max_tilt is None:
         status, wit = ws.certify(geom, limits, pts, options.n_beta, workers=workers)
         again = np.flatnonzero(status == -1)
         if len(again):
@@ -58,7 +58,7 @@ def volume_study(geom: Geometry, limits: Limits, resolutions=(0.04, 0.02, 0.01),
                                                    n_lambda=2049, chunk=100, workers=workers)
     else:
         fine_opts = ws.WorkspaceOptions(options.cone_limit, options.max_tilt, (options.n_beta - 1) * 4 + 1,
-                                        options.cone_samples)
+                                        options.cone_samples, options.min_leg_distance)
         found, wit = ws.classify(geom, limits, pts, fine_opts)
         status = np.where(found, 1, -1)
     now = status == 1

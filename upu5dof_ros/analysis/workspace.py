@@ -7,8 +7,9 @@ the platform-tilt limit (also an exact interval) and each other, it decides feas
 sampling lambda. beta is searched on a grid; on the boundary, `certify` bisects the beta intervals that a Lipschitz
 bound cannot exclude, so "outside" is proved there too (or reported as undecided). A position is inside when some
 (beta, lambda) is feasible, and such a witness is returned, so every "inside" is constructive.
-The optional joint-cone limit (angle between a leg and the base normal) is not an interval in lambda; it is
-checked on lambda samples inside the exact feasible set (documented approximation).
+The optional joint-cone limit (angle between a leg and the base normal) and the optional minimum distance between
+the leg axes (a simple interference model) are not intervals in lambda; they are checked on lambda samples inside
+the exact feasible set (documented approximation).
 """
 from __future__ import annotations
 
@@ -40,6 +41,12 @@ class WorkspaceOptions:
     max_tilt: Optional[float] = None
     n_beta: int = 61
     cone_samples: int = 24
+    min_leg_distance: Optional[float] = None   # m, between the leg axes (segments A_i a_i): a simple interference model
+
+    @property
+    def sampled(self) -> bool:
+        """True when a constraint is checked on lambda samples (not exact in lambda)."""
+        return self.cone_limit is not None or self.min_leg_distance is not None
 
 
 def _leg_sinusoids(geom: Geometry, alpha, beta, o):
@@ -96,6 +103,35 @@ def _lambda_range(limits: Limits, beta, options: WorkspaceOptions):
     return L, U
 
 
+def _platform_joints(geom: Geometry, alpha, beta, lam, o):
+    ca, sa, cb, sb, cl, sl = (np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta), np.cos(lam), np.sin(lam))
+    x = np.stack([ca * cl - sa * sb * sl, sa * cl + ca * sb * sl, -cb * sl], -1)
+    y = np.stack([-sa * cb, ca * cb, sb], -1)
+    return [o + mx * x + my * y for (mx, my, _) in geom.platform_joints]
+
+
+def segment_distance(p0, p1, q0, q1):
+    """Smallest distance between segments [p0, p1] and [q0, q1] (..., 3) (clamped closest points)."""
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a, e, f = (d1 * d1).sum(-1), (d2 * d2).sum(-1), (d2 * r).sum(-1)
+    b, c = (d1 * d2).sum(-1), (d1 * r).sum(-1)
+    den = a * e - b * b
+    s = np.clip(np.where(den > 1e-15, (b * f - c * e) / np.where(den > 1e-15, den, 1.0), 0.0), 0.0, 1.0)
+    t = (b * s + f) / e
+    t_c = np.clip(t, 0.0, 1.0)
+    s = np.where(t != t_c, np.clip((b * t_c - c) / a, 0.0, 1.0), s)
+    return np.linalg.norm(p0 + d1 * s[..., None] - (q0 + d2 * t_c[..., None]), axis=-1)
+
+
+def _legs_apart(geom: Geometry, alpha, beta, lam, o, dmin: float):
+    a = _platform_joints(geom, alpha, beta, lam, o)
+    A = geom.base_joints
+    ok = np.ones(np.shape(lam), bool)
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        ok &= segment_distance(np.broadcast_to(A[i], a[i].shape), a[i], np.broadcast_to(A[j], a[j].shape), a[j]) >= dmin
+    return ok
+
+
 def _cone_ok(geom: Geometry, alpha, beta, lam, o, limit: float):
     """Every leg within `limit` of the base normal at (alpha, beta, lambda, o): (leg_z / r_i) >= cos(limit)."""
     ca, sa, cb, sb, cl, sl = (np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta), np.cos(lam), np.sin(lam))
@@ -144,11 +180,15 @@ def classify(geom: Geometry, limits: Limits, points: NDArray[np.float64], option
         hi = np.minimum(e1[:, :, None], e3[:, None, :]).reshape(len(ip), -1)
         overlap = hi >= lo
         mid = 0.5 * (lo + hi)
-        if options.cone_limit is not None:
+        if options.sampled:
             t = (np.arange(options.cone_samples) + 0.5) / options.cone_samples
             lam = lo[..., None] + (hi - lo)[..., None] * t
-            cone = _cone_ok(geom, al[ip, ib][:, None, None], be[ip, ib][:, None, None], lam,
-                            p[ip][:, None, None, :], options.cone_limit) & overlap[..., None]
+            args = (al[ip, ib][:, None, None], be[ip, ib][:, None, None], lam, p[ip][:, None, None, :])
+            cone = overlap[..., None] & np.ones(lam.shape, bool)
+            if options.cone_limit is not None:
+                cone &= _cone_ok(geom, *args, options.cone_limit)
+            if options.min_leg_distance is not None:
+                cone &= _legs_apart(geom, *args, options.min_leg_distance)
             overlap = cone.any(-1)
             first = np.argmax(cone, axis=-1)
             mid = np.take_along_axis(lam, first[..., None], -1)[..., 0]
