@@ -52,7 +52,6 @@ def inverse_chain(q, V, W, E, base, plat, out_legs, out_J, out_f, out_bias):
     e_i = np.empty(3)
     d = np.empty(3)
     tmp = np.empty(3)
-    tmp2 = np.empty(3)
     JT = np.empty((6, 6))
     rhs = np.empty(6)
     x = np.empty(6)

@@ -7,7 +7,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.srv import SelfTest
 from geometry_msgs.msg import AccelStamped, PoseStamped, Transform, Twist, TwistStamped, WrenchStamped
 from helpers import GEOM, PAPER_WRENCH, Trajectory
-from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from ros_harness import Harness

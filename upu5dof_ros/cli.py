@@ -16,7 +16,6 @@ import numpy as np
 
 from .config import Settings, load_settings
 from .core.errors import Upu5dofError
-from .core.forward import STATUS_OK
 from .core.inverse import actuator_positions
 from .core.solve import forward_modes, solve_inverse
 from .core.pose import POLICY_PROJECT, POLICY_REJECT

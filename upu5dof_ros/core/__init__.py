@@ -1,0 +1,10 @@
+"""Pure-numpy kinematics and statics of the 2SPS+UPU manipulator (no ROS). The most used entry points:
+
+    from upu5dof_ros.core import Geometry, solve_inverse, forward_displacement
+"""
+from .errors import (GeometryError, InadmissibleMotionError, InputShapeError, LegLengthError,  # noqa: F401
+                     NonFiniteInputError, PoseDomainError, SingularPoseError, Upu5dofError)
+from .forward import forward_displacement, track_forward  # noqa: F401
+from .geometry import Geometry, Limits  # noqa: F401
+from .inverse import actuator_positions, inverse_displacement  # noqa: F401
+from .solve import forward_modes, solve_inverse  # noqa: F401
