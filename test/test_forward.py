@@ -134,4 +134,4 @@ def test_batch_equals_scalar():
     batch = forward_displacement(GEOM, act)
     for k in range(len(act)):
         np.testing.assert_allclose(batch.solutions(k), forward_displacement(GEOM, act[k]).solutions(), atol=1e-12)
-    assert forward_displacement(GEOM, Q_STAR[:0].tolist() + actuator_positions(GEOM, Q_STAR).tolist()).count == 2
+    assert forward_displacement(GEOM, actuator_positions(GEOM, Q_STAR)).count == 2

@@ -47,7 +47,7 @@ def test_inside_points_have_valid_witnesses(coarse):
 
 
 def test_certified_outside_points_confirmed_by_dense_search(coarse):
-    near = design._dilate(coarse.inside) & ~coarse.inside
+    near = ws.dilate(coarse.inside) & ~coarse.inside
     pts = coarse.points()[near]
     status, wit = ws.certify(GEOM, LIM, pts)
     assert np.mean(status == 0) > 0.8
@@ -63,7 +63,7 @@ def test_regression_thin_beta_window_missed_by_the_plain_grid(coarse):
     """A boundary position whose feasible beta set is thinner than the 61-point grid spacing: the grid alone says
     outside, the dense search and certify say inside."""
     g = coarse
-    near = design._dilate(g.inside) & ~g.inside
+    near = ws.dilate(g.inside) & ~g.inside
     status, _ = ws.certify(GEOM, LIM, g.points()[near])
     p = g.points()[near][status == 1][0]
     assert not ws.classify(GEOM, LIM, p[None])[0][0]

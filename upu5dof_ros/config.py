@@ -5,7 +5,7 @@ No rclpy import here: the nodes turn PARAMETERS into declared parameters with Pa
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
 
@@ -152,4 +152,4 @@ def load_settings(path: str | Path | None = None, node_names: Iterable[str] = ()
     return settings_from_values({} if path is None else read_parameter_file(path, node_names))
 
 
-__all__ = ["PARAMETERS", "Settings", "load_settings", "settings_from_values", "read_parameter_file", "replace"]
+__all__ = ["PARAMETERS", "Settings", "load_settings", "settings_from_values", "read_parameter_file"]

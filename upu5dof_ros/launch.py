@@ -61,7 +61,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--demo", action="store_true", help="also run the target generator and print a live summary")
     ap.add_argument("--duration", type=float, help="stop after this many seconds (default: run until Ctrl-C)")
     args = ap.parse_args(argv)
-    params = args.params_file or (str(default_params_file()) if default_params_file() else None)
+    default = default_params_file()
+    params = args.params_file or (str(default) if default else None)
     stopping = {"why": None}
 
     def on_signal(signum, _frame):

@@ -48,7 +48,7 @@ def volume_study(geom: Geometry, limits: Limits, resolutions=(0.04, 0.02, 0.01),
     fine = grids[-1]
     # The boundary layer (outside cells next to inside ones) gets the rigorous beta search, or, with the cone or
     # tilt options (where the proof does not apply), a 4x finer beta grid with its cells counted as undecided.
-    near = _dilate(fine.inside) & ~fine.inside
+    near = ws.dilate(fine.inside) & ~fine.inside
     pts = fine.points()[near]
     if not options.sampled and options.max_tilt is None:
         status, wit = ws.certify(geom, limits, pts, options.n_beta, workers=workers)
@@ -69,14 +69,6 @@ def volume_study(geom: Geometry, limits: Limits, resolutions=(0.04, 0.02, 0.01),
     return VolumeStudy(grids=grids, volumes=volumes, volume=fine.volume, error=err + undecided * fine.h**3,
                        beta_refinement_cells=int(now.sum()), undecided_cells=undecided, extents=fine.extents(),
                        symmetry_mismatch=fine.symmetry_mismatch())
-
-
-def _dilate(mask):
-    out = mask.copy()
-    for ax in range(3):
-        for sh in (-1, 1):
-            out |= np.roll(mask, sh, axis=ax)
-    return out
 
 
 def usable(geom: Geometry, limits: Limits, grid: ws.Grid, threshold: float,

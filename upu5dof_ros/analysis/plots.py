@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .workspace import Grid  # noqa: E402
+from .workspace import Grid, dilate  # noqa: E402
 
 
 def _save(fig, out: Path, name: str) -> Path:
@@ -24,11 +24,8 @@ def _save(fig, out: Path, name: str) -> Path:
 def workspace_3d(grid: Grid, out: Path) -> Path:
     """Boundary cells of W as a 3-D point cloud coloured by height."""
     inside = grid.inside
-    interior = inside.copy()
-    for ax in range(3):
-        for sh in (-1, 1):
-            interior &= np.roll(inside, sh, axis=ax)
-    pts = grid.points()[inside & ~interior]
+    boundary = inside & dilate(~inside)
+    pts = grid.points()[boundary]
     step = max(1, len(pts) // 20000)
     pts = pts[::step]
     fig = plt.figure(figsize=(7, 6))

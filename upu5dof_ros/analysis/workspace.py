@@ -249,6 +249,18 @@ class Grid:
         return float(np.logical_xor(self.inside, self.inside[::-1]).sum() / n) if n else 0.0
 
 
+def dilate(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """mask grown by one cell along each axis (6-neighbourhood), without wrapping at the grid's edges."""
+    out = mask.copy()
+    for ax in range(mask.ndim):
+        lo = [slice(None)] * mask.ndim
+        hi = [slice(None)] * mask.ndim
+        lo[ax], hi[ax] = slice(1, None), slice(None, -1)
+        out[tuple(lo)] |= mask[tuple(hi)]
+        out[tuple(hi)] |= mask[tuple(lo)]
+    return out
+
+
 def grid_axes(box, h):
     """Cell centres covering box = ((x0, x1), (y0, y1), (z0, z1)); x symmetric about 0."""
     xm = max(abs(box[0][0]), abs(box[0][1]))

@@ -8,3 +8,7 @@ from .forward import forward_displacement, track_forward  # noqa: F401
 from .geometry import Geometry, Limits  # noqa: F401
 from .inverse import actuator_positions, inverse_displacement  # noqa: F401
 from .solve import forward_modes, solve_inverse  # noqa: F401
+
+__all__ = ["Geometry", "Limits", "solve_inverse", "forward_modes", "forward_displacement", "track_forward",
+           "inverse_displacement", "actuator_positions", "Upu5dofError", "GeometryError", "InadmissibleMotionError",
+           "InputShapeError", "LegLengthError", "NonFiniteInputError", "PoseDomainError", "SingularPoseError"]

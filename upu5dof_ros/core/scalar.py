@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import List, Optional, Sequence, Tuple
 
+import numpy as np
+
 from .errors import LegLengthError, NonFiniteInputError, PoseDomainError, SingularPoseError
 from .geometry import Geometry
 from .linalg import SINGULAR_RATIO
@@ -130,7 +132,6 @@ def velocity_bias(p: PoseTerms, V: Sequence[float]) -> List[float]:
 def solve6(M, b: Sequence[float]) -> Tuple[Optional[List[float]], float]:
     """(x with M x = b, det M) for one square system (numpy LU: a few large calls beat Python loops here);
     x is None when M is singular (Hadamard ratio below linalg.SINGULAR_RATIO, the batch code's test)."""
-    import numpy as np
     A = np.asarray(M, dtype=float)
     det = float(np.linalg.det(A))
     norms = float(np.prod(np.sqrt(np.einsum("ij,ij->i", A, A))))
@@ -181,8 +182,6 @@ def _dabd(L, cb: float, sb: float):
 def forward_solutions(geom: Geometry, act: Sequence[float], round_trip_tol: float, circle_tol: float,
                       continuum_tol: float) -> Tuple[str, List[List[float]], int]:
     """(status, solutions q sorted by beta, number of real solutions with |beta| >= pi/2) for one actuator vector."""
-    import numpy as np   # only for the polynomial roots
-
     L1, L3 = _leg_coefficients(geom, act)
     g, scale = [], 0.0
     for cb, sb in _SAMPLES:
@@ -298,7 +297,6 @@ def q_from_position_quaternion(geom: Geometry, position: Sequence[float], quat: 
 
 def condition_number(geom: Geometry, J) -> float:
     """Unit-free condition number of J (see core.singularity): nondimensionalise with Lc = e, unit rows, SVD."""
-    import numpy as np
     Lc = geom.e
     Jn = np.asarray(J, dtype=float) * np.array([[1.0, 1.0, 1.0, 1 / Lc, 1 / Lc, 1 / Lc]] * 3 +
                                                [[Lc, Lc, Lc, 1.0, 1.0, 1.0]] * 2 + [[1.0, 1.0, 1.0, 1 / Lc, 1 / Lc, 1 / Lc]])
