@@ -1,7 +1,9 @@
 """Core throughput: IK + J + statics + accelerations, and FK, per pose: one call per pose vs batch calls.
 
-"per-pose, generic" calls the batch functions with one pose; "per-pose, fast path" calls solve_inverse (the float
-path of core.scalar that the nodes use, which also does the policy checks and the condition number).
+"one pose" is solve_inverse (what the inverse node calls: one kernel call with the policy checks, the
+acceleration and the condition number); "batch" is the chain of batch functions (inverse_displacement, jacobian,
+actuator_efforts, velocity_bias_direct, inverse_acceleration), which loop the same kernels over the poses in
+parallel. The compiled reference (benchmarks/compiled_reference.py) is one hand-fused numba loop of the same math.
 
 Run: .venv/bin/python benchmarks/bench_core.py [--quick]
 """
@@ -9,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +23,7 @@ from upu5dof_ros.core.forward import forward_displacement, track_forward  # noqa
 from upu5dof_ros.core.geometry import Geometry  # noqa: E402
 from upu5dof_ros.core.inverse import actuator_positions, inverse_displacement  # noqa: E402
 from upu5dof_ros.core.jacobian import constraint_line, jacobian  # noqa: E402
+from upu5dof_ros.core.kernels import backend  # noqa: E402
 from upu5dof_ros.core.rates import twist_from_rates  # noqa: E402
 from upu5dof_ros.core.solve import solve_inverse  # noqa: E402
 from upu5dof_ros.core.statics import actuator_efforts  # noqa: E402
@@ -44,15 +48,24 @@ def full_chain(q: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
     return f + a_in
 
 
-def compiled_reference(rows) -> dict:
-    """The same chain compiled with numba (benchmarks/compiled_reference.py), checked against the core first."""
+def set_threads(n: int) -> int:
+    try:
+        import numba
+        numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+        return numba.get_num_threads()
+    except ImportError:
+        return 1
+
+
+def compiled_reference(n: int) -> dict:
+    """Batch chain vs the hand-fused numba loop, N poses, on 1 thread and on every core (checked equal first)."""
     try:
         from benchmarks import compiled_reference as cr
     except ImportError as exc:
-        print(f"\n(numba reference skipped: {exc}; pip install -r requirements-bench.txt)")
+        print(f"\n(numba reference skipped: {exc})")
         return {}
-    n = 100_000
     q, V = poses(n), np.full((n, 6), 0.1)
+    A = np.full((n, 6), 0.05)
     W = np.broadcast_to(WRENCH, (n, 6)).copy()
     legs, J, f, bias = cr.run(GEOM, q, V, W)                       # also compiles
     ik = inverse_displacement(GEOM, q)
@@ -61,50 +74,61 @@ def compiled_reference(rows) -> dict:
     assert np.abs(legs - ik.legs).max() < 1e-12 and np.abs(J - Jc).max() < 1e-12
     assert (np.abs(f - fc) / np.abs(fc).max(1, keepdims=True)).max() < 1e-9
     assert np.abs(bias - velocity_bias_direct(GEOM, ik, constraint_line(GEOM, ik), V)).max() < 1e-12
-    t_numba = median_time(lambda: cr.run(GEOM, q, V, W), repeat=3)
-    t_batch = next(r[5] for r in rows if r[0] == 100_000)
-    print_table("Compiled reference (numba, one core) vs numpy batch, N = 100 000",
-                ["implementation", "total s", "us/pose", "ratio batch / compiled"],
-                [["numpy batch (this package)", t_batch, t_batch / n * 1e6, t_batch / t_numba],
-                 ["numba loop", t_numba, t_numba / n * 1e6, 1.0]])
-    return {"numba_total_s": t_numba, "batch_total_s": t_batch, "ratio_batch_over_compiled": t_batch / t_numba}
+    t_ref = median_time(lambda: cr.run(GEOM, q, V, W), repeat=3)
+    rows, out = [["numba reference (one fused loop, 1 thread)", t_ref, t_ref / n * 1e6, 1.0]], {"reference_s": t_ref}
+    for threads in (1, 2):
+        used = set_threads(threads)
+        t = median_time(lambda: full_chain(q, V, A), repeat=3)
+        rows.append([f"package batch chain ({used} thread{'s' if used > 1 else ''})", t, t / n * 1e6, t / t_ref])
+        out[f"batch_{used}_threads_s"] = t
+        out[f"ratio_{used}_threads"] = t / t_ref
+    set_threads(64)
+    print_table(f"Batch chain vs compiled reference, N = {n}", ["implementation", "total s", "us/pose",
+                                                                "ratio to reference"], rows)
+    return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="smaller sizes")
     args = ap.parse_args()
+    print(f"kernels: {backend()}")
+    t0 = time.perf_counter()
+    solve_inverse(GEOM, poses(1)[0])
+    forward_displacement(GEOM, actuator_positions(GEOM, poses(2)))
+    print(f"first calls (kernel load or compile): {time.perf_counter() - t0:.2f} s")
     sizes = [1, 1000, 100_000] if args.quick else [1, 1000, 100_000, 1_000_000]
-    rows, out = [], {}
+    rows, out = [], {"backend": backend()}
     for n in sizes:
         q = poses(n)
         V, A = np.full((n, 6), 0.1), np.full((n, 6), 0.05)
-        t_batch = median_time(lambda: full_chain(q, V, A), repeat=3, number=max(1, 200 // n))
-        m = min(n, 300)
-        t_loop = median_time(lambda: [full_chain(q[k], V[k], A[k]) for k in range(m)], repeat=3) / m
-        Vs = twist_from_rates(GEOM, q[:m], np.full((m, 5), 0.1))
-        t_fast = median_time(lambda: [solve_inverse(GEOM, q[k], Vs[k], None, WRENCH) for k in range(m)], repeat=3) / m
-        rows.append([n, t_loop * 1e6, t_fast * 1e6, t_batch / n * 1e6, n / t_batch, t_batch])
-        out[str(n)] = {"per_pose_generic_us": t_loop * 1e6, "per_pose_fast_path_us": t_fast * 1e6,
-                       "batch_us_per_pose": t_batch / n * 1e6, "batch_total_s": t_batch}
-    print_table("IK + J + statics + accelerations", ["N", "per-pose generic us", "per-pose fast path us",
-                                                     "batch us/pose", "batch poses/s", "batch total s"], rows)
-    out["compiled"] = compiled_reference(rows)
+        t_batch = median_time(lambda: full_chain(q, V, A), repeat=3, number=max(1, 2000 // n))
+        rows.append([n, t_batch / n * 1e6, n / t_batch, t_batch])
+        out[str(n)] = {"batch_us_per_pose": t_batch / n * 1e6, "batch_total_s": t_batch}
+    print_table("IK + J + statics + accelerations, batch", ["N", "batch us/pose", "poses/s", "total s"], rows)
+    m = 2000
+    q = poses(m)
+    Vs = twist_from_rates(GEOM, q, np.full((m, 5), 0.1))
+    t_one = median_time(lambda: [solve_inverse(GEOM, q[k], Vs[k], None, WRENCH) for k in range(m)], repeat=5) / m
+    t_ratio = median_time(lambda: [solve_inverse(GEOM, q[k], Vs[k], None, WRENCH).condition for k in range(m)],
+                          repeat=5) / m
+    print_table("One pose: solve_inverse (IK + J + policy + statics + accelerations + condition number)",
+                ["call", "us per pose"], [["solve_inverse", t_one * 1e6], ["solve_inverse + .condition", t_ratio * 1e6]])
+    out["solve_inverse_us"] = t_one * 1e6
+    out["compiled"] = compiled_reference(100_000 if args.quick else 1_000_000)
     fk_rows, fk = [], {}
-    for n in ([1, 1000, 20_000] if args.quick else [1, 1000, 100_000]):
+    for n in ([1000, 20_000] if args.quick else [1000, 100_000]):
         act = actuator_positions(GEOM, poses(n, 1))
-        t_batch = median_time(lambda: forward_displacement(GEOM, act), repeat=3, number=max(1, 50 // n))
-        m = min(n, 200)
-        t_loop = median_time(lambda: [forward_displacement(GEOM, act[k]) for k in range(m)], repeat=3) / m
-        fk_rows.append([n, t_loop * 1e6, t_batch / n * 1e6])
-        fk[str(n)] = {"scalar_loop_us_per_solve": t_loop * 1e6, "batch_us_per_solve": t_batch / n * 1e6}
-    q0 = poses(1, 2)[0]
-    a0 = actuator_positions(GEOM, q0)
-    t_track = median_time(lambda: track_forward(GEOM, a0, q0), repeat=5, number=200)
-    fk_rows.append(["track_forward (1)", t_track * 1e6, "-"])
-    fk["track_forward_us"] = t_track * 1e6
-    print_table("Forward displacement (all assembly modes)", ["N", "one call per solve (fast path) us",
-                                                              "batch us/solve"], fk_rows)
+        t_batch = median_time(lambda: forward_displacement(GEOM, act), repeat=3, number=max(1, 20_000 // n))
+        fk_rows.append([f"batch, N = {n}", t_batch / n * 1e6])
+        fk[f"batch_{n}_us_per_solve"] = t_batch / n * 1e6
+    act = actuator_positions(GEOM, poses(500, 2))
+    t_one = median_time(lambda: [forward_displacement(GEOM, a) for a in act], repeat=5) / len(act)
+    q0 = poses(500, 2)
+    t_track = median_time(lambda: [track_forward(GEOM, a, q0[k]) for k, a in enumerate(act)], repeat=5) / len(act)
+    fk_rows += [["one call (forward_displacement on one vector)", t_one * 1e6], ["track_forward", t_track * 1e6]]
+    fk.update(one_call_us=t_one * 1e6, track_forward_us=t_track * 1e6)
+    print_table("Forward displacement (all assembly modes)", ["call", "us per solve"], fk_rows)
     write_json("core", {"chain": out, "forward": fk})
 
 

@@ -15,7 +15,6 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from benchmarks._common import median_time, print_table, write_json  # noqa: E402
 from benchmarks.bench_core import poses  # noqa: E402
-from upu5dof_ros.core import scalar  # noqa: E402
 from upu5dof_ros.core.geometry import Geometry  # noqa: E402
 from upu5dof_ros.core.inverse import inverse_displacement  # noqa: E402
 from upu5dof_ros.core.jacobian import jacobian  # noqa: E402
@@ -70,11 +69,11 @@ def main() -> None:
     t_an_batch = median_time(lambda: jacobian(GEOM, inverse_displacement(GEOM, q)), repeat=3) / n
     t_fd_batch = median_time(lambda: fd_jacobian(q), repeat=3) / n
     m = 300
-    t_an_one = median_time(lambda: [scalar.jacobian_rows(scalar.pose_terms(GEOM, x)) for x in q[:m]], repeat=3) / m
+    t_an_one = median_time(lambda: [jacobian(GEOM, inverse_displacement(GEOM, x)) for x in q[:m]], repeat=3) / m
     t_fd_one = median_time(lambda: [fd_jacobian(x) for x in q[:m]], repeat=3) / m
     rows = [["analytic, batch", t_an_batch * 1e6, "-"], ["central FD (h = 1e-6), batch", t_fd_batch * 1e6,
                                                         f"{np.median(err):.1e} median, {err.max():.1e} max"],
-            ["analytic, one pose (fast path)", t_an_one * 1e6, "-"], ["central FD, one pose", t_fd_one * 1e6, "as above"]]
+            ["analytic, one pose (batch call on one pose)", t_an_one * 1e6, "-"], ["central FD, one pose", t_fd_one * 1e6, "as above"]]
     print_table(f"Jacobian ({n} random poses)", ["method", "us per pose", "max |J_fd - J| per pose"], rows)
     print(f"\nFD / analytic time: batch {t_fd_batch / t_an_batch:.1f}x, one pose {t_fd_one / t_an_one:.1f}x")
     write_json("jacobian", {"n": n, "analytic_batch_us": t_an_batch * 1e6, "fd_batch_us": t_fd_batch * 1e6,

@@ -1,5 +1,10 @@
 #!/usr/bin/env bash
-# Set up .venv/ (if needed) and run the whole test suite, DDS isolated to loopback with a domain id of its own.
+# Set up .venv/ (if needed) and run the whole test suite, DDS isolated to loopback with a domain id of its own;
+# then the core tests (marker `core`) once more with the kernels interpreted (UPU5DOF_JIT=0), the path a machine
+# without numba takes. Extra arguments go to both pytest runs.
 source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
 cd "$ROOT"
-exec python -m pytest -q -p no:cacheprovider --timeout=300 test "$@"
+echo "[test] whole suite, compiled kernels" >&2
+python -m pytest -q -p no:cacheprovider --timeout=300 test "$@"
+echo "[test] core tests again, kernels interpreted (UPU5DOF_JIT=0)" >&2
+UPU5DOF_JIT=0 python -m pytest -q -p no:cacheprovider --timeout=600 -m core test "$@"

@@ -1,14 +1,13 @@
 """Independent test oracles: random poses, finite differences, elementary rotations, joint screws.
 
-Nothing here calls the code under test for the quantity being checked, except the inverse displacement (a_i, r_i),
-whose own correctness is pinned separately against Eq. 3 and the corrected Eq. 5c.
+Nothing here calls the code under test: even the leg lengths (`independent_actuators`) are recomputed from
+elementary rotations and the Eq. 3 joint layout, so the oracles hold on the compiled and the interpreted path alike.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from upu5dof_ros.core.geometry import Geometry
-from upu5dof_ros.core.inverse import actuator_positions
 
 GEOM = Geometry(1.0, 0.6)
 #: The errata's reference pose, rates and accelerations (pose parameters).
@@ -44,6 +43,27 @@ def pose_elementary(geom: Geometry, q: np.ndarray):
     """(o, R) from elementary rotations and Eq. 4c, independent of core.pose."""
     R = Rz(q[0]) @ Rx(q[1]) @ Ry(q[2])
     return np.array([(geom.E - q[3]) * np.tan(q[0]), q[3], q[4]]), R
+
+
+def independent_actuators(geom: Geometry, q: np.ndarray) -> np.ndarray:
+    """(r1, r2, r3, alpha, lambda) of poses q (..., 5): R = Rz Rx Ry as matrix products, o from Eq. 4c, joints from
+    the Eq. 3 layout (A_i at radius E, a_i^m at radius e, at -30, 90, 210 deg)."""
+    q = np.asarray(q, dtype=float)
+    ang = np.array([-30.0, 90.0, 210.0]) * np.pi / 180            # vertices 1, 2, 3 (Eq. 3)
+    unit = np.stack([np.cos(ang), np.sin(ang), np.zeros(3)], -1)
+    a, b, c = q[..., 0], q[..., 1], q[..., 2]
+    one, zero = np.ones_like(a), np.zeros_like(a)
+    Rz_ = np.stack([np.stack([np.cos(a), -np.sin(a), zero], -1), np.stack([np.sin(a), np.cos(a), zero], -1),
+                    np.stack([zero, zero, one], -1)], -2)
+    Rx_ = np.stack([np.stack([one, zero, zero], -1), np.stack([zero, np.cos(b), -np.sin(b)], -1),
+                    np.stack([zero, np.sin(b), np.cos(b)], -1)], -2)
+    Ry_ = np.stack([np.stack([np.cos(c), zero, np.sin(c)], -1), np.stack([zero, one, zero], -1),
+                    np.stack([-np.sin(c), zero, np.cos(c)], -1)], -2)
+    R = Rz_ @ Rx_ @ Ry_
+    o = np.stack([(geom.E - q[..., 3]) * np.tan(a), q[..., 3], q[..., 4]], -1)
+    joints = np.einsum("...jk,ik->...ij", R, geom.e * unit) + o[..., None, :]
+    legs = np.linalg.norm(joints - geom.E * unit, axis=-1)
+    return np.concatenate([legs, q[..., 0:1], q[..., 2:3]], -1)
 
 
 # 8th-order central-difference weights for the first and second derivative (step h).
@@ -85,7 +105,7 @@ class Trajectory:
         return np.concatenate([derivative(self.o, t, order=2), derivative(self.omega, t, h=1e-3)])
 
     def actuators(self, t):
-        return actuator_positions(self.geom, self.q(t))
+        return independent_actuators(self.geom, self.q(t))
 
     def actuator_rates(self, t=0.0):
         return derivative(self.actuators, t)

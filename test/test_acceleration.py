@@ -10,6 +10,8 @@ from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import constraint_line, jacobian
 from upu5dof_ros.core.linalg import hat
 
+pytestmark = pytest.mark.core
+
 
 def parts(q):
     ik = inverse_displacement(GEOM, q)

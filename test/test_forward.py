@@ -1,12 +1,13 @@
 """Forward displacement: round trips, completeness against an independent multistart search, special cases."""
 import numpy as np
 import pytest
-from helpers import GEOM, Q_STAR, random_poses
+from helpers import GEOM, Q_STAR, independent_actuators, random_poses
 
 from upu5dof_ros.core.errors import LegLengthError, NonFiniteInputError, PoseDomainError
-from upu5dof_ros.core.forward import (MAX_SOLUTIONS, _leg_coefficients, eliminant_coefficients,
-                                      forward_displacement, track_forward)
+from upu5dof_ros.core.forward import MAX_SOLUTIONS, eliminant_values, forward_displacement, track_forward
 from upu5dof_ros.core.inverse import actuator_positions
+
+pytestmark = pytest.mark.core
 
 
 def test_round_trip_thousands_of_poses():
@@ -36,7 +37,7 @@ def multistart(act, seeds=12):
 
     def legs(x):
         q = np.column_stack([np.full(len(x), act[3]), x[:, 0], np.full(len(x), act[4]), x[:, 1], x[:, 2]])
-        return actuator_positions(GEOM, q)[:, :3] - act[:3]
+        return independent_actuators(GEOM, q)[:, :3] - act[:3]
 
     h = 1e-7
     for _ in range(60):
@@ -71,7 +72,8 @@ def test_eliminant_has_degree_three():
     """The e^{4 i beta} Fourier coefficient of g vanishes identically: at most 6 assembly modes (errata says 8)."""
     rng = np.random.default_rng(53)
     act = np.column_stack([rng.uniform(0.5, 2.0, (500, 3)), rng.uniform(-1.2, 1.2, (500, 2))])
-    F, scale = eliminant_coefficients(_leg_coefficients(GEOM, act))
+    g, terms = eliminant_values(GEOM, act, 2 * np.pi * np.arange(16) / 16)
+    F, scale = np.fft.fft(g, axis=-1) / 16, terms.max(-1)         # 16 samples: exact up to degree 7
     assert np.max(np.abs(F[:, 4:13]) / scale[:, None]) < 1e-12
     assert np.min(np.abs(F[:, 3]) / scale) > 0      # while degree 3 is generic
 

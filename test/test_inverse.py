@@ -7,6 +7,8 @@ from upu5dof_ros.core.errors import LegLengthError
 from upu5dof_ros.core.geometry import Geometry
 from upu5dof_ros.core.inverse import inverse_displacement
 
+pytestmark = pytest.mark.core
+
 b = np.sqrt(3.0)
 
 

@@ -8,6 +8,8 @@ from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import (constraint_line, euler_rate_rows, forward_velocity, inverse_velocity,
                                        jacobian, project_twist, require_admissible, twist_residual)
 
+pytestmark = pytest.mark.core
+
 
 def trajectories(seed, n):
     rng = np.random.default_rng(seed)

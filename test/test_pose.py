@@ -7,6 +7,8 @@ from upu5dof_ros.core.errors import InputShapeError, NonFiniteInputError, PoseDo
 from upu5dof_ros.core.pose import (matrix_from_quaternion, pose_from_q, position_quaternion_to_q, q_from_pose,
                                    q_to_position_quaternion, quaternion_from_matrix, rotation_matrix)
 
+pytestmark = pytest.mark.core
+
 
 def quat_mul(a, b):
     """Hamilton product of xyzw quaternions."""

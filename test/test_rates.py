@@ -1,10 +1,13 @@
 """Twist and acceleration from pose-parameter rates against finite differences of the pose itself."""
 import numpy as np
+import pytest
 from helpers import GEOM, Trajectory, random_poses
 
 from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import jacobian, twist_residual
 from upu5dof_ros.core.rates import accel_from_rates, twist_from_rates
+
+pytestmark = pytest.mark.core
 
 
 def test_rates_match_finite_differences_and_are_admissible():

@@ -1,5 +1,6 @@
 """Singularity measures: the alpha = lambda = 0 slice, unit-free conditioning, det J sign change."""
 import numpy as np
+import pytest
 from helpers import GEOM, random_poses
 
 from upu5dof_ros.core.forward import forward_displacement
@@ -7,6 +8,8 @@ from upu5dof_ros.core.geometry import Geometry
 from upu5dof_ros.core.inverse import actuator_positions, inverse_displacement
 from upu5dof_ros.core.jacobian import jacobian
 from upu5dof_ros.core.singularity import condition_number, jacobian_determinant, on_symmetric_slice
+
+pytestmark = pytest.mark.core
 
 
 def J_of(geom, q):

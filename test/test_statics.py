@@ -8,6 +8,8 @@ from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import constraint_line, jacobian
 from upu5dof_ros.core.statics import actuator_efforts, paper_constraint_torque, rod_loads
 
+pytestmark = pytest.mark.core
+
 
 def solve(q, w=PAPER_WRENCH):
     ik = inverse_displacement(GEOM, q)

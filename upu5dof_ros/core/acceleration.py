@@ -4,7 +4,8 @@ a_in = J A + V^T H V = [a_r1, a_r2, a_r3, alpha_ddot, lambda_ddot, 0]. h6 uses t
 (entry (2,3) of the 3x3 is -c_a, not -1); J_d is built as the product (d d / d(alpha, beta, Yo)) S of Eq. 16c.
 
 The acceleration functions take the bias b = V^T H V, from `velocity_bias(H, V)` (Eq. 17) or from
-`velocity_bias_direct` (the same six numbers from the vector forms, without building H: used on hot paths).
+`velocity_bias_direct` (the same six numbers from the vector forms, without building H: the kernel every fast path
+uses). The H layers here are the second, matrix-form derivation: the tests hold the kernel to it.
 """
 from __future__ import annotations
 
@@ -13,7 +14,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from .geometry import Geometry
 from .inverse import InverseDisplacement
+from .batching import broadcast_lead, flat, unflat
 from .jacobian import ConstraintLine, euler_rate_rows
+from .kernels import batch
 from .linalg import cross, hat, matrix, solve_checked, vector
 from .validation import as_array
 
@@ -114,27 +117,19 @@ def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def velocity_bias_direct(geom: Geometry, ik: InverseDisplacement, line: ConstraintLine, V: ArrayLike
                          ) -> NDArray[np.float64]:
-    """V^T H V (..., 6) from the vector forms, without H.
+    """V^T H V (..., 6) from the vector forms, without H (kernel: equations.velocity_bias, Eqs. 14b, 15a, 15c, 16a).
 
     Legs: delta.(w x (w x e)) + (|v_a|^2 - (delta.v_a)^2) / r with v_a = v + w x e (Eq. 14b's content);
     angles: (M w) . (N w) (Eqs. 15a, 15c); constraint: c_dot.v + (d_dot x c + d x c_dot).w (Eq. 16a).
     """
     V = as_array(V, 6, "twist")
-    v, w = V[..., None, 0:3], V[..., None, 3:6]
-    va = v + cross(w, ik.e)                                               # (..., 3 legs, 3)
-    dv = _dot(ik.delta, va)
-    b = np.empty(np.broadcast_shapes(ik.q.shape[:-1], V.shape[:-1]) + (6,))
-    b[..., 0:3] = _dot(ik.delta, cross(w, cross(w, ik.e))) + (_dot(va, va) - dv**2) / ik.legs
-    M, N_alpha, N_lambda = _angle_rate_partials(ik.q)
-    w = V[..., 3:6]
-    rates = np.einsum("...ij,...j->...i", M, w)                           # alpha_dot, beta_dot, lambda_dot
-    b[..., 3] = _dot(rates, np.einsum("...ij,...j->...i", N_alpha, w))
-    b[..., 4] = _dot(rates, np.einsum("...ij,...j->...i", N_lambda, w))
-    u, dd = _constraint_partials(geom, ik.q)
-    c_dot = u * rates[..., 0:1]
-    d_dot = np.einsum("...ij,...j->...i", dd, vector(rates[..., 0], rates[..., 1], V[..., 1]))
-    b[..., 5] = _dot(c_dot, V[..., 0:3]) + _dot(cross(d_dot, line.c) + cross(line.d, c_dot), w)
-    return b
+    cline = np.concatenate(np.broadcast_arrays(line.c, line.Q, line.d), axis=-1)
+    lead, (q, e, delta, legs, cline, V) = broadcast_lead((ik.q, 1), (ik.e, 2), (ik.delta, 2), (ik.legs, 1),
+                                                         (cline, 1), (V, 1))
+    out = np.empty(flat(V)[0].shape)
+    batch.bias(geom.packed, flat(q)[0], flat(e, 2)[0], flat(delta, 2)[0], flat(legs)[0], flat(cline)[0],
+               flat(V)[0], out)
+    return unflat(out, lead)
 
 
 def inverse_acceleration(J: NDArray[np.float64], bias: NDArray[np.float64], A: ArrayLike) -> NDArray[np.float64]:

@@ -25,6 +25,8 @@ class Geometry:
     platform_side: float = 0.6
     base_joints: NDArray[np.float64] = field(init=False, repr=False, compare=False)
     platform_joints: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    #: [E, e, L, l, A_1..A_3 (rows), a_1^m..a_3^m (rows)]: the form the kernels take (core.kernels.equations).
+    packed: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for name in ("base_side", "platform_side"):
@@ -33,6 +35,10 @@ class Geometry:
                 raise GeometryError(f"geometry.{name} must be a positive finite length in metres, got {v!r}")
         object.__setattr__(self, "base_joints", _triangle(self.E))
         object.__setattr__(self, "platform_joints", _triangle(self.e))
+        packed = np.concatenate([[self.E, self.e, self.base_side, self.platform_side],
+                                 self.base_joints.ravel(), self.platform_joints.ravel()])
+        packed.flags.writeable = False
+        object.__setattr__(self, "packed", packed)
 
     @property
     def E(self) -> float:

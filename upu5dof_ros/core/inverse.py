@@ -1,5 +1,6 @@
 """Inverse displacement (Eqs. 2, 3, 5a): a_i = R a_i^m + o, r_i = |a_i - A_i|, delta_i, e_i, from the vector forms.
 
+The equations are in core.kernels.equations.pose_terms; this module validates, batches and packs the result.
 The printed scalar expansions 5b, 5c and 6 contain typos (see errata); they are not used.
 """
 from __future__ import annotations
@@ -9,13 +10,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .batching import flat, unflat
+from .constants import MIN_LEG
 from .errors import LegLengthError
 from .geometry import Geometry
-from .pose import position_from_q, rotation_matrix, validate_q
+from .kernels import batch
+from .pose import validate_q
 from .validation import first_bad
-
-#: Legs shorter than this (m) are degenerate: delta_i = (a_i - A_i)/r_i is undefined.
-MIN_LEG = 1e-9
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,7 @@ class InverseDisplacement:
     e: NDArray[np.float64]        # (..., 3, 3) e_i = a_i - o = R a_i^m
     legs: NDArray[np.float64]     # (..., 3) r_i
     delta: NDArray[np.float64]    # (..., 3, 3) unit leg vectors delta_i
+    line: NDArray[np.float64]     # (..., 9) the UPU constraint line: c, Q, d (Eqs. 11b-11e; see jacobian.ConstraintLine)
 
     @property
     def actuators(self) -> NDArray[np.float64]:
@@ -36,20 +38,19 @@ class InverseDisplacement:
         return np.concatenate([self.legs, self.q[..., 0:1], self.q[..., 2:3]], axis=-1)
 
 
-def inverse_displacement(geom: Geometry, q: ArrayLike) -> InverseDisplacement:
-    """Leg vectors and lengths of poses q (Eqs. 2, 5a with 4a, 4c)."""
+def inverse_displacement(geom: Geometry, q: ArrayLike, check_legs: bool = True) -> InverseDisplacement:
+    """Leg vectors and lengths of poses q (Eqs. 2, 5a with 4a, 4c); LegLengthError for a leg <= MIN_LEG."""
     q = validate_q(q)
-    o = position_from_q(geom, q)
-    R = rotation_matrix(q[..., 0], q[..., 1], q[..., 2])
-    e = np.einsum("...jk,ik->...ij", R, geom.platform_joints)
-    a = e + o[..., None, :]
-    leg = a - geom.base_joints
-    r = np.linalg.norm(leg, axis=-1)
-    bad = r <= MIN_LEG
-    if np.any(bad):
+    qf, lead = flat(q)
+    n = len(qf)
+    R, o, e, a = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3, 3))
+    legs, delta, line, status = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 9)), np.empty(n, np.int64)
+    batch.inverse_displacement(geom.packed, qf, R, o, e, a, legs, delta, line, status)
+    if check_legs and np.any(status):
         raise LegLengthError(f"a platform joint coincides with its base joint (leg length <= {MIN_LEG:g} m)"
-                             f"{first_bad(bad.any(axis=-1))}")
-    return InverseDisplacement(q=q, o=o, R=R, a=a, e=e, legs=r, delta=leg / r[..., None])
+                             f"{first_bad(unflat(status != 0, lead))}")
+    return InverseDisplacement(q=q, o=unflat(o, lead), R=unflat(R, lead), a=unflat(a, lead), e=unflat(e, lead),
+                               legs=unflat(legs, lead), delta=unflat(delta, lead), line=unflat(line, lead))
 
 
 def actuator_positions(geom: Geometry, q: ArrayLike) -> NDArray[np.float64]:

@@ -2,6 +2,8 @@
 
 J V = [v_r1, v_r2, v_r3, alpha_dot, lambda_dot, 0] for V = [v of o; omega] in the base frame.
 Row 6 is [c; d x c] (the Eq. 12a sign; Eq. 11a's printed c x d is wrong) with Q from the corrected Eq. 11d.
+The rows are computed by core.kernels.equations.jacobian_rows; `euler_rate_rows` is the matrix form that the
+Hessian layers of core.acceleration (the second derivation of V^T H V) are built from.
 """
 from __future__ import annotations
 
@@ -12,8 +14,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InadmissibleMotionError
 from .geometry import Geometry
+from .batching import flat, unflat
 from .inverse import InverseDisplacement
-from .linalg import cross, matrix, solve_checked, vector
+from .kernels import batch
+from .linalg import matrix, solve_checked
 from .validation import as_array, first_bad
 
 
@@ -35,25 +39,15 @@ class ConstraintLine:
 
 def constraint_line(geom: Geometry, ik: InverseDisplacement) -> ConstraintLine:
     """c = R2 = (cos a, sin a, 0); Q = intersection of R1 (x = 0, y = E) with R4 (o + t y): t = (E - Yo)/(c_a c_b)."""
-    ca, sa = np.cos(ik.q[..., 0]), np.sin(ik.q[..., 0])
-    c = vector(ca, sa, 0.0)
-    t = (geom.E - ik.q[..., 3]) / (ca * np.cos(ik.q[..., 1]))
-    d = t[..., None] * ik.R[..., :, 1]
-    return ConstraintLine(c=c, Q=ik.o + d, d=d)
+    return ConstraintLine(c=ik.line[..., 0:3], Q=ik.line[..., 3:6], d=ik.line[..., 6:9])
 
 
 def jacobian(geom: Geometry, ik: InverseDisplacement) -> NDArray[np.float64]:
     """The 6x6 Jacobian (..., 6, 6) of Eq. 12a built from the vector definitions."""
-    J = np.zeros(ik.q.shape[:-1] + (6, 6))
-    J[..., 0:3, 0:3] = ik.delta
-    J[..., 0:3, 3:6] = cross(ik.e, ik.delta)
-    rows = euler_rate_rows(ik.q)
-    J[..., 3, 3:6] = rows[..., 0, :]
-    J[..., 4, 3:6] = rows[..., 2, :]
-    line = constraint_line(geom, ik)
-    J[..., 5, 0:3] = line.c
-    J[..., 5, 3:6] = cross(line.d, line.c)
-    return J
+    q, lead = flat(ik.q)
+    J = np.empty((len(q), 6, 6))
+    batch.jacobian(q, flat(ik.e, 2)[0], flat(ik.delta, 2)[0], flat(ik.line)[0], J)
+    return unflat(J, lead)
 
 
 def inverse_velocity(J: NDArray[np.float64], V: ArrayLike) -> NDArray[np.float64]:

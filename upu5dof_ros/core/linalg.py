@@ -4,12 +4,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .batching import broadcast_lead, flat, unflat
+from .constants import SINGULAR_RATIO
 from .errors import SingularPoseError
+from .kernels import batch
 from .validation import first_bad
-
-#: A square system whose Hadamard ratio |det M| / prod(row norms) is below this is treated as singular.
-#: (The ratio is 1 for orthogonal rows and 0 for singular M; it is invariant to scaling the rows, e.g. units.)
-SINGULAR_RATIO = 1e-12
 
 
 def hat(v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -21,25 +20,30 @@ def hat(v: NDArray[np.float64]) -> NDArray[np.float64]:
     return H
 
 
-def hadamard_ratio(M: NDArray[np.float64]) -> NDArray[np.float64]:
-    """|det M| / prod of the row 2-norms (...,): in [0, 1], a cheap (LU, no SVD) measure of distance to singular."""
-    norms = np.prod(np.linalg.norm(M, axis=-1), axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(norms > 0, np.abs(np.linalg.det(M)) / np.where(norms > 0, norms, 1.0), 0.0)
+def solve_batch(M: NDArray[np.float64], rhs: NDArray[np.float64], transpose: bool = False):
+    """(x, det, Hadamard ratio) of M x = rhs (M^T x = rhs if transpose) for M (..., n, n), rhs (..., n), by the
+    kernel linalg6.solve_square; x is 0 where the ratio is below SINGULAR_RATIO."""
+    lead, (M, rhs) = broadcast_lead((np.asarray(M, float), 2), (np.asarray(rhs, float), 1))
+    Mf, rf = flat(M, 2)[0], flat(rhs)[0]
+    x, det, ratio = np.empty(rf.shape), np.empty(len(rf)), np.empty(len(rf))
+    batch.solve(Mf, rf, bool(transpose), x, det, ratio)
+    return unflat(x, lead), det.reshape(lead), ratio.reshape(lead)
 
 
-def is_singular(M: NDArray[np.float64]) -> NDArray[np.bool_]:
+def is_singular(M: NDArray[np.float64], transpose: bool = False) -> NDArray[np.bool_]:
     """True where the square matrices M (..., n, n) are numerically singular (Hadamard ratio test)."""
-    return hadamard_ratio(M) < SINGULAR_RATIO
+    return ~(solve_batch(M, np.zeros(M.shape[:-1]), transpose)[2] >= SINGULAR_RATIO)
 
 
-def solve_checked(M: NDArray[np.float64], rhs: NDArray[np.float64], what: str) -> NDArray[np.float64]:
-    """x with M x = rhs for M (..., n, n), rhs (..., n); SingularPoseError (naming `what`) if M is singular."""
-    bad = is_singular(M)
+def solve_checked(M: NDArray[np.float64], rhs: NDArray[np.float64], what: str, transpose: bool = False
+                  ) -> NDArray[np.float64]:
+    """x with M x = rhs (or M^T x = rhs); SingularPoseError (naming `what`) if M is singular."""
+    x, _, ratio = solve_batch(M, rhs, transpose)
+    bad = ~(ratio >= SINGULAR_RATIO)
     if np.any(bad):
         raise SingularPoseError(f"{what} needs J^-1 but J is singular at this pose (|det J| / prod(row norms) < "
                                 f"{SINGULAR_RATIO:g}){first_bad(bad)}")
-    return np.linalg.solve(M, rhs[..., None])[..., 0]
+    return x
 
 
 def cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:

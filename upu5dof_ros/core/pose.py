@@ -9,20 +9,19 @@ from typing import Tuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .batching import flat, unflat
+from .constants import ANGLE_MARGIN, HALF_PI_DOMAIN, POLICIES, POLICY_PROJECT, POLICY_REJECT  # noqa: F401
 from .errors import PoseDomainError
 from .geometry import Geometry
-from .linalg import vector
+from .kernels import batch, equations
 from .validation import as_array, first_bad
-
-#: |alpha| and |beta| must stay this far below pi/2 (tan alpha and 1/cos beta appear in Eqs. 4c, 10d, 11e).
-ANGLE_MARGIN = 1e-6
 
 
 def validate_q(q: ArrayLike) -> NDArray[np.float64]:
     """Check q (..., 5) is finite and inside |alpha|, |beta| < pi/2 - ANGLE_MARGIN; return it as float64."""
     q = as_array(q, 5, "pose parameters q")
     for idx, name in ((0, "alpha"), (1, "beta")):
-        bad = np.abs(q[..., idx]) >= np.pi / 2 - ANGLE_MARGIN
+        bad = ~(np.abs(q[..., idx]) < HALF_PI_DOMAIN)
         if np.any(bad):
             raise PoseDomainError(f"|{name}| must be below 90 deg (pi/2 - {ANGLE_MARGIN:g} rad): the 5-DoF "
                                   f"parametrisation is singular there{first_bad(bad)}")
@@ -30,40 +29,40 @@ def validate_q(q: ArrayLike) -> NDArray[np.float64]:
 
 
 def rotation_matrix(alpha: ArrayLike, beta: ArrayLike, lam: ArrayLike) -> NDArray[np.float64]:
-    """R = Rz(alpha) Rx(beta) Ry(lambda) (Eq. 4a), shape (..., 3, 3)."""
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    cb, sb = np.cos(beta), np.sin(beta)
-    cl, sl = np.cos(lam), np.sin(lam)
-    R = np.empty(np.shape(ca) + (3, 3))
-    R[..., 0, 0] = ca * cl - sa * sb * sl
-    R[..., 0, 1] = -sa * cb
-    R[..., 0, 2] = ca * sl + sa * sb * cl
-    R[..., 1, 0] = sa * cl + ca * sb * sl
-    R[..., 1, 1] = ca * cb
-    R[..., 1, 2] = sa * sl - ca * sb * cl
-    R[..., 2, 0] = -cb * sl
-    R[..., 2, 1] = sb
-    R[..., 2, 2] = cb * cl
-    return R
+    """R = Rz(alpha) Rx(beta) Ry(lambda) (Eq. 4a), shape (..., 3, 3) (kernel: equations.rotation_into)."""
+    angles = np.stack(np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float), np.asarray(lam, float)), -1)
+    a, lead = flat(angles)
+    R = np.empty((len(a), 3, 3))
+    batch.rotations(a, R)
+    return unflat(R, lead)
 
 
 def position_from_q(geom: Geometry, q: NDArray[np.float64]) -> NDArray[np.float64]:
     """o = ((E - Yo) tan alpha, Yo, Zo) (Eq. 4c), shape (..., 3)."""
-    return vector((geom.E - q[..., 3]) * np.tan(q[..., 0]), q[..., 3], q[..., 4])
+    return pose_from_q(geom, q)[0]
 
 
 def pose_from_q(geom: Geometry, q: ArrayLike) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(o, R) of the platform for pose parameters q (Eqs. 4a, 4c)."""
-    q = validate_q(q)
-    return position_from_q(geom, q), rotation_matrix(q[..., 0], q[..., 1], q[..., 2])
+    """(o, R) of the platform for pose parameters q (Eqs. 4a, 4c), from the inverse-displacement kernel."""
+    from .inverse import inverse_displacement      # inverse imports this module
+    ik = inverse_displacement(geom, q, check_legs=False)
+    return ik.o, ik.R
 
 
 def euler_zxy_from_matrix(R: NDArray[np.float64]) -> NDArray[np.float64]:
     """(alpha, beta, lambda) with R = Rz(alpha) Rx(beta) Ry(lambda) and |beta| <= pi/2, shape (..., 3)."""
-    alpha = np.arctan2(-R[..., 0, 1], R[..., 1, 1])
-    beta = np.arctan2(R[..., 2, 1], np.hypot(R[..., 0, 1], R[..., 1, 1]))
-    lam = np.arctan2(-R[..., 2, 0], R[..., 2, 2])
-    return np.stack([alpha, beta, lam], axis=-1)
+    R = np.asarray(R, dtype=np.float64)
+    return _decompose(0.0, np.zeros(R.shape[:-2] + (3,)), quaternion_from_matrix(R))[0][..., 0:3]
+
+
+def _decompose(E: float, position: NDArray[np.float64], quat: NDArray[np.float64]):
+    """(q, Xo residual) by the kernel equations.q_from_position_quaternion (no domain check)."""
+    lead = np.broadcast_shapes(position.shape[:-1], quat.shape[:-1])
+    p, _ = flat(np.broadcast_to(position, lead + (3,)))
+    u, _ = flat(np.broadcast_to(quat, lead + (4,)))
+    q, residual = np.empty((len(p), 5)), np.empty(len(p))
+    batch.decompose(float(E), p, u, q, residual)
+    return unflat(q, lead), residual.reshape(lead)
 
 
 def q_from_pose(geom: Geometry, o: ArrayLike, R: ArrayLike) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -76,10 +75,8 @@ def q_from_pose(geom: Geometry, o: ArrayLike, R: ArrayLike) -> Tuple[NDArray[np.
     R = np.asarray(R, dtype=np.float64)
     if R.shape[-2:] != (3, 3) or not np.all(np.isfinite(R)):
         raise PoseDomainError(f"rotation must be finite with shape (..., 3, 3), got {R.shape}")
-    angles = euler_zxy_from_matrix(R)
-    q = np.concatenate([angles, o[..., 1:3]], axis=-1)
+    q, residual = _decompose(geom.E, o, quaternion_from_matrix(R))
     validate_q(q)
-    residual = o[..., 0] - position_from_q(geom, q)[..., 0]
     return q, residual
 
 
@@ -120,18 +117,29 @@ def matrix_from_quaternion(quat: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def q_to_position_quaternion(geom: Geometry, q: ArrayLike) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(position (..., 3), quaternion xyzw (..., 4)) of pose parameters q."""
-    o, R = pose_from_q(geom, q)
-    return o, quaternion_from_matrix(R)
+    """(position (..., 3), quaternion xyzw (..., 4)) of pose parameters q (kernel: equations.quaternion_from_q)."""
+    q = validate_q(q)
+    qf, lead = flat(q)
+    quat = np.empty((len(qf), 4))
+    batch.quaternions(qf, quat)
+    return position_from_q(geom, q), unflat(quat, lead)
 
 
 def position_quaternion_to_q(geom: Geometry, position: ArrayLike, quat: ArrayLike
                              ) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(q, Xo residual) of a position and a unit quaternion xyzw; the quaternion must already be normalised."""
-    quat = as_array(quat, 4, "quaternion")
-    return q_from_pose(geom, position, matrix_from_quaternion(quat))
+    q, residual = _decompose(geom.E, as_array(position, 3, "position"), as_array(quat, 4, "quaternion"))
+    validate_q(q)
+    return q, residual
 
 
-#: Policies for a target that is off the 5-DoF constraint (pose Xo residual, twist or acceleration row 6).
-POLICY_REJECT, POLICY_PROJECT = "reject", "project"
-POLICIES = (POLICY_REJECT, POLICY_PROJECT)
+def position_quaternion_to_q_one(geom: Geometry, position, quat) -> Tuple[NDArray[np.float64], float]:
+    """(q (5,), Xo residual) of one finite position and unit quaternion xyzw: the single-pose form of
+    position_quaternion_to_q (one kernel call, no array checks: the caller has validated both)."""
+    px, py, pz = position
+    x, y, z, w = quat
+    *q, residual = equations.q_from_position_quaternion(geom.E, float(px), float(py), float(pz), float(x), float(y),
+                                                        float(z), float(w))
+    if not (abs(q[0]) < HALF_PI_DOMAIN and abs(q[1]) < HALF_PI_DOMAIN):
+        validate_q(np.array(q))                      # raises the domain error with its message
+    return np.array(q), residual

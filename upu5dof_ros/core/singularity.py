@@ -11,7 +11,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .batching import flat
 from .geometry import Geometry
+from .kernels import batch
 
 
 def jacobian_determinant(J: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -29,10 +31,12 @@ def normalized_jacobian(geom: Geometry, J: NDArray[np.float64]) -> NDArray[np.fl
 
 
 def condition_number(geom: Geometry, J: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Unit-free condition number (..., ) of J; inf where J is exactly singular."""
-    s = np.linalg.svd(normalized_jacobian(geom, J), compute_uv=False)
-    with np.errstate(divide="ignore"):
-        return np.where(s[..., -1] > 0, s[..., 0] / np.where(s[..., -1] > 0, s[..., -1], 1.0), np.inf)
+    """Unit-free condition number (..., ) of J; inf where J is exactly singular (kernel: linalg6.condition_number;
+    `normalized_jacobian` is the same scaling in matrix form, for the tests and for plots)."""
+    Jf, lead = flat(np.asarray(J, dtype=np.float64), 2)
+    out = np.empty(len(Jf))
+    batch.condition(geom.e, Jf, out)
+    return out.reshape(lead)
 
 
 def on_symmetric_slice(q: NDArray[np.float64], tolerance: float = 1e-9) -> NDArray[np.bool_]:

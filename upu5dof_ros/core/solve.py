@@ -5,7 +5,6 @@ component, Xo, v_x or a_x, and say so in `notes`) and return plain arrays: used 
 """
 from __future__ import annotations
 
-import operator
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Optional
@@ -13,20 +12,18 @@ from typing import Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import scalar
-from .errors import InadmissibleMotionError, Upu5dofError
-from .forward import STATUS_OK, forward_displacement
+from .constants import MIN_LEG, POLICIES, POLICY_PROJECT, POLICY_REJECT, SINGULAR_RATIO, STATUS_OK  # noqa: F401
+from .errors import InadmissibleMotionError, InputShapeError, LegLengthError
+from .forward import forward_displacement, validate_actuators
 from .geometry import Geometry
 from .inverse import InverseDisplacement
 from .jacobian import ConstraintLine
+from .kernels import chains as k
+from .kernels.equations import quaternion_from_q
 from .linalg import cross
-from .pose import POLICY_PROJECT, POLICY_REJECT, POLICIES, quaternion_from_matrix
+from .pose import validate_q
 from .statics import RodLoads, paper_constraint_torque, rod_loads
 from .validation import as_array
-
-
-def _dot(a, b) -> float:
-    return sum(map(operator.mul, a, b))
 
 
 def check_policy(policy: str) -> None:
@@ -63,6 +60,25 @@ class InverseSolution:
     efforts: Optional[NDArray[np.float64]]  # (6,) [Fa1, Fa2, Fa3, T_alpha, T_lambda, Fc] or None when singular
     notes: list[str] = field(default_factory=list)
 
+    @classmethod
+    def from_chain(cls, geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.float64], notes: list[str]
+                   ) -> "InverseSolution":
+        """Views into the inverse-chain buffer (layout in core.kernels.chains)."""
+        def mat(at: int) -> NDArray[np.float64]:
+            return out[at:at + 9].reshape(3, 3)
+        regular = out[k.X_RATIO] >= SINGULAR_RATIO
+        if not regular:
+            notes.append("J is singular at this pose: efforts and constraint loads are undefined")
+        line = out[k.X_LINE:k.X_LINE + 9]
+        ik = InverseDisplacement(q=inp[k.IN_Q:k.IN_Q + 5], o=out[k.X_O:k.X_O + 3], R=mat(k.X_R), a=mat(k.X_A),
+                                 e=mat(k.X_E), legs=out[k.X_LEGS:k.X_LEGS + 3], delta=mat(k.X_DELTA), line=line)
+        return cls(ik=ik, line=ConstraintLine(c=line[0:3], Q=line[3:6], d=line[6:9]),
+                   geometry_base_joint_2=geom.base_joints[1], J=out[k.X_J:k.X_J + 36].reshape(6, 6),
+                   condition=float(out[k.X_COND]), det=float(out[k.X_DET]), twist=out[k.X_V:k.X_V + 6],
+                   accel=out[k.X_ACC:k.X_ACC + 6], wrench=inp[k.IN_W:k.IN_W + 6],
+                   velocity=out[k.X_RATES:k.X_RATES + 5], acceleration=out[k.X_AIN:k.X_AIN + 5],
+                   efforts=out[k.X_EFF:k.X_EFF + 6] if regular else None, notes=notes)
+
     # Rod loads are computed on first use (the nodes need them only for their 1 Hz diagnostics).
     @cached_property
     def _paper_torques(self) -> tuple[Optional[float], Optional[float]]:
@@ -90,7 +106,8 @@ class InverseSolution:
 
     @property
     def quaternion(self) -> NDArray[np.float64]:
-        return quaternion_from_matrix(self.ik.R)
+        """Unit quaternion xyzw (w >= 0) of the platform."""
+        return np.array(quaternion_from_q(self.ik.q))
 
     @property
     def constraint_wrench(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -99,46 +116,45 @@ class InverseSolution:
         return force, cross(self.line.d, force)
 
 
+def _one(x: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
+    a = as_array(x, n, name)
+    if a.ndim != 1:
+        raise InputShapeError(f"{name}: one vector of {n} values expected here, got shape {a.shape}; use the core "
+                              f"functions for batches")
+    return a
+
+
 def solve_inverse(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None, accel: ArrayLike | None = None,
                   wrench: ArrayLike | None = None, policy: str = POLICY_REJECT, twist_tolerance: float = 1e-9,
                   accel_tolerance: float = 1e-9) -> InverseSolution:
-    """IK, J, actuator rates and accelerations, efforts and rod loads for one pose q (5,) (scalar fast path).
+    """IK, J, actuator rates and accelerations, efforts and rod loads for one pose q (5,): one kernel call
+    (core.kernels.chains.inverse_chain).
 
     A missing twist is zero. A missing acceleration is the admissible one with epsilon = a_y = a_z = 0 (a_x follows
     from the constraint): with V != 0 a plain zero acceleration would leave the 5-DoF motion.
     """
     check_policy(policy)
-    q = as_array(q, 5, "pose parameters q")
-    if q.ndim != 1:
-        raise ValueError("solve_inverse takes one pose; use the core functions for batches")
-    V = [0.0] * 6 if twist is None else as_array(twist, 6, "twist").tolist()
-    A = [0.0] * 6 if accel is None else as_array(accel, 6, "acceleration").tolist()
-    W = [0.0] * 6 if wrench is None else as_array(wrench, 6, "wrench").tolist()
+    inp = np.zeros(k.IN_SIZE)
+    inp[k.IN_Q:k.IN_Q + 5] = validate_q(_one(q, 5, "pose parameters q"))
+    if twist is not None:
+        inp[k.IN_V:k.IN_V + 6] = _one(twist, 6, "twist")
+    if accel is not None:
+        inp[k.IN_A:k.IN_A + 6] = _one(accel, 6, "acceleration")
+    if wrench is not None:
+        inp[k.IN_W:k.IN_W + 6] = _one(wrench, 6, "wrench")
+    inp[k.IN_PROJECT] = policy == POLICY_PROJECT
+    inp[k.IN_ACCEL_GIVEN] = accel is not None
+    inp[k.IN_TWIST_TOL], inp[k.IN_ACCEL_TOL] = twist_tolerance, accel_tolerance
+    out = k.inverse_chain(geom.packed, inp)
+    status = out[k.X_STATUS]
+    if status == k.CHAIN_LEG:
+        raise LegLengthError(f"a platform joint coincides with its base joint (leg length <= {MIN_LEG:g} m)")
     notes: list[str] = []
-    p = scalar.pose_terms(geom, q)
-    J = scalar.jacobian_rows(p)
-    J6 = J[5]
-    residual = _dot(J6, V)
-    if apply_policy(residual, twist_tolerance, policy, "twist", "m/s", notes):
-        V[0] -= residual / J6[0]                                 # jacobian.project_twist
-    bias = scalar.velocity_bias(p, V)
-    a_in = [_dot(row, A) + bi for row, bi in zip(J, bias)]
-    if accel is None or apply_policy(a_in[5], accel_tolerance, policy, "acceleration", "m/s^2", notes):
-        A[0] -= a_in[5] / J6[0]                                  # acceleration.project_acceleration
-        a_in = [_dot(row, A) + bi for row, bi in zip(J, bias)]
-    rates = [_dot(row, V) for row in J[:5]]
-    Jm = np.array(J)
-    efforts, det = scalar.solve6(Jm.T, [-w for w in W])                      # Eq. 12b
-    ik = InverseDisplacement(q=q, o=np.array(p.o), R=np.array([p.x, p.y, scalar.cross(p.x, p.y)]).T,
-                             a=np.array(p.a), e=np.array(p.e), legs=np.array(p.legs), delta=np.array(p.delta))
-    line = ConstraintLine(c=np.array(p.c), Q=np.array(p.Q), d=np.array(p.d))
-    if efforts is None:
-        notes.append("J is singular at this pose: efforts and constraint loads are undefined")
-    return InverseSolution(ik=ik, line=line, geometry_base_joint_2=geom.base_joints[1], J=Jm,
-                           condition=scalar.condition_number(geom, Jm), det=float(det), twist=np.array(V),
-                           accel=np.array(A), wrench=np.array(W), velocity=np.array(rates),
-                           acceleration=np.array(a_in[:5]), efforts=None if efforts is None else np.array(efforts),
-                           notes=notes)
+    if status == k.CHAIN_TWIST or out[k.X_TWIST_PROJECTED]:
+        apply_policy(out[k.X_TWIST_RES], twist_tolerance, policy, "twist", "m/s", notes)
+    if status == k.CHAIN_ACCEL or out[k.X_ACCEL_PROJECTED]:
+        apply_policy(out[k.X_ACCEL_RES], accel_tolerance, policy, "acceleration", "m/s^2", notes)
+    return InverseSolution.from_chain(geom, out, inp, notes)
 
 
 @dataclass(frozen=True)
@@ -152,45 +168,46 @@ class ForwardMode:
     twist: Optional[NDArray[np.float64]]
     accel: Optional[NDArray[np.float64]]
     notes: list[str]
+    upright: bool = True                    # False: |beta| >= 90 deg, the platform flipped (a real mode all the same)
 
 
 def forward_modes(geom: Geometry, actuators: ArrayLike, rates: ArrayLike | None = None,
                   accels: ArrayLike | None = None) -> tuple[str, list[ForwardMode], int]:
-    """(status, modes, n_outside_domain) for one actuator vector: every real assembly mode with its motion."""
-    act = as_array(actuators, 5, "actuators")
+    """(status, modes, n_flipped) for one actuator vector: every real assembly mode with its motion, upright
+    first-class and flipped ones (|beta| >= 90 deg) flagged `upright=False`, each group sorted by beta."""
+    act = validate_actuators(actuators)
     if act.ndim != 1:
-        raise ValueError("forward_modes takes one actuator vector; use forward_displacement for batches")
-    rates = None if rates is None else as_array(rates, 5, "actuator rates")
-    accels = None if accels is None else as_array(accels, 5, "actuator accelerations")
+        raise InputShapeError(f"forward_modes takes one actuator vector, got shape {act.shape}")
+    rates = None if rates is None else _one(rates, 5, "actuator rates")
+    accels = None if accels is None else _one(accels, 5, "actuator accelerations")
     sols = forward_displacement(geom, act)
-    modes = []
-    for q in sols.solutions():
-        modes.append(mode_motion(geom, q, rates, accels))
+    modes = [mode_motion(geom, q, rates, accels) for q in sols.solutions()]
+    modes += [mode_motion(geom, q, rates, accels, upright=False) for q in sols.q[sols.real & ~sols.upright]]
     return str(sols.status), modes, int(sols.n_outside_domain)
 
 
+_NO_RATES = np.zeros(5)
+
+
 def mode_motion(geom: Geometry, q: NDArray[np.float64], rates: NDArray[np.float64] | None,
-                accels: NDArray[np.float64] | None) -> ForwardMode:
-    """Pose, forward velocity and forward acceleration (Eqs. 12a, 17) of one known assembly mode q."""
-    p = scalar.pose_terms(geom, q)
-    J = np.array(scalar.jacobian_rows(p))
+                accels: NDArray[np.float64] | None, upright: bool = True) -> ForwardMode:
+    """Pose, forward velocity and forward acceleration (Eqs. 12a, 17) of one known assembly mode q: one kernel call
+    (core.kernels.chains.forward_motion)."""
+    q = np.ascontiguousarray(q, dtype=np.float64)
+    out = k.forward_motion(geom.packed, q, _NO_RATES if rates is None else rates,
+                           _NO_RATES if accels is None else accels, rates is not None, accels is not None)
     notes: list[str] = []
     twist = accel = None
-    if rates is not None or accels is not None:
-        try:
-            V = scalar.require_regular(scalar.solve6(J, [*([0.0] * 5 if rates is None else rates), 0.0])[0],
-                                       "forward velocity")
-            if accels is not None:
-                bias = scalar.velocity_bias(p, V)
-                rhs = [float(accels[k]) - bias[k] for k in range(5)] + [-bias[5]]
-                accel = np.array(scalar.require_regular(scalar.solve6(J, rhs)[0], "forward acceleration"))
-            twist = np.array(V)
-        except Upu5dofError as exc:
-            notes.append(str(exc))
-            twist = accel = None
-    return ForwardMode(q=np.asarray(q, dtype=float), position=np.array(p.o), quaternion=np.array(scalar.quaternion_from_q(q)),
-                       condition=scalar.condition_number(geom, J), twist=None if rates is None else twist,
-                       accel=accel, notes=notes)
+    status = out[k.M_STATUS]
+    if status == k.MOTION_SINGULAR_VELOCITY:
+        notes.append(f"forward velocity needs J^-1 but J is singular at this pose (|det J| / prod(row norms) < "
+                     f"{SINGULAR_RATIO:g})")
+    elif rates is not None or accels is not None:
+        twist = out[k.M_TWIST:k.M_TWIST + 6]
+        accel = out[k.M_ACCEL:k.M_ACCEL + 6] if accels is not None else None
+    return ForwardMode(q=q, position=out[k.M_POS:k.M_POS + 3], quaternion=np.array(quaternion_from_q(q)),
+                       condition=float(out[k.M_COND]), twist=None if rates is None else twist, accel=accel,
+                       notes=notes, upright=upright)
 
 
 __all__ = ["solve_inverse", "forward_modes", "mode_motion", "InverseSolution", "ForwardMode", "STATUS_OK",

@@ -19,7 +19,7 @@ from .validation import as_array
 def actuator_efforts(J: NDArray[np.float64], wrench: ArrayLike) -> NDArray[np.float64]:
     """[Fa1, Fa2, Fa3, T_alpha, T_lambda, Fc] = -(J^T)^-1 [F; T] (Eq. 12b), N and N m."""
     w = as_array(wrench, 6, "wrench")
-    return solve_checked(np.swapaxes(J, -1, -2), np.broadcast_to(-w, J.shape[:-1]), "statics")
+    return solve_checked(J, np.broadcast_to(-w, J.shape[:-1]), "statics", transpose=True)
 
 
 def paper_constraint_torque(ik: InverseDisplacement, line: ConstraintLine, efforts: NDArray[np.float64]

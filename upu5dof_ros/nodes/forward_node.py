@@ -14,7 +14,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiD
 
 from ..config import Settings
 from ..core.inverse import inverse_displacement
-from ..core import scalar
+from ..core.pose import q_to_position_quaternion
 from . import messages as m
 from . import outputs, qos
 from .common import Upu5dofNode
@@ -65,11 +65,10 @@ class ForwardNode(Upu5dofNode):
             msg = AccelStamped(header=header)
             m.fill_twist(msg.accel, mode.accel)
             self.accel_pub.publish(msg)
-        geom = self.settings.geometry
         if self.wanted(self.modes_pub):
+            positions, quats = q_to_position_quaternion(self.settings.geometry, tracked.all_modes)
             self.modes_pub.publish(PoseArray(header=header, poses=[
-                m.fill_pose(Pose(), scalar.position_from_q(geom, q), scalar.quaternion_from_q(q))
-                for q in tracked.all_modes]))
+                m.fill_pose(Pose(), p, u) for p, u in zip(positions, quats)]))
         if self.markers_due():
             ik = inverse_displacement(self.settings.geometry, mode.q)
             self.marker_pub.publish(outputs.machine_markers(header, self.settings.geometry.base_joints, ik))

@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from ..config import Settings
 from ..core.errors import Upu5dofError
-from ..core import scalar
+from ..core.pose import position_quaternion_to_q_one
 from ..core.solve import InverseSolution, apply_policy, solve_inverse
 from .messages import InputRejected
 
@@ -21,7 +21,7 @@ def solve_target(settings: Settings, position: NDArray[np.float64], quat: NDArra
     outside limits, near-singular, or anything the core refuses)."""
     notes: list[str] = []
     try:
-        q, residual = scalar.q_from_position_quaternion(settings.geometry, position, quat)
+        q, residual = position_quaternion_to_q_one(settings.geometry, position, quat)
         apply_policy(float(residual), settings.constraint_tolerance, settings.constraint_policy,
                      "pose position (Xo)", "m", notes)
         sol = solve_inverse(settings.geometry, q, twist, accel, wrench, policy=settings.constraint_policy,

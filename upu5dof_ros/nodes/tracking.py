@@ -43,7 +43,9 @@ class BranchTracker:
         except Upu5dofError as exc:
             raise InputRejected(str(exc)) from None
         if tr.status == STATUS_NONE:
-            raise InputRejected("actuator values have no forward-kinematics solution (no assembly mode)")
+            raise InputRejected("actuator values have no forward-kinematics solution (no assembly mode)" if not
+                                tr.flipped else f"actuator values have no upright assembly mode, only {tr.flipped} "
+                                "flipped one(s) with |beta| >= 90 deg (not tracked)")
         if tr.status == STATUS_CONTINUUM:
             raise InputRejected("alpha = lambda = 0 with r1 = r3: a continuum of poses (self-motion), pose undefined")
         if self.previous is not None and tr.jump > s.max_branch_jump:

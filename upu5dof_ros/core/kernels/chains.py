@@ -1,0 +1,140 @@
+"""One-call chains for one pose (what a node does per message), built from `equations` and `linalg6`.
+
+A chain returns one flat float64 buffer; the offsets below are its layout, read by core.solve (one source for
+both sides). The batch loops over the same per-pose functions are in `batch`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..constants import SINGULAR_RATIO
+from .equations import G_e, jacobian_rows, pose_terms, velocity_bias
+from .jit import kernel
+from .linalg6 import condition_number, solve_square
+
+# Layout of the inverse-chain buffer (inputs: q 0:5, V 5:11, A 11:17, W 17:23, then the flags).
+IN_Q, IN_V, IN_A, IN_W, IN_PROJECT, IN_ACCEL_GIVEN, IN_TWIST_TOL, IN_ACCEL_TOL, IN_SIZE = 0, 5, 11, 17, 23, 24, 25, 26, 27
+# Outputs. STATUS: 0 ok, 1 degenerate leg, 2 twist off the constraint (reject), 3 acceleration off it (reject).
+(X_STATUS, X_TWIST_RES, X_ACCEL_RES, X_TWIST_PROJECTED, X_ACCEL_PROJECTED, X_DET, X_RATIO, X_COND) = range(8)
+X_R, X_O, X_E, X_A, X_LEGS, X_DELTA, X_LINE = 8, 17, 20, 29, 38, 41, 50
+X_J, X_V, X_ACC, X_RATES, X_AIN, X_EFF, X_SIZE = 59, 95, 101, 107, 112, 118, 124
+CHAIN_OK, CHAIN_LEG, CHAIN_TWIST, CHAIN_ACCEL = 0, 1, 2, 3
+
+
+@kernel
+def _inverse_acceleration(J, bias, A, ain):
+    """a_in = J A + V^T H V (Eq. 17)."""
+    for i in range(6):
+        s = bias[i]
+        for j in range(6):
+            s += J[i, j] * A[j]
+        ain[i] = s
+
+
+@kernel
+def inverse_chain(G, inp):
+    """IK, J, constraint policy on the twist and acceleration, actuator rates and accelerations (Eqs. 12a, 17),
+    efforts (Eq. 12b) and the condition number for one pose: the flat buffer laid out above."""
+    out = np.zeros(X_SIZE)
+    q = inp[IN_Q:IN_Q + 5]
+    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    legs, delta, line, J = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty((6, 6))
+    if pose_terms(G, q, R, o, e, a, legs, delta, line) != 0:
+        out[X_STATUS] = CHAIN_LEG
+        return out
+    jacobian_rows(q, e, delta, line, J)
+    V = inp[IN_V:IN_V + 6].copy()
+    A = inp[IN_A:IN_A + 6].copy()
+    project = inp[IN_PROJECT] != 0.0
+    res = 0.0
+    for j in range(6):
+        res += J[5, j] * V[j]
+    out[X_TWIST_RES] = res
+    if abs(res) > inp[IN_TWIST_TOL]:
+        if not project:
+            out[X_STATUS] = CHAIN_TWIST
+            return out
+        V[0] -= res / J[5, 0]                        # keep omega, v_y, v_z; recompute v_x (rate form of Xo)
+        out[X_TWIST_PROJECTED] = 1.0
+    bias, ain = np.empty(6), np.empty(6)
+    velocity_bias(G, q, e, delta, legs, line, V, bias)
+    _inverse_acceleration(J, bias, A, ain)
+    out[X_ACCEL_RES] = ain[5]
+    given = inp[IN_ACCEL_GIVEN] != 0.0
+    if not given or abs(ain[5]) > inp[IN_ACCEL_TOL]:
+        if given and not project:
+            out[X_STATUS] = CHAIN_ACCEL
+            return out
+        A[0] -= ain[5] / J[5, 0]                     # keep epsilon, a_y, a_z; recompute a_x
+        out[X_ACCEL_PROJECTED] = 1.0 if given else 0.0
+        _inverse_acceleration(J, bias, A, ain)
+    rhs, f = np.empty(6), np.empty(6)
+    for i in range(6):
+        rhs[i] = -inp[IN_W + i]
+    det, ratio = solve_square(J, rhs, f, True)        # J^T f + [F; T] = 0 (Eq. 12b)
+    out[X_DET], out[X_RATIO] = det, ratio
+    out[X_COND] = condition_number(G[G_e], J)
+    for i in range(3):
+        for k in range(3):
+            out[X_R + 3 * i + k] = R[i, k]
+            out[X_E + 3 * i + k] = e[i, k]
+            out[X_A + 3 * i + k] = a[i, k]
+            out[X_DELTA + 3 * i + k] = delta[i, k]
+        out[X_O + i] = o[i]
+        out[X_LEGS + i] = legs[i]
+    for k in range(9):
+        out[X_LINE + k] = line[k]
+    for i in range(6):
+        for j in range(6):
+            out[X_J + 6 * i + j] = J[i, j]
+        out[X_V + i] = V[i]
+        out[X_ACC + i] = A[i]
+        out[X_AIN + i] = ain[i]
+        out[X_EFF + i] = f[i]
+    for i in range(5):
+        s = 0.0
+        for j in range(6):
+            s += J[i, j] * V[j]
+        out[X_RATES + i] = s
+    return out
+
+
+# Layout of the forward-motion buffer (one known assembly mode q, optional actuator rates and accelerations).
+M_STATUS, M_COND, M_DET, M_POS, M_TWIST, M_ACCEL, M_SIZE = 0, 1, 2, 3, 6, 12, 18
+MOTION_OK, MOTION_SINGULAR_VELOCITY, MOTION_SINGULAR_ACCEL = 0, 1, 2
+
+
+@kernel
+def forward_motion(G, q, rates, accels, has_rates, has_accels):
+    """Position, condition number, forward velocity and acceleration (Eqs. 12a, 17) of one assembly mode q."""
+    out = np.zeros(M_SIZE)
+    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    legs, delta, line, J = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty((6, 6))
+    pose_terms(G, q, R, o, e, a, legs, delta, line)
+    jacobian_rows(q, e, delta, line, J)
+    out[M_COND] = condition_number(G[G_e], J)
+    for k in range(3):
+        out[M_POS + k] = o[k]
+    if not (has_rates or has_accels):
+        return out
+    rhs, V = np.zeros(6), np.empty(6)
+    if has_rates:
+        for k in range(5):
+            rhs[k] = rates[k]
+    det, ratio = solve_square(J, rhs, V, False)
+    out[M_DET] = det
+    if not ratio >= SINGULAR_RATIO:
+        out[M_STATUS] = MOTION_SINGULAR_VELOCITY
+        return out
+    for k in range(6):
+        out[M_TWIST + k] = V[k]
+    if has_accels:
+        bias, acc = np.empty(6), np.empty(6)
+        velocity_bias(G, q, e, delta, legs, line, V, bias)
+        for k in range(5):
+            rhs[k] = accels[k] - bias[k]
+        rhs[5] = -bias[5]
+        solve_square(J, rhs, acc, False)
+        for k in range(6):
+            out[M_ACCEL + k] = acc[k]
+    return out

@@ -1,0 +1,232 @@
+"""Forward displacement for one actuator vector: every real assembly mode (see core.forward for the reduction).
+
+With alpha, lambda, r2 fixed, a2 = A2 + r2 (cos(theta) u + sin(theta) Z) and o = a2 - e y(beta); the leg-1 and
+leg-3 equations are a_i(beta) + b_i(beta) cos(theta) + d_i(beta) sin(theta) = 0, with a_i, b_i, d_i linear in
+(1, cos beta, sin beta) (`leg_coefficients`). Cramer's rule and cos^2 + sin^2 = 1 leave g(beta), a trigonometric
+polynomial of degree 3: FK_SAMPLES samples give its coefficients exactly, z^3 g(z) (z = e^{i beta}) is a degree-6
+polynomial whose roots come from the Aberth-Ehrlich iteration, and each root near the unit circle is polished by
+Newton on the two leg equations and verified by the inverse-displacement round trip.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..constants import (CIRCLE_TOL, CONTINUUM_TOL, FK_CONTINUUM, FK_NONE, FK_OK, FK_SAMPLES, HALF_PI_DOMAIN,
+                         MAX_SOLUTIONS, NEWTON_ACCEPT, NEWTON_ITERATIONS, NEWTON_STOP, ROUND_TRIP_TOL, SAME_MODE)
+from .equations import G_A, G_E, G_L, G_M, G_e, G_l, pose_distance, pose_terms
+from .jit import kernel
+
+
+@kernel
+def leg_coefficients(G, act, C):
+    """C (2, 8): for legs 1 and 3, (k0, a1, a2, b0, b1, b2, d1, d2) with a = k0 + a1 cb + a2 sb, b = b0 + b1 cb
+    + b2 sb, d = d1 cb + d2 sb (cb, sb of beta)."""
+    r2, ca, sa, cl, sl = act[1], math.cos(act[3]), math.sin(act[3]), math.cos(act[4]), math.sin(act[4])
+    for n in range(2):
+        i = 2 * n
+        B0 = G[G_A + 3] - G[G_A + 3 * i]                       # A2 - A_i in the Rz(alpha) frame
+        B1 = G[G_A + 4] - G[G_A + 3 * i + 1]
+        Bx, By = ca * B0 + sa * B1, -sa * B0 + ca * B1
+        m0 = G[G_M + 3 * i] - G[G_M + 3]                       # a_i^m - a_2^m, then Ry(lambda) of it
+        m1 = G[G_M + 3 * i + 1] - G[G_M + 4]
+        m2 = G[G_M + 3 * i + 2] - G[G_M + 5]
+        px, py, pz = cl * m0 + sl * m2, m1, -sl * m0 + cl * m2
+        C[n, 0] = G[G_L] * G[G_L] + r2 * r2 + G[G_l] * G[G_l] - act[i] * act[i] + 2.0 * Bx * px
+        C[n, 1], C[n, 2] = 2.0 * By * py, -2.0 * By * pz
+        C[n, 3], C[n, 4], C[n, 5] = 2.0 * r2 * By, 2.0 * r2 * py, -2.0 * r2 * pz
+        C[n, 6], C[n, 7] = 2.0 * r2 * pz, 2.0 * r2 * py
+
+
+@kernel
+def _abd(C, n, cb, sb):
+    return (C[n, 0] + C[n, 1] * cb + C[n, 2] * sb, C[n, 3] + C[n, 4] * cb + C[n, 5] * sb,
+            C[n, 6] * cb + C[n, 7] * sb)
+
+
+@kernel
+def _dabd(C, n, cb, sb):
+    return -C[n, 1] * sb + C[n, 2] * cb, -C[n, 4] * sb + C[n, 5] * cb, -C[n, 6] * sb + C[n, 7] * cb
+
+
+@kernel
+def _cramer(C, cb, sb):
+    """(num_c, num_s, det) of b_i c + d_i s = -a_i (legs 1, 3) at beta."""
+    a1, b1, d1 = _abd(C, 0, cb, sb)
+    a3, b3, d3 = _abd(C, 1, cb, sb)
+    return d1 * a3 - a1 * d3, b3 * a1 - b1 * a3, b1 * d3 - b3 * d1
+
+
+@kernel
+def eliminant(C, beta):
+    """(g(beta), the scale of its terms) with g = num_c^2 + num_s^2 - det^2: zero exactly at the FK solutions."""
+    nc, ns, det = _cramer(C, math.cos(beta), math.sin(beta))
+    return nc * nc + ns * ns - det * det, nc * nc + ns * ns + det * det
+
+
+@kernel
+def polynomial_roots(c, lo, n, roots):
+    """The n roots of sum_k c[lo + k] z^(n - k) (complex, highest power first; c[lo] != 0) into roots[0:n]:
+    Aberth-Ehrlich iteration from points on the unit circle (z^3 g is self-reciprocal, so the roots pair up
+    around it)."""
+    a = np.empty(n + 1, dtype=np.complex128)
+    for k in range(n + 1):
+        a[k] = c[lo + k] / c[lo]
+    for k in range(n):
+        phi = 2.0 * math.pi * k / n + 0.4
+        roots[k] = complex(math.cos(phi), math.sin(phi))
+    for _it in range(200):
+        biggest = 0.0
+        for k in range(n):
+            z = roots[k]
+            p = a[0]
+            dp = 0.0 + 0.0j
+            for j in range(1, n + 1):
+                dp = dp * z + p
+                p = p * z + a[j]
+            if p == 0.0:
+                continue
+            if dp == 0.0:
+                roots[k] = z + 1e-8 * (1.0 + abs(z))
+                biggest = 1.0
+                continue
+            ratio = p / dp
+            s = 0.0 + 0.0j
+            for j in range(n):
+                if j != k and roots[j] != z:
+                    s += 1.0 / (z - roots[j])
+            den = 1.0 - ratio * s
+            w = ratio / den if den != 0.0 else ratio
+            roots[k] = z - w
+            biggest = max(biggest, abs(w) / max(abs(z), 1e-300))
+        if biggest <= 1e-15:
+            break
+
+
+@kernel
+def _newton(C, beta, theta, tol):
+    """Newton on the two leg equations from (beta, theta); stops once max |f_i| <= tol. Returns beta, theta, res."""
+    res = math.inf
+    for it in range(NEWTON_ITERATIONS + 1):
+        cb, sb, ct, st = math.cos(beta), math.sin(beta), math.cos(theta), math.sin(theta)
+        a1, b1, d1 = _abd(C, 0, cb, sb)
+        a3, b3, d3 = _abd(C, 1, cb, sb)
+        f1, f3 = a1 + b1 * ct + d1 * st, a3 + b3 * ct + d3 * st
+        res = max(abs(f1), abs(f3))
+        if res <= tol or it == NEWTON_ITERATIONS:
+            break
+        da1, db1, dd1 = _dabd(C, 0, cb, sb)
+        da3, db3, dd3 = _dabd(C, 1, cb, sb)
+        fb1, fb3 = da1 + db1 * ct + dd1 * st, da3 + db3 * ct + dd3 * st
+        ft1, ft3 = -b1 * st + d1 * ct, -b3 * st + d3 * ct
+        det = fb1 * ft3 - fb3 * ft1
+        if det == 0.0:
+            break
+        beta -= (ft3 * f1 - ft1 * f3) / det
+        theta -= (-fb3 * f1 + fb1 * f3) / det
+    return beta, theta, res
+
+
+@kernel
+def forward_modes(G, act, out_q, out_upright):
+    """Every real assembly mode of actuators act = (r1, r2, r3, alpha, lambda), sorted by beta, into out_q (6, 5)
+    and out_upright (6,) (|beta| < pi/2: the pose domain). Returns (status code FK_*, number of modes)."""
+    C = np.empty((2, 8))
+    leg_coefficients(G, act, C)
+    g = np.empty(FK_SAMPLES)
+    scale, gmax = 0.0, 0.0
+    for k in range(FK_SAMPLES):
+        g[k], sk = eliminant(C, 2.0 * math.pi * k / FK_SAMPLES)
+        scale = max(scale, sk)
+        gmax = max(gmax, abs(g[k]))
+    if gmax <= CONTINUUM_TOL * max(scale, 1e-300):
+        return FK_CONTINUUM, 0
+    poly = np.empty(7, dtype=np.complex128)          # z^3 g(z) = sum_m c_m z^(m + 3), c_-m = conj(c_m)
+    for m in range(4):
+        cm = 0.0 + 0.0j
+        for k in range(FK_SAMPLES):
+            phi = -2.0 * math.pi * m * k / FK_SAMPLES
+            cm += g[k] * complex(math.cos(phi), math.sin(phi))
+        cm /= FK_SAMPLES
+        poly[3 - m] = cm
+        poly[3 + m] = cm.conjugate()
+    biggest = 0.0
+    for k in range(7):
+        biggest = max(biggest, abs(poly[k]))
+    lo, hi = 0, 6
+    while hi > lo and abs(poly[lo]) <= 1e-12 * biggest:
+        lo += 1                                      # symmetric: drop both ends
+        hi -= 1
+    roots = np.empty(6, dtype=np.complex128)
+    nroots = hi - lo
+    if nroots > 0:
+        polynomial_roots(poly, lo, nroots, roots)
+    kscale = 0.0
+    for n in range(2):
+        for j in range(8):
+            kscale = max(kscale, abs(C[n, j]))
+    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    legs, delta, line, q = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty(5)
+    leg_scale = max(1.0, act[0], act[1], act[2])
+    count = 0
+    for k in range(nroots):
+        z = roots[k]
+        if not abs(abs(z) - 1.0) < CIRCLE_TOL:
+            continue
+        beta = math.atan2(z.imag, z.real)
+        nc, ns, det = _cramer(C, math.cos(beta), math.sin(beta))
+        sign = 1.0 if det >= 0.0 else -1.0
+        theta = math.atan2(sign * ns, sign * nc)                   # cos = nc/det, sin = ns/det
+        beta, theta, res = _newton(C, beta, theta, NEWTON_STOP * kscale)
+        if not res <= NEWTON_ACCEPT * kscale:
+            continue
+        beta = math.atan2(math.sin(beta), math.cos(beta))
+        theta = math.atan2(math.sin(theta), math.cos(theta))
+        # q from (beta, theta): o - A2 = rho u + h Z with o = a2 - e y(beta)
+        rho = act[1] * math.cos(theta) - G[G_e] * math.cos(beta)
+        q[0], q[1], q[2] = act[3], beta, act[4]
+        q[3] = G[G_E] + math.cos(act[3]) * rho
+        q[4] = act[1] * math.sin(theta) - G[G_e] * math.sin(beta)
+        if abs(math.cos(beta)) < 1e-12:                            # R4 || R1: Q (and so J) undefined
+            continue
+        pose_terms(G, q, R, o, e, a, legs, delta, line)            # round trip: r_i(q) must give the legs back
+        err = max(abs(legs[0] - act[0]), abs(legs[1] - act[1]), abs(legs[2] - act[2]))
+        if not err <= ROUND_TRIP_TOL * leg_scale:
+            continue
+        same = False
+        for s in range(count):
+            d = 0.0
+            for j in range(5):
+                d = max(d, abs(out_q[s, j] - q[j]))
+            if d < SAME_MODE:
+                same = True
+        if same or count == MAX_SOLUTIONS:
+            continue
+        pos = count                                                # insertion sort by beta
+        while pos > 0 and out_q[pos - 1, 1] > beta:
+            for j in range(5):
+                out_q[pos, j] = out_q[pos - 1, j]
+            out_upright[pos] = out_upright[pos - 1]
+            pos -= 1
+        for j in range(5):
+            out_q[pos, j] = q[j]
+        out_upright[pos] = abs(beta) < HALF_PI_DOMAIN
+        count += 1
+    for s in range(count, MAX_SOLUTIONS):
+        for j in range(5):
+            out_q[s, j] = 0.0
+        out_upright[s] = False
+    return (FK_OK if count > 0 else FK_NONE), count
+
+
+@kernel
+def nearest_upright(G, out_q, out_upright, count, previous):
+    """(index, distance) of the upright mode nearest `previous` in pose_distance; (-1, inf) when there is none."""
+    best, dist = -1, math.inf
+    for s in range(count):
+        if out_upright[s]:
+            d = pose_distance(G[G_e], out_q[s], previous)
+            if d < dist:
+                best, dist = s, d
+    return best, dist

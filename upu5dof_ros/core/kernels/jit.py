@@ -1,0 +1,46 @@
+"""The one switch between compiled and interpreted kernels.
+
+Every kernel in this package is plain Python arithmetic on floats and small float64 arrays. With numba installed
+(and UPU5DOF_JIT not set to 0) each is compiled with `@njit(cache=True)`; otherwise the same source runs in the
+interpreter, with the same results (the tests run both ways). Batch kernels use `prange`, which is `range`
+without numba. Kernels never divide by zero or take the root of a negative number on valid input, so Python's
+exceptions and numba's IEEE results cannot diverge: the wrappers validate before calling.
+"""
+from __future__ import annotations
+
+import os
+
+#: UPU5DOF_JIT=0 (or false/no/off) runs every kernel in the interpreter, even where numba is installed.
+JIT_REQUESTED = os.environ.get("UPU5DOF_JIT", "1").strip().lower() not in ("0", "false", "no", "off")
+
+try:
+    if not JIT_REQUESTED:
+        raise ImportError("UPU5DOF_JIT=0")
+    import numba
+    JIT = True
+    prange = numba.prange
+except ImportError:            # numba missing or turned off: the interpreted path
+    numba = None
+    JIT = False
+    prange = range
+
+
+def kernel(fn):
+    """Compile a per-pose kernel (numba nopython, cached on disk) or return it unchanged."""
+    if not JIT:
+        return fn
+    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+
+
+def batch_kernel(fn):
+    """Compile a kernel that loops over poses with `prange` (parallel over the cores) or return it unchanged."""
+    if not JIT:
+        return fn
+    return numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(fn)
+
+
+def backend() -> str:
+    """'numba <version>' or 'python (UPU5DOF_JIT=0)' / 'python (numba not installed)'."""
+    if JIT:
+        return f"numba {numba.__version__}"
+    return "python (UPU5DOF_JIT=0)" if not JIT_REQUESTED else "python (numba not installed)"
