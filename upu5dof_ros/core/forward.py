@@ -62,17 +62,28 @@ def validate_actuators(act: ArrayLike) -> NDArray[np.float64]:
     return act
 
 
+_FIRST = np.arange(MAX_SOLUTIONS + 1)[:, None] > np.arange(MAX_SOLUTIONS)   # _FIRST[c]: the first c rows
+_FIRST.flags.writeable = False
+
+
 def forward_displacement(geom: Geometry, actuators: ArrayLike) -> ForwardSolutions:
     """All real assembly modes for actuators (..., 5) = (r1, r2, r3, alpha, lambda) (m, m, m, rad, rad)."""
-    act = validate_actuators(actuators)
-    af, lead = flat(act)
-    n = len(af)
+    act = np.asarray(actuators, dtype=np.float64)
+    if act.shape == (5,) and kernel.actuators_valid(act):            # one vector: the checks in the kernel
+        af, lead, n = act[None, :], (), 1
+    else:
+        af, lead = flat(validate_actuators(act))
+        n = len(af)
     q, up = np.empty((n, MAX_SOLUTIONS, 5)), np.empty((n, MAX_SOLUTIONS), bool)
     count, status = np.empty(n, np.int64), np.empty(n, np.int64)
-    if n == 1:                                       # one call: skip the parallel loop's start-up
-        status[0], count[0] = kernel.forward_modes(geom.packed, af[0], q[0], up[0])
-    else:
-        batch.forward(geom.packed, af, q, up, count, status)
+    if n == 1 and lead == ():                        # one call: no parallel loop, light packing
+        code, c = kernel.forward_modes(geom.packed, af[0], q[0], up[0])
+        real = _FIRST[c]
+        upright = real & up[0]
+        nu = int(np.count_nonzero(upright))
+        return ForwardSolutions(q=q[0], valid=upright, upright=upright, real=real, count=np.int64(nu),
+                                status=np.str_(STATUSES[code]), n_outside_domain=np.int64(c - nu))
+    batch.forward(geom.packed, af, q, up, count, status)
     real = np.arange(MAX_SOLUTIONS) < count[:, None]
     upright = real & up
     return ForwardSolutions(q=unflat(q, lead), valid=unflat(upright, lead), upright=unflat(upright, lead),
@@ -112,13 +123,16 @@ class TrackedSolution:
 
 def track_forward(geom: Geometry, actuators: ArrayLike, previous_q: ArrayLike) -> TrackedSolution:
     """The upright FK solution continuous with previous_q: nearest in pose_distance among the upright modes."""
-    act = validate_actuators(actuators)
-    if act.ndim != 1:
-        raise InputShapeError("track_forward takes one actuator vector")
-    prev = as_array(previous_q, 5, "previous pose q")
+    act = np.asarray(actuators, dtype=np.float64)
+    prev = np.asarray(previous_q, dtype=np.float64)
+    if act.shape != (5,) or prev.shape != (5,):
+        validate_actuators(act)
+        as_array(prev, 5, "previous pose q")
+        raise InputShapeError("track_forward takes one actuator vector and one previous pose")
     q, upright = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, bool)
-    code, count = kernel.forward_modes(geom.packed, act, q, upright)
-    best, dist = kernel.nearest_upright(geom.packed, q, upright, count, prev)
+    valid, code, count, best, dist = kernel.track_modes(geom.packed, act, prev, q, upright)
+    if not valid:
+        validate_actuators(act)                      # raises the error with its message
     modes = q[:count][upright[:count]]
     flipped = int(count) - len(modes)
     if best < 0:

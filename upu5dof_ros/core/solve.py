@@ -5,7 +5,7 @@ component, Xo, v_x or a_x, and say so in `notes`) and return plain arrays: used 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from typing import Optional
 
@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .constants import MIN_LEG, POLICIES, POLICY_PROJECT, POLICY_REJECT, SINGULAR_RATIO, STATUS_OK  # noqa: F401
-from .errors import InadmissibleMotionError, InputShapeError, LegLengthError
+from .errors import InadmissibleMotionError, InputShapeError, LegLengthError, NonFiniteInputError
 from .forward import forward_displacement, validate_actuators
 from .geometry import Geometry
 from .inverse import InverseDisplacement
@@ -42,42 +42,71 @@ def apply_policy(residual: float, tolerance: float, policy: str, what: str, unit
     return True
 
 
-@dataclass(frozen=True)
 class InverseSolution:
-    """Everything the inverse chain gives for one pose (arrays are for a single pose)."""
+    """Everything the inverse chain gives for one pose, as views into the kernel's buffer (layout in
+    core.kernels.chains), built on first use: a node that publishes four vectors pays for four views."""
 
-    ik: InverseDisplacement
-    line: ConstraintLine
-    geometry_base_joint_2: NDArray[np.float64]
-    J: NDArray[np.float64]
-    condition: float
-    det: float
-    twist: NDArray[np.float64]
-    accel: NDArray[np.float64]
-    wrench: NDArray[np.float64]
-    velocity: NDArray[np.float64]          # (5,) actuator rates
-    acceleration: NDArray[np.float64]      # (5,) actuator accelerations
-    efforts: Optional[NDArray[np.float64]]  # (6,) [Fa1, Fa2, Fa3, T_alpha, T_lambda, Fc] or None when singular
-    notes: list[str] = field(default_factory=list)
-
-    @classmethod
-    def from_chain(cls, geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.float64], notes: list[str]
-                   ) -> "InverseSolution":
-        """Views into the inverse-chain buffer (layout in core.kernels.chains)."""
-        def mat(at: int) -> NDArray[np.float64]:
-            return out[at:at + 9].reshape(3, 3)
-        regular = out[k.X_RATIO] >= SINGULAR_RATIO
-        if not regular:
+    def __init__(self, geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.float64], notes: list[str]):
+        self.buffer, self._inp, self.notes = out, inp, notes
+        self.geometry_base_joint_2 = geom.base_joints[1]
+        self.regular = bool(out[k.X_RATIO] >= SINGULAR_RATIO)
+        if not self.regular:
             notes.append("J is singular at this pose: efforts and constraint loads are undefined")
-        line = out[k.X_LINE:k.X_LINE + 9]
-        ik = InverseDisplacement(q=inp[k.IN_Q:k.IN_Q + 5], o=out[k.X_O:k.X_O + 3], R=mat(k.X_R), a=mat(k.X_A),
-                                 e=mat(k.X_E), legs=out[k.X_LEGS:k.X_LEGS + 3], delta=mat(k.X_DELTA), line=line)
-        return cls(ik=ik, line=ConstraintLine(c=line[0:3], Q=line[3:6], d=line[6:9]),
-                   geometry_base_joint_2=geom.base_joints[1], J=out[k.X_J:k.X_J + 36].reshape(6, 6),
-                   condition=float(out[k.X_COND]), det=float(out[k.X_DET]), twist=out[k.X_V:k.X_V + 6],
-                   accel=out[k.X_ACC:k.X_ACC + 6], wrench=inp[k.IN_W:k.IN_W + 6],
-                   velocity=out[k.X_RATES:k.X_RATES + 5], acceleration=out[k.X_AIN:k.X_AIN + 5],
-                   efforts=out[k.X_EFF:k.X_EFF + 6] if regular else None, notes=notes)
+        self.condition = float(out[k.X_COND])
+        self.det = float(out[k.X_DET])
+
+    def _mat(self, at: int) -> NDArray[np.float64]:
+        return self.buffer[at:at + 9].reshape(3, 3)
+
+    @cached_property
+    def ik(self) -> InverseDisplacement:
+        out = self.buffer
+        return InverseDisplacement(q=self._inp[k.IN_Q:k.IN_Q + 5], o=out[k.X_O:k.X_O + 3], R=self._mat(k.X_R),
+                                   a=self._mat(k.X_A), e=self._mat(k.X_E), legs=out[k.X_LEGS:k.X_LEGS + 3],
+                                   delta=self._mat(k.X_DELTA), line=out[k.X_LINE:k.X_LINE + 9])
+
+    @cached_property
+    def line(self) -> ConstraintLine:
+        at = k.X_LINE
+        return ConstraintLine(c=self.buffer[at:at + 3], Q=self.buffer[at + 3:at + 6], d=self.buffer[at + 6:at + 9])
+
+    @property
+    def actuators(self) -> NDArray[np.float64]:
+        """(r1, r2, r3, alpha, lambda)."""
+        return self.buffer[k.X_ACT:k.X_ACT + 5]
+
+    @property
+    def J(self) -> NDArray[np.float64]:
+        return self.buffer[k.X_J:k.X_J + 36].reshape(6, 6)
+
+    @property
+    def twist(self) -> NDArray[np.float64]:
+        """The twist used: admissible (projected under 'project'), zero when none was given."""
+        return self.buffer[k.X_V:k.X_V + 6]
+
+    @property
+    def accel(self) -> NDArray[np.float64]:
+        """The acceleration used (see solve_inverse for a missing one)."""
+        return self.buffer[k.X_ACC:k.X_ACC + 6]
+
+    @property
+    def wrench(self) -> NDArray[np.float64]:
+        return self._inp[k.IN_W:k.IN_W + 6]
+
+    @property
+    def velocity(self) -> NDArray[np.float64]:
+        """(5,) actuator rates."""
+        return self.buffer[k.X_RATES:k.X_RATES + 5]
+
+    @property
+    def acceleration(self) -> NDArray[np.float64]:
+        """(5,) actuator accelerations."""
+        return self.buffer[k.X_AIN:k.X_AIN + 5]
+
+    @property
+    def efforts(self) -> Optional[NDArray[np.float64]]:
+        """(6,) [Fa1, Fa2, Fa3, T_alpha, T_lambda, Fc] on the platform, or None when J is singular."""
+        return self.buffer[k.X_EFF:k.X_EFF + 6] if self.regular else None
 
     # Rod loads are computed on first use (the nodes need them only for their 1 Hz diagnostics).
     @cached_property
@@ -117,25 +146,32 @@ class InverseSolution:
 
 
 def _one(x: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
-    a = as_array(x, n, name)
-    if a.ndim != 1:
+    """One vector of n floats (finiteness is the kernel's check; shape errors are those of as_array)."""
+    a = np.asarray(x, dtype=np.float64)
+    if a.shape != (n,):
+        a = as_array(a, n, name)                      # raises the batch path's error for a wrong last axis
         raise InputShapeError(f"{name}: one vector of {n} values expected here, got shape {a.shape}; use the core "
                               f"functions for batches")
     return a
+
+
+_INPUT_NAMES = {k.CHAIN_NONFINITE_Q: "pose parameters q", k.CHAIN_NONFINITE_V: "twist",
+                k.CHAIN_NONFINITE_A: "acceleration", k.CHAIN_NONFINITE_W: "wrench"}
 
 
 def solve_inverse(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None, accel: ArrayLike | None = None,
                   wrench: ArrayLike | None = None, policy: str = POLICY_REJECT, twist_tolerance: float = 1e-9,
                   accel_tolerance: float = 1e-9) -> InverseSolution:
     """IK, J, actuator rates and accelerations, efforts and rod loads for one pose q (5,): one kernel call
-    (core.kernels.chains.inverse_chain).
+    (core.kernels.chains.inverse_chain), which also checks the input (finite, pose domain).
 
     A missing twist is zero. A missing acceleration is the admissible one with epsilon = a_y = a_z = 0 (a_x follows
     from the constraint): with V != 0 a plain zero acceleration would leave the 5-DoF motion.
     """
-    check_policy(policy)
+    if policy not in POLICIES:
+        check_policy(policy)
     inp = np.zeros(k.IN_SIZE)
-    inp[k.IN_Q:k.IN_Q + 5] = validate_q(_one(q, 5, "pose parameters q"))
+    inp[k.IN_Q:k.IN_Q + 5] = _one(q, 5, "pose parameters q")
     if twist is not None:
         inp[k.IN_V:k.IN_V + 6] = _one(twist, 6, "twist")
     if accel is not None:
@@ -147,14 +183,22 @@ def solve_inverse(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None, 
     inp[k.IN_TWIST_TOL], inp[k.IN_ACCEL_TOL] = twist_tolerance, accel_tolerance
     out = k.inverse_chain(geom.packed, inp)
     status = out[k.X_STATUS]
-    if status == k.CHAIN_LEG:
-        raise LegLengthError(f"a platform joint coincides with its base joint (leg length <= {MIN_LEG:g} m)")
     notes: list[str] = []
-    if status == k.CHAIN_TWIST or out[k.X_TWIST_PROJECTED]:
-        apply_policy(out[k.X_TWIST_RES], twist_tolerance, policy, "twist", "m/s", notes)
-    if status == k.CHAIN_ACCEL or out[k.X_ACCEL_PROJECTED]:
+    if status != k.CHAIN_OK:
+        if status in _INPUT_NAMES:
+            raise NonFiniteInputError(f"{_INPUT_NAMES[status]} contains NaN or Inf")
+        if status == k.CHAIN_DOMAIN:
+            validate_q(inp[k.IN_Q:k.IN_Q + 5])           # raises the domain error with its message
+        if status == k.CHAIN_LEG:
+            raise LegLengthError(f"a platform joint coincides with its base joint (leg length <= {MIN_LEG:g} m)")
+        if status == k.CHAIN_TWIST:
+            apply_policy(out[k.X_TWIST_RES], twist_tolerance, policy, "twist", "m/s", notes)
         apply_policy(out[k.X_ACCEL_RES], accel_tolerance, policy, "acceleration", "m/s^2", notes)
-    return InverseSolution.from_chain(geom, out, inp, notes)
+    if out[k.X_TWIST_PROJECTED]:
+        apply_policy(out[k.X_TWIST_RES], twist_tolerance, policy, "twist", "m/s", notes)
+    if out[k.X_ACCEL_PROJECTED]:
+        apply_policy(out[k.X_ACCEL_RES], accel_tolerance, policy, "acceleration", "m/s^2", notes)
+    return InverseSolution(geom, out, inp, notes)
 
 
 @dataclass(frozen=True)

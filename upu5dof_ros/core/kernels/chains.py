@@ -5,20 +5,31 @@ both sides). The batch loops over the same per-pose functions are in `batch`.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ..constants import SINGULAR_RATIO
+from ..constants import HALF_PI_DOMAIN, SINGULAR_RATIO
 from .equations import G_e, jacobian_rows, pose_terms, velocity_bias
 from .jit import kernel
 from .linalg6 import condition_number, solve_square
 
 # Layout of the inverse-chain buffer (inputs: q 0:5, V 5:11, A 11:17, W 17:23, then the flags).
 IN_Q, IN_V, IN_A, IN_W, IN_PROJECT, IN_ACCEL_GIVEN, IN_TWIST_TOL, IN_ACCEL_TOL, IN_SIZE = 0, 5, 11, 17, 23, 24, 25, 26, 27
-# Outputs. STATUS: 0 ok, 1 degenerate leg, 2 twist off the constraint (reject), 3 acceleration off it (reject).
+# Outputs. STATUS: CHAIN_* below; the input checks come first, in the order of the inputs.
 (X_STATUS, X_TWIST_RES, X_ACCEL_RES, X_TWIST_PROJECTED, X_ACCEL_PROJECTED, X_DET, X_RATIO, X_COND) = range(8)
 X_R, X_O, X_E, X_A, X_LEGS, X_DELTA, X_LINE = 8, 17, 20, 29, 38, 41, 50
-X_J, X_V, X_ACC, X_RATES, X_AIN, X_EFF, X_SIZE = 59, 95, 101, 107, 112, 118, 124
+X_J, X_V, X_ACC, X_RATES, X_AIN, X_EFF, X_ACT, X_SIZE = 59, 95, 101, 107, 112, 118, 124, 129
 CHAIN_OK, CHAIN_LEG, CHAIN_TWIST, CHAIN_ACCEL = 0, 1, 2, 3
+CHAIN_NONFINITE_Q, CHAIN_DOMAIN, CHAIN_NONFINITE_V, CHAIN_NONFINITE_A, CHAIN_NONFINITE_W = 4, 5, 6, 7, 8
+
+
+@kernel
+def _finite(x, lo, hi):
+    for i in range(lo, hi):
+        if not math.isfinite(x[i]):
+            return False
+    return True
 
 
 @kernel
@@ -37,6 +48,14 @@ def inverse_chain(G, inp):
     efforts (Eq. 12b) and the condition number for one pose: the flat buffer laid out above."""
     out = np.zeros(X_SIZE)
     q = inp[IN_Q:IN_Q + 5]
+    for code, lo, hi in ((CHAIN_NONFINITE_Q, IN_Q, IN_Q + 5), (CHAIN_NONFINITE_V, IN_V, IN_V + 6),
+                         (CHAIN_NONFINITE_A, IN_A, IN_A + 6), (CHAIN_NONFINITE_W, IN_W, IN_W + 6)):
+        if not _finite(inp, lo, hi):
+            out[X_STATUS] = code
+            return out
+        if code == CHAIN_NONFINITE_Q and not (abs(q[0]) < HALF_PI_DOMAIN and abs(q[1]) < HALF_PI_DOMAIN):
+            out[X_STATUS] = CHAIN_DOMAIN
+            return out
     R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
     legs, delta, line, J = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty((6, 6))
     if pose_terms(G, q, R, o, e, a, legs, delta, line) != 0:
@@ -82,6 +101,8 @@ def inverse_chain(G, inp):
             out[X_DELTA + 3 * i + k] = delta[i, k]
         out[X_O + i] = o[i]
         out[X_LEGS + i] = legs[i]
+        out[X_ACT + i] = legs[i]
+    out[X_ACT + 3], out[X_ACT + 4] = q[0], q[2]
     for k in range(9):
         out[X_LINE + k] = line[k]
     for i in range(6):

@@ -66,41 +66,81 @@ def eliminant(C, beta):
 
 
 @kernel
+def _initial_roots(a, n, roots):
+    """Starting points of the Aberth iteration (Bini): on circles whose radii come from the Newton polygon of
+    the coefficients (the upper convex hull of (i, log|a_i|)), so each circle starts near its roots' modulus."""
+    lg = np.empty(n + 1)
+    for i in range(n + 1):                                  # coefficient of z^i is a[n - i]
+        m = abs(a[n - i])
+        lg[i] = math.log(m) if m > 0.0 else -1e300
+    hull = np.empty(n + 1, dtype=np.int64)
+    h = 0
+    for i in range(n + 1):
+        while h >= 2 and (lg[hull[h - 1]] - lg[hull[h - 2]]) * (i - hull[h - 2]) <= \
+                (lg[i] - lg[hull[h - 2]]) * (hull[h - 1] - hull[h - 2]):
+            h -= 1
+        hull[h] = i
+        h += 1
+    k = 0
+    for j in range(h - 1):
+        m = hull[j + 1] - hull[j]
+        u = math.exp(min(700.0, max(-700.0, (lg[hull[j]] - lg[hull[j + 1]]) / m)))
+        for t in range(m):
+            phi = 2.0 * math.pi * t / m + 2.0 * math.pi * j / n + 0.4
+            roots[k] = complex(u * math.cos(phi), u * math.sin(phi))
+            k += 1
+
+
+@kernel
 def polynomial_roots(c, lo, n, roots):
     """The n roots of sum_k c[lo + k] z^(n - k) (complex, highest power first; c[lo] != 0) into roots[0:n]:
-    Aberth-Ehrlich iteration from points on the unit circle (z^3 g is self-reciprocal, so the roots pair up
-    around it)."""
+    Aberth-Ehrlich iteration; a root is final once |p(z)| is at the rounding level of Horner's scheme."""
     a = np.empty(n + 1, dtype=np.complex128)
+    absa = np.empty(n + 1)
     for k in range(n + 1):
         a[k] = c[lo + k] / c[lo]
-    for k in range(n):
-        phi = 2.0 * math.pi * k / n + 0.4
-        roots[k] = complex(math.cos(phi), math.sin(phi))
-    for _it in range(200):
-        biggest = 0.0
+        absa[k] = abs(a[k])
+    _initial_roots(a, n, roots)
+    done = np.zeros(n, dtype=np.bool_)
+    for _it in range(100):
+        active = 0
         for k in range(n):
-            z = roots[k]
-            p = a[0]
-            dp = 0.0 + 0.0j
-            for j in range(1, n + 1):
-                dp = dp * z + p
-                p = p * z + a[j]
-            if p == 0.0:
+            if done[k]:
                 continue
-            if dp == 0.0:
-                roots[k] = z + 1e-8 * (1.0 + abs(z))
-                biggest = 1.0
+            zr, zi = roots[k].real, roots[k].imag
+            az = math.sqrt(zr * zr + zi * zi)
+            pr, pi, dr, di, bound = a[0].real, a[0].imag, 0.0, 0.0, absa[0]
+            for j in range(1, n + 1):                       # Horner for p and p' in real arithmetic
+                dr, di = dr * zr - di * zi + pr, dr * zi + di * zr + pi
+                pr, pi = pr * zr - pi * zi + a[j].real, pr * zi + pi * zr + a[j].imag
+                bound = bound * az + absa[j]
+            if math.sqrt(pr * pr + pi * pi) <= 8e-16 * bound:
+                done[k] = True
                 continue
-            ratio = p / dp
-            s = 0.0 + 0.0j
+            active += 1
+            dd = dr * dr + di * di
+            if dd == 0.0:
+                roots[k] = complex(zr + 1e-8 * (1.0 + az), zi)
+                continue
+            rr, ri = (pr * dr + pi * di) / dd, (pi * dr - pr * di) / dd     # ratio = p / p'
+            sr, si = 0.0, 0.0
             for j in range(n):
-                if j != k and roots[j] != z:
-                    s += 1.0 / (z - roots[j])
-            den = 1.0 - ratio * s
-            w = ratio / den if den != 0.0 else ratio
-            roots[k] = z - w
-            biggest = max(biggest, abs(w) / max(abs(z), 1e-300))
-        if biggest <= 1e-15:
+                if j != k:
+                    ur, ui = zr - roots[j].real, zi - roots[j].imag
+                    uu = ur * ur + ui * ui
+                    if uu > 0.0:
+                        sr += ur / uu                              # 1 / u = conj(u) / |u|^2
+                        si -= ui / uu
+            er, ei = 1.0 - (rr * sr - ri * si), -(rr * si + ri * sr)      # 1 - ratio * s
+            ee = er * er + ei * ei
+            if ee > 0.0:
+                wr, wi = (rr * er + ri * ei) / ee, (ri * er - rr * ei) / ee
+            else:
+                wr, wi = rr, ri
+            roots[k] = complex(zr - wr, zi - wi)
+            if math.sqrt(wr * wr + wi * wi) <= 1e-16 * az:
+                done[k] = True
+        if active == 0:
             break
 
 
@@ -230,3 +270,23 @@ def nearest_upright(G, out_q, out_upright, count, previous):
             if d < dist:
                 best, dist = s, d
     return best, dist
+
+
+@kernel
+def actuators_valid(act):
+    """The checks of core.forward.validate_actuators on one vector: True when finite, legs > 0, |alpha| < 90 deg."""
+    for i in range(5):
+        if not math.isfinite(act[i]):
+            return False
+    return act[0] > 0.0 and act[1] > 0.0 and act[2] > 0.0 and abs(act[3]) < HALF_PI_DOMAIN
+
+
+@kernel
+def track_modes(G, act, previous, out_q, out_upright):
+    """One call for a tracking node: validity, every mode (forward_modes) and the upright one nearest `previous`.
+    Returns (valid, status code, number of modes, chosen index or -1, its distance)."""
+    if not actuators_valid(act):
+        return False, FK_NONE, 0, -1, math.inf
+    code, count = forward_modes(G, act, out_q, out_upright)
+    best, dist = nearest_upright(G, out_q, out_upright, count, previous)
+    return True, code, count, best, dist
