@@ -1,11 +1,16 @@
-"""Round-trip latency, loss and CPU of the inverse and forward nodes beside a trivial echo node, in one run.
+"""Round-trip latency, loss and CPU per message of the inverse and forward nodes beside echo nodes, in one run.
 
-For each rate, each target process (echo, inverse, forward) is driven alone for --duration seconds by this
-script (so they do not compete for the 2 cores), with the same QoS and executor:
-  echo     echo/pose -> echo/pose_out               (the transport floor)
-  inverse  target/pose -> actuator/command          (IK + J + statics + efforts, demo trajectory, paper load)
-  forward  joint_states -> platform/pose            (all-mode FK + tracking + twist)
-Latency = receive time - send stamp (same clock). Run: .venv/bin/python benchmarks/bench_nodes.py [--rates 1000]
+For each rate, each target process is driven alone for --duration seconds by this script (so they do not compete
+for the 2 cores), with the same QoS, executor and output message types (benchmarks/echo_node.py):
+  echo_pose    echo/pose -> echo/command (JointTrajectory)    the floor for the inverse node
+  inverse      target/pose -> actuator/command                 IK + J + statics + accelerations + condition
+  echo_joints  echo/joint_states -> echo/pose_out (PoseStamped) the floor for the forward node
+  forward      joint_states -> platform/pose                    all-mode FK + tracking
+With --chain, the inverse and forward nodes run together, the forward node reading the inverse node's
+actuator/setpoint, and the driver counts the poses that get a command and an FK pose.
+Latency = receive time - send stamp (same clock). CPU per message = (process CPU time during the run - its idle
+CPU rate measured for 2 s before, times the run time) / messages answered.
+Run: .venv/bin/python benchmarks/bench_nodes.py [--rates 1000] [--duration 60] [--chain]
 """
 from __future__ import annotations
 
@@ -43,9 +48,9 @@ from upu5dof_ros.trajectories import PAPER_WRENCH, demo_trajectory  # noqa: E402
 GEOM = Geometry()
 NAMES = ["r1", "r2", "r3", "alpha", "lambda"]
 TARGETS = {
-    "echo_pose": (["benchmarks/echo_node.py"], "echo/pose", PoseStamped, "echo/pose_out", PoseStamped),
+    "echo_pose": (["benchmarks/echo_node.py"], "echo/pose", PoseStamped, "echo/command", JointTrajectory),
     "inverse": (["-m", "upu5dof_ros.nodes.inverse_node"], "target/pose", PoseStamped, "actuator/command", JointTrajectory),
-    "echo_joints": (["benchmarks/echo_node.py"], "echo/joint_states", JointState, "echo/joint_states_out", JointState),
+    "echo_joints": (["benchmarks/echo_node.py"], "echo/joint_states", JointState, "echo/pose_out", PoseStamped),
     "forward": (["-m", "upu5dof_ros.nodes.forward_node"], "joint_states", JointState, "platform/pose", PoseStamped),
 }
 
@@ -93,6 +98,10 @@ def drive(name: str, rate: float, duration: float) -> dict:
         poses, joints = make_inputs(n, rate)
         msgs = poses if in_type is PoseStamped else joints
         time.sleep(1.0)
+        idle0, t_idle = cpu_seconds(proc.pid), time.monotonic()
+        while time.monotonic() < t_idle + 2.0:
+            ex.spin_once(timeout_sec=0.05)
+        idle_rate = (cpu_seconds(proc.pid) - idle0) / (time.monotonic() - t_idle)
         cpu0, t_start = cpu_seconds(proc.pid), time.monotonic()
         period = 1.0 / rate
         for k in range(n):
@@ -116,7 +125,9 @@ def drive(name: str, rate: float, duration: float) -> dict:
         tail = time.monotonic() + 1.0
         while time.monotonic() < tail:
             ex.spin_once(timeout_sec=0.01)
-        cpu = (cpu_seconds(proc.pid) - cpu0) / elapsed
+        busy = cpu_seconds(proc.pid) - cpu0
+        cpu = busy / elapsed
+        busy -= idle_rate * (time.monotonic() - t_start)
     finally:
         node.destroy_node()
         proc.send_signal(signal.SIGTERM)
@@ -128,7 +139,70 @@ def drive(name: str, rate: float, duration: float) -> dict:
     p = (lambda x: float(np.percentile(lat, x))) if len(lat) else (lambda x: float("nan"))
     return {"node": name, "rate_hz": rate, "sent": n, "received": len(lat), "achieved_send_hz": n / elapsed,
             "loss_pct": 100.0 * (1 - len(lat) / n), "p50_ms": p(50), "p90_ms": p(90), "p99_ms": p(99),
-            "max_ms": float(lat.max()) if len(lat) else float("nan"), "cpu_pct": 100 * cpu}
+            "max_ms": float(lat.max()) if len(lat) else float("nan"), "cpu_pct": 100 * cpu,
+            "cpu_us_per_msg": 1e6 * busy / max(1, len(lat)), "idle_cpu_pct": 100 * idle_rate}
+
+
+def drive_chain(rate: float, duration: float) -> dict:
+    """Both nodes together: target/pose -> inverse -> actuator/setpoint -> forward -> platform/pose."""
+    procs = [subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse_node"], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE),
+             subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.forward_node", "--ros-args", "-r",
+                               "joint_states:=actuator/setpoint"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE)]
+    node = rclpy.create_node("bench_driver_chain")
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    got = {"actuator/command": {}, "platform/pose": {}}
+
+    def listener(topic):
+        def on(msg):
+            got[topic][msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = time.time_ns()
+        return on
+
+    pub = node.create_publisher(PoseStamped, "target/pose", qos.OUT)
+    node.create_subscription(JointTrajectory, "actuator/command", listener("actuator/command"), qos.STREAM_IN)
+    node.create_subscription(PoseStamped, "platform/pose", listener("platform/pose"), qos.STREAM_IN)
+    sent = []
+    try:
+        deadline = time.monotonic() + 20
+        while (pub.get_subscription_count() == 0 or node.count_publishers("platform/pose") == 0
+               or node.count_subscribers("actuator/setpoint") == 0) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        n = int(rate * duration)
+        poses, _ = make_inputs(n, rate)
+        time.sleep(1.0)
+        t_start, period = time.monotonic(), 1.0 / rate
+        for k in range(n):
+            target_t = t_start + k * period
+            while True:
+                now = time.monotonic()
+                if now >= target_t:
+                    break
+                ex.spin_once(timeout_sec=min(target_t - now, 0.001))
+            t_ns = time.time_ns()
+            poses[k].header.stamp.sec, poses[k].header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+            sent.append(t_ns)
+            pub.publish(poses[k])
+        tail = time.monotonic() + 1.0
+        while time.monotonic() < tail:
+            ex.spin_once(timeout_sec=0.01)
+    finally:
+        node.destroy_node()
+        for proc in procs:
+            proc.send_signal(signal.SIGTERM)
+        for proc in procs:
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    out = {"rate_hz": rate, "duration_s": duration, "sent": len(sent)}
+    for topic, rec in got.items():
+        lat = np.array([(rec[k] - k) / 1e6 for k in sent if k in rec])
+        out[topic] = {"loss_pct": 100.0 * (1 - len(lat) / len(sent)),
+                      "p50_ms": float(np.percentile(lat, 50)) if len(lat) else float("nan"),
+                      "p99_ms": float(np.percentile(lat, 99)) if len(lat) else float("nan")}
+    return out
 
 
 def main() -> None:
@@ -137,8 +211,20 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--repeat", type=int, default=1, help="repetitions; the median of each figure is reported")
     ap.add_argument("--nodes", nargs="+", default=list(TARGETS), choices=list(TARGETS))
+    ap.add_argument("--chain", action="store_true", help="both nodes chained (inverse -> setpoint -> forward)")
     args = ap.parse_args()
     rclpy.init()
+    if args.chain:
+        try:
+            for rate in args.rates:
+                r = drive_chain(rate, args.duration)
+                print_table(f"Chained inverse -> forward at {rate:g} Hz for {args.duration:g} s ({r['sent']} poses)",
+                            ["output", "loss %", "p50 ms", "p99 ms"],
+                            [[t, v["loss_pct"], v["p50_ms"], v["p99_ms"]] for t, v in r.items() if isinstance(v, dict)])
+                write_json(f"nodes_chain_{rate:g}", r)
+        finally:
+            rclpy.shutdown()
+        return
     results = []
     try:
         for rate in args.rates:
@@ -155,11 +241,13 @@ def main() -> None:
     for r in results:
         ref = floor.get((r["rate_hz"], "echo_pose" if r["node"] in ("inverse", "echo_pose") else "echo_joints"))
         ratio = r["p50_ms"] / ref["p50_ms"] if ref and ref is not r else 1.0
-        rows.append([r["node"], r["rate_hz"], r["achieved_send_hz"], r["sent"], r["loss_pct"], r["p50_ms"],
-                     r["p90_ms"], r["p99_ms"], r["max_ms"], r["cpu_pct"], ratio])
+        cpu_ratio = r["cpu_us_per_msg"] / ref["cpu_us_per_msg"] if ref and ref is not r else 1.0
+        p99_ratio = r["p99_ms"] / ref["p99_ms"] if ref and ref is not r else 1.0
+        rows.append([r["node"], r["rate_hz"], r["sent"], r["loss_pct"], r["p50_ms"], r["p99_ms"], r["max_ms"],
+                     r["cpu_pct"], r["cpu_us_per_msg"], cpu_ratio, ratio, p99_ratio])
     print_table(f"Round trip through each node ({args.duration:g} s per run, median of {args.repeat})",
-                ["node", "rate Hz", "sent Hz", "sent", "loss %", "p50 ms", "p90 ms", "p99 ms", "max ms", "CPU %",
-                 "p50 / echo"], rows)
+                ["node", "rate Hz", "sent", "loss %", "p50 ms", "p99 ms", "max ms", "CPU %", "CPU us/msg",
+                 "CPU/msg / echo", "p50 / echo", "p99 / echo"], rows)
     write_json("nodes", {"duration_s": args.duration, "repeat": args.repeat, "results": results})
 
 

@@ -72,6 +72,12 @@ class Limits:
                     f"limits.{name.rstrip('_')} must be [min, max] with -pi/2 < min < max < pi/2, got [{lo}, {hi}]")
         if not (np.isfinite(self.max_condition) and self.max_condition > 1.0):
             raise GeometryError(f"limits.max_condition must be a finite number > 1, got {self.max_condition}")
+        packed = np.array([self.leg_min, self.leg_max, *self.alpha, *self.beta, *self.lambda_], dtype=float)
+        packed.flags.writeable = False
+        object.__setattr__(self, "packed", packed)
+
+    #: [leg_min, leg_max, alpha min, max, beta min, max, lambda min, max]: the kernels' form (chains.inside_limits).
+    packed: NDArray[np.float64] = field(init=False, repr=False, compare=False, default=None)
 
     def violations(self, q: NDArray[np.float64], legs: NDArray[np.float64]) -> list[str]:
         """Human-readable reasons why one pose q (5,) with leg lengths (3,) is outside these limits ([] if inside)."""

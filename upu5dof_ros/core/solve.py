@@ -5,6 +5,7 @@ component, Xo, v_x or a_x, and say so in `notes`) and return plain arrays: used 
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Optional
@@ -12,15 +13,15 @@ from typing import Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .constants import MIN_LEG, POLICIES, POLICY_PROJECT, POLICY_REJECT, SINGULAR_RATIO, STATUS_OK  # noqa: F401
+from .constants import (FK_OK, MAX_SOLUTIONS, MIN_LEG, POLICIES, POLICY_PROJECT, POLICY_REJECT,  # noqa: F401
+                        SINGULAR_RATIO, STATUS_NONE, STATUS_OK, STATUSES)
 from .errors import InadmissibleMotionError, InputShapeError, LegLengthError, NonFiniteInputError
 from .forward import forward_displacement, validate_actuators
-from .geometry import Geometry
+from .geometry import Geometry, Limits
 from .inverse import InverseDisplacement
 from .jacobian import ConstraintLine
 from .kernels import chains as k
 from .kernels.equations import quaternion_from_q
-from .linalg import cross
 from .pose import validate_q
 from .statics import RodLoads, paper_constraint_torque, rod_loads
 from .validation import as_array
@@ -61,7 +62,7 @@ class InverseSolution:
     @cached_property
     def ik(self) -> InverseDisplacement:
         out = self.buffer
-        return InverseDisplacement(q=self._inp[k.IN_Q:k.IN_Q + 5], o=out[k.X_O:k.X_O + 3], R=self._mat(k.X_R),
+        return InverseDisplacement(q=out[k.X_Q:k.X_Q + 5], o=out[k.X_O:k.X_O + 3], R=self._mat(k.X_R),
                                    a=self._mat(k.X_A), e=self._mat(k.X_E), legs=out[k.X_LEGS:k.X_LEGS + 3],
                                    delta=self._mat(k.X_DELTA), line=out[k.X_LINE:k.X_LINE + 9])
 
@@ -69,6 +70,16 @@ class InverseSolution:
     def line(self) -> ConstraintLine:
         at = k.X_LINE
         return ConstraintLine(c=self.buffer[at:at + 3], Q=self.buffer[at + 3:at + 6], d=self.buffer[at + 6:at + 9])
+
+    @property
+    def q(self) -> NDArray[np.float64]:
+        """The pose parameters (alpha, beta, lambda, Yo, Zo)."""
+        return self.buffer[k.X_Q:k.X_Q + 5]
+
+    @property
+    def inside_limits(self) -> Optional[bool]:
+        """Whether the legs and angles are inside the limits given to solve_pose (None when none were given)."""
+        return bool(self.buffer[k.X_INSIDE]) if self._inp[k.IN_CHECK_LIMITS] else None
 
     @property
     def actuators(self) -> NDArray[np.float64]:
@@ -141,8 +152,8 @@ class InverseSolution:
     @property
     def constraint_wrench(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The UPU constraint force on the platform, Fc c (N), and its moment about o, d x Fc c (N m)."""
-        force = self.efforts[5] * self.line.c
-        return force, cross(self.line.d, force)
+        at = k.X_CWRENCH
+        return self.buffer[at:at + 3], self.buffer[at + 3:at + 6]
 
 
 def _one(x: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
@@ -156,7 +167,54 @@ def _one(x: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
 
 
 _INPUT_NAMES = {k.CHAIN_NONFINITE_Q: "pose parameters q", k.CHAIN_NONFINITE_V: "twist",
-                k.CHAIN_NONFINITE_A: "acceleration", k.CHAIN_NONFINITE_W: "wrench"}
+                k.CHAIN_NONFINITE_A: "acceleration", k.CHAIN_NONFINITE_W: "wrench",
+                k.CHAIN_NONFINITE_POS: "position", k.CHAIN_NONFINITE_QUAT: "quaternion"}
+
+
+def _motion_inputs(inp: NDArray[np.float64], twist, accel, wrench, policy: str, twist_tolerance: float,
+                   accel_tolerance: float) -> None:
+    if policy not in POLICIES:
+        check_policy(policy)
+    if twist is not None:
+        inp[k.IN_V:k.IN_V + 6] = _one(twist, 6, "twist")
+    if accel is not None:
+        inp[k.IN_A:k.IN_A + 6] = _one(accel, 6, "acceleration")
+    if wrench is not None:
+        inp[k.IN_W:k.IN_W + 6] = _one(wrench, 6, "wrench")
+    inp[k.IN_PROJECT] = policy == POLICY_PROJECT
+    inp[k.IN_ACCEL_GIVEN] = accel is not None
+    inp[k.IN_TWIST_TOL], inp[k.IN_ACCEL_TOL] = twist_tolerance, accel_tolerance
+
+
+def _run_chain(geom: Geometry, inp: NDArray[np.float64], policy: str, pose_tolerance: float,
+               twist_tolerance: float, accel_tolerance: float) -> InverseSolution:
+    """One inverse_chain call; its status turned into the core's exceptions and notes."""
+    out = k.inverse_chain(geom.packed, inp)
+    status = out[k.X_STATUS]
+    notes: list[str] = []
+    if status != k.CHAIN_OK:
+        if status in _INPUT_NAMES:
+            raise NonFiniteInputError(f"{_INPUT_NAMES[status]} contains NaN or Inf")
+        if status == k.CHAIN_DOMAIN:
+            validate_q(out[k.X_Q:k.X_Q + 5])             # raises the domain error with its message
+        if status == k.CHAIN_LEG:
+            raise LegLengthError(f"a platform joint coincides with its base joint (leg length <= {MIN_LEG:g} m)")
+        if status == k.CHAIN_POSE:
+            apply_policy(out[k.X_POSE_RES], pose_tolerance, policy, POSE_WHAT, "m", notes)
+        if status == k.CHAIN_TWIST:
+            apply_policy(out[k.X_TWIST_RES], twist_tolerance, policy, "twist", "m/s", notes)
+        apply_policy(out[k.X_ACCEL_RES], accel_tolerance, policy, "acceleration", "m/s^2", notes)
+    if out[k.X_POSE_PROJECTED]:
+        apply_policy(out[k.X_POSE_RES], pose_tolerance, policy, POSE_WHAT, "m", notes)
+    if out[k.X_TWIST_PROJECTED]:
+        apply_policy(out[k.X_TWIST_RES], twist_tolerance, policy, "twist", "m/s", notes)
+    if out[k.X_ACCEL_PROJECTED]:
+        apply_policy(out[k.X_ACCEL_RES], accel_tolerance, policy, "acceleration", "m/s^2", notes)
+    return InverseSolution(geom, out, inp, notes)
+
+
+#: How a pose off the constraint (its Xo residual) is named in reasons and notes.
+POSE_WHAT = "pose position (Xo)"
 
 
 def solve_inverse(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None, accel: ArrayLike | None = None,
@@ -168,40 +226,30 @@ def solve_inverse(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None, 
     A missing twist is zero. A missing acceleration is the admissible one with epsilon = a_y = a_z = 0 (a_x follows
     from the constraint): with V != 0 a plain zero acceleration would leave the 5-DoF motion.
     """
-    if policy not in POLICIES:
-        check_policy(policy)
     inp = np.zeros(k.IN_SIZE)
     inp[k.IN_Q:k.IN_Q + 5] = _one(q, 5, "pose parameters q")
-    if twist is not None:
-        inp[k.IN_V:k.IN_V + 6] = _one(twist, 6, "twist")
-    if accel is not None:
-        inp[k.IN_A:k.IN_A + 6] = _one(accel, 6, "acceleration")
-    if wrench is not None:
-        inp[k.IN_W:k.IN_W + 6] = _one(wrench, 6, "wrench")
-    inp[k.IN_PROJECT] = policy == POLICY_PROJECT
-    inp[k.IN_ACCEL_GIVEN] = accel is not None
-    inp[k.IN_TWIST_TOL], inp[k.IN_ACCEL_TOL] = twist_tolerance, accel_tolerance
-    out = k.inverse_chain(geom.packed, inp)
-    status = out[k.X_STATUS]
-    notes: list[str] = []
-    if status != k.CHAIN_OK:
-        if status in _INPUT_NAMES:
-            raise NonFiniteInputError(f"{_INPUT_NAMES[status]} contains NaN or Inf")
-        if status == k.CHAIN_DOMAIN:
-            validate_q(inp[k.IN_Q:k.IN_Q + 5])           # raises the domain error with its message
-        if status == k.CHAIN_LEG:
-            raise LegLengthError(f"a platform joint coincides with its base joint (leg length <= {MIN_LEG:g} m)")
-        if status == k.CHAIN_TWIST:
-            apply_policy(out[k.X_TWIST_RES], twist_tolerance, policy, "twist", "m/s", notes)
-        apply_policy(out[k.X_ACCEL_RES], accel_tolerance, policy, "acceleration", "m/s^2", notes)
-    if out[k.X_TWIST_PROJECTED]:
-        apply_policy(out[k.X_TWIST_RES], twist_tolerance, policy, "twist", "m/s", notes)
-    if out[k.X_ACCEL_PROJECTED]:
-        apply_policy(out[k.X_ACCEL_RES], accel_tolerance, policy, "acceleration", "m/s^2", notes)
-    return InverseSolution(geom, out, inp, notes)
+    _motion_inputs(inp, twist, accel, wrench, policy, twist_tolerance, accel_tolerance)
+    return _run_chain(geom, inp, policy, 0.0, twist_tolerance, accel_tolerance)
 
 
-@dataclass(frozen=True)
+def solve_pose(geom: Geometry, position: ArrayLike, quaternion: ArrayLike, twist: ArrayLike | None = None,
+               accel: ArrayLike | None = None, wrench: ArrayLike | None = None, policy: str = POLICY_REJECT,
+               tolerance: float = 1e-9, limits: Limits | None = None) -> InverseSolution:
+    """solve_inverse for a pose given as a position and a unit quaternion xyzw (a node's target): the Z-X-Y
+    decomposition and the Xo residual under the policy (Eq. 4c) happen in the same kernel call, and with `limits`
+    the result says whether it is inside them (`inside_limits`). One tolerance serves pose, twist and acceleration."""
+    inp = np.zeros(k.IN_SIZE)
+    inp[k.IN_POS:k.IN_POS + 3] = _one(position, 3, "position")
+    inp[k.IN_QUAT:k.IN_QUAT + 4] = _one(quaternion, 4, "quaternion")
+    inp[k.IN_FROM_POSE], inp[k.IN_POSE_TOL] = 1.0, tolerance
+    if limits is not None:
+        inp[k.IN_LIMITS:k.IN_LIMITS + 8] = limits.packed
+        inp[k.IN_CHECK_LIMITS] = 1.0
+    _motion_inputs(inp, twist, accel, wrench, policy, tolerance, tolerance)
+    return _run_chain(geom, inp, policy, tolerance, tolerance, tolerance)
+
+
+@dataclass(slots=True)
 class ForwardMode:
     """One assembly mode: pose, and twist/acceleration where rates/accelerations were given (None if singular)."""
 
@@ -238,21 +286,88 @@ def mode_motion(geom: Geometry, q: NDArray[np.float64], rates: NDArray[np.float6
     """Pose, forward velocity and forward acceleration (Eqs. 12a, 17) of one known assembly mode q: one kernel call
     (core.kernels.chains.forward_motion)."""
     q = np.ascontiguousarray(q, dtype=np.float64)
-    out = k.forward_motion(geom.packed, q, _NO_RATES if rates is None else rates,
-                           _NO_RATES if accels is None else accels, rates is not None, accels is not None)
+    out = k.forward_motion(geom.packed, q, _NO_RATES if rates is None else np.asarray(rates, dtype=np.float64),
+                           _NO_RATES if accels is None else np.asarray(accels, dtype=np.float64), rates is not None,
+                           accels is not None)
+    return _mode_from(out, q, np.array(quaternion_from_q(q)), rates is not None, accels is not None, upright)
+
+
+@dataclass(slots=True)
+class TrackedMotion:
+    """One measurement through the forward chain: the upright mode nearest the previous pose and its motion."""
+
+    status: str                              # 'ok', 'no_solution' (no upright mode) or 'continuum'
+    mode: Optional[ForwardMode]              # the chosen mode with its twist/acceleration; None unless 'ok'
+    jump: float                              # pose_distance(previous, chosen); inf without a solution
+    upright_modes: NDArray[np.float64]       # (k, 5) every upright mode, the chosen one included
+    flipped: int                             # real modes with |beta| >= 90 deg (never chosen)
+    inside_limits: bool                      # the chosen mode's legs and angles within `limits`
+
+
+def track_motion(geom: Geometry, actuators: ArrayLike, previous: ArrayLike, rates: ArrayLike | None = None,
+                 accels: ArrayLike | None = None, limits: Limits | None = None) -> TrackedMotion:
+    """track_forward + mode_motion + the limit test in one kernel call (core.kernels.chains.forward_chain): what a
+    tracking node does per measurement."""
+    inp = np.zeros(k.FIN_SIZE)
+    inp[k.FIN_ACT:k.FIN_ACT + 5] = _one(actuators, 5, "actuators")
+    inp[k.FIN_PREV:k.FIN_PREV + 5] = _one(previous, 5, "previous pose q")
+    if rates is not None:
+        inp[k.FIN_RATES:k.FIN_RATES + 5] = _one(rates, 5, "actuator rates")
+        inp[k.FIN_HAS_RATES] = 1.0
+    if accels is not None:
+        inp[k.FIN_ACCELS:k.FIN_ACCELS + 5] = _one(accels, 5, "actuator accelerations")
+        inp[k.FIN_HAS_ACCELS] = 1.0
+    inp[k.FIN_LIMITS:k.FIN_LIMITS + 8] = (_NO_LIMITS if limits is None else limits).packed
+    out = k.forward_chain(geom.packed, inp)
+    head = out[:k.FX_MODES].tolist()                  # valid, status, count, best, jump as Python numbers
+    if head[k.FX_VALID] != k.FK_VALID:
+        validate_actuators(inp[k.FIN_ACT:k.FIN_ACT + 5])             # raises the error with its message
+        for name, at in (("actuator rates", k.FIN_RATES), ("actuator accelerations", k.FIN_ACCELS),
+                         ("previous pose q", k.FIN_PREV)):
+            as_array(inp[at:at + 5], 5, name)
+    count, best = int(head[k.FX_COUNT]), int(head[k.FX_BEST])
+    modes = out[k.FX_MODES:k.FX_MODES + 5 * count].reshape(count, 5)
+    up_modes = modes[out[k.FX_UPRIGHT:k.FX_UPRIGHT + count] != 0.0]
+    flipped = count - len(up_modes)
+    if best < 0:
+        code = int(head[k.FX_STATUS])
+        return TrackedMotion(STATUS_NONE if code == FK_OK else STATUSES[code], None, math.inf, up_modes, flipped,
+                             False)
+    mode = _mode_from(out[k.FX_MOTION:k.FX_MOTION + k.M_SIZE], modes[best], out[k.FX_QUAT:k.FX_QUAT + 4],
+                      rates is not None, accels is not None)
+    return TrackedMotion(STATUS_OK, mode, head[k.FX_JUMP], up_modes, flipped, out[k.FX_INSIDE] != 0.0)
+
+
+#: Limits that everything is inside (track_motion without limits).
+_NO_LIMITS = Limits(leg_min=1e-300, leg_max=1e300, alpha=(-1.5707, 1.5707), beta=(-1.5707, 1.5707),
+                    lambda_=(-1.5707, 1.5707))
+
+
+def _mode_from(motion: NDArray[np.float64], q: NDArray[np.float64], quaternion: NDArray[np.float64],
+               has_rates: bool, has_accels: bool, upright: bool = True) -> ForwardMode:
+    """A ForwardMode from a forward_motion buffer (layout M_* in core.kernels.chains)."""
     notes: list[str] = []
     twist = accel = None
-    status = out[k.M_STATUS]
-    if status == k.MOTION_SINGULAR_VELOCITY:
+    if motion[k.M_STATUS] == k.MOTION_SINGULAR_VELOCITY:
         notes.append(f"forward velocity needs J^-1 but J is singular at this pose (|det J| / prod(row norms) < "
                      f"{SINGULAR_RATIO:g})")
-    elif rates is not None or accels is not None:
-        twist = out[k.M_TWIST:k.M_TWIST + 6]
-        accel = out[k.M_ACCEL:k.M_ACCEL + 6] if accels is not None else None
-    return ForwardMode(q=q, position=out[k.M_POS:k.M_POS + 3], quaternion=np.array(quaternion_from_q(q)),
-                       condition=float(out[k.M_COND]), twist=None if rates is None else twist, accel=accel,
-                       notes=notes, upright=upright)
+    else:
+        twist = motion[k.M_TWIST:k.M_TWIST + 6] if has_rates else None
+        accel = motion[k.M_ACCEL:k.M_ACCEL + 6] if has_accels else None
+    return ForwardMode(q=q, position=motion[k.M_POS:k.M_POS + 3], quaternion=quaternion,
+                       condition=float(motion[k.M_COND]), twist=twist, accel=accel, notes=notes, upright=upright)
 
 
-__all__ = ["solve_inverse", "forward_modes", "mode_motion", "InverseSolution", "ForwardMode", "STATUS_OK",
-           "POLICY_PROJECT", "POLICY_REJECT"]
+def warm_up(geom: Geometry) -> None:
+    """Run every single-pose chain once, so that a node's first message does not pay for loading (or, on a cold
+    cache, compiling) the kernels."""
+    q = np.array([0.15, 0.0, 0.2, 0.0, 1.1]) * [1, 1, 1, geom.E, geom.E]
+    sol = solve_inverse(geom, q, np.zeros(6), np.zeros(6), np.zeros(6))
+    solve_pose(geom, sol.ik.o, quaternion_from_q(q), limits=_NO_LIMITS)
+    track_motion(geom, sol.actuators, q, np.zeros(5), np.zeros(5), _NO_LIMITS)
+    mode_motion(geom, q, np.zeros(5), np.zeros(5))
+    forward_displacement(geom, sol.actuators)
+
+
+__all__ = ["solve_inverse", "solve_pose", "forward_modes", "mode_motion", "track_motion", "InverseSolution",
+           "ForwardMode", "TrackedMotion", "warm_up", "STATUS_OK", "POLICY_PROJECT", "POLICY_REJECT"]

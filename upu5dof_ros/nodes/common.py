@@ -13,12 +13,15 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from ..config import Settings
+from ..core.solve import warm_up
 from . import outputs, qos, ros_params, self_test
 from .messages import InputRejected
 from .status import NodeStatus
 
 #: Immediate diagnostics after a rejection are published at most this often (s); the 1 Hz timer covers the rest.
 REJECTION_DIAGNOSTICS_PERIOD = 0.1
+#: How long (s) a publisher's "anyone subscribed?" answer is reused (a new subscriber waits at most this long).
+SUBSCRIBER_CHECK_PERIOD = 0.1
 
 
 class Upu5dofNode(Node):
@@ -29,6 +32,9 @@ class Upu5dofNode(Node):
     def __init__(self, name: str, **kwargs) -> None:
         super().__init__(name, **kwargs)
         self.settings: Settings = ros_params.declare(self)
+        t0 = time.perf_counter()
+        warm_up(self.settings.geometry)                  # load the compiled kernels now, not at the first message
+        self.kernel_load_s = time.perf_counter() - t0
         ros_params.on_change(self, self._set_settings)
         self.status = NodeStatus()
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", qos.OUT)
@@ -37,6 +43,7 @@ class Upu5dofNode(Node):
         self.create_service(SelfTest, "~/self_test", self._on_self_test)
         self.create_timer(1.0, self.publish_diagnostics)
         self._last_marker = 0.0
+        self._subscribers: dict = {}
         self._last_reject_diag = 0.0
 
     # -- settings -----------------------------------------------------------------------------------------
@@ -69,10 +76,14 @@ class Upu5dofNode(Node):
     def header(self, stamp) -> Header:
         return Header(stamp=stamp, frame_id=self.settings.base_frame)
 
-    @staticmethod
-    def wanted(publisher) -> bool:
-        """True if anyone subscribes: an output nobody receives is not built (saves its cost at 1 kHz)."""
-        return publisher.get_subscription_count() > 0
+    def wanted(self, publisher) -> bool:
+        """True if anyone subscribes: an output nobody receives is not built (saves its cost at 1 kHz). The count
+        is asked of the middleware at most every SUBSCRIBER_CHECK_PERIOD s per publisher (asking costs ~2.5 us)."""
+        now = time.monotonic()
+        entry = self._subscribers.get(publisher)
+        if entry is None or now - entry[0] > SUBSCRIBER_CHECK_PERIOD:
+            entry = self._subscribers[publisher] = (now, publisher.get_subscription_count() > 0)
+        return entry[1]
 
     def markers_due(self) -> bool:
         if not self.wanted(self.marker_pub):

@@ -38,6 +38,8 @@ class ForwardNode(Upu5dofNode):
         self.accel_pub = self.create_publisher(AccelStamped, "platform/accel", qos.OUT)
         self.traj_pub = self.create_publisher(MultiDOFJointTrajectory, "platform/trajectory", qos.OUT)
         self.modes_pub = self.create_publisher(PoseArray, "platform/assembly_modes", qos.OUT)
+        # preallocated streamed outputs: per message only the stamp and the numbers change
+        self._state_msgs = (PoseStamped(), TwistStamped(), AccelStamped())
 
     def on_settings(self, settings: Settings) -> None:
         self.tracker.settings = self.plan_tracker.settings = settings
@@ -56,15 +58,19 @@ class ForwardNode(Upu5dofNode):
         self.status.accept(time.perf_counter() - t0, self._flags(tracked, positions), lambda: self._values(tracked))
 
     def _publish_state(self, stamp, tracked: TrackedPose) -> None:
-        header = self.header(stamp)
         mode = tracked.mode
-        self.pose_pub.publish(PoseStamped(header=header, pose=m.fill_pose(Pose(), mode.position, mode.quaternion)))
+        pose_msg, twist_msg, accel_msg = self._state_msgs
+        header = self._stamp(pose_msg, stamp)
+        m.fill_pose(pose_msg.pose, mode.position, mode.quaternion)
+        self.pose_pub.publish(pose_msg)
         if mode.twist is not None and self.wanted(self.twist_pub):
-            self.twist_pub.publish(TwistStamped(header=header, twist=m.fill_twist(Twist(), mode.twist)))
+            self._stamp(twist_msg, stamp)
+            m.fill_twist(twist_msg.twist, mode.twist)
+            self.twist_pub.publish(twist_msg)
         if mode.accel is not None and self.wanted(self.accel_pub):
-            msg = AccelStamped(header=header)
-            m.fill_twist(msg.accel, mode.accel)
-            self.accel_pub.publish(msg)
+            self._stamp(accel_msg, stamp)
+            m.fill_twist(accel_msg.accel, mode.accel)
+            self.accel_pub.publish(accel_msg)
         if self.wanted(self.modes_pub):
             positions, quats = q_to_position_quaternion(self.settings.geometry, tracked.all_modes)
             self.modes_pub.publish(PoseArray(header=header, poses=[
@@ -72,6 +78,12 @@ class ForwardNode(Upu5dofNode):
         if self.markers_due():
             ik = inverse_displacement(self.settings.geometry, mode.q)
             self.marker_pub.publish(outputs.machine_markers(header, self.settings.geometry.base_joints, ik))
+
+    def _stamp(self, msg, stamp):
+        """Set a preallocated message's header (input stamp, base frame); returns the header."""
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.settings.base_frame
+        return msg.header
 
     # -- actuator/trajectory ----------------------------------------------------------------------------
     def _on_trajectory(self, msg: JointTrajectory) -> None:
@@ -120,7 +132,8 @@ class ForwardNode(Upu5dofNode):
     def _flags(self, tracked: TrackedPose, actuators: NDArray[np.float64]) -> list[str]:
         s = self.settings
         flags = list(tracked.mode.notes)
-        flags += [f"outside limits: {v}" for v in s.limits.violations(tracked.mode.q, actuators[:3])]
+        if not tracked.inside_limits:
+            flags += [f"outside limits: {v}" for v in s.limits.violations(tracked.mode.q, actuators[:3])]
         if tracked.mode.condition > s.limits.max_condition:
             flags.append(f"condition number {tracked.mode.condition:.4g} above limits.max_condition")
         if tracked.initialised:

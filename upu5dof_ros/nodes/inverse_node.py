@@ -45,11 +45,15 @@ class InverseNode(Upu5dofNode):
         self.setpoint_pub = self.create_publisher(JointState, "actuator/setpoint", qos.OUT)
         self.constraint_pub = self.create_publisher(WrenchStamped, "constraint/wrench", qos.OUT)
         self.create_service(SetBool, "~/enable", self._on_enable)
+        self.stream = outputs.StreamOutputs(self.settings.base_frame, self.settings.joint_names)
+
+    def on_settings(self, settings) -> None:
+        self.stream.configure(settings.base_frame, settings.joint_names)
 
     # -- inputs -------------------------------------------------------------------------------------------
     def _store(self, kind: str, header, value: NDArray[np.float64]) -> None:
         m.check_frame(header.frame_id, self.settings.base_frame, f"target/{kind}")
-        self._latest[kind] = (value, time.monotonic())
+        self._latest[kind] = (np.array(value, dtype=float), time.monotonic())
 
     def _motion(self) -> Tuple[Dict[str, Optional[NDArray[np.float64]]], list[str]]:
         """The latest twist, accel and wrench received within input_timeout (else None) and what is missing."""
@@ -65,30 +69,26 @@ class InverseNode(Upu5dofNode):
     def _on_pose(self, msg: PoseStamped) -> None:
         t0 = time.perf_counter()
         m.check_frame(msg.header.frame_id, self.settings.base_frame, "pose")
-        position, quat = m.pose(msg.pose, "orientation")
+        position, quat = m.pose(msg.pose, "pose")
         motion, flags = self._motion()
         sol = solve_target(self.settings, position, quat, **motion)
         if not self.enabled:
             return
-        header = self.header(msg.header.stamp)
-        self.command_pub.publish(JointTrajectory(header=header, joint_names=list(self.settings.joint_names),
-                                                 points=[outputs.command_point(sol)]))
-        self._publish_setpoint(header, sol)
-        self.status.accept(time.perf_counter() - t0, flags + sol.notes, lambda: self._values(sol))
+        stamp = msg.header.stamp
+        self.command_pub.publish(self.stream.fill_command(stamp, sol))
+        self._publish_setpoint(stamp, sol)
+        self.status.accept(time.perf_counter() - t0, flags + sol.notes if flags or sol.notes else flags,
+                           lambda: self._values(sol))
 
-    def _publish_setpoint(self, header, sol: InverseSolution) -> None:
+    def _publish_setpoint(self, stamp, sol: InverseSolution) -> None:
         """actuator/setpoint, constraint/wrench and (throttled) markers of one solved target."""
         if self.wanted(self.setpoint_pub):
-            self.setpoint_pub.publish(JointState(header=header, name=list(self.settings.joint_names),
-                                                 position=m.floats(sol.ik.actuators), velocity=m.floats(sol.velocity),
-                                                 effort=m.floats(sol.efforts[:5])))
-        force, moment = sol.constraint_wrench
+            self.setpoint_pub.publish(self.stream.fill_setpoint(stamp, sol))
         if self.wanted(self.constraint_pub):
-            self.constraint_pub.publish(WrenchStamped(header=header, wrench=m.fill_wrench(WrenchStamped().wrench,
-                                                                                          force, moment)))
+            self.constraint_pub.publish(self.stream.fill_constraint(stamp, sol))
         if self.markers_due():
-            self.marker_pub.publish(outputs.machine_markers(header, self.settings.geometry.base_joints, sol.ik,
-                                                            (sol.line.Q, force)))
+            self.marker_pub.publish(outputs.machine_markers(self.header(stamp), self.settings.geometry.base_joints,
+                                                            sol.ik, (sol.line.Q, sol.constraint_wrench[0])))
 
     def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
         t0 = time.perf_counter()
@@ -115,7 +115,7 @@ class InverseNode(Upu5dofNode):
         self.command_pub.publish(JointTrajectory(header=header, joint_names=list(self.settings.joint_names),
                                                  points=points))
         if len(points) == 1:                     # a streamed set-point (pose, twist, accel together)
-            self._publish_setpoint(header, sol)
+            self._publish_setpoint(msg.header.stamp, sol)
         self.status.accept(time.perf_counter() - t0, [f for f in flags if "wrench" in f] + sol.notes,
                            lambda: {**self._values(sol), "trajectory_points": len(points)})
 

@@ -5,7 +5,8 @@ Every reader raises InputRejected with a reason that says what is wrong; every w
 from __future__ import annotations
 
 import array
-
+import functools
+import math
 from typing import Iterable, Optional, Sequence, Tuple
 
 import numpy as np
@@ -22,9 +23,11 @@ class InputRejected(ValueError):
     """A message that cannot be used as given; str() is the reason published in diagnostics."""
 
 
-def finite(values: NDArray[np.float64], what: str) -> NDArray[np.float64]:
-    if not np.all(np.isfinite(values)):
-        raise InputRejected(f"{what} contains NaN or Inf")
+def finite(values: Sequence[float], what: str) -> Sequence[float]:
+    """The values, or InputRejected when any is NaN or Inf (floats, tuples or arrays)."""
+    for v in values:
+        if not math.isfinite(v):
+            raise InputRejected(f"{what} contains NaN or Inf")
     return values
 
 
@@ -34,33 +37,34 @@ def check_frame(frame_id: str, base_frame: str, what: str) -> None:
         raise InputRejected(f"{what} is in frame '{frame_id}', expected '{base_frame}' (no tf lookups are done)")
 
 
-def xyz(v: Vector3 | Point) -> NDArray[np.float64]:
-    return np.array([v.x, v.y, v.z], dtype=float)
+def xyz(v: Vector3 | Point) -> Tuple[float, float, float]:
+    return v.x, v.y, v.z
 
 
-def quaternion(q: Quaternion, what: str) -> NDArray[np.float64]:
+def quaternion(q: Quaternion, what: str) -> Tuple[float, float, float, float]:
     """Unit quaternion xyzw; normalised only within QUATERNION_NORM_TOLERANCE."""
-    arr = finite(np.array([q.x, q.y, q.z, q.w], dtype=float), what)
-    n = float(np.linalg.norm(arr))
-    if abs(n - 1.0) > QUATERNION_NORM_TOLERANCE:
+    x, y, z, w = finite((q.x, q.y, q.z, q.w), what)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not abs(n - 1.0) <= QUATERNION_NORM_TOLERANCE:
         raise InputRejected(f"{what} has norm {n:.9g}; a unit quaternion is required "
                             f"(normalised only within {QUATERNION_NORM_TOLERANCE:g})")
-    return arr / n
+    return x / n, y / n, z / n, w / n
 
 
-def pose(p: Pose | Transform, what: str) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(position, unit quaternion xyzw) of a Pose or a Transform."""
-    pos = xyz(p.position if isinstance(p, Pose) else p.translation)
-    return finite(pos, f"{what} position"), quaternion(p.orientation if isinstance(p, Pose) else p.rotation, what)
+def pose(p: Pose | Transform, what: str) -> Tuple[Tuple[float, float, float], Tuple[float, float, float, float]]:
+    """(position, unit quaternion xyzw) of a Pose or a Transform; `what` names the message part in reasons."""
+    is_pose = isinstance(p, Pose)
+    pos = finite(xyz(p.position if is_pose else p.translation), f"{what} position")
+    return pos, quaternion(p.orientation if is_pose else p.rotation, f"{what} orientation")
 
 
-def twist(t: Twist | Accel, what: str) -> NDArray[np.float64]:
+def twist(t: Twist | Accel, what: str) -> Tuple[float, ...]:
     """[linear; angular] of a Twist or an Accel."""
-    return finite(np.concatenate([xyz(t.linear), xyz(t.angular)]), what)
+    return finite((*xyz(t.linear), *xyz(t.angular)), what)
 
 
-def wrench(w: Wrench, what: str) -> NDArray[np.float64]:
-    return finite(np.concatenate([xyz(w.force), xyz(w.torque)]), what)
+def wrench(w: Wrench, what: str) -> Tuple[float, ...]:
+    return finite((*xyz(w.force), *xyz(w.torque)), what)
 
 
 def seconds(d: Duration) -> float:
@@ -85,11 +89,18 @@ def joint_vector(names: Sequence[str], values: Sequence[float], wanted: Sequence
     """The values of `wanted` joints in that order, matched by name (extra names ignored)."""
     if len(values) != len(names):
         raise InputRejected(f"{what} has {len(values)} values for {len(names)} names")
+    order = _order(tuple(names), tuple(wanted))
+    if isinstance(order, str):
+        raise InputRejected(f"{what} lacks joint(s) {order}")
+    return np.array(finite([values[k] for k in order], what), dtype=float)
+
+
+@functools.lru_cache(maxsize=64)
+def _order(names: Tuple[str, ...], wanted: Tuple[str, ...]):
+    """Indices of `wanted` in `names`, or the missing names joined by ', ' (cached: names rarely change)."""
     index = {n: k for k, n in enumerate(names)}
     missing = [n for n in wanted if n not in index]
-    if missing:
-        raise InputRejected(f"{what} lacks joint(s) {', '.join(missing)}")
-    return finite(np.array([values[index[n]] for n in wanted], dtype=float), what)
+    return ", ".join(missing) if missing else tuple(index[n] for n in wanted)
 
 
 def joint_state(msg: JointState, wanted: Sequence[str]) -> Tuple[NDArray[np.float64], Optional[NDArray[np.float64]]]:
@@ -103,25 +114,32 @@ def joint_state(msg: JointState, wanted: Sequence[str]) -> Tuple[NDArray[np.floa
     return pos, vel
 
 
+def _floats(values) -> list:
+    return values.tolist() if isinstance(values, np.ndarray) else [float(x) for x in values]
+
+
 def fill_vector3(v: Vector3 | Point, values: Iterable[float]) -> None:
-    v.x, v.y, v.z = (float(x) for x in values)
+    v.x, v.y, v.z = _floats(values)
 
 
 def fill_pose(p: Pose, position: NDArray[np.float64], quat: NDArray[np.float64]) -> Pose:
     fill_vector3(p.position, position)
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = (float(x) for x in quat)
+    o = p.orientation
+    o.x, o.y, o.z, o.w = _floats(quat)
     return p
 
 
 def fill_transform(t: Transform, position: NDArray[np.float64], quat: NDArray[np.float64]) -> Transform:
     fill_vector3(t.translation, position)
-    t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w = (float(x) for x in quat)
+    r = t.rotation
+    r.x, r.y, r.z, r.w = _floats(quat)
     return t
 
 
 def fill_twist(t: Twist | Accel, values: NDArray[np.float64]) -> Twist | Accel:
-    fill_vector3(t.linear, values[0:3])
-    fill_vector3(t.angular, values[3:6])
+    v = _floats(values)
+    t.linear.x, t.linear.y, t.linear.z = v[0:3]
+    t.angular.x, t.angular.y, t.angular.z = v[3:6]
     return t
 
 
@@ -133,4 +151,6 @@ def fill_wrench(w: Wrench, force: NDArray[np.float64], torque: NDArray[np.float6
 
 def floats(values: Iterable[float]) -> array.array:
     """A float64[] message field: array('d') skips rosidl's per-element type and range checks."""
+    if type(values) is np.ndarray:                  # the core's float64 results: one copy of the bytes
+        return array.array("d", values.astype(np.float64, copy=False).tobytes())
     return array.array("d", values)

@@ -11,18 +11,63 @@ from std_msgs.msg import ColorRGBA, Header
 from trajectory_msgs.msg import JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
 from ..core.inverse import InverseDisplacement
 from ..core.solve import InverseSolution
-from .messages import duration, fill_vector3, floats
+from .messages import duration, fill_vector3, fill_wrench, floats
 
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
 
 
-def command_point(sol: InverseSolution, time_from_start: float = 0.0) -> JointTrajectoryPoint:
+def fill_command_point(point: JointTrajectoryPoint, sol: InverseSolution) -> JointTrajectoryPoint:
     """positions [m, m, m, rad, rad], velocities, accelerations, effort = [Fa1, Fa2, Fa3, T_alpha, T_lambda]."""
-    return JointTrajectoryPoint(positions=floats(sol.ik.actuators), velocities=floats(sol.velocity),
-                                accelerations=floats(sol.acceleration), effort=floats(sol.efforts[:5]),
-                                time_from_start=duration(time_from_start))
+    point.positions = floats(sol.actuators)
+    point.velocities = floats(sol.velocity)
+    point.accelerations = floats(sol.acceleration)
+    point.effort = floats(sol.efforts[:5])
+    return point
+
+
+def command_point(sol: InverseSolution, time_from_start: float = 0.0) -> JointTrajectoryPoint:
+    """A new point of a multi-point command (see fill_command_point), at time_from_start (s)."""
+    return fill_command_point(JointTrajectoryPoint(time_from_start=duration(time_from_start)), sol)
+
+
+class StreamOutputs:
+    """The streamed outputs of the inverse node, preallocated: per message only the stamp and the numbers change
+    (a message is serialised when published, so reusing the object is safe)."""
+
+    def __init__(self, frame_id: str, joint_names: Sequence[str]) -> None:
+        self.command = JointTrajectory(points=[JointTrajectoryPoint()])
+        self.setpoint = JointState()
+        self.constraint = WrenchStamped()
+        self.configure(frame_id, joint_names)
+
+    def configure(self, frame_id: str, joint_names: Sequence[str]) -> None:
+        for msg in (self.command, self.setpoint, self.constraint):
+            msg.header.frame_id = frame_id
+        self.command.joint_names = list(joint_names)
+        self.setpoint.name = list(joint_names)
+
+    def fill_command(self, stamp: Time, sol: InverseSolution) -> JointTrajectory:
+        self.command.header.stamp = stamp
+        fill_command_point(self.command.points[0], sol)
+        return self.command
+
+    def fill_setpoint(self, stamp: Time, sol: InverseSolution) -> JointState:
+        msg = self.setpoint
+        msg.header.stamp = stamp
+        msg.position, msg.velocity, msg.effort = floats(sol.actuators), floats(sol.velocity), floats(sol.efforts[:5])
+        return msg
+
+    def fill_constraint(self, stamp: Time, sol: InverseSolution) -> WrenchStamped:
+        self.constraint.header.stamp = stamp
+        fill_wrench(self.constraint.wrench, *sol.constraint_wrench)
+        return self.constraint
 
 
 def _point(p: NDArray[np.float64]) -> Point:

@@ -5,6 +5,7 @@ its spin() busy-waits and ignores signals, and the MultiThreadedExecutor loses m
 """
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 import threading
@@ -51,6 +52,8 @@ def run_node(factory: Callable[[], Node], argv: Optional[Sequence[str]] = None) 
     code = 0
     try:
         node = factory()
+        gc.collect()
+        gc.freeze()          # the node's long-lived objects leave the collector's scans (less work per message)
         spin(node, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -10,17 +10,18 @@ from numpy.typing import NDArray
 
 from ..config import Settings
 from ..core.errors import Upu5dofError
-from ..core.forward import STATUS_CONTINUUM, STATUS_NONE, track_forward
-from ..core.solve import ForwardMode, mode_motion
+from ..core.constants import STATUS_CONTINUUM, STATUS_NONE
+from ..core.solve import ForwardMode, track_motion
 from .messages import InputRejected
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class TrackedPose:
     mode: ForwardMode                       # pose (+ twist, accel) of the chosen assembly mode
     all_modes: NDArray[np.float64]          # (k, 5) every real solution, chosen one included
     jump: float                             # distance from the previous pose (0 on (re)initialisation)
     initialised: bool                       # True when chosen by nearness to `home`, not by continuity
+    inside_limits: bool = True              # legs and angles within the configured limits
 
 
 class BranchTracker:
@@ -37,9 +38,9 @@ class BranchTracker:
                accels: Optional[NDArray[np.float64]] = None) -> TrackedPose:
         """Solve and track one measurement; InputRejected (state unchanged) on no solution or a branch jump."""
         s = self.settings
-        ref = np.asarray(s.home) if self.previous is None else self.previous
+        ref = s.home if self.previous is None else self.previous
         try:
-            tr = track_forward(s.geometry, actuators, ref)
+            tr = track_motion(s.geometry, actuators, ref, rates, accels, s.limits)
         except Upu5dofError as exc:
             raise InputRejected(str(exc)) from None
         if tr.status == STATUS_NONE:
@@ -51,13 +52,10 @@ class BranchTracker:
         if self.previous is not None and tr.jump > s.max_branch_jump:
             raise InputRejected(f"branch jump: the nearest assembly mode is {tr.jump:.4g} away from the tracked "
                                 f"pose (max_branch_jump {s.max_branch_jump:g}); call ~/reset to re-initialise")
-        try:
-            mode = mode_motion(s.geometry, tr.q, rates, accels)
-        except Upu5dofError as exc:
-            raise InputRejected(str(exc)) from None
+        mode = tr.mode
         if (rates is not None and mode.twist is None) or (accels is not None and mode.accel is None):
             raise InputRejected("; ".join(mode.notes) or "forward velocity/acceleration undefined at this pose")
         initialised = self.previous is None
-        self.previous = tr.q
-        return TrackedPose(mode=mode, all_modes=tr.all_solutions, jump=0.0 if initialised else tr.jump,
-                           initialised=initialised)
+        self.previous = mode.q
+        return TrackedPose(mode=mode, all_modes=tr.upright_modes, jump=0.0 if initialised else tr.jump,
+                           initialised=initialised, inside_limits=tr.inside_limits)
