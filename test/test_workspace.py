@@ -5,7 +5,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from helpers import GEOM
+from helpers import GEOM, independent_actuators, pose_elementary
 
 from upu5dof_ros.analysis import design, plots
 from upu5dof_ros.analysis import workspace as ws
@@ -23,17 +23,27 @@ def coarse():
     return ws.compute_grid(GEOM, LIM, ws.bounding_box(GEOM, LIM), 0.06)
 
 
-def dense_search(point, n=161):
-    """Independent membership: every (beta, lambda) on an n x n grid, legs by inverse displacement."""
+def dense_search(point, n=161, cone=None, lim=LIM):
+    """Independent membership: every (beta, lambda) on an n x n grid, legs from elementary rotations (helpers),
+    and with `cone` the angle of each leg from the base normal from the joint positions."""
     K = GEOM.E - point[1]
     alpha = np.arctan(point[0] / K)                 # Eq. 4c, |alpha| < pi/2 (K may be negative)
-    if not LIM.alpha[0] <= alpha <= LIM.alpha[1]:
+    if not lim.alpha[0] <= alpha <= lim.alpha[1]:
         return False
-    B, L = np.meshgrid(np.linspace(*LIM.beta, n), np.linspace(*LIM.lambda_, n), indexing="ij")
+    B, L = np.meshgrid(np.linspace(*lim.beta, n), np.linspace(*lim.lambda_, n), indexing="ij")
     q = np.stack([np.full(B.size, alpha), B.ravel(), L.ravel(), np.full(B.size, point[1]),
                   np.full(B.size, point[2])], -1)
-    legs = actuator_positions(GEOM, q)[:, :3]
-    return bool(np.any(np.all((legs >= LIM.leg_min) & (legs <= LIM.leg_max), axis=1)))
+    legs = independent_actuators(GEOM, q)[:, :3]
+    ok = np.all((legs >= lim.leg_min) & (legs <= lim.leg_max), axis=1)
+    if cone is not None:
+        ok &= np.all(leg_vectors(q)[..., 2] >= np.cos(cone) * legs, axis=1)
+    return bool(np.any(ok))
+
+
+def leg_vectors(q):
+    """a_i - A_i (..., 3, 3) from elementary rotations (independent of the package's kernels)."""
+    o_R = [pose_elementary(GEOM, x) for x in q]
+    return np.array([[o + R @ GEOM.platform_joints[i] - GEOM.base_joints[i] for i in range(3)] for o, R in o_R])
 
 
 def test_inside_points_have_valid_witnesses(coarse):
@@ -59,15 +69,16 @@ def test_certified_outside_points_confirmed_by_dense_search(coarse):
     assert np.all(LIM.inside(q, actuator_positions(GEOM, q)[:, :3]))
 
 
-def test_regression_thin_beta_window_missed_by_the_plain_grid(coarse):
-    """A boundary position whose feasible beta set is thinner than the 61-point grid spacing: the grid alone says
-    outside, the dense search and certify say inside."""
+def test_regression_thin_feasible_set_missed_by_a_plain_grid(coarse):
+    """Boundary positions whose feasible (beta, lambda) set is thinner than a 61 x 61 grid: a grid search says
+    outside, a 961 x 961 one and the branch and bound say inside (the old membership needed a second pass)."""
     g = coarse
-    near = ws.dilate(g.inside) & ~g.inside
-    status, _ = ws.certify(GEOM, LIM, g.points()[near])
-    p = g.points()[near][status == 1][0]
-    assert not ws.classify(GEOM, LIM, p[None])[0][0]
-    assert dense_search(p, n=961)
+    inner = g.inside & ~np.logical_and.reduce([np.roll(g.inside, s, a) for a in range(3) for s in (-1, 1)])
+    pts = g.points()[inner]
+    thin = [p for p in pts[:400] if not dense_search(p, n=61)]
+    assert len(thin) >= 1
+    for p in thin[:3]:
+        assert ws.classify(GEOM, LIM, p[None])[0][0] and dense_search(p, n=961)
 
 
 def test_dense_search_agrees_on_inside_boundary_points(coarse):
@@ -108,7 +119,22 @@ def test_tilt_and_cone_limits_shrink_w_and_hold_at_the_witness(coarse):
     assert 0 < g.volume < 0.8 * coarse.volume
     q = g.witness[g.inside]
     assert np.all(np.cos(q[:, 1]) * np.cos(q[:, 2]) >= np.cos(np.radians(10)) - 1e-12)
-    assert np.all(ws._cone_ok(GEOM, q[:, 0], q[:, 1], q[:, 2], g.points()[g.inside], np.radians(30)))
+    legs = independent_actuators(GEOM, q)[:, :3]
+    assert np.all(leg_vectors(q)[..., 2] >= np.cos(np.radians(30)) * legs - 1e-12)
+
+
+def test_cone_limit_outside_is_proved_and_confirmed_by_dense_search(coarse):
+    """The cone limit is certified like the leg limits: positions proved outside under a 40 deg cone have no
+    feasible (beta, lambda) in an independent dense search either, and inside ones have a witness."""
+    cone = np.radians(40)
+    near = ws.dilate(coarse.inside) & coarse.inside
+    pts = coarse.points()[near]
+    status, wit = ws.certify(GEOM, LIM, pts, ws.WorkspaceOptions(cone_limit=cone))
+    assert np.sum(status == 0) > 20 and np.sum(status == 1) > 20
+    rng = np.random.default_rng(94)
+    out = pts[status == 0]
+    for p in out[rng.choice(len(out), 25, replace=False)]:
+        assert not dense_search(p, n=121, cone=cone), p
 
 
 def test_usable_workspace_is_inside_and_conditioned(coarse):
@@ -169,13 +195,13 @@ def test_regression_positions_beyond_the_r1_axis_belong_to_w():
     assert np.any(q[:, 3] > GEOM.E)                   # some lie beyond the R1 axis
     pts = np.column_stack([(GEOM.E - q[:, 3]) * np.tan(q[:, 0]), q[:, 3], q[:, 4]])
     loose = replace(LIM, leg_min=LIM.leg_min - 1e-9, leg_max=LIM.leg_max + 1e-9)
-    status, _ = ws.certify(GEOM, loose, pts, n_lambda=2049, max_depth=14)
+    status, _ = ws.certify(GEOM, loose, pts)
     assert np.all(status != 0)                        # never proved outside
     assert np.mean(status == 1) > 0.9                 # and found (legs exactly on limits make thin sets)
 
 
 def test_min_leg_distance_shrinks_w_and_holds_at_the_witness(coarse):
-    opts = ws.WorkspaceOptions(min_leg_distance=0.5, n_beta=21, cone_samples=8)
+    opts = ws.WorkspaceOptions(min_leg_distance=0.5, n_beta=21)
     g = ws.compute_grid(GEOM, LIM, ws.bounding_box(GEOM, LIM), 0.12, opts)
     free = ws.compute_grid(GEOM, LIM, ws.bounding_box(GEOM, LIM), 0.12, ws.WorkspaceOptions(n_beta=21))
     assert 0 < g.volume < 0.95 * free.volume

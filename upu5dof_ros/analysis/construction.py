@@ -4,7 +4,7 @@ For theta (the angle between r2 and the platform's y axis), r2 = r_max (upper su
 or r_max, r3 = r_min + j dr (j = 0 .. n1 - 1) and alpha swept over its limits, the pose is solved from
   * the UPU leg: delta2 = cos(theta2) u + sin(theta2) Z with u = Rz(alpha) Y and theta2 = beta + theta (r2 meets y
     at theta; y = cos(beta) u + sin(beta) Z), so a2 = A2 + r2 delta2 and o = a2 - e y are functions of beta;
-  * legs 1 and 3: at fixed beta, r_i^2 = A + B cos(lambda) + C sin(lambda) (see workspace.py), so leg 1 gives
+  * legs 1 and 3: at fixed beta, r_i^2 = A + B cos(lambda) + C sin(lambda) (`_leg_sinusoids`), so leg 1 gives
     lambda in closed form (two branches) and leg 3 leaves one equation in beta, solved by bracketing + bisection.
 Each solution is a point o of a curve c_j; the curves over j form the surfaces S_ul1, S_ul2, S_ll1, S_ll2 of the
 paper for each theta (the mirror about O-YZ comes from sweeping alpha over negative values too).
@@ -16,7 +16,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.geometry import Geometry, Limits
-from .workspace import _leg_sinusoids
+
+
+def _leg_sinusoids(geom: Geometry, alpha, beta, o):
+    """A, B, C (..., 3) with r_i^2 = A + B cos(lambda) + C sin(lambda) at fixed alpha, beta, o (..., 3)."""
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    d = o[..., None, :] - geom.base_joints                        # o - A_i, (..., 3, 3)
+    # w = Rx(beta)^T Rz(alpha)^T (o - A_i)
+    wx = ca[..., None] * d[..., 0] + sa[..., None] * d[..., 1]
+    wy0 = -sa[..., None] * d[..., 0] + ca[..., None] * d[..., 1]
+    wy = cb[..., None] * wy0 + sb[..., None] * d[..., 2]
+    wz = -sb[..., None] * wy0 + cb[..., None] * d[..., 2]
+    mx, my = geom.platform_joints[:, 0], geom.platform_joints[:, 1]
+    A = np.einsum("...ij,...ij->...i", d, d) + geom.e**2 + 2 * wy * my
+    return A, 2 * wx * mx, -2 * wz * mx
+
 
 THETAS_DEG = (60.0, 75.0, 90.0, 135.0, 160.0)
 

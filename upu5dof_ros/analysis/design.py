@@ -20,10 +20,10 @@ from . import workspace as ws
 class VolumeStudy:
     grids: list                 # Grid per resolution, coarse to fine
     volumes: list               # m^3
-    volume: float               # finest grid, with the boundary cells the finer beta search added
-    error: float                # |V(h) - V(2h)| + the volume of the boundary cells left undecided
-    beta_refinement_cells: int  # boundary cells that the rigorous beta search (certify) turned inside
-    undecided_cells: int        # boundary cells neither proved inside nor outside
+    volume: float               # finest grid: cells proved inside (each with a witness pose)
+    error: float                # |V(h) - V(2h)| + the volume of the cells left undecided
+    beta_refinement_cells: int  # finest grid: cells that the deeper certify budget settled (inside or outside)
+    undecided_cells: int        # finest grid: cells neither proved inside nor outside
     extents: dict
     symmetry_mismatch: float
 
@@ -31,12 +31,20 @@ class VolumeStudy:
 def volume_study(geom: Geometry, limits: Limits, resolutions=(0.04, 0.02, 0.01),
                  options: ws.WorkspaceOptions = ws.WorkspaceOptions(), progress: Optional[Callable] = None,
                  workers: int = 2) -> VolumeStudy:
-    """Volumes at successive resolutions (each on a box fitted to the previous level's extents)."""
+    """Volumes at successive resolutions (each on a box fitted to the previous level's extents). `workers` is
+    kept for compatibility: the kernels use every core (numba threads)."""
     box = ws.bounding_box(geom, limits)
     grids, volumes = [], []
+    settled = 0
     for level, h in enumerate(resolutions):
-        g = ws.compute_grid(geom, limits, box, h, options, workers=workers,
+        g = ws.compute_grid(geom, limits, box, h, options, settle=False,
                             progress=(lambda k, n, level=level: progress(level, k, n)) if progress else None)
+        open_ = g.undecided.copy()
+        if np.any(open_):
+            status, wit = ws.certify(geom, limits, g.points()[open_], options)
+            g.inside[open_], g.undecided[open_] = status == 1, status == -1
+            g.witness[open_] = wit
+        settled = int(open_.sum() - g.undecided.sum())
         grids.append(g)
         volumes.append(g.volume)
         e = g.extents()
@@ -46,45 +54,23 @@ def volume_study(geom: Geometry, limits: Limits, resolutions=(0.04, 0.02, 0.01),
         box = ((e["x"][0] - pad, e["x"][1] + pad), (e["y"][0] - pad, e["y"][1] + pad),
                (max(0.0, e["z"][0] - pad), e["z"][1] + pad))
     fine = grids[-1]
-    # The boundary layer (outside cells next to inside ones) gets the rigorous beta search, or, with the cone or
-    # tilt options (where the proof does not apply), a 4x finer beta grid with its cells counted as undecided.
-    near = ws.dilate(fine.inside) & ~fine.inside
-    pts = fine.points()[near]
-    if not options.sampled and options.max_tilt is None:
-        status, wit = ws.certify(geom, limits, pts, options.n_beta, workers=workers)
-        again = np.flatnonzero(status == -1)
-        if len(again):
-            status[again], wit[again] = ws.certify(geom, limits, pts[again], options.n_beta, max_depth=12,
-                                                   n_lambda=2049, chunk=100, workers=workers)
-    else:
-        fine_opts = ws.WorkspaceOptions(options.cone_limit, options.max_tilt, (options.n_beta - 1) * 4 + 1,
-                                        options.cone_samples, options.min_leg_distance)
-        found, wit = ws.classify(geom, limits, pts, fine_opts)
-        status = np.where(found, 1, -1)
-    now = status == 1
-    fine.inside[near] = now                      # verified inside (with witnesses): part of W
-    fine.witness[near] = np.where(now[:, None], wit, fine.witness[near])
-    undecided = int((status == -1).sum())
+    undecided = int(fine.undecided.sum())
     err = abs(fine.volume - volumes[-2]) if len(volumes) > 1 else float("nan")
     return VolumeStudy(grids=grids, volumes=volumes, volume=fine.volume, error=err + undecided * fine.h**3,
-                       beta_refinement_cells=int(now.sum()), undecided_cells=undecided, extents=fine.extents(),
+                       beta_refinement_cells=settled, undecided_cells=undecided, extents=fine.extents(),
                        symmetry_mismatch=fine.symmetry_mismatch())
 
 
 def usable(geom: Geometry, limits: Limits, grid: ws.Grid, threshold: float,
            options: ws.WorkspaceOptions = ws.WorkspaceOptions()):
     """(usable mask, best condition per cell): a cell is usable when some feasible (beta, lambda) found there has a
-    condition number <= threshold (feasible configurations sampled: every feasible beta of the grid)."""
+    condition number <= threshold (on each of options.n_beta betas, the middle feasible one of options.n_lambda
+    lambda samples; kernel membership.best_condition)."""
+    from .membership import best_conditions
     idx = np.flatnonzero(grid.inside.ravel())
-    pts = grid.points().reshape(-1, 3)[idx]
-    pairs: list = []
-    ws.classify(geom, limits, pts, options, pairs=pairs)
-    best = np.full(len(idx), np.inf)
-    for pi, q in pairs:
-        for s in range(0, len(q), 50000):
-            qs = q[s:s + 50000]
-            c = condition_number(geom, jacobian(geom, inverse_displacement(geom, qs)))
-            np.minimum.at(best, pi[s:s + 50000], c)
+    pts = np.ascontiguousarray(grid.points().reshape(-1, 3)[idx])
+    best = np.empty(len(idx))
+    best_conditions(geom.packed, limits.packed, options.packed(), pts, options.n_beta, options.n_lambda, best)
     cond = np.full(grid.inside.size, np.inf)
     cond[idx] = best
     cond = cond.reshape(grid.inside.shape)

@@ -79,7 +79,7 @@ def _fraction_inside(geom, limits, surfaces) -> float:
         return float("nan")
     loose = replace(limits, leg_min=limits.leg_min - 1e-9, leg_max=limits.leg_max + 1e-9,
                     alpha=(limits.alpha[0] - 1e-9, limits.alpha[1] + 1e-9))
-    status, _ = ws.certify(geom, loose, pts, n_lambda=2049, max_depth=14)
+    status, _ = ws.certify(geom, loose, pts)
     return float(np.mean(status == 1))
 
 

@@ -1,0 +1,200 @@
+"""Certified workspace membership of a position, compiled (kernels of core.kernels.jit; UPU5DOF_JIT=0 interprets).
+
+For a position p the constraint fixes alpha = atan(Xo / (E - Yo)) (Eq. 4c); what is left is whether some
+(beta, lambda) in the limits box satisfies every constraint g_c(beta, lambda) >= 0:
+  legs      s_i = min(r_i^2 - r_min^2, r_max^2 - r_i^2)                  Lipschitz 2 e (|p - A_i| + e)
+  cone      leg_z - cos(limit) r_i  (leg i within `limit` of the base normal)   Lipschitz e (1 + |cos limit|)
+  tilt      cos(beta) cos(lambda) - cos(max_tilt)  (platform normal vs Z)        Lipschitz 1
+  distance  d(A_i a_i, A_j a_j) - d_min  (between the leg axes)                  Lipschitz 2 e
+(a_i moves at most e per radian of beta or lambda, which gives every constant). A branch and bound over the
+(beta, lambda) box evaluates the constraints (from core.kernels.equations.pose_terms) at box centres: a centre
+where all hold is a witness (inside, constructive); a box where some g_c(centre) + L_c (h_beta + h_lambda) < 0
+holds no feasible point (dropped). When every box is dropped, p is proved outside; boxes still open at the depth
+or evaluation budget leave p undecided. Nothing is sampled: the cone, tilt and distance options are certified
+like the leg limits.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..core.kernels.equations import G_A, G_E, G_e, jacobian_rows, pose_terms
+from ..core.kernels.jit import batch_kernel, kernel, prange
+from ..core.kernels.linalg6 import condition_number
+
+INSIDE, OUTSIDE, UNDECIDED = 1, 0, -1
+# Packed options: cone cos (or 2 = off), tilt cos (or -2 = off), min leg distance (or -1 = off), max depth,
+# evaluation budget per point.
+O_CONE, O_TILT, O_DIST, O_DEPTH, O_EVALS, O_SIZE = 0, 1, 2, 3, 4, 5
+N_CONSTRAINTS = 10
+
+
+@kernel
+def segment_distance(p0, p1, q0, q1):
+    """Smallest distance between the segments [p0, p1] and [q0, q1] (clamped closest points; Ericson 5.1.9)."""
+    d1x, d1y, d1z = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
+    d2x, d2y, d2z = q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]
+    rx, ry, rz = p0[0] - q0[0], p0[1] - q0[1], p0[2] - q0[2]
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    b = d1x * d2x + d1y * d2y + d1z * d2z
+    c = d1x * rx + d1y * ry + d1z * rz
+    den = a * e - b * b
+    s = min(1.0, max(0.0, (b * f - c * e) / den)) if den > 1e-15 else 0.0
+    t = (b * s + f) / e
+    tc = min(1.0, max(0.0, t))
+    if t != tc:
+        s = min(1.0, max(0.0, (b * tc - c) / a))
+    x, y, z = rx + d1x * s - d2x * tc, ry + d1y * s - d2y * tc, rz + d1z * s - d2z * tc
+    return math.sqrt(x * x + y * y + z * z)
+
+
+@kernel
+def constraints(G, L, O, q, g, R, o, e, a, legs, delta, line):
+    """g (N_CONSTRAINTS,) at pose q: the margins listed in the module docstring (0 where an option is off)."""
+    pose_terms(G, q, R, o, e, a, legs, delta, line)
+    r2min, r2max = L[0] * L[0], L[1] * L[1]
+    for i in range(3):
+        r2 = legs[i] * legs[i]
+        g[i] = min(r2 - r2min, r2max - r2)
+        if O[O_CONE] <= 1.0:
+            g[3 + i] = (a[i, 2] - G[G_A + 3 * i + 2]) - O[O_CONE] * legs[i]
+        else:
+            g[3 + i] = 0.0
+    g[6] = math.cos(q[1]) * math.cos(q[2]) - O[O_TILT] if O[O_TILT] >= -1.0 else 0.0
+    n = 7
+    for i in range(3):
+        for j in range(i + 1, 3):
+            if O[O_DIST] >= 0.0:
+                g[n] = segment_distance(G[G_A + 3 * i:G_A + 3 * i + 3], a[i], G[G_A + 3 * j:G_A + 3 * j + 3],
+                                        a[j]) - O[O_DIST]
+            else:
+                g[n] = 0.0
+            n += 1
+
+
+@kernel
+def alpha_of_position(E, p):
+    """(alpha, defined): Xo = (E - Yo) tan(alpha) with |alpha| < pi/2 (E - Yo may be negative)."""
+    K = E - p[1]
+    if not abs(K) > 1e-12:
+        return 0.0, False
+    return math.atan(p[0] / K), True
+
+
+@kernel
+def member(G, L, O, p, w):
+    """INSIDE (w = a witness pose q), OUTSIDE (proved) or UNDECIDED for position p; L = Limits.packed."""
+    alpha, defined = alpha_of_position(G[G_E], p)
+    if not defined or not (L[2] <= alpha <= L[3]):
+        return OUTSIDE
+    e = G[G_e]
+    lip = np.empty(N_CONSTRAINTS)
+    for i in range(3):
+        dx, dy, dz = p[0] - G[G_A + 3 * i], p[1] - G[G_A + 3 * i + 1], p[2] - G[G_A + 3 * i + 2]
+        lip[i] = 2.0 * e * (math.sqrt(dx * dx + dy * dy + dz * dz) + e)
+        lip[3 + i] = e * (1.0 + abs(O[O_CONE]))
+    lip[6] = 1.0
+    for n in range(7, N_CONSTRAINTS):
+        lip[n] = 2.0 * e
+    depth_max, budget = int(O[O_DEPTH]), int(O[O_EVALS])
+    stack = np.empty((depth_max + 2, 5))
+    stack[0, 0], stack[0, 1], stack[0, 2], stack[0, 3], stack[0, 4] = L[4], L[5], L[6], L[7], 0.0
+    sp = 1
+    q, g = np.empty(5), np.empty(N_CONSTRAINTS)
+    R, o, ei, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    legs, delta, line = np.empty(3), np.empty((3, 3)), np.empty(9)
+    q[0], q[3], q[4] = alpha, p[1], p[2]
+    evals, undecided = 0, False
+    while sp > 0:
+        sp -= 1
+        b0, b1, l0, l1, depth = stack[sp, 0], stack[sp, 1], stack[sp, 2], stack[sp, 3], stack[sp, 4]
+        q[1], q[2] = 0.5 * (b0 + b1), 0.5 * (l0 + l1)
+        constraints(G, L, O, q, g, R, o, ei, a, legs, delta, line)
+        evals += 1
+        slack = 0.5 * ((b1 - b0) + (l1 - l0))
+        feasible, excluded = True, False
+        for c in range(N_CONSTRAINTS):
+            if g[c] < 0.0:
+                feasible = False
+                if g[c] + lip[c] * slack < 0.0:
+                    excluded = True
+        if feasible:
+            for k in range(5):
+                w[k] = q[k]
+            return INSIDE
+        if excluded:
+            continue
+        if depth >= depth_max or evals >= budget:
+            undecided = True
+            continue
+        if b1 - b0 >= l1 - l0:                              # halve the wider side
+            m = 0.5 * (b0 + b1)
+            stack[sp, 0], stack[sp, 1], stack[sp, 2], stack[sp, 3] = b0, m, l0, l1
+            stack[sp + 1, 0], stack[sp + 1, 1], stack[sp + 1, 2], stack[sp + 1, 3] = m, b1, l0, l1
+        else:
+            m = 0.5 * (l0 + l1)
+            stack[sp, 0], stack[sp, 1], stack[sp, 2], stack[sp, 3] = b0, b1, l0, m
+            stack[sp + 1, 0], stack[sp + 1, 1], stack[sp + 1, 2], stack[sp + 1, 3] = b0, b1, m, l1
+        stack[sp, 4] = stack[sp + 1, 4] = depth + 1.0
+        sp += 2
+    return UNDECIDED if undecided else OUTSIDE
+
+
+@batch_kernel
+def members(G, L, O, points, status, witness):
+    for n in prange(points.shape[0]):
+        status[n] = member(G, L, O, points[n], witness[n])
+
+
+@kernel
+def best_condition(G, L, O, p, n_beta, n_lambda):
+    """Smallest condition number of J over feasible configurations at position p: on each of n_beta betas, the
+    middle one of the feasible samples among n_lambda lambdas (inf when none is feasible)."""
+    alpha, defined = alpha_of_position(G[G_E], p)
+    if not defined:
+        return math.inf
+    q, g = np.empty(5), np.empty(N_CONSTRAINTS)
+    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    legs, delta, line, J = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty((6, 6))
+    ok = np.empty(n_lambda, dtype=np.bool_)
+    q[0], q[3], q[4] = alpha, p[1], p[2]
+    best = math.inf
+    for ib in range(n_beta):
+        q[1] = L[4] + (L[5] - L[4]) * ib / max(1, n_beta - 1)
+        count = 0
+        for il in range(n_lambda):
+            q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
+            constraints(G, L, O, q, g, R, o, e, a, legs, delta, line)
+            ok[il] = True
+            for c in range(N_CONSTRAINTS):
+                if g[c] < 0.0:
+                    ok[il] = False
+            if ok[il]:
+                count += 1
+        if count == 0:
+            continue
+        k, pick = 0, count // 2
+        for il in range(n_lambda):
+            if ok[il]:
+                if k == pick:
+                    q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
+                k += 1
+        pose_terms(G, q, R, o, e, a, legs, delta, line)
+        jacobian_rows(q, e, delta, line, J)
+        best = min(best, condition_number(G[G_e], J))
+    return best
+
+
+@batch_kernel
+def best_conditions(G, L, O, points, n_beta, n_lambda, out):
+    for n in prange(points.shape[0]):
+        out[n] = best_condition(G, L, O, points[n], n_beta, n_lambda)
+
+
+@batch_kernel
+def segment_distances(p0, p1, q0, q1, out):
+    for n in prange(p0.shape[0]):
+        out[n] = segment_distance(p0[n], p1[n], q0[n], q1[n])
