@@ -60,6 +60,15 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def wait_until(ex, target_t: float) -> None:
+    """Spin the driver's executor until time.monotonic() reaches target_t (the send pacing)."""
+    while True:
+        now = time.monotonic()
+        if now >= target_t:
+            return
+        ex.spin_once(timeout_sec=min(target_t - now, 0.001))
+
+
 def make_inputs(n: int, rate: float):
     """Precomputed messages along the demo trajectory (so the driver's own cost is only publishing)."""
     q = demo_trajectory(np.arange(n) / rate)[0]
@@ -105,12 +114,7 @@ def drive(name: str, rate: float, duration: float) -> dict:
         cpu0, t_start = cpu_seconds(proc.pid), time.monotonic()
         period = 1.0 / rate
         for k in range(n):
-            target_t = t_start + k * period
-            while True:
-                now = time.monotonic()
-                if now >= target_t:
-                    break
-                ex.spin_once(timeout_sec=min(target_t - now, 0.001))
+            wait_until(ex, t_start + k * period)
             if name == "inverse" and k % 50 == 0:
                 w = WrenchStamped()
                 w.header.frame_id = "base_link"
@@ -174,12 +178,7 @@ def drive_chain(rate: float, duration: float) -> dict:
         time.sleep(1.0)
         t_start, period = time.monotonic(), 1.0 / rate
         for k in range(n):
-            target_t = t_start + k * period
-            while True:
-                now = time.monotonic()
-                if now >= target_t:
-                    break
-                ex.spin_once(timeout_sec=min(target_t - now, 0.001))
+            wait_until(ex, t_start + k * period)
             t_ns = time.time_ns()
             poses[k].header.stamp.sec, poses[k].header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
             sent.append(t_ns)

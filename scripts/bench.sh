@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Set up .venv/ (if needed) plus the benchmark-only packages, and run every benchmark in one go (about 10 minutes):
-# core throughput (with a numba reference), forward kinematics vs scipy, Jacobian vs finite differences, and the
-# nodes at 100 / 500 / 1000 Hz beside an echo node (median of 3 runs of 10 s). Tables go to stdout, JSON to
-# benchmarks/results/.
+# Set up .venv/ (if needed) plus the benchmark-only packages, and run every benchmark in one go (about 20 minutes):
+# core throughput (with a numba reference), forward kinematics vs scipy, Jacobian vs finite differences, node
+# start-up, the nodes at 1 kHz for 60 s beside echo nodes, and both nodes chained at 500 Hz for 90 s. Tables go to
+# stdout, JSON to benchmarks/results/. Check `ps aux --sort=-%cpu` first: a busy neighbour skews every figure.
 source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
 cd "$ROOT"
 python -m pip install -q --disable-pip-version-check -r requirements-bench.txt
@@ -10,4 +10,6 @@ set -x
 python benchmarks/bench_core.py
 python benchmarks/bench_fk.py
 python benchmarks/bench_jacobian.py
-python benchmarks/bench_nodes.py --rates 100 500 1000 --duration 10 --repeat 3
+python benchmarks/bench_startup.py
+python benchmarks/bench_nodes.py --rates 1000 --duration 60
+python benchmarks/bench_nodes.py --chain --rates 500 --duration 90

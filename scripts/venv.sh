@@ -15,8 +15,17 @@ if [ "$(cat "$STAMP" 2>/dev/null || true)" != "$WANT" ]; then
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check -r "$ROOT/requirements.txt"
   echo "$WANT" > "$STAMP"
 fi
-# The package itself, non-editable (an editable install drops data_files: see README); quick when unchanged.
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation "$ROOT" >/dev/null
+# The package itself, non-editable (an editable install drops data_files: see README), reinstalled only when its
+# files changed; then its kernels are compiled once into the installed copy's numba cache (about 15 s), so that
+# the first node start is not the one that pays for it.
+PKG_WANT="$(cd "$ROOT" && cat setup.py setup.cfg package.xml requirements.txt $(find upu5dof_ros msg_config resource -type f \
+  -not -path '*/__pycache__/*' | sort) | sha256sum | cut -d' ' -f1)"
+if [ "$(cat "$VENV/.package.sha" 2>/dev/null || true)" != "$PKG_WANT" ]; then
+  echo "[setup] installing upu5dof_ros and compiling its kernels (about 20 s)" >&2
+  "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation "$ROOT" >/dev/null
+  (cd "$VENV" && "$VENV/bin/python" -c "from upu5dof_ros.core.solve import warm_up; from upu5dof_ros.core.geometry import Geometry; warm_up(Geometry())")
+  echo "$PKG_WANT" > "$VENV/.package.sha"
+fi
 export PATH="$VENV/bin:$PATH"
 # DDS isolation: discovery stays on loopback; a domain id of our own unless the caller chose one.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST

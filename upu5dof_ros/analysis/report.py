@@ -101,9 +101,9 @@ Geometry L = {settings.geometry.base_side} m, l = {settings.geometry.platform_si
 
 ## Reachable workspace W of o (above the base)
 
-* Volume: **{s['volume_m3']:.4f} m^3 +- {s['volume_error_m3']:.4f} m^3** (finest grid; error = change from the
-  previous resolution plus the boundary cells left undecided by the rigorous beta search: {s['undecided_cells']};
-  that search moved {s['beta_refinement_cells']} boundary cells inside, each with a verified witness).
+* Volume: **{s['volume_m3']:.4f} m^3 +- {s['volume_error_m3']:.4f} m^3** (finest grid: cells proved inside, each
+  with a witness pose; error = change from the previous resolution plus the {s['undecided_cells']} cells that the
+  certified branch and bound left undecided; its deeper pass settled {s['beta_refinement_cells']} cells).
 * Extents: X {ex['x'][0]:.3f} .. {ex['x'][1]:.3f} m, Y {ex['y'][0]:.3f} .. {ex['y'][1]:.3f} m,
   Z {ex['z'][0]:.3f} .. {ex['z'][1]:.3f} m.
 * Symmetry about O-YZ (the paper's claim): mismatch |W xor mirror(W)| / |W| = {s['symmetry_mismatch']:.2e}.

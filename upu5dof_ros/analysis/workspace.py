@@ -41,7 +41,7 @@ class WorkspaceOptions:
     n_lambda: int = 17
     min_leg_distance: Optional[float] = None
     max_depth: int = 40
-    max_evals: int = 20000
+    max_evals: int = 5000
 
     def packed(self) -> NDArray[np.float64]:
         """The kernels' form (membership.O_*)."""
@@ -52,8 +52,9 @@ class WorkspaceOptions:
 
 
 #: The budget of `certify`: deeper and longer than a grid pass, for the positions that pass left undecided
-#: (measured on the prototype: a few boundary cells need up to ~10^6 boxes; 4 cm grid: 24 undecided, all settled).
-CERTIFY = dict(max_depth=60, max_evals=2_000_000)
+#: (measured on the prototype at 1 cm: the 5000-box grid pass leaves 4468 of 4.2 million cells open, this budget
+#: settles all but 896; a budget of 2 million settles all but ~250 at twice the cost).
+CERTIFY = dict(max_depth=60, max_evals=200_000)
 
 
 def membership(geom: Geometry, limits: Limits, points: NDArray[np.float64],
@@ -123,31 +124,12 @@ class Grid:
                 "z": [float(self.z[lo[2]] - h), float(self.z[hi[2]] + h)]}
 
     def symmetry_mismatch(self) -> float:
-        """|W xor mirror(W)| / |W| for the mirror x -> -x (the paper claims W is symmetric about O-YZ)."""
+        """|W xor mirror(W)| / |W| for the mirror x -> -x (the paper claims W is symmetric about O-YZ), over the
+        cells decided on both sides (an undecided cell is neither in nor out)."""
         n = self.inside.sum()
-        return float(np.logical_xor(self.inside, self.inside[::-1]).sum() / n) if n else 0.0
-
-
-def dilate(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
-    """mask grown by one cell along each axis (6-neighbourhood), without wrapping at the grid's edges."""
-    out = mask.copy()
-    for ax in range(mask.ndim):
-        lo = [slice(None)] * mask.ndim
-        hi = [slice(None)] * mask.ndim
-        lo[ax], hi[ax] = slice(1, None), slice(None, -1)
-        out[tuple(lo)] |= mask[tuple(hi)]
-        out[tuple(hi)] |= mask[tuple(lo)]
-    return out
-
-
-def grid_axes(box, h):
-    """Cell centres covering box = ((x0, x1), (y0, y1), (z0, z1)); x symmetric about 0."""
-    xm = max(abs(box[0][0]), abs(box[0][1]))
-    nx = int(np.ceil(xm / h))
-    x = (np.arange(-nx, nx) + 0.5) * h
-    y = np.arange(box[1][0] + h / 2, box[1][1], h)
-    z = np.arange(box[2][0] + h / 2, box[2][1], h)
-    return x, y, z
+        decided = np.ones(self.inside.shape, bool) if self.undecided is None else ~self.undecided
+        both = decided & decided[::-1]
+        return float((np.logical_xor(self.inside, self.inside[::-1]) & both).sum() / n) if n else 0.0
 
 
 def dilate(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
