@@ -3,7 +3,7 @@ import json
 
 import numpy as np
 import pytest
-from helpers import GEOM, PAPER_WRENCH, QD_STAR, QDD_STAR, Q_STAR, Trajectory, pose_elementary
+from helpers import GEOM, PAPER_WRENCH, QD_STAR, QDD_STAR, Q_STAR, Trajectory, independent_actuators, pose_elementary
 
 from upu5dof_ros.cli import main
 
@@ -83,6 +83,15 @@ def test_forward_statuses(capsys):
     assert run_json(capsys, "forward", "--actuators", 1.2, 1.1, 1.2, 0, 0)["status"] == "continuum"
     r = run_json(capsys, "forward", "--actuators", 0.1, 0.1, 3, 0.2, 0.1)
     assert r["status"] == "no_solution" and r["solutions"] == []
+
+
+def test_forward_reports_flipped_modes(capsys):
+    """Regression: modes with |beta| >= 90 deg were counted but not reported; they are real assembly modes."""
+    q = np.array([0.2, 2.0, 0.3, -0.1, 1.0])                        # the platform flipped through R1 || R4
+    r = run_json(capsys, "forward", "--actuators", *independent_actuators(GEOM, q))
+    flipped = [s for s in r["solutions"] if not s["upright"]]
+    assert any(np.max(np.abs(np.array(s["q"]) - q)) < 1e-9 for s in flipped)
+    assert all(s["upright"] == (abs(s["q"][1]) < np.pi / 2) for s in r["solutions"])
 
 
 def test_table_output_shows_units(capsys):

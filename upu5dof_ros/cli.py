@@ -16,7 +16,6 @@ import numpy as np
 
 from .config import Settings, load_settings
 from .core.errors import Upu5dofError
-from .core.inverse import actuator_positions
 from .core.solve import forward_modes, solve_inverse
 from .core.pose import POLICY_PROJECT, POLICY_REJECT
 
@@ -75,13 +74,14 @@ def forward_report(settings: Settings, actuators: Sequence[float], rates=None, a
     if status == "continuum":
         warnings.append("alpha = lambda = 0 with r1 = r3: the platform has a self-motion (a continuum of poses)")
     if outside:
-        warnings.append(f"{outside} further real solution(s) with |beta| >= 90 deg are not reported")
+        warnings.append(f"{outside} real solution(s) with |beta| >= 90 deg: the platform flipped through R1 || R4 "
+                        f"(listed with \"upright\": false)")
     sols = []
+    legs = np.asarray(actuators[:3], dtype=float)    # every mode reproduces them (FK round trip, 1e-9 m)
     for k, m in enumerate(modes):
-        legs = actuator_positions(settings.geometry, m.q)[:3]
         w = _limit_warnings(settings, m.q, legs, m.condition)
         warnings += [f"solution {k}: {x}" for x in w + m.notes]
-        entry = {"q": m.q, "position": m.position, "quaternion_xyzw": m.quaternion,
+        entry = {"q": m.q, "upright": m.upright, "position": m.position, "quaternion_xyzw": m.quaternion,
                  "condition_number": m.condition, "within_limits": not w}
         if rates is not None:
             entry["twist"] = m.twist
@@ -122,7 +122,8 @@ def print_inverse_table(r: dict) -> None:
 def print_forward_table(r: dict) -> None:
     print(f"status: {r['status']}, {len(r['solutions'])} assembly mode(s)")
     for k, s in enumerate(r["solutions"]):
-        print(f"[{k}] q (alpha, beta, lambda [rad], Yo, Zo [m]):", _fmt(s["q"]))
+        print(f"[{k}] q (alpha, beta, lambda [rad], Yo, Zo [m]):", _fmt(s["q"]),
+              "" if s["upright"] else " (flipped: |beta| >= 90 deg)")
         print("    position [m]:", _fmt(s["position"]), "  quaternion xyzw:", _fmt(s["quaternion_xyzw"]))
         if "twist" in s:
             print("    twist [m/s, rad/s]:", _fmt(s["twist"]))

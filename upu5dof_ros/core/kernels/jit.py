@@ -8,7 +8,10 @@ exceptions and numba's IEEE results cannot diverge: the wrappers validate before
 """
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import os
+from pathlib import Path
 
 #: UPU5DOF_JIT=0 (or false/no/off) runs every kernel in the interpreter, even where numba is installed.
 JIT_REQUESTED = os.environ.get("UPU5DOF_JIT", "1").strip().lower() not in ("0", "false", "no", "off")
@@ -25,18 +28,49 @@ except ImportError:            # numba missing or turned off: the interpreted pa
     prange = range
 
 
+#: Every file whose kernels are compiled: numba's cache checks only the decorated function's own file, so a change
+#: in a kernel it calls (in another file) would leave a stale compiled caller. The cache folder is therefore named
+#: after a digest of all of them: any change starts a fresh cache.
+KERNEL_SOURCES = sorted(Path(__file__).resolve().parent.glob("*.py")) + [
+    Path(__file__).resolve().parent.parent.parent / "analysis" / "membership.py"]
+
+
+def _cache_dir() -> str:
+    digest = hashlib.sha256()
+    for path in KERNEL_SOURCES:
+        digest.update(path.read_bytes())
+    base = os.environ.get("NUMBA_CACHE_DIR") or str(Path(__file__).resolve().parent / "__pycache__")
+    return os.path.join(base, f"upu5dof-{digest.hexdigest()[:16]}")
+
+
+CACHE_DIR = _cache_dir() if JIT else None
+
+
+@contextlib.contextmanager
+def _our_cache():
+    """numba reads its cache folder when a function is decorated: point it at ours for our kernels only."""
+    saved = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = CACHE_DIR
+    try:
+        yield
+    finally:
+        numba.config.CACHE_DIR = saved
+
+
 def kernel(fn):
     """Compile a per-pose kernel (numba nopython, cached on disk) or return it unchanged."""
     if not JIT:
         return fn
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
+    with _our_cache():
+        return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
 
 
 def batch_kernel(fn):
     """Compile a kernel that loops over poses with `prange` (parallel over the cores) or return it unchanged."""
     if not JIT:
         return fn
-    return numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(fn)
+    with _our_cache():
+        return numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(fn)
 
 
 def backend() -> str:
