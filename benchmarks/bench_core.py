@@ -25,7 +25,7 @@ from upu5dof_ros.core.inverse import actuator_positions, inverse_displacement  #
 from upu5dof_ros.core.jacobian import constraint_line, jacobian  # noqa: E402
 from upu5dof_ros.core.kernels import backend  # noqa: E402
 from upu5dof_ros.core.rates import twist_from_rates  # noqa: E402
-from upu5dof_ros.core.solve import solve_inverse  # noqa: E402
+from upu5dof_ros.core.solve import solve_inverse, solve_inverse_batch  # noqa: E402
 from upu5dof_ros.core.statics import actuator_efforts  # noqa: E402
 
 GEOM = Geometry()
@@ -76,12 +76,17 @@ def compiled_reference(n: int) -> dict:
     assert np.abs(bias - velocity_bias_direct(GEOM, ik, constraint_line(GEOM, ik), V)).max() < 1e-12
     t_ref = median_time(lambda: cr.run(GEOM, q, V, W), repeat=3)
     rows, out = [["numba reference (one fused loop, 1 thread)", t_ref, t_ref / n * 1e6, 1.0]], {"reference_s": t_ref}
+    fused = solve_inverse_batch(GEOM, q, V, A, WRENCH)
+    assert np.abs(fused.J - Jc).max() < 1e-12 and (np.abs(fused.efforts - fc) / np.abs(fc).max(1, keepdims=True)).max() < 1e-9
     for threads in (1, 2):
         used = set_threads(threads)
+        s = "s" if used > 1 else ""
         t = median_time(lambda: full_chain(q, V, A), repeat=3)
-        rows.append([f"package batch chain ({used} thread{'s' if used > 1 else ''})", t, t / n * 1e6, t / t_ref])
-        out[f"batch_{used}_threads_s"] = t
-        out[f"ratio_{used}_threads"] = t / t_ref
+        rows.append([f"package batch chain, 5 calls ({used} thread{s})", t, t / n * 1e6, t / t_ref])
+        out[f"batch_{used}_threads_s"], out[f"ratio_{used}_threads"] = t, t / t_ref
+        t = median_time(lambda: solve_inverse_batch(GEOM, q, V, A, WRENCH), repeat=3)
+        rows.append([f"solve_inverse_batch, fused ({used} thread{s})", t, t / n * 1e6, t / t_ref])
+        out[f"fused_{used}_threads_s"], out[f"fused_ratio_{used}_threads"] = t, t / t_ref
     set_threads(64)
     print_table(f"Batch chain vs compiled reference, N = {n}", ["implementation", "total s", "us/pose",
                                                                 "ratio to reference"], rows)

@@ -18,7 +18,7 @@ from upu5dof_ros.core.geometry import Geometry
 from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import constraint_line, jacobian, project_twist
 from upu5dof_ros.core.singularity import condition_number
-from upu5dof_ros.core.solve import forward_modes, mode_motion, solve_inverse
+from upu5dof_ros.core.solve import forward_modes, mode_motion, solve_inverse, solve_inverse_batch
 from upu5dof_ros.core.statics import actuator_efforts
 
 #: (L, l): the prototype, a large base with a small platform, and a small machine (metres).
@@ -59,6 +59,9 @@ def evaluate(geom: Geometry, seed: int = 7) -> dict:
     Ap = project_acceleration(J, bias, A)
     out.update(b_legs=ik.legs, b_a=ik.a, b_R=ik.R, b_Q=line.Q, b_J=J, b_V=Vp, b_bias=bias, b_A=Ap,
                b_ain=inverse_acceleration(J, bias, Ap), b_f=actuator_efforts(J, W), b_cond=condition_number(geom, J))
+    fused = solve_inverse_batch(geom, q, Vp, Ap, W)
+    out.update(z_act=fused.actuators, z_J=fused.J, z_rates=fused.velocity, z_ain=fused.acceleration,
+               z_f=np.where(fused.regular[:, None], fused.efforts, np.nan))
     # single path
     sols = [solve_inverse(geom, q[k], V[k], A[k], W[k], policy="project") for k in range(N)]
     for key, get in (("legs", lambda s: s.ik.legs), ("a", lambda s: s.ik.a), ("R", lambda s: s.ik.R),

@@ -45,6 +45,18 @@ def test_single_pose_chain_equals_batch_calls(case):
     assert np.all(c["s_notes"] >= 2)                   # random twists and accelerations were projected, and said so
 
 
+def test_fused_batch_chain_equals_single_pose_chain(case):
+    geom, c = case
+    np.testing.assert_allclose(c["z_act"][:, :3], c["s_legs"], rtol=1e-14)
+    np.testing.assert_allclose(c["z_J"], c["s_J"], atol=1e-12 * np.abs(c["s_J"]).max())
+    np.testing.assert_allclose(c["z_ain"], c["s_ain"], atol=1e-10 * max(1.0, np.abs(c["s_ain"]).max()))
+    np.testing.assert_allclose(c["z_rates"], np.einsum("nij,nj->ni", c["b_J"], c["s_V"])[:, :5], atol=1e-12)
+    np.testing.assert_array_equal(np.isnan(c["z_f"]), np.isnan(c["s_f"]))          # the same poses are singular
+    regular = np.isfinite(c["s_f"]).all(-1)
+    scale = np.abs(c["s_f"][regular]).max(1, keepdims=True)
+    np.testing.assert_allclose(c["z_f"][regular] / scale, c["s_f"][regular] / scale, atol=1e-10)
+
+
 def test_projection_makes_the_motion_admissible(case):
     geom, c = case
     residual = np.einsum("nj,nj->n", c["b_J"][:, 5, :], c["s_V"])

@@ -20,6 +20,7 @@ from .forward import forward_displacement, validate_actuators
 from .geometry import Geometry, Limits
 from .inverse import InverseDisplacement
 from .jacobian import ConstraintLine
+from .kernels import batch as kb
 from .kernels import chains as k
 from .kernels.equations import quaternion_from_q
 from .pose import validate_q
@@ -369,5 +370,37 @@ def warm_up(geom: Geometry) -> None:
     forward_displacement(geom, sol.actuators)
 
 
-__all__ = ["solve_inverse", "solve_pose", "forward_modes", "mode_motion", "track_motion", "InverseSolution",
-           "ForwardMode", "TrackedMotion", "warm_up", "STATUS_OK", "POLICY_PROJECT", "POLICY_REJECT"]
+@dataclass(slots=True)
+class InverseBatch:
+    """solve_inverse_batch's result for N poses (no policy: the twists and accelerations are used as given)."""
+
+    actuators: NDArray[np.float64]      # (N, 5) r1, r2, r3, alpha, lambda
+    J: NDArray[np.float64]              # (N, 6, 6)
+    velocity: NDArray[np.float64]       # (N, 5) actuator rates J V
+    acceleration: NDArray[np.float64]   # (N, 6) J A + V^T H V (the last entry is the constraint residual)
+    efforts: NDArray[np.float64]        # (N, 6) [Fa1 .. T_lambda, Fc]; 0 where not `regular`
+    regular: NDArray[np.bool_]          # (N,) J not singular (Hadamard ratio >= SINGULAR_RATIO)
+
+
+def solve_inverse_batch(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None,
+                        accel: ArrayLike | None = None, wrench: ArrayLike | None = None) -> InverseBatch:
+    """IK + J + actuator rates and accelerations + efforts for poses q (N, 5) in one fused parallel pass (kernel
+    batch.inverse_chain): the batch form of solve_inverse for large N, without its constraint policy."""
+    q = validate_q(q)
+    if q.ndim != 2:
+        raise InputShapeError(f"solve_inverse_batch takes poses (N, 5), got shape {q.shape}")
+    n = len(q)
+    V, A, W = (np.ascontiguousarray(np.broadcast_to(as_array(np.zeros(6) if x is None else x, 6, name), (n, 6)))
+               for x, name in ((twist, "twist"), (accel, "acceleration"), (wrench, "wrench")))
+    act, J, rates = np.empty((n, 5)), np.empty((n, 6, 6)), np.empty((n, 5))
+    ain, f, ratio = np.empty((n, 6)), np.empty((n, 6)), np.empty(n)
+    kb.inverse_chain(geom.packed, np.ascontiguousarray(q), V, A, W, act, J, rates, ain, f, ratio)
+    if np.any(~(act[:, 0:3] > MIN_LEG)):
+        raise LegLengthError(f"a platform joint coincides with its base joint (leg length <= {MIN_LEG:g} m)")
+    return InverseBatch(actuators=act, J=J, velocity=rates, acceleration=ain, efforts=f,
+                        regular=ratio >= SINGULAR_RATIO)
+
+
+__all__ = ["solve_inverse", "solve_inverse_batch", "solve_pose", "forward_modes", "mode_motion", "track_motion",
+           "InverseSolution", "InverseBatch", "ForwardMode", "TrackedMotion", "warm_up", "STATUS_OK", "POLICY_PROJECT",
+           "POLICY_REJECT"]

@@ -83,3 +83,31 @@ def eliminant_samples(G, act, betas, g, scale):
         leg_coefficients(G, act[n], C)
         for k in range(betas.shape[0]):
             g[n, k], scale[n, k] = eliminant(C, betas[k])
+
+
+CHUNK = 256          # poses per task in the fused chain: its scratch arrays are allocated once per task
+
+
+@batch_kernel
+def inverse_chain(G, q, V, A, W, act, J, rates, ain, f, ratio):
+    """IK, J, actuator rates and accelerations (J V, J A + V^T H V) and efforts (J^T f = -W) of every pose in one
+    pass: the per-pose kernels of `equations` and `linalg6`, fused (no intermediate arrays for the caller)."""
+    n_tasks = (q.shape[0] + CHUNK - 1) // CHUNK
+    for t in prange(n_tasks):
+        R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+        legs, delta, line, bias, rhs = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty(6), np.empty(6)
+        for n in range(t * CHUNK, min(q.shape[0], (t + 1) * CHUNK)):
+            pose_terms(G, q[n], R, o, e, a, legs, delta, line)
+            jacobian_rows(q[n], e, delta, line, J[n])
+            velocity_bias(G, q[n], e, delta, legs, line, V[n], bias)
+            for i in range(6):
+                s, r = bias[i], 0.0
+                for j in range(6):
+                    s += J[n, i, j] * A[n, j]
+                    r += J[n, i, j] * V[n, j]
+                ain[n, i] = s
+                if i < 5:
+                    rates[n, i] = r
+                rhs[i] = -W[n, i]
+            det, ratio[n] = solve_square(J[n], rhs, f[n], True)
+            act[n, 0], act[n, 1], act[n, 2], act[n, 3], act[n, 4] = legs[0], legs[1], legs[2], q[n, 0], q[n, 2]
