@@ -2,6 +2,7 @@
 projected inputs, FK statuses and solution sets), compiled kernels vs the same source interpreted (UPU5DOF_JIT=0),
 the kernels' small linear algebra vs LAPACK, and bad input giving the same error on every path."""
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -211,3 +212,30 @@ def test_single_pose_decomposition_equals_batch():
     np.testing.assert_allclose(qb, q, atol=1e-12)
     with pytest.raises(PoseDomainError, match=r"\|alpha\| must be below 90 deg"):
         position_quaternion_to_q_one(GEOM, [0, 0, 1], [np.sin(0.8), 0, 0, np.cos(0.8)])   # Rx(1.6): alpha = pi
+
+
+@pytest.mark.parametrize("policy", ["reject", "project"])
+def test_stream_solver_equals_solve_pose(policy):
+    """PoseSolver (the nodes' prepared buffer) against solve_pose: same numbers, notes and errors."""
+    from upu5dof_ros.core.geometry import Limits
+    from upu5dof_ros.core.solve import PoseSolver, solve_pose
+    q, V, A, W = inputs(GEOM, seed=11)
+    pos, quat = q_to_position_quaternion(GEOM, q)
+    pos[::3, 0] += 1e-3                                              # every third pose off the constraint (Xo)
+    lim = Limits()
+    solver = PoseSolver(GEOM, policy, 1e-6, lim)
+    for k in range(len(q)):
+        args = (pos[k], quat[k], V[k] if k % 2 else None, A[k] if k % 4 == 1 else None, W[k])
+        try:
+            want = solve_pose(GEOM, *args, policy=policy, tolerance=1e-6, limits=lim)
+        except Exception as exc:                                     # noqa: BLE001 - compared below
+            with pytest.raises(type(exc), match=f"^{re.escape(str(exc))}$"):
+                solver.solve(*args)
+            continue
+        got = solver.solve(*args)
+        np.testing.assert_array_equal(got.buffer, want.buffer)
+        assert got.notes == want.notes and got.inside_limits == want.inside_limits
+    with pytest.raises(NonFiniteInputError, match="^position contains NaN or Inf$"):
+        solver.solve([np.nan, 0, 1], quat[0])
+    with pytest.raises(InputShapeError, match="position must have 3 values"):
+        solver.solve([0.0, 1.0], quat[0])

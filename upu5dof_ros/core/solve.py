@@ -190,7 +190,13 @@ def _motion_inputs(inp: NDArray[np.float64], twist, accel, wrench, policy: str, 
 def _run_chain(geom: Geometry, inp: NDArray[np.float64], policy: str, pose_tolerance: float,
                twist_tolerance: float, accel_tolerance: float) -> InverseSolution:
     """One inverse_chain call; its status turned into the core's exceptions and notes."""
-    out = k.inverse_chain(geom.packed, inp)
+    return _chain_result(geom, k.inverse_chain(geom.packed, inp), inp, policy, pose_tolerance, twist_tolerance,
+                         accel_tolerance)
+
+
+def _chain_result(geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.float64], policy: str,
+                  pose_tolerance: float, twist_tolerance: float, accel_tolerance: float) -> InverseSolution:
+    """An inverse_chain buffer as an InverseSolution, or the core's exception for its status."""
     status = out[k.X_STATUS]
     notes: list[str] = []
     if status != k.CHAIN_OK:
@@ -216,6 +222,44 @@ def _run_chain(geom: Geometry, inp: NDArray[np.float64], policy: str, pose_toler
 
 #: How a pose off the constraint (its Xo residual) is named in reasons and notes.
 POSE_WHAT = "pose position (Xo)"
+
+
+class PoseSolver:
+    """solve_pose with fixed geometry, policy, tolerance and limits, for a stream of targets (a node's
+    set-points): the kernel's input buffer is prepared once, so a target costs one copy and one kernel call."""
+
+    def __init__(self, geom: Geometry, policy: str = POLICY_REJECT, tolerance: float = 1e-9,
+                 limits: Limits | None = None) -> None:
+        check_policy(policy)
+        self.geom, self.policy, self.tolerance = geom, policy, tolerance
+        t = np.zeros(k.IN_SIZE)
+        t[k.IN_FROM_POSE], t[k.IN_POSE_TOL], t[k.IN_TWIST_TOL], t[k.IN_ACCEL_TOL] = 1.0, tolerance, tolerance, tolerance
+        t[k.IN_PROJECT] = policy == POLICY_PROJECT
+        if limits is not None:
+            t[k.IN_LIMITS:k.IN_LIMITS + 8] = limits.packed
+            t[k.IN_CHECK_LIMITS] = 1.0
+        self._template = t
+
+    def solve(self, position, quaternion, twist=None, accel=None, wrench=None) -> InverseSolution:
+        """As solve_pose(geom, position, quaternion, twist, accel, wrench, policy, tolerance, limits)."""
+        inp = self._template.copy()
+        try:
+            inp[k.IN_POS:k.IN_POS + 3] = position
+            inp[k.IN_QUAT:k.IN_QUAT + 4] = quaternion
+            if twist is not None:
+                inp[k.IN_V:k.IN_V + 6] = twist
+            if accel is not None:
+                inp[k.IN_A:k.IN_A + 6] = accel
+                inp[k.IN_ACCEL_GIVEN] = 1.0
+            if wrench is not None:
+                inp[k.IN_W:k.IN_W + 6] = wrench
+        except (ValueError, TypeError):                   # the shape errors of solve_pose
+            return solve_pose(self.geom, position, quaternion, twist, accel, wrench, self.policy, self.tolerance)
+        out = k.inverse_chain(self.geom.packed, inp)
+        if out[k.X_STATUS] or out[k.X_POSE_PROJECTED] or out[k.X_TWIST_PROJECTED] or out[k.X_ACCEL_PROJECTED]:
+            tol = self.tolerance
+            return _chain_result(self.geom, out, inp, self.policy, tol, tol, tol)
+        return InverseSolution(self.geom, out, inp, [])
 
 
 def solve_inverse(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None, accel: ArrayLike | None = None,
@@ -402,5 +446,5 @@ def solve_inverse_batch(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = 
 
 
 __all__ = ["solve_inverse", "solve_inverse_batch", "solve_pose", "forward_modes", "mode_motion", "track_motion",
-           "InverseSolution", "InverseBatch", "ForwardMode", "TrackedMotion", "warm_up", "STATUS_OK", "POLICY_PROJECT",
+           "PoseSolver", "InverseSolution", "InverseBatch", "ForwardMode", "TrackedMotion", "warm_up", "STATUS_OK", "POLICY_PROJECT",
            "POLICY_REJECT"]

@@ -18,7 +18,7 @@ from . import messages as m
 from . import outputs, qos
 from .common import Upu5dofNode
 from .runner import run_node
-from .targets import solve_target
+from .targets import solve_target, solver_for
 
 MOTION_INPUTS = ("twist", "accel", "wrench")
 
@@ -46,9 +46,11 @@ class InverseNode(Upu5dofNode):
         self.constraint_pub = self.create_publisher(WrenchStamped, "constraint/wrench", qos.OUT)
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.stream = outputs.StreamOutputs(self.settings.base_frame, self.settings.joint_names)
+        self.solver = solver_for(self.settings)
 
     def on_settings(self, settings) -> None:
         self.stream.configure(settings.base_frame, settings.joint_names)
+        self.solver = solver_for(settings)
 
     # -- inputs -------------------------------------------------------------------------------------------
     def _store(self, kind: str, header, value: NDArray[np.float64]) -> None:
@@ -71,7 +73,7 @@ class InverseNode(Upu5dofNode):
         m.check_frame(msg.header.frame_id, self.settings.base_frame, "pose")
         position, quat = m.pose(msg.pose, "pose")
         motion, flags = self._motion()
-        sol = solve_target(self.settings, position, quat, **motion)
+        sol = solve_target(self.settings, position, quat, **motion, solver=self.solver)
         if not self.enabled:
             return
         stamp = msg.header.stamp

@@ -149,8 +149,11 @@ def fill_wrench(w: Wrench, force: NDArray[np.float64], torque: NDArray[np.float6
     return w
 
 
+_F64 = np.dtype(np.float64)
+
+
 def floats(values: Iterable[float]) -> array.array:
     """A float64[] message field: array('d') skips rosidl's per-element type and range checks."""
-    if type(values) is np.ndarray:                  # the core's float64 results: one copy of the bytes
-        return array.array("d", values.astype(np.float64, copy=False).tobytes())
+    if type(values) is np.ndarray and values.dtype == _F64:   # the core's results: one copy of the bytes
+        return array.array("d", values.tobytes())
     return array.array("d", values)

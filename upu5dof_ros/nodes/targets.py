@@ -9,19 +9,24 @@ from numpy.typing import NDArray
 
 from ..config import Settings
 from ..core.errors import Upu5dofError
-from ..core.solve import InverseSolution, solve_pose
+from ..core.solve import InverseSolution, PoseSolver
 from .messages import InputRejected
+
+
+def solver_for(settings: Settings) -> PoseSolver:
+    """The core's stream solver for these settings (geometry, constraint policy and tolerance, limits)."""
+    return PoseSolver(settings.geometry, settings.constraint_policy, settings.constraint_tolerance, settings.limits)
 
 
 def solve_target(settings: Settings, position: Sequence[float], quat: Sequence[float],
                  twist: Optional[Sequence[float]] = None, accel: Optional[Sequence[float]] = None,
-                 wrench: Optional[Sequence[float]] = None) -> InverseSolution:
+                 wrench: Optional[Sequence[float]] = None, solver: Optional[PoseSolver] = None) -> InverseSolution:
     """The actuator command for one target, or InputRejected (off-constraint under 'reject', unreachable,
-    outside limits, near-singular, or anything the core refuses). One kernel call (core.solve.solve_pose)."""
+    outside limits, near-singular, or anything the core refuses). One kernel call (core.solve.PoseSolver; pass
+    the node's `solver_for(settings)` to reuse it)."""
     limits = settings.limits
     try:
-        sol = solve_pose(settings.geometry, position, quat, twist, accel, wrench, policy=settings.constraint_policy,
-                         tolerance=settings.constraint_tolerance, limits=limits)
+        sol = (solver or solver_for(settings)).solve(position, quat, twist, accel, wrench)
     except Upu5dofError as exc:
         raise InputRejected(str(exc)) from None
     if not sol.inside_limits:
