@@ -19,7 +19,7 @@ from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import jacobian
 from upu5dof_ros.core.kernels import JIT
 from upu5dof_ros.core.linalg import solve_batch
-from upu5dof_ros.core.pose import position_quaternion_to_q, position_quaternion_to_q_one, q_to_position_quaternion
+from upu5dof_ros.core.pose import position_quaternion_to_q, q_to_position_quaternion
 from upu5dof_ros.core.singularity import condition_number, normalized_jacobian
 from upu5dof_ros.core.solve import forward_modes, solve_inverse
 
@@ -201,17 +201,20 @@ def test_bad_actuators_same_error_on_every_path(act, err, match):
 
 
 def test_single_pose_decomposition_equals_batch():
+    """The Z-X-Y decomposition inside the single-pose chain (solve_pose) against the batch one."""
+    from upu5dof_ros.core.solve import solve_pose
     rng = np.random.default_rng(92)
-    q = poses(GEOM, rng, 300)
+    q = poses(GEOM, rng, 300)[:225]                                  # generic poses (off the singular slice)
     pos, quat = q_to_position_quaternion(GEOM, q)
     qb, resb = position_quaternion_to_q(GEOM, pos + [[0.01, 0, 0]], quat)
     for k in range(len(q)):
-        qs, res = position_quaternion_to_q_one(GEOM, pos[k] + [0.01, 0, 0], quat[k])
-        np.testing.assert_allclose(qs, qb[k], atol=1e-15)
-        assert res == pytest.approx(resb[k], abs=1e-15) and res == pytest.approx(0.01, abs=1e-12)
+        sol = solve_pose(GEOM, pos[k] + [0.01, 0, 0], quat[k], policy="project", tolerance=1e-6)
+        np.testing.assert_allclose(sol.q, qb[k], atol=1e-15)
+        assert sol.notes[0].startswith("pose position (Xo) projected") and "0.01 m" in sol.notes[0]
+    np.testing.assert_allclose(resb, 0.01, atol=1e-12)
     np.testing.assert_allclose(qb, q, atol=1e-12)
     with pytest.raises(PoseDomainError, match=r"\|alpha\| must be below 90 deg"):
-        position_quaternion_to_q_one(GEOM, [0, 0, 1], [np.sin(0.8), 0, 0, np.cos(0.8)])   # Rx(1.6): alpha = pi
+        solve_pose(GEOM, [0, 0, 1], [np.sin(0.8), 0, 0, np.cos(0.8)])   # Rx(1.6): the decomposition gives alpha = pi
 
 
 @pytest.mark.parametrize("policy", ["reject", "project"])

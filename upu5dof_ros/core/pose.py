@@ -13,7 +13,7 @@ from .batching import flat, unflat
 from .constants import ANGLE_MARGIN, HALF_PI_DOMAIN, POLICIES, POLICY_PROJECT, POLICY_REJECT  # noqa: F401
 from .errors import PoseDomainError
 from .geometry import Geometry
-from .kernels import batch, equations
+from .kernels import batch
 from .validation import as_array, first_bad
 
 
@@ -131,15 +131,3 @@ def position_quaternion_to_q(geom: Geometry, position: ArrayLike, quat: ArrayLik
     q, residual = _decompose(geom.E, as_array(position, 3, "position"), as_array(quat, 4, "quaternion"))
     validate_q(q)
     return q, residual
-
-
-def position_quaternion_to_q_one(geom: Geometry, position, quat) -> Tuple[NDArray[np.float64], float]:
-    """(q (5,), Xo residual) of one finite position and unit quaternion xyzw: the single-pose form of
-    position_quaternion_to_q (one kernel call, no array checks: the caller has validated both)."""
-    px, py, pz = position
-    x, y, z, w = quat
-    *q, residual = equations.q_from_position_quaternion(geom.E, float(px), float(py), float(pz), float(x), float(y),
-                                                        float(z), float(w))
-    if not (abs(q[0]) < HALF_PI_DOMAIN and abs(q[1]) < HALF_PI_DOMAIN):
-        validate_q(np.array(q))                      # raises the domain error with its message
-    return np.array(q), residual
