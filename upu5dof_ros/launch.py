@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 from typing import List, Optional, Sequence
 
 from .config import default_params_file
@@ -32,7 +33,12 @@ def _die_with_parent() -> None:
 def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str]) -> List[List[str]]:
     """Command lines of the child processes."""
     ros = ["--ros-args"] + (["--params-file", params_file] if params_file else []) + list(ros_args)
-    py = [sys.executable, "-m"]
+    # The children import the same copy of the package as this launcher (`python -m` would put the working
+    # directory first on sys.path, so a launcher installed in a venv and started from a source checkout ran the
+    # checkout's nodes, with a kernel cache of their own to compile: 18 s of silence in a fresh demo).
+    here = str(Path(__file__).resolve().parent.parent)
+    py = [sys.executable, "-c", f"import runpy, sys; sys.path.insert(0, {here!r}); del sys.argv[0]; "
+                                f"runpy.run_module(sys.argv[0], run_name='__main__', alter_sys=True)"]
     cmds = [py + ["upu5dof_ros.nodes.inverse_node"] + ros,
             py + ["upu5dof_ros.nodes.forward_node"] + ros + (["-r", "joint_states:=actuator/setpoint"] if demo else [])]
     if demo:
