@@ -94,10 +94,33 @@ def test_joint_state_gives_pose_twist_and_all_modes(h):
     assert len(modes[-1].poses) == forward_displacement(GEOM, actuator_positions(GEOM, HOME)).count
 
 
+def test_nan_velocities_from_joint_state_broadcaster_give_the_pose_without_a_twist(h):
+    """Regression (issue 9): position-only hardware makes joint_state_broadcaster send NaN velocities and efforts;
+    the whole message was refused. Now the pose is published, the twist left out, and diagnostics say why."""
+    twists, diags = h.collect(TwistStamped, "platform/twist"), h.collect(DiagnosticArray, "/diagnostics")
+    n_t = len(twists)
+    msg = joint_state(actuator_positions(GEOM, HOME), np.full(5, np.nan), stamp=21)
+    msg.effort = [float("nan")] * len(msg.name)
+    out = send_state(h, msg)
+    pos, _ = pose_of(out.pose)
+    np.testing.assert_allclose(pos, q_to_position_quaternion(GEOM, HOME)[0], atol=1e-9)
+    assert h.spin_until(lambda: any("no velocity for r1, r2, r3, alpha, lambda (NaN)" in d.status[0].message
+                                    for d in diags if "upu5dof_forward" in d.status[0].name), 3.0)
+    assert len(twists) == n_t
+    vel = np.full(5, 0.01)
+    vel[3] = np.nan                                                 # one missing rate is enough to drop the twist
+    send_state(h, joint_state(actuator_positions(GEOM, HOME), vel, stamp=22))
+    h.spin_for(0.2)
+    assert len(twists) == n_t
+
+
 @pytest.mark.parametrize("msg, match", [
+    (JointState(name=NAMES, position=[1.1, 1e300, 1.1, 0.1, 0.1]), "r2 = 1e+300 m is implausible"),
     (joint_state([1.1, 1.1, 1.1, 0.1, 0.1], order=(0, 1, 2, 3), extra=False), "lacks joint(s) lambda"),
     (JointState(name=NAMES, position=[1.1, 1.1, 1.1, 0.1]), "has 4 values for 5 names"),
     (JointState(name=NAMES, position=[1.1, 1.1, 1.1, 0.1, 0.1], velocity=[0.0]), "velocity has 1 values"),
+    (JointState(name=NAMES, position=[1.1, 1.1, 1.1, 0.1, 0.1], velocity=[0.0, float("inf"), 0, 0, 0]),
+     "velocity contains NaN or Inf"),
     (JointState(name=NAMES, position=[1.1, np.nan, 1.1, 0.1, 0.1]), "NaN or Inf"),
     (JointState(name=NAMES, position=[0.1, 0.1, 3.0, 0.2, 0.1]), "no forward-kinematics solution"),
     (JointState(name=NAMES, position=[1.2, 1.1, 1.2, 0.0, 0.0]), "continuum"),

@@ -209,6 +209,36 @@ def test_bad_motion_inputs_rejected(h, topic, msg, match):
     expect_rejection(h, msg, match, topic=topic)
 
 
+@pytest.mark.parametrize("topic, msg", [
+    ("target/wrench", stamped(WrenchStamped, "wrench", [-1.7e308] * 6)),
+    ("target/twist", stamped(TwistStamped, "twist", [0.0, 0.0, 1e300, 0.0, 0.0, 0.0])),
+])
+def test_huge_finite_inputs_are_rejected_not_published_as_nan(h, topic, msg):
+    """Regression (issue 9 item 10): a -1.7e308 wrench gave NaN efforts, a v_z = 1e300 twist NaN accelerations.
+    Now the pose that would use them is rejected with the reason, nothing non-finite is published, and once the
+    huge input is replaced the next pose is served."""
+    outputs = [h.collect(JointTrajectory, "actuator/command"), h.collect(JointState, "actuator/setpoint"),
+               h.collect(WrenchStamped, "constraint/wrench")]
+    h.publish(topic, msg)
+    h.spin_for(0.1)
+    try:
+        expect_rejection(h, pose_msg(HOME), "the result is not finite")
+    finally:
+        zero = stamped(WrenchStamped, "wrench", [0.0] * 6) if topic == "target/wrench" else stamped(
+            TwistStamped, "twist", [0.0] * 6)
+        h.publish(topic, zero)
+        h.spin_for(0.1)
+    cmd = send_pose(h, pose_msg(HOME))
+    assert np.all(np.isfinite(cmd.points[0].effort)) and np.all(np.isfinite(cmd.points[0].accelerations))
+    for box in outputs:
+        for m in box:
+            values = ([*p.positions, *p.velocities, *p.accelerations, *p.effort] for p in m.points) \
+                if isinstance(m, JointTrajectory) else [[*m.position, *m.velocity, *m.effort]] \
+                if isinstance(m, JointState) else [[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z,
+                                                    m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z]]
+            assert all(np.all(np.isfinite(v)) for v in values)
+
+
 def test_non_monotonic_trajectory_rejected(h):
     msg = MultiDOFJointTrajectory()
     pos, qx = q_to_position_quaternion(GEOM, HOME)

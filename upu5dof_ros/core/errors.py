@@ -31,3 +31,7 @@ class SingularPoseError(Upu5dofError):
 
 class InadmissibleMotionError(Upu5dofError):
     """A 6-D twist or acceleration violates the 5-DoF constraint (row 6 of J)."""
+
+
+class NonFiniteResultError(Upu5dofError):
+    """Finite inputs gave a result that is not finite: they are too large for double precision."""

@@ -15,7 +15,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .constants import (FK_OK, MAX_SOLUTIONS, MIN_LEG, POLICIES, POLICY_PROJECT, POLICY_REJECT,  # noqa: F401
                         SINGULAR_RATIO, STATUS_NONE, STATUS_OK, STATUSES)
-from .errors import InadmissibleMotionError, InputShapeError, LegLengthError, NonFiniteInputError
+from .errors import (InadmissibleMotionError, InputShapeError, LegLengthError, NonFiniteInputError,
+                     NonFiniteResultError)
 from .forward import forward_displacement, validate_actuators
 from .geometry import Geometry, Limits
 from .inverse import InverseDisplacement
@@ -206,6 +207,8 @@ def _chain_result(geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.floa
             validate_q(out[k.X_Q:k.X_Q + 5])             # raises the domain error with its message
         if status == k.CHAIN_LEG:
             raise LegLengthError(f"a platform joint coincides with its base joint (leg length <= {MIN_LEG:g} m)")
+        if status == k.CHAIN_NONFINITE_RESULT:
+            raise NonFiniteResultError(NONFINITE_RESULT)
         if status == k.CHAIN_POSE:
             apply_policy(out[k.X_POSE_RES], pose_tolerance, policy, POSE_WHAT, "m", notes)
         if status == k.CHAIN_TWIST:
@@ -219,6 +222,10 @@ def _chain_result(geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.floa
         apply_policy(out[k.X_ACCEL_RES], accel_tolerance, policy, "acceleration", "m/s^2", notes)
     return InverseSolution(geom, out, inp, notes)
 
+
+#: The reason given when finite inputs overflow double precision somewhere in a chain.
+NONFINITE_RESULT = ("the result is not finite: the inputs are too large for double precision (nothing is "
+                    "published for them)")
 
 #: How a pose off the constraint (its Xo residual) is named in reasons and notes.
 POSE_WHAT = "pose position (Xo)"
@@ -365,6 +372,8 @@ def track_motion(geom: Geometry, actuators: ArrayLike, previous: ArrayLike, rate
     inp[k.FIN_LIMITS:k.FIN_LIMITS + 8] = (_NO_LIMITS if limits is None else limits).packed
     out = k.forward_chain(geom.packed, inp)
     head = out[:k.FX_MODES].tolist()                  # valid, status, count, best, jump as Python numbers
+    if head[k.FX_VALID] == k.FK_NONFINITE_RESULT:
+        raise NonFiniteResultError(NONFINITE_RESULT)
     if head[k.FX_VALID] != k.FK_VALID:
         validate_actuators(inp[k.FIN_ACT:k.FIN_ACT + 5])             # raises the error with its message
         for name, at in (("actuator rates", k.FIN_RATES), ("actuator accelerations", k.FIN_ACCELS),

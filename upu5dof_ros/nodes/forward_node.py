@@ -52,10 +52,11 @@ class ForwardNode(Upu5dofNode):
     # -- joint_states ---------------------------------------------------------------------------------------
     def _on_joint_state(self, msg: JointState) -> None:
         t0 = time.perf_counter()
-        positions, velocities = m.joint_state(msg, self.settings.joint_names)
+        positions, velocities, notes = m.joint_state(msg, self.settings.joint_names)
         tracked = self.tracker.update(positions, velocities)
         self._publish_state(msg.header.stamp, tracked)
-        self.status.accept(time.perf_counter() - t0, self._flags(tracked, positions), lambda: self._values(tracked))
+        self.status.accept(time.perf_counter() - t0, notes + self._flags(tracked, positions),
+                           lambda: self._values(tracked))
 
     def _publish_state(self, stamp, tracked: TrackedPose) -> None:
         mode = tracked.mode

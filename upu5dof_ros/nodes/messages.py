@@ -103,15 +103,24 @@ def _order(names: Tuple[str, ...], wanted: Tuple[str, ...]):
     return ", ".join(missing) if missing else tuple(index[n] for n in wanted)
 
 
-def joint_state(msg: JointState, wanted: Sequence[str]) -> Tuple[NDArray[np.float64], Optional[NDArray[np.float64]]]:
-    """(positions, velocities or None) of the wanted joints; positions are required, velocities optional."""
+def joint_state(msg: JointState, wanted: Sequence[str]
+                ) -> Tuple[NDArray[np.float64], Optional[NDArray[np.float64]], list[str]]:
+    """(positions, velocities or None, notes) of the wanted joints. Positions are required and finite; velocities
+    are optional, and a NaN velocity means "not measured" (joint_state_broadcaster fills missing interfaces with
+    NaN): then the velocities count as not given, and the notes name those joints. Inf stays an error."""
     if len(msg.position) == 0:
         raise InputRejected("joint_states has no positions")
     pos = joint_vector(msg.name, msg.position, wanted, "joint_states position")
-    vel = None
-    if len(msg.velocity):
-        vel = joint_vector(msg.name, msg.velocity, wanted, "joint_states velocity")
-    return pos, vel
+    if not len(msg.velocity):
+        return pos, None, []
+    if len(msg.velocity) != len(msg.name):
+        raise InputRejected(f"joint_states velocity has {len(msg.velocity)} values for {len(msg.name)} names")
+    order = _order(tuple(msg.name), tuple(wanted))              # names were checked with the positions
+    raw = [msg.velocity[k] for k in order]
+    missing = [n for n, v in zip(wanted, raw) if math.isnan(v)]
+    if missing:
+        return pos, None, [f"no velocity for {', '.join(missing)} (NaN): twist not published"]
+    return pos, np.array(finite(raw, "joint_states velocity"), dtype=float), []
 
 
 def _floats(values) -> list:

@@ -15,6 +15,11 @@ from ..core.solve import ForwardMode, track_motion
 from .messages import InputRejected
 
 
+#: A measured leg longer than this many times limits.leg_max is refused as implausible (a broken sensor or a unit
+#: mistake), before any kinematics.
+PLAUSIBLE_LEG_FACTOR = 10.0
+
+
 @dataclass(slots=True)
 class TrackedPose:
     mode: ForwardMode                       # pose (+ twist, accel) of the chosen assembly mode
@@ -38,6 +43,11 @@ class BranchTracker:
                accels: Optional[NDArray[np.float64]] = None) -> TrackedPose:
         """Solve and track one measurement; InputRejected (state unchanged) on no solution or a branch jump."""
         s = self.settings
+        plausible = PLAUSIBLE_LEG_FACTOR * s.limits.leg_max
+        for name, r in zip(s.joint_names[:3], actuators[:3]):
+            if not r <= plausible:
+                raise InputRejected(f"{name} = {r:.6g} m is implausible: more than {PLAUSIBLE_LEG_FACTOR:g} x "
+                                    f"limits.leg_max ({plausible:g} m)")
         ref = s.home if self.previous is None else self.previous
         try:
             tr = track_motion(s.geometry, actuators, ref, rates, accels, s.limits)

@@ -27,7 +27,7 @@ X_J, X_V, X_ACC, X_RATES, X_AIN, X_EFF, X_ACT, X_CWRENCH = 59, 95, 101, 107, 112
 X_Q, X_POSE_RES, X_POSE_PROJECTED, X_INSIDE, X_SIZE = 135, 140, 141, 142, 143
 CHAIN_OK, CHAIN_LEG, CHAIN_TWIST, CHAIN_ACCEL = 0, 1, 2, 3
 CHAIN_NONFINITE_Q, CHAIN_DOMAIN, CHAIN_NONFINITE_V, CHAIN_NONFINITE_A, CHAIN_NONFINITE_W = 4, 5, 6, 7, 8
-CHAIN_NONFINITE_POS, CHAIN_NONFINITE_QUAT, CHAIN_POSE = 9, 10, 11
+CHAIN_NONFINITE_POS, CHAIN_NONFINITE_QUAT, CHAIN_POSE, CHAIN_NONFINITE_RESULT = 9, 10, 11, 12
 
 
 @kernel
@@ -157,6 +157,8 @@ def inverse_chain(G, inp):
     dx, dy, dz = line[6], line[7], line[8]                          # ... and its moment d x Fc c about o
     out[X_CWRENCH], out[X_CWRENCH + 1], out[X_CWRENCH + 2] = fx, fy, fz
     out[X_CWRENCH + 3], out[X_CWRENCH + 4], out[X_CWRENCH + 5] = dy * fz - dz * fy, dz * fx - dx * fz, dx * fy - dy * fx
+    if not (_finite(out, X_R, X_SIZE) and _finite(out, X_STATUS, X_COND)):   # the condition number may be inf
+        out[X_STATUS] = CHAIN_NONFINITE_RESULT
     return out
 
 
@@ -206,7 +208,7 @@ FIN_ACT, FIN_RATES, FIN_ACCELS, FIN_PREV, FIN_HAS_RATES, FIN_HAS_ACCELS, FIN_LIM
     0, 5, 10, 15, 20, 21, 22, 30
 FX_VALID, FX_STATUS, FX_COUNT, FX_BEST, FX_JUMP, FX_MODES, FX_UPRIGHT, FX_MOTION, FX_QUAT, FX_INSIDE, FX_SIZE = \
     0, 1, 2, 3, 4, 5, 35, 41, 59, 63, 64
-FK_INVALID_ACTUATORS, FK_VALID, FK_INVALID_RATES = 0, 1, 2
+FK_INVALID_ACTUATORS, FK_VALID, FK_INVALID_RATES, FK_NONFINITE_RESULT = 0, 1, 2, 3
 
 
 @kernel
@@ -234,6 +236,9 @@ def forward_chain(G, inp):
     q = Q[best]
     motion = forward_motion(G, q, inp[FIN_RATES:FIN_RATES + 5], inp[FIN_ACCELS:FIN_ACCELS + 5],
                             inp[FIN_HAS_RATES] != 0.0, inp[FIN_HAS_ACCELS] != 0.0)
+    if not _finite(motion, M_POS, M_SIZE):             # the condition number (M_COND) may be inf
+        out[FX_VALID] = FK_NONFINITE_RESULT
+        return out
     for j in range(M_SIZE):
         out[FX_MOTION + j] = motion[j]
     out[FX_QUAT], out[FX_QUAT + 1], out[FX_QUAT + 2], out[FX_QUAT + 3] = quaternion_from_q(q)
