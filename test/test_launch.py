@@ -97,3 +97,32 @@ def test_invalid_parameters_file_stops_with_the_reason(tmp_path):
     run = Launch("--params-file", str(bad), "--duration", "20")
     assert run.finish(timeout=30) == 1
     assert "leg_min < leg_max" in run.output()
+
+
+def test_demo_gets_the_parameter_file_and_its_geometry():
+    """Regression (issue 9 item 15): the demo node always used the built-in geometry and got no --params-file."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from upu5dof_ros.launch import commands
+    from upu5dof_ros.nodes.demo_node import DemoNode
+    for cmd in commands("/tmp/machine.yaml", True, []):
+        assert cmd[cmd.index("--params-file") + 1] == "/tmp/machine.yaml"
+    rclpy.init()
+    try:
+        node = DemoNode(parameter_overrides=[Parameter("geometry.base_side", value=2.0),
+                                             Parameter("base_frame", value="world")])
+        assert node.geom.base_side == 2.0 and node.frame == "world"
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()
+
+
+def test_every_node_has_a_console_script():
+    """Regression (issue 9 item 16): `ros2 run upu5dof_ros upu5dof_demo` needs a console script."""
+    from importlib.metadata import entry_points
+    scripts = {e.name: e.value for e in entry_points(group="console_scripts")}
+    for name, target in (("upu5dof_inverse", "upu5dof_ros.nodes.inverse_node:main"),
+                         ("upu5dof_forward", "upu5dof_ros.nodes.forward_node:main"),
+                         ("upu5dof_demo", "upu5dof_ros.nodes.demo_node:main")):
+        assert scripts.get(name) == target

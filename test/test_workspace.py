@@ -149,6 +149,16 @@ def test_plots_headless(coarse, tmp_path):
         assert img.shape[0] > 200 and img.std() > 0.01      # a real picture, not a blank canvas
 
 
+def test_regression_trajectory_xo_uses_the_geometry():
+    """Regression (issue 9 item 14): the trajectory plot's Xo used E = 1/sqrt(3) (the prototype) for any geometry."""
+    from upu5dof_ros.analysis.trajectory import trajectory_study
+    geom = Geometry(2.0, 0.5)
+    study = trajectory_study(geom, n=21)
+    q = study["q"]
+    np.testing.assert_allclose(study["o"][:, 0], (geom.E - q[:, 3]) * np.tan(q[:, 0]), atol=1e-12)
+    assert np.max(np.abs(study["o"][:, 0] - (1 / np.sqrt(3) - q[:, 3]) * np.tan(q[:, 0]))) > 1e-3
+
+
 def test_report_small(tmp_path):
     summary = write_report(SETTINGS, tmp_path, resolutions=(0.08, 0.06), workers=1)
     text = (tmp_path / "report.md").read_text()

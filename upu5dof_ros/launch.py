@@ -42,7 +42,7 @@ def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str]) ->
     cmds = [py + ["upu5dof_ros.nodes.inverse_node"] + ros,
             py + ["upu5dof_ros.nodes.forward_node"] + ros + (["-r", "joint_states:=actuator/setpoint"] if demo else [])]
     if demo:
-        cmds.append(py + ["upu5dof_ros.nodes.demo_node"] + ["--ros-args"] + list(ros_args))
+        cmds.append(py + ["upu5dof_ros.nodes.demo_node"] + ros)          # the same geometry as the nodes
     return cmds
 
 

@@ -83,7 +83,7 @@ def trajectory(study: dict, out: Path) -> Path:
     ax[0].set_title("(a) pose parameters: angles")
     for k, n in enumerate(["Yo", "Zo"]):
         ax[1].plot(t, q[:, 3 + k], label=f"{n} (m)")
-    ax[1].plot(t, (0.5773502691896258 - q[:, 3]) * np.tan(q[:, 0]), label="Xo (m)")
+    ax[1].plot(t, study["o"][:, 0], label="Xo (m)")          # Eq. 4c with the study's own geometry
     ax[1].set_ylabel("position (m)")
     ax[1].set_title("(b) pose parameters: position of o")
     for k in range(3):

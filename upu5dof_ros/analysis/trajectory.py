@@ -27,7 +27,7 @@ def trajectory_study(geom: Geometry, duration: float = 10.0, n: int = 401, wrenc
     f = actuator_efforts(J, wrench)
     Tc, Tb = paper_constraint_torque(ik, line, f)
     rod = rod_loads(J, f, ik, geom.base_joints[1])
-    return {"t": t, "q": q, "legs": ik.legs, "leg_velocity": rates[:, :3], "leg_acceleration": a_in[:, :3],
+    return {"t": t, "q": q, "o": ik.o, "legs": ik.legs, "leg_velocity": rates[:, :3], "leg_acceleration": a_in[:, :3],
             "twist": V_fwd, "accel": A_fwd, "twist_target": V, "accel_target": A, "efforts": f, "Tc": Tc, "Tb": Tb,
             "rod_torsion": rod.torsion, "bending_base": rod.bending_base_norm,
             "bending_platform": rod.bending_platform_norm}

@@ -12,12 +12,11 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from ..config import load_settings
 from ..core.pose import q_to_position_quaternion
 from ..core.rates import accel_from_rates, twist_from_rates
 from ..trajectories import PAPER_WRENCH, demo_trajectory
 from . import messages as m
-from . import qos
+from . import qos, ros_params
 from .runner import run_node
 
 
@@ -27,8 +26,8 @@ class DemoNode(Node):
         rate = self.declare_parameter("rate", 100.0, ParameterDescriptor(
             description="target rate (Hz)", floating_point_range=[FloatingPointRange(from_value=1.0, to_value=2000.0,
                                                                                      step=0.0)])).value
-        self.frame = self.declare_parameter("base_frame", "base_link").value
-        self.geom = load_settings().geometry
+        settings = ros_params.declare(self)            # the same parameters (and file) as the two nodes
+        self.frame, self.geom = settings.base_frame, settings.geometry
         # Pose, twist and acceleration travel together as a one-point trajectory, so that the inverse node never
         # pairs a pose with the previous tick's twist (separate topics are not synchronised).
         self.target_pub = self.create_publisher(MultiDOFJointTrajectory, "target/trajectory", qos.OUT)
