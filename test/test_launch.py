@@ -126,3 +126,43 @@ def test_every_node_has_a_console_script():
                          ("upu5dof_forward", "upu5dof_ros.nodes.forward_node:main"),
                          ("upu5dof_demo", "upu5dof_ros.nodes.demo_node:main")):
         assert scripts.get(name) == target
+
+
+BAD_FILES = {
+    "invalid YAML": ("/**:\n  ros__parameters:\n    geometry: {base_side: [1.0\n", "Couldn't parse params file"),
+    "out of range": ("/**:\n  ros__parameters:\n    geometry:\n      base_side: -1.0\n", "out of range"),
+    "wrong type": ("/**:\n  ros__parameters:\n    geometry:\n      base_side: abc\n", "expecting type 'DOUBLE'"),
+    "invalid together": ("/**:\n  ros__parameters:\n    limits:\n      leg_min: 1.4\n", "leg_min < leg_max"),
+}
+
+
+@pytest.mark.parametrize("node", ["inverse_node", "forward_node"])
+@pytest.mark.parametrize("case", list(BAD_FILES))
+def test_bad_parameter_file_exits_2_with_one_error_line(tmp_path, node, case):
+    """Regression (issue 9 item 8): invalid YAML, a value out of range and a wrong type gave a traceback and exit 1."""
+    text, reason = BAD_FILES[case]
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    r = subprocess.run([sys.executable, "-m", f"upu5dof_ros.nodes.{node}", "--ros-args", "--params-file", str(path)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=60)
+    ours = [line for line in r.stderr.splitlines() if "invalid configuration" in line]
+    assert r.returncode == 2 and "Traceback" not in r.stderr + r.stdout
+    assert len(ours) == 1 and reason in ours[0] and "[ERROR]" in ours[0]
+
+
+def test_unknown_parameter_is_named_in_a_warning(tmp_path):
+    path = tmp_path / "typo.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    geometry:\n      base_sid: 1.0\n")
+    proc = subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse_node", "--ros-args", "--params-file",
+                             str(path)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 30
+    while not any("geometry L =" in line for line in lines) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(10)
+    reader.join(5)
+    assert any("[WARN]" in line and "geometry.base_sid" in line for line in lines)
+    assert any("[INFO]" in line and "constraint policy 'reject'" in line for line in lines)   # the start-up line

@@ -248,8 +248,9 @@ def test_finite_inputs_too_large_give_an_error_not_nan():
     """Regression (issue 9): finite but huge inputs overflowed to NaN efforts and accelerations."""
     from upu5dof_ros.core.errors import NonFiniteResultError
     q = np.array([0.15, 0.0, 0.2, 0.0, 1.1])
-    with pytest.raises(NonFiniteResultError, match="too large for double precision"):
-        solve_inverse(GEOM, q, wrench=[-1.7e308] * 6)
-    with pytest.raises(NonFiniteResultError, match="too large for double precision"):
-        solve_inverse(GEOM, q, twist=[0.0, 0.0, 1e160, 0.0, 0.0, 0.0], policy="project")
+    with np.errstate(over="ignore", invalid="ignore"):               # interpreted kernels overflow on purpose
+        with pytest.raises(NonFiniteResultError, match="too large for double precision"):
+            solve_inverse(GEOM, q, wrench=[-1.7e308] * 6)
+        with pytest.raises(NonFiniteResultError, match="too large for double precision"):
+            solve_inverse(GEOM, q, twist=[0.0, 0.0, 1e160, 0.0, 0.0, 0.0], policy="project")
     assert np.all(np.isfinite(solve_inverse(GEOM, q, wrench=[1e6] * 6).efforts))

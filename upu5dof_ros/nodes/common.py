@@ -13,6 +13,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from ..config import Settings
+from ..core.kernels import backend
 from ..core.solve import warm_up
 from . import outputs, qos, ros_params, self_test
 from .messages import InputRejected
@@ -35,6 +36,13 @@ class Upu5dofNode(Node):
         t0 = time.perf_counter()
         warm_up(self.settings.geometry)                  # load the compiled kernels now, not at the first message
         self.kernel_load_s = time.perf_counter() - t0
+        g, lim = self.settings.geometry, self.settings.limits
+        self.get_logger().info(
+            f"geometry L = {g.base_side} m, l = {g.platform_side} m; legs [{lim.leg_min}, {lim.leg_max}] m, alpha "
+            f"{list(lim.alpha)}, beta {list(lim.beta)}, lambda {list(lim.lambda_)} rad, max condition "
+            f"{lim.max_condition:g}; constraint policy '{self.settings.constraint_policy}'; frames "
+            f"{self.settings.base_frame} -> {self.settings.platform_frame}; kernels {backend()} loaded in "
+            f"{self.kernel_load_s:.2f} s")
         ros_params.on_change(self, self._set_settings)
         self.status = NodeStatus()
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", qos.OUT)

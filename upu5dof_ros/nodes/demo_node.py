@@ -21,8 +21,9 @@ from .runner import run_node
 
 
 class DemoNode(Node):
+    node_name = "upu5dof_demo"
     def __init__(self, **kwargs) -> None:
-        super().__init__("upu5dof_demo", **kwargs)
+        super().__init__(self.node_name, **kwargs)
         rate = self.declare_parameter("rate", 100.0, ParameterDescriptor(
             description="target rate (Hz)", floating_point_range=[FloatingPointRange(from_value=1.0, to_value=2000.0,
                                                                                      step=0.0)])).value

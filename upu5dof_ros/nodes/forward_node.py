@@ -23,10 +23,11 @@ from .tracking import BranchTracker, TrackedPose
 
 
 class ForwardNode(Upu5dofNode):
+    node_name = "upu5dof_forward"
     diagnostic_name = "forward kinematics"
 
     def __init__(self, **kwargs) -> None:
-        super().__init__("upu5dof_forward", **kwargs)
+        super().__init__(self.node_name, **kwargs)
         self.tracker = BranchTracker(self.settings)        # joint_states stream
         self.plan_tracker = BranchTracker(self.settings)   # actuator/trajectory stream
         self.create_subscription(JointState, "joint_states", lambda msg: self.guarded(

@@ -24,10 +24,11 @@ MOTION_INPUTS = ("twist", "accel", "wrench")
 
 
 class InverseNode(Upu5dofNode):
+    node_name = "upu5dof_inverse"
     diagnostic_name = "inverse kinematics"
 
     def __init__(self, **kwargs) -> None:
-        super().__init__("upu5dof_inverse", **kwargs)
+        super().__init__(self.node_name, **kwargs)
         self.enabled = True
         self._latest: Dict[str, Tuple[NDArray[np.float64], float]] = {}
         self.create_subscription(PoseStamped, "target/pose", lambda msg: self.guarded(

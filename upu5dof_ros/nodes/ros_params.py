@@ -29,6 +29,9 @@ def declare(node: Node) -> Settings:
         elif spec.low is not None:
             desc.additional_constraints = f"each value in [{spec.low}, {spec.high}]"
         node.declare_parameter(spec.name, spec.default, desc)
+    unknown = sorted(n for n in getattr(node, "_parameter_overrides", {}) if not node.has_parameter(n))
+    if unknown:
+        node.get_logger().warning(f"parameter(s) given but not used by this node (misspelt?): {', '.join(unknown)}")
     return settings_from_values(current_values(node))
 
 

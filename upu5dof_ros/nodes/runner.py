@@ -12,6 +12,9 @@ import threading
 from typing import Callable, Optional, Sequence
 
 import rclpy
+import rclpy.logging
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -38,13 +41,25 @@ def spin(node: Node, stop: threading.Event) -> None:
         executor.shutdown()
 
 
+def _startup_error(name: str, reason: str) -> int:
+    """One line through the ROS logger (stderr), exit code 2: an invalid configuration at start-up."""
+    rclpy.logging.get_logger(name).error(f"invalid configuration: {reason}")
+    return 2
+
+
 def run_node(factory: Callable[[], Node], argv: Optional[Sequence[str]] = None) -> int:
     """main() of a node: 0 on a clean stop (Ctrl-C, SIGTERM, shutdown), 2 on an invalid configuration.
 
     SIGINT and SIGTERM only set a flag, so a callback in progress finishes before the node is destroyed
-    (rclpy's own handlers would shut the context down under it, or raise KeyboardInterrupt inside it).
+    (rclpy's own handlers would shut the context down under it, or raise KeyboardInterrupt inside it). Every
+    invalid start-up (a parameter file that does not parse, a value out of range or of the wrong type, values that
+    are invalid together) ends with one ERROR line and exit code 2, never a traceback.
     """
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    name = getattr(factory, "node_name", getattr(factory, "__name__", "upu5dof"))
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:
+        return _startup_error(name, str(exc).split(", at ")[0])
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
@@ -57,9 +72,8 @@ def run_node(factory: Callable[[], Node], argv: Optional[Sequence[str]] = None) 
         spin(node, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except GeometryError as exc:
-        print(f"invalid configuration: {exc}", file=sys.stderr)
-        code = 2
+    except (GeometryError, ParameterException) as exc:
+        code = _startup_error(name, str(exc))
     finally:
         if node is not None:
             node.destroy_node()
