@@ -261,6 +261,25 @@ def test_parameter_changes_validated(h):
         set_params(h, [Parameter("geometry.base_side", value=1.0)])
 
 
+def test_integers_accepted_for_double_parameters(h):
+    """Regression (issue 9 item 9): `ros2 param set /upu5dof_inverse marker_rate 5` was refused (int for double)."""
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import DescribeParameters, GetParameters
+    try:
+        res = set_params(h, [Parameter("marker_rate", value=5), Parameter("limits.alpha", value=[-1, 1])])
+        assert all(r.successful for r in res), [r.reason for r in res]
+        got = h.call(GetParameters, "/upu5dof_inverse/get_parameters",
+                     GetParameters.Request(names=["marker_rate", "limits.alpha"])).values
+        assert got[0].type == ParameterType.PARAMETER_DOUBLE and got[0].double_value == 5.0
+        assert list(got[1].double_array_value) == [-1.0, 1.0]
+        assert not set_params(h, [Parameter("marker_rate", value="fast")])[0].successful   # still typed
+    finally:
+        set_params(h, [Parameter("marker_rate", value=20.0), Parameter("limits.alpha", value=[-0.6, 0.6])])
+    desc = h.call(DescribeParameters, "/upu5dof_inverse/describe_parameters",
+                  DescribeParameters.Request(names=["constraint_policy"])).descriptors[0]
+    assert "reject" in desc.additional_constraints and "project" in desc.additional_constraints
+
+
 def test_enable_service_stops_commands(h):
     assert h.call(SetBool, "/upu5dof_inverse/enable", SetBool.Request(data=False)).success
     box = h.collect(JointTrajectory, "actuator/command")

@@ -151,8 +151,9 @@ def test_bad_parameter_file_exits_2_with_one_error_line(tmp_path, node, case):
 
 
 def test_unknown_parameter_is_named_in_a_warning(tmp_path):
+    """Also: an integer in the file for a double parameter (base_side: 1) is that double, not a type error."""
     path = tmp_path / "typo.yaml"
-    path.write_text("/**:\n  ros__parameters:\n    geometry:\n      base_sid: 1.0\n")
+    path.write_text("/**:\n  ros__parameters:\n    geometry:\n      base_sid: 1.0\n      base_side: 1\n")
     proc = subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse_node", "--ros-args", "--params-file",
                              str(path)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list = []
@@ -165,4 +166,4 @@ def test_unknown_parameter_is_named_in_a_warning(tmp_path):
     proc.wait(10)
     reader.join(5)
     assert any("[WARN]" in line and "geometry.base_sid" in line for line in lines)
-    assert any("[INFO]" in line and "constraint policy 'reject'" in line for line in lines)   # the start-up line
+    assert any("[INFO]" in line and "constraint policy 'reject'" in line and "L = 1.0 m" in line for line in lines)

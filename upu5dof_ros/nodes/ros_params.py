@@ -8,7 +8,8 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParam
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..config import PARAMETERS, Settings, settings_from_values
+from ..config import PARAMETERS, SPEC_BY_NAME, ParameterSpec, Settings, settings_from_values
+from ..core.constants import POLICIES
 from ..core.errors import GeometryError
 
 
@@ -21,6 +22,7 @@ def declare(node: Node) -> Settings:
 
     Raises GeometryError when the values given (for example by --params-file) are invalid as a whole.
     """
+    overrides = getattr(node, "_parameter_overrides", {})      # what --params-file / overrides gave
     for spec in PARAMETERS:
         desc = ParameterDescriptor(description=spec.description)
         if spec.low is not None and isinstance(spec.default, float):
@@ -28,11 +30,25 @@ def declare(node: Node) -> Settings:
                                                             step=0.0)]
         elif spec.low is not None:
             desc.additional_constraints = f"each value in [{spec.low}, {spec.high}]"
+        if spec.name == "constraint_policy":
+            desc.additional_constraints = f"one of: {', '.join(POLICIES)}"
+        if spec.name in overrides:                                # `base_side: 1` in a file means 1.0
+            overrides[spec.name] = _as_declared(spec, overrides[spec.name])
         node.declare_parameter(spec.name, spec.default, desc)
     unknown = sorted(n for n in getattr(node, "_parameter_overrides", {}) if not node.has_parameter(n))
     if unknown:
         node.get_logger().warning(f"parameter(s) given but not used by this node (misspelt?): {', '.join(unknown)}")
     return settings_from_values(current_values(node))
+
+
+def _as_declared(spec: ParameterSpec, param: Parameter) -> Parameter:
+    """An integer (or integer list) given for a double (or double list) parameter, as the double it means."""
+    if isinstance(spec.default, float) and param.type_ == Parameter.Type.INTEGER:
+        return Parameter(param.name, value=float(param.value))
+    if (isinstance(spec.default, list) and spec.default and isinstance(spec.default[0], float)
+            and param.type_ == Parameter.Type.INTEGER_ARRAY):
+        return Parameter(param.name, value=[float(v) for v in param.value])
+    return param
 
 
 def current_values(node: Node) -> Dict[str, Any]:
@@ -53,4 +69,6 @@ def on_change(node: Node, apply: Callable[[Settings], None]) -> None:
         apply(settings)
         return SetParametersResult(successful=True)
 
+    node.add_pre_set_parameters_callback(lambda params: [_as_declared(SPEC_BY_NAME[p.name], p)
+                                                         if p.name in SPEC_BY_NAME else p for p in params])
     node.add_on_set_parameters_callback(callback)
