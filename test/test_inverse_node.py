@@ -261,6 +261,26 @@ def test_parameter_changes_validated(h):
         set_params(h, [Parameter("geometry.base_side", value=1.0)])
 
 
+def test_input_timeout_runs_on_the_node_clock(h):
+    """Regression (issue 9 item 4): input_timeout used time.monotonic(). Under use_sim_time with no /clock, ROS
+    time stands still, so a twist received seconds of wall time ago is still within a 0.2 s input_timeout."""
+    node = InverseNode(namespace="/simclock", parameter_overrides=[Parameter("use_sim_time", value=True),
+                                                                   Parameter("input_timeout", value=0.2)])
+    h.executor.add_node(node)
+    try:
+        twist = Trajectory(GEOM, HOME, QD, QDD).twist()
+        h.publish("/simclock/target/twist", stamped(TwistStamped, "twist", twist))
+        h.spin_for(0.6)                                         # three input_timeouts of wall time
+        box = h.collect(JointTrajectory, "/simclock/actuator/command")
+        n = len(box)
+        h.publish("/simclock/target/pose", pose_msg(HOME))
+        cmd = h.wait_new(box, n)[-1]
+        assert np.max(np.abs(cmd.points[0].velocities)) > 1e-3     # the twist was used, not zero
+    finally:
+        h.executor.remove_node(node)
+        node.destroy_node()
+
+
 def test_integers_accepted_for_double_parameters(h):
     """Regression (issue 9 item 9): `ros2 param set /upu5dof_inverse marker_rate 5` was refused (int for double)."""
     from rcl_interfaces.msg import ParameterType

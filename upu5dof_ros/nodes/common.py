@@ -1,6 +1,7 @@
 """What both nodes share: parameters, status and diagnostics, markers throttling, reset and self-test services."""
 from __future__ import annotations
 
+import math
 import time
 import traceback
 from typing import Callable, Optional
@@ -50,7 +51,7 @@ class Upu5dofNode(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SelfTest, "~/self_test", self._on_self_test)
         self.create_timer(1.0, self.publish_diagnostics)
-        self._last_marker = 0.0
+        self._last_marker = -math.inf
         self._subscribers: dict = {}
         self._last_reject_diag = 0.0
 
@@ -81,6 +82,11 @@ class Upu5dofNode(Node):
             self._last_reject_diag = now
             self.publish_diagnostics()
 
+    def now_s(self) -> float:
+        """The node's clock in seconds: ROS time, so use_sim_time and bag replay drive the input timeout and the
+        marker throttling (wall-clock periods such as the subscriber-count cache stay on time.monotonic)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
     def header(self, stamp) -> Header:
         return Header(stamp=stamp, frame_id=self.settings.base_frame)
 
@@ -97,8 +103,8 @@ class Upu5dofNode(Node):
         if not self.wanted(self.marker_pub):
             return False
         rate = self.settings.marker_rate
-        now = time.monotonic()
-        if rate <= 0 or now - self._last_marker < 1.0 / rate:
+        now = self.now_s()
+        if rate <= 0 or 0.0 <= now - self._last_marker < 1.0 / rate:      # (a clock set back: draw again)
             return False
         self._last_marker = now
         return True

@@ -56,11 +56,11 @@ class InverseNode(Upu5dofNode):
     # -- inputs -------------------------------------------------------------------------------------------
     def _store(self, kind: str, header, value: NDArray[np.float64]) -> None:
         m.check_frame(header.frame_id, self.settings.base_frame, f"target/{kind}")
-        self._latest[kind] = (np.array(value, dtype=float), time.monotonic())
+        self._latest[kind] = (np.array(value, dtype=float), self.now_s())
 
     def _motion(self) -> Tuple[Dict[str, Optional[NDArray[np.float64]]], list[str]]:
         """The latest twist, accel and wrench received within input_timeout (else None) and what is missing."""
-        now, out, flags = time.monotonic(), {}, []
+        now, out, flags = self.now_s(), {}, []
         for kind in MOTION_INPUTS:
             value, t = self._latest.get(kind, (None, -np.inf))
             fresh = now - t <= self.settings.input_timeout
