@@ -42,3 +42,15 @@ def test_node_sections_override_and_unknown_names_refused(tmp_path):
     f.write_text("/**:\n  ros__parameters:\n    geometry: {base_sid: 2.0}\n")
     with pytest.raises(GeometryError, match="unknown parameter"):
         load_settings(f)
+
+
+def test_params_file_found_through_the_ament_index(tmp_path, monkeypatch):
+    """Regression (issue 9 item 7): after a colcon install the launcher looked only under sys.prefix; the package's
+    share folder comes from the ament index (AMENT_PREFIX_PATH of a sourced workspace)."""
+    from upu5dof_ros.config import params_file_candidates
+    prefix = tmp_path / "install" / "upu5dof_ros"
+    (prefix / "share" / "ament_index" / "resource_index" / "packages").mkdir(parents=True)
+    (prefix / "share" / "ament_index" / "resource_index" / "packages" / "upu5dof_ros").write_text("")
+    (prefix / "share" / "upu5dof_ros" / "msg_config").mkdir(parents=True)
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(prefix))
+    assert prefix / "share" / "upu5dof_ros" / "msg_config" / "upu5dof.yaml" in params_file_candidates()

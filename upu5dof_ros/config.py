@@ -18,12 +18,26 @@ from .core.pose import POLICIES
 CONFIG_NAME = "upu5dof.yaml"
 
 
-def default_params_file() -> Optional[Path]:
-    """msg_config/upu5dof.yaml beside the source tree, else as installed under share/upu5dof_ros/ (pip or colcon)."""
+def params_file_candidates() -> list[Path]:
+    """Where msg_config/upu5dof.yaml may be, in order: beside the source tree (a checkout), the package's share
+    folder from the ament index (a colcon install or a sourced workspace), and under sys.prefix (pip, the venv)."""
     import sys
-    candidates = [Path(__file__).resolve().parent.parent / "msg_config" / CONFIG_NAME,   # a source checkout
-                  Path(sys.prefix) / "share" / "upu5dof_ros" / "msg_config" / CONFIG_NAME]
-    return next((p for p in candidates if p.is_file()), None)
+    out = [Path(__file__).resolve().parent.parent / "msg_config" / CONFIG_NAME]
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+        try:
+            out.append(Path(get_package_share_directory("upu5dof_ros")) / "msg_config" / CONFIG_NAME)
+        except (PackageNotFoundError, ValueError, LookupError, OSError):   # OSError: no AMENT_PREFIX_PATH
+            pass
+    except ImportError:                                  # ament_index_python not installed
+        pass
+    out.append(Path(sys.prefix) / "share" / "upu5dof_ros" / "msg_config" / CONFIG_NAME)
+    return out
+
+
+def default_params_file() -> Optional[Path]:
+    """The first existing file of params_file_candidates(), or None."""
+    return next((p for p in params_file_candidates() if p.is_file()), None)
 
 
 @dataclass(frozen=True)
