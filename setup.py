@@ -15,6 +15,7 @@ setup(
         (f"share/{package_name}/msg_config", glob("msg_config/*.yaml")),
     ],
     install_requires=["setuptools", "numpy", "pyyaml"],
+    extras_require={"test": ["pytest"]},          # colcon test runs pytest (not unittest) when this names it
     zip_safe=True,
     maintainer="upu5dof_ros developers",
     maintainer_email="upu5dof@example.com",

@@ -1,0 +1,34 @@
+"""As a ROS user builds it: `colcon build` and `colcon test` in a workspace (colcon from PyPI, requirements.txt).
+
+Regression (issue 9 item 5): `colcon test` fell back to unittest and reported 0 tests; setup.py's test extra names
+pytest now, so colcon runs the suite with pytest. Here a quick subset of it, in a temporary workspace.
+"""
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.skipif(shutil.which("colcon") is None, reason="colcon not installed (requirements.txt installs it)")
+def test_colcon_build_and_test_run_pytest(tmp_path):
+    (tmp_path / "src").mkdir()
+    (tmp_path / "src" / "upu5dof_ros").symlink_to(ROOT)
+    env = {**os.environ}
+
+    def colcon(*args):
+        return subprocess.run(["colcon", *args], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+
+    build = colcon("build", "--packages-select", "upu5dof_ros")
+    assert build.returncode == 0, build.stdout + build.stderr
+    assert (tmp_path / "install" / "upu5dof_ros" / "share" / "upu5dof_ros" / "package.xml").is_file()
+    run = colcon("test", "--packages-select", "upu5dof_ros", "--pytest-args", "test/test_config.py",
+                 "test/test_packaging.py")
+    assert run.returncode == 0, run.stdout + run.stderr
+    result = colcon("test-result", "--all")
+    m = re.search(r"(\d+) tests, (\d+) errors, (\d+) failures", result.stdout)
+    assert m and int(m.group(1)) >= 10 and m.group(2) == m.group(3) == "0", result.stdout
