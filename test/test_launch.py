@@ -163,7 +163,11 @@ def test_unknown_parameter_is_named_in_a_warning(tmp_path):
     while not any("geometry L =" in line for line in lines) and time.monotonic() < deadline:
         time.sleep(0.1)
     proc.send_signal(signal.SIGTERM)
-    proc.wait(10)
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:                   # never leave the node behind
+        proc.kill()
+        proc.wait(5)
     reader.join(5)
     assert any("[WARN]" in line and "geometry.base_sid" in line for line in lines)
     assert any("[INFO]" in line and "constraint policy 'reject'" in line and "L = 1.0 m" in line for line in lines)

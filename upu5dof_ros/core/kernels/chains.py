@@ -12,7 +12,7 @@ import numpy as np
 from ..constants import HALF_PI_DOMAIN, MAX_SOLUTIONS, SINGULAR_RATIO
 from .equations import (G_E, G_e, jacobian_rows, pose_terms, q_from_position_quaternion, quaternion_from_q,
                         velocity_bias)
-from .forward import actuators_valid, forward_modes, nearest_upright
+from .forward import track_modes
 from .jit import kernel
 from .linalg6 import condition_number, solve_square
 
@@ -217,15 +217,15 @@ def forward_chain(G, inp):
     (forward_motion) and quaternion, and whether it is inside the packed limits: one call per measurement."""
     out = np.zeros(FX_SIZE)
     act = inp[FIN_ACT:FIN_ACT + 5]
-    if not actuators_valid(act):
-        return out
     if not (_finite(inp, FIN_RATES, FIN_ACCELS + 5) and _finite(inp, FIN_PREV, FIN_PREV + 5)):
         out[FX_VALID] = FK_INVALID_RATES
         return out
-    out[FX_VALID] = FK_VALID
     Q, U = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, dtype=np.bool_)
-    code, count = forward_modes(G, act, Q, U)
-    best, dist = nearest_upright(G, Q, U, count, inp[FIN_PREV:FIN_PREV + 5])
+    valid, code, count, best, dist = track_modes(G, act, inp[FIN_PREV:FIN_PREV + 5], Q, U)
+    if not valid:
+        out[FX_VALID] = FK_INVALID_ACTUATORS
+        return out
+    out[FX_VALID] = FK_VALID
     out[FX_STATUS], out[FX_COUNT], out[FX_BEST], out[FX_JUMP] = code, count, best, dist
     for s in range(MAX_SOLUTIONS):
         for j in range(5):
