@@ -13,6 +13,9 @@
       beta: [-0.6, 0.6]     # rad
       lambda: [-0.6, 0.6]   # rad
       max_condition: 1000.0 # unit-free condition number of J (see README)
+      max_speed: 100.0      # m/s: largest |v| + e |omega| of a target twist (e = platform radius)
+      max_acceleration: 1.0e+4  # m/s^2: largest |a| + e |omega_dot| of a target acceleration
+      max_wrench: 1.0e+7    # N: largest |F| + |T| / e of a target wrench
     base_frame: base_link
     platform_frame: platform
     joint_names: [r1, r2, r3, alpha, lambda]
@@ -22,3 +25,8 @@
     home: [0.15, 0.0, 0.2, 0.0, 1.1]   # alpha, beta, lambda (rad), Yo, Zo (m): regular, off the singular slice
     max_branch_jump: 0.2          # unit-free pose distance (rad; m / e)
     marker_rate: 20.0             # Hz, 0 disables the RViz markers
+    max_trajectory_points: 10000  # largest target/trajectory accepted
+    controller:                   # outputs for ros2_control (README: "Driving ros2_control controllers")
+      fields: [positions]         # controller/joint_trajectory: any of positions, velocities, accelerations, effort
+      time_from_start: 0.02       # s, of a streamed set-point (header stamp 0 = start now)
+      commands: positions         # controller/commands (Float64MultiArray): positions | velocities | effort

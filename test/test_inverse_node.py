@@ -6,7 +6,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.srv import SelfTest
 from geometry_msgs.msg import AccelStamped, PoseStamped, Transform, Twist, TwistStamped, WrenchStamped
-from helpers import GEOM, PAPER_WRENCH, Trajectory
+from helpers import GEOM, PAPER_WRENCH, Trajectory, independent_actuators
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from ros_harness import Harness
@@ -209,27 +209,24 @@ def test_bad_motion_inputs_rejected(h, topic, msg, match):
     expect_rejection(h, msg, match, topic=topic)
 
 
-@pytest.mark.parametrize("topic, msg", [
-    ("target/wrench", stamped(WrenchStamped, "wrench", [-1.7e308] * 6)),
-    ("target/twist", stamped(TwistStamped, "twist", [0.0, 0.0, 1e300, 0.0, 0.0, 0.0])),
+@pytest.mark.parametrize("topic, msg, match", [
+    ("target/wrench", stamped(WrenchStamped, "wrench", [-1.7e308] * 6), "exceeds limits.max_wrench"),
+    ("target/twist", stamped(TwistStamped, "twist", [0.0, 0.0, 1e300, 0.0, 0.0, 0.0]), "exceeds limits.max_speed"),
+    ("target/accel", stamped(AccelStamped, "accel", [0.0, 0.0, 0.0, 1e200, 0.0, 0.0]),
+     "exceeds limits.max_acceleration"),
 ])
-def test_huge_finite_inputs_are_rejected_not_published_as_nan(h, topic, msg):
+def test_huge_finite_inputs_are_rejected_not_published_as_nan(h, topic, msg, match):
     """Regression (issue 9 item 10): a -1.7e308 wrench gave NaN efforts, a v_z = 1e300 twist NaN accelerations.
-    Now the pose that would use them is rejected with the reason, nothing non-finite is published, and once the
-    huge input is replaced the next pose is served."""
+    Now the huge input itself is rejected against its magnitude bound (limits.max_*), the next pose is served
+    without it, and nothing non-finite is published. (The kernels' own finiteness check, for what passes the
+    bounds, is tested in test_paths.)"""
     outputs = [h.collect(JointTrajectory, "actuator/command"), h.collect(JointState, "actuator/setpoint"),
                h.collect(WrenchStamped, "constraint/wrench")]
-    h.publish(topic, msg)
-    h.spin_for(0.1)
-    try:
-        expect_rejection(h, pose_msg(HOME), "the result is not finite")
-    finally:
-        zero = stamped(WrenchStamped, "wrench", [0.0] * 6) if topic == "target/wrench" else stamped(
-            TwistStamped, "twist", [0.0] * 6)
-        h.publish(topic, zero)
-        h.spin_for(0.1)
+    expect_rejection(h, msg, match, topic=topic)
     cmd = send_pose(h, pose_msg(HOME))
-    assert np.all(np.isfinite(cmd.points[0].effort)) and np.all(np.isfinite(cmd.points[0].accelerations))
+    expected = solve_inverse(GEOM, HOME)              # the huge input was not stored: zero twist/accel/wrench used
+    np.testing.assert_allclose(cmd.points[0].effort, expected.efforts[:5], atol=1e-9)
+    np.testing.assert_allclose(cmd.points[0].velocities, 0.0, atol=1e-12)
     for box in outputs:
         for m in box:
             values = ([*p.positions, *p.velocities, *p.accelerations, *p.effort] for p in m.points) \
@@ -237,6 +234,23 @@ def test_huge_finite_inputs_are_rejected_not_published_as_nan(h, topic, msg):
                 if isinstance(m, JointState) else [[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z,
                                                     m.wrench.torque.x, m.wrench.torque.y, m.wrench.torque.z]]
             assert all(np.all(np.isfinite(v)) for v in values)
+
+
+def test_magnitude_bound_follows_its_parameter(h):
+    """limits.max_speed bounds |v| + e |omega| of a target twist: with the bound just above an admissible twist's
+    size the twist is used (the command's rates are J V), with the bound just below it the twist is refused."""
+    V = Trajectory(GEOM, HOME, QD, QDD).twist()
+    size = np.linalg.norm(V[:3]) + GEOM.e * np.linalg.norm(V[3:])
+    try:
+        assert set_params(h, [Parameter("limits.max_speed", value=size * (1 - 1e-9))])[0].successful
+        expect_rejection(h, stamped(TwistStamped, "twist", V), "exceeds limits.max_speed", topic="target/twist")
+        assert set_params(h, [Parameter("limits.max_speed", value=size * (1 + 1e-9))])[0].successful
+        h.publish("target/twist", stamped(TwistStamped, "twist", V))
+        h.spin_for(0.2)
+        cmd = send_pose(h, pose_msg(HOME))
+        np.testing.assert_allclose(cmd.points[0].velocities, solve_inverse(GEOM, HOME, V).velocity, atol=1e-12)
+    finally:
+        set_params(h, [Parameter("limits.max_speed", value=100.0)])
 
 
 def test_non_monotonic_trajectory_rejected(h):
@@ -338,3 +352,67 @@ def test_inadmissible_acceleration_rejected(h):
     h.publish("target/accel", stamped(AccelStamped, "accel", np.zeros(6)))
     h.spin_for(0.1)
     expect_rejection(h, pose_msg(HOME), "acceleration is off the 5-DoF constraint")
+
+
+def big_plan(n, bad_at=None):
+    """n points along a small smooth motion around HOME, 1 ms apart; point bad_at (if any) outside the leg limits."""
+    msg = MultiDOFJointTrajectory()
+    msg.header.frame_id = "base_link"
+    s = np.sin(np.linspace(0.0, np.pi, n))[:, None]
+    qs = HOME + s * np.array([0.05, 0.03, 0.04, 0.02, 0.03])
+    if bad_at is not None:
+        qs[bad_at, 4] = 2.0
+    for k, q in enumerate(qs):
+        pos, qx = q_to_position_quaternion(GEOM, q)
+        msg.points.append(MultiDOFJointTrajectoryPoint(time_from_start=duration(1e-3 * (k + 1)),
+                                                       transforms=[fill_transform(Transform(), pos, qx)]))
+    return msg, qs
+
+
+def test_big_plan_solved_in_chunks_while_streamed_poses_are_served(h):
+    """Regression (issue 9 item 12): a 10 000-point plan blocked the node for 2-3 s. Now it is solved a chunk at a
+    time in the batch kernel: a pose sent after the plan gets its command before the plan's output, and every plan
+    point equals the independent IK."""
+    msg, qs = big_plan(10_000)
+    box = h.collect(JointTrajectory, "actuator/command")
+    n = len(box)
+    h.publish("target/trajectory", msg)
+    h.publish("target/pose", pose_msg(HOME, stamp_sec=99))
+    assert h.spin_until(lambda: any(len(m.points) == 10_000 for m in box[n:]), 30.0)
+    order = [len(m.points) for m in box[n:]]
+    assert order.index(1) < order.index(10_000), order
+    plan_out = next(m for m in box[n:] if len(m.points) == 10_000)
+    got = np.array([p.positions for p in plan_out.points])
+    np.testing.assert_allclose(got, independent_actuators(GEOM, qs), atol=1e-12)
+    assert abs(plan_out.points[-1].time_from_start.sec + plan_out.points[-1].time_from_start.nanosec * 1e-9
+               - 10.0) < 1e-9
+
+
+def test_bad_point_deep_in_a_plan_names_it_and_publishes_nothing(h):
+    msg, _ = big_plan(3000, bad_at=2345)
+    expect_rejection(h, msg, "point 2345: unreachable: leg r", topic="target/trajectory")
+
+
+def test_plan_above_max_trajectory_points_refused(h):
+    msg, _ = big_plan(6)
+    try:
+        assert set_params(h, [Parameter("max_trajectory_points", value=5)])[0].successful
+        expect_rejection(h, msg, "trajectory has 6 points, more than max_trajectory_points = 5",
+                         topic="target/trajectory")
+    finally:
+        set_params(h, [Parameter("max_trajectory_points", value=10000)])
+
+
+def test_unreadable_plan_bytes_rejected(h):
+    """The plan subscription takes raw bytes (nodes.cdr): bytes that are not a MultiDOFJointTrajectory are refused
+    with the reason, and the node serves the next pose."""
+    from rclpy.serialization import serialize_message
+    good = serialize_message(big_plan(3)[0])
+    pub = h.publisher(MultiDOFJointTrajectory, "target/trajectory")
+    diags = h.collect(DiagnosticArray, "/diagnostics")
+    n = len(diags)
+    pub.publish(good[:len(good) // 2])
+    assert h.spin_until(lambda: any("unreadable message: message ends early" in d.status[0].message
+                                    for d in diags[n:] if d.status), 5.0)
+    cmd = send_pose(h, pose_msg(HOME))
+    np.testing.assert_allclose(cmd.points[0].positions, independent_actuators(GEOM, HOME), atol=1e-12)

@@ -16,6 +16,9 @@ from .core.geometry import Geometry, Limits
 from .core.pose import POLICIES
 
 CONFIG_NAME = "upu5dof.yaml"
+#: JointTrajectoryPoint fields that controller/joint_trajectory may carry, and what controller/commands may carry.
+CONTROLLER_FIELDS = ("positions", "velocities", "accelerations", "effort")
+CONTROLLER_COMMANDS = ("positions", "velocities", "effort")
 
 
 def params_file_candidates() -> list[Path]:
@@ -42,13 +45,15 @@ def default_params_file() -> Optional[Path]:
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """One parameter: default value, one-line description, and an inclusive numeric range (None if none)."""
+    """One parameter: default value, one-line description, an inclusive numeric range (None if none) and, for
+    strings or string lists, the allowed values."""
 
     name: str
     default: Any
     description: str
     low: Optional[float] = None
     high: Optional[float] = None
+    choices: Tuple[str, ...] = ()
 
 
 PARAMETERS: Tuple[ParameterSpec, ...] = (
@@ -63,13 +68,26 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("base_frame", "base_link", "frame of the fixed base {B}, origin O"),
     ParameterSpec("platform_frame", "platform", "frame of the moving platform {m}, origin o"),
     ParameterSpec("joint_names", ["r1", "r2", "r3", "alpha", "lambda"], "actuator names, in the order r1 r2 r3 alpha lambda"),
-    ParameterSpec("constraint_policy", "reject", "off-constraint pose/twist/accel targets: 'reject' or 'project'"),
+    ParameterSpec("constraint_policy", "reject", "off-constraint pose/twist/accel targets: 'reject' or 'project'",
+                  choices=POLICIES),
     ParameterSpec("constraint_tolerance", 1e-6, "accepted 5-DoF constraint residual (m, m/s, m/s^2)", 0.0, 1.0),
     ParameterSpec("input_timeout", 0.5, "age (s) after which the latest twist/accel/wrench counts as zero", 0.0, 3600.0),
     ParameterSpec("home", [0.15, 0.0, 0.2, 0.0, 1.1], "home pose [alpha, beta, lambda, Yo, Zo] (rad, rad, rad, m, m)"),
     ParameterSpec("max_branch_jump", 0.2, "largest pose change between FK updates before it is a branch jump "
                   "(unit-free: rad, and m divided by the platform radius e)", 0.0, 100.0),
     ParameterSpec("marker_rate", 20.0, "largest rate (Hz) of RViz marker updates; 0 disables markers", 0.0, 1000.0),
+    ParameterSpec("limits.max_speed", 100.0, "largest accepted target twist: |v| + e |omega| (m/s), e the platform "
+                  "radius", 1e-6, 1e6),
+    ParameterSpec("limits.max_acceleration", 1e4, "largest accepted target acceleration: |a| + e |omega_dot| "
+                  "(m/s^2)", 1e-6, 1e9),
+    ParameterSpec("limits.max_wrench", 1e7, "largest accepted target wrench: |F| + |T| / e (N)", 1e-6, 1e12),
+    ParameterSpec("max_trajectory_points", 10000, "largest target/trajectory accepted (points)", 1, 1000000),
+    ParameterSpec("controller.fields", ["positions"], "fields of controller/joint_trajectory points",
+                  choices=CONTROLLER_FIELDS),
+    ParameterSpec("controller.time_from_start", 0.02, "time_from_start (s) of a streamed set-point on "
+                  "controller/joint_trajectory (its header stamp is 0: the controller starts it now)", 0.0, 3600.0),
+    ParameterSpec("controller.commands", "positions", "what controller/commands carries",
+                  choices=CONTROLLER_COMMANDS),
 )
 SPEC_BY_NAME: Dict[str, ParameterSpec] = {p.name: p for p in PARAMETERS}
 
@@ -89,6 +107,13 @@ class Settings:
     home: Tuple[float, ...]
     max_branch_jump: float
     marker_rate: float
+    max_speed: float
+    max_acceleration: float
+    max_wrench: float
+    max_trajectory_points: int
+    controller_fields: Tuple[str, ...]
+    controller_time_from_start: float
+    controller_commands: str
 
 
 def defaults() -> Dict[str, Any]:
@@ -154,11 +179,23 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
     for frame in ("base_frame", "platform_frame"):
         if not isinstance(v[frame], str) or not v[frame]:
             raise GeometryError(f"{frame} must be a non-empty frame id")
+    fields = tuple(str(f) for f in v["controller.fields"])
+    if not fields or len(set(fields)) != len(fields) or not set(fields) <= set(CONTROLLER_FIELDS):
+        raise GeometryError(f"controller.fields must be distinct names among {list(CONTROLLER_FIELDS)}, got "
+                            f"{list(fields)}")
+    if v["controller.commands"] not in CONTROLLER_COMMANDS:
+        raise GeometryError(f"controller.commands must be one of {CONTROLLER_COMMANDS}, got "
+                            f"{v['controller.commands']!r}")
     return Settings(geometry=geometry, limits=limits, base_frame=v["base_frame"], platform_frame=v["platform_frame"],
                     joint_names=names, constraint_policy=v["constraint_policy"],
                     constraint_tolerance=float(v["constraint_tolerance"]), input_timeout=float(v["input_timeout"]),
                     home=home, max_branch_jump=float(v["max_branch_jump"]),
-                    marker_rate=float(v["marker_rate"]))
+                    marker_rate=float(v["marker_rate"]), max_speed=float(v["limits.max_speed"]),
+                    max_acceleration=float(v["limits.max_acceleration"]), max_wrench=float(v["limits.max_wrench"]),
+                    max_trajectory_points=int(v["max_trajectory_points"]),
+                    controller_fields=fields,
+                    controller_time_from_start=float(v["controller.time_from_start"]),
+                    controller_commands=v["controller.commands"])
 
 
 def load_settings(path: str | Path | None = None, node_names: Iterable[str] = ()) -> Settings:

@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from .constants import (FK_OK, MAX_SOLUTIONS, MIN_LEG, POLICIES, POLICY_PROJECT, POLICY_REJECT,  # noqa: F401
                         SINGULAR_RATIO, STATUS_NONE, STATUS_OK, STATUSES)
 from .errors import (InadmissibleMotionError, InputShapeError, LegLengthError, NonFiniteInputError,
-                     NonFiniteResultError)
+                     NonFiniteResultError, Upu5dofError)
 from .forward import forward_displacement, validate_actuators
 from .geometry import Geometry, Limits
 from .inverse import InverseDisplacement
@@ -262,11 +262,72 @@ class PoseSolver:
                 inp[k.IN_W:k.IN_W + 6] = wrench
         except (ValueError, TypeError):                   # the shape errors of solve_pose
             return solve_pose(self.geom, position, quaternion, twist, accel, wrench, self.policy, self.tolerance)
-        out = k.inverse_chain(self.geom.packed, inp)
+        return self._result(k.inverse_chain(self.geom.packed, inp), inp)
+
+    def _result(self, out: NDArray[np.float64], inp: NDArray[np.float64]) -> InverseSolution:
         if out[k.X_STATUS] or out[k.X_POSE_PROJECTED] or out[k.X_TWIST_PROJECTED] or out[k.X_ACCEL_PROJECTED]:
             tol = self.tolerance
             return _chain_result(self.geom, out, inp, self.policy, tol, tol, tol)
         return InverseSolution(self.geom, out, inp, [])
+
+    def solve_batch(self, positions: ArrayLike, quaternions: ArrayLike, twists: ArrayLike | None = None,
+                    accels: ArrayLike | None = None, wrench: ArrayLike | None = None,
+                    first: int = 0) -> "PoseBatch":
+        """solve() for n targets in one parallel kernel call (kernels.batch.inverse_chains): positions (n, 3),
+        quaternions (n, 4), twists and accels (n, 6) with NaN rows for "not given", one wrench (6,) for all.
+        The first point that solve() would refuse raises the same exception, its message prefixed by "point k: "
+        (k counted from `first`: the index of row 0 in a longer trajectory); notes are prefixed the same way."""
+        pos, quat = np.asarray(positions, dtype=np.float64), np.asarray(quaternions, dtype=np.float64)
+        n = len(pos)
+        if pos.shape != (n, 3) or quat.shape != (n, 4):
+            raise InputShapeError(f"solve_batch takes positions (n, 3) and quaternions (n, 4), got shapes "
+                                  f"{pos.shape} and {quat.shape}")
+        inp = np.repeat(self._template[None, :], n, axis=0)
+        inp[:, k.IN_POS:k.IN_POS + 3], inp[:, k.IN_QUAT:k.IN_QUAT + 4] = pos, quat
+        for rows, at, name in ((twists, k.IN_V, "twists"), (accels, k.IN_A, "accels")):
+            if rows is None:
+                continue
+            rows = np.asarray(rows, dtype=np.float64)
+            if rows.shape != (n, 6):
+                raise InputShapeError(f"solve_batch: {name} must have shape ({n}, 6), got {rows.shape}")
+            given = ~np.isnan(rows).all(axis=1)
+            inp[given, at:at + 6] = rows[given]
+            if at == k.IN_A:
+                inp[:, k.IN_ACCEL_GIVEN] = given
+        if wrench is not None:
+            inp[:, k.IN_W:k.IN_W + 6] = _one(wrench, 6, "wrench")
+        out = np.empty((n, k.X_SIZE))
+        kb.inverse_chains(self.geom.packed, inp, out)
+        flagged = np.flatnonzero(out[:, k.X_STATUS] + out[:, k.X_POSE_PROJECTED] + out[:, k.X_TWIST_PROJECTED]
+                                 + out[:, k.X_ACCEL_PROJECTED])
+        notes: list[str] = []
+        for i in flagged:                                  # errors and projections: the single-target reasons
+            try:
+                notes.extend(f"point {i + first}: {note}" for note in self._result(out[i], inp[i]).notes)
+            except Upu5dofError as exc:
+                raise type(exc)(f"point {i + first}: {exc}") from None
+        return PoseBatch(self.geom, out, inp, notes)
+
+
+class PoseBatch:
+    """PoseSolver.solve_batch's result: row i of `buffer` is what solve() gives for target i (the layout in
+    core.kernels.chains); the columns below are views, `solution(i)` is one row as an InverseSolution."""
+
+    def __init__(self, geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.float64], notes: list[str]):
+        self.geom, self.buffer, self._inp, self.notes = geom, out, inp, notes
+        self.actuators = out[:, k.X_ACT:k.X_ACT + 5]
+        self.velocity = out[:, k.X_RATES:k.X_RATES + 5]
+        self.acceleration = out[:, k.X_AIN:k.X_AIN + 5]
+        self.efforts = out[:, k.X_EFF:k.X_EFF + 6]
+        self.condition = out[:, k.X_COND]
+        self.inside_limits = out[:, k.X_INSIDE] != 0.0
+        self.regular = out[:, k.X_RATIO] >= SINGULAR_RATIO
+
+    def __len__(self) -> int:
+        return len(self.buffer)
+
+    def solution(self, i: int) -> InverseSolution:
+        return InverseSolution(self.geom, self.buffer[i], self._inp[i], [])
 
 
 def solve_inverse(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None, accel: ArrayLike | None = None,
@@ -455,5 +516,5 @@ def solve_inverse_batch(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = 
 
 
 __all__ = ["solve_inverse", "solve_inverse_batch", "solve_pose", "forward_modes", "mode_motion", "track_motion",
-           "PoseSolver", "InverseSolution", "InverseBatch", "ForwardMode", "TrackedMotion", "warm_up", "STATUS_OK", "POLICY_PROJECT",
+           "PoseSolver", "PoseBatch", "InverseSolution", "InverseBatch", "ForwardMode", "TrackedMotion", "warm_up", "STATUS_OK", "POLICY_PROJECT",
            "POLICY_REJECT"]

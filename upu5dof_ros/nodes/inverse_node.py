@@ -7,9 +7,11 @@ import time
 from typing import Dict, Optional, Tuple
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from numpy.typing import NDArray
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
@@ -18,9 +20,12 @@ from . import messages as m
 from . import outputs, qos
 from .common import Upu5dofNode
 from .runner import run_node
-from .targets import solve_target, solver_for
+from .plans import PlanJob
+from .targets import check_magnitude, solve_target, solver_for
 
 MOTION_INPUTS = ("twist", "accel", "wrench")
+#: Period (s) of the timer that solves the next chunk of a plan (see plans.PLAN_CHUNK).
+PLAN_PERIOD = 0.001
 
 
 class InverseNode(Upu5dofNode):
@@ -40,22 +45,30 @@ class InverseNode(Upu5dofNode):
         self.create_subscription(WrenchStamped, "target/wrench", lambda msg: self.guarded(
             "target/wrench", lambda: self._store("wrench", msg.header, m.wrench(msg.wrench, "target/wrench"))),
             qos.STREAM_IN)
-        self.create_subscription(MultiDOFJointTrajectory, "target/trajectory", lambda msg: self.guarded(
-            "target/trajectory", lambda: self._on_trajectory(msg)), qos.PLAN_IN)
+        self.create_subscription(MultiDOFJointTrajectory, "target/trajectory", lambda data: self.guarded(
+            "target/trajectory", lambda: self._on_trajectory(data)), qos.PLAN_IN, raw=True)   # bytes: see plans
         self.command_pub = self.create_publisher(JointTrajectory, "actuator/command", qos.OUT)
         self.setpoint_pub = self.create_publisher(JointState, "actuator/setpoint", qos.OUT)
         self.constraint_pub = self.create_publisher(WrenchStamped, "constraint/wrench", qos.OUT)
+        self.controller_pub = self.create_publisher(JointTrajectory, "controller/joint_trajectory", qos.OUT)
+        self.commands_pub = self.create_publisher(Float64MultiArray, "controller/commands", qos.OUT)
+        self.plan_command_pub = self.create_publisher(JointTrajectory, "actuator/command", qos.PLAN_OUT)
+        self.plan_controller_pub = self.create_publisher(JointTrajectory, "controller/joint_trajectory", qos.PLAN_OUT)
         self.create_service(SetBool, "~/enable", self._on_enable)
-        self.stream = outputs.StreamOutputs(self.settings.base_frame, self.settings.joint_names)
+        self.stream = outputs.StreamOutputs(self.settings)
         self.solver = solver_for(self.settings)
+        self.plan: Optional[PlanJob] = None               # a target/trajectory being solved, chunk by chunk
+        self.plan_timer = self.create_timer(PLAN_PERIOD, lambda: self.guarded("target/trajectory", self._advance_plan))
+        self.plan_timer.cancel()
 
     def on_settings(self, settings) -> None:
-        self.stream.configure(settings.base_frame, settings.joint_names)
+        self.stream.configure(settings)
         self.solver = solver_for(settings)
 
     # -- inputs -------------------------------------------------------------------------------------------
     def _store(self, kind: str, header, value: NDArray[np.float64]) -> None:
         m.check_frame(header.frame_id, self.settings.base_frame, f"target/{kind}")
+        check_magnitude(self.settings, kind, value, f"target/{kind}")
         self._latest[kind] = (np.array(value, dtype=float), self.now_s())
 
     def _motion(self) -> Tuple[Dict[str, Optional[NDArray[np.float64]]], list[str]]:
@@ -84,43 +97,57 @@ class InverseNode(Upu5dofNode):
                            lambda: self._values(sol))
 
     def _publish_setpoint(self, stamp, sol: InverseSolution) -> None:
-        """actuator/setpoint, constraint/wrench and (throttled) markers of one solved target."""
+        """The streamed outputs beside actuator/command: actuator/setpoint, constraint/wrench, the controller
+        outputs and (throttled) markers of one solved target."""
         if self.wanted(self.setpoint_pub):
             self.setpoint_pub.publish(self.stream.fill_setpoint(stamp, sol))
         if self.wanted(self.constraint_pub):
             self.constraint_pub.publish(self.stream.fill_constraint(stamp, sol))
+        if self.wanted(self.controller_pub):
+            self.controller_pub.publish(self.stream.fill_controller(sol))
+        if self.wanted(self.commands_pub):
+            self.commands_pub.publish(self.stream.fill_commands(sol))
         if self.markers_due():
             self.marker_pub.publish(outputs.machine_markers(self.header(stamp), self.settings.geometry.base_joints,
                                                             sol.ik, (sol.line.Q, sol.constraint_wrench[0])))
 
-    def _on_trajectory(self, msg: MultiDOFJointTrajectory) -> None:
-        t0 = time.perf_counter()
-        m.check_frame(msg.header.frame_id, self.settings.base_frame, "trajectory")
-        if not msg.points:
-            raise m.InputRejected("trajectory has no points")
-        m.check_times([m.seconds(p.time_from_start) for p in msg.points], "trajectory")
+    def _on_trajectory(self, data: bytes) -> None:
+        """Check the plan's header, then solve it a chunk per executor turn (streamed set-points go between); a
+        newer plan replaces one still being solved, as a controller replaces its trajectory."""
+        if self.plan is not None:
+            self.plan = None
+            self.reject("target/trajectory: a plan still being solved was replaced by a newer one")
         motion, flags = self._motion()
-        points = []
-        for k, p in enumerate(msg.points):
-            try:
-                if not p.transforms:
-                    raise m.InputRejected("no transform")
-                position, quat = m.pose(p.transforms[0], "transform")
-                V = m.twist(p.velocities[0], "velocity") if p.velocities else None
-                A = m.twist(p.accelerations[0], "acceleration") if p.accelerations else None
-                sol = solve_target(self.settings, position, quat, V, A, motion["wrench"])
-            except m.InputRejected as exc:
-                raise m.InputRejected(f"point {k}: {exc}") from None
-            points.append(outputs.command_point(sol, m.seconds(p.time_from_start)))
-        if not self.enabled:
+        self.plan = PlanJob(data, self.settings, motion["wrench"], [f for f in flags if "wrench" in f],
+                            controller=self.wanted(self.plan_controller_pub))
+        self._advance_plan()
+
+    def _advance_plan(self) -> None:
+        plan = self.plan
+        if plan is None:
             return
-        header = self.header(msg.header.stamp)
-        self.command_pub.publish(JointTrajectory(header=header, joint_names=list(self.settings.joint_names),
-                                                 points=points))
-        if len(points) == 1:                     # a streamed set-point (pose, twist, accel together)
-            self._publish_setpoint(msg.header.stamp, sol)
-        self.status.accept(time.perf_counter() - t0, [f for f in flags if "wrench" in f] + sol.notes,
-                           lambda: {**self._values(sol), "trajectory_points": len(points)})
+        try:
+            done = plan.step(self.settings, self.solver)
+        except Exception:
+            self.plan = None
+            self.plan_timer.cancel()
+            raise
+        if not done:
+            if self.plan_timer.is_canceled():
+                self.plan_timer.reset()
+            return
+        self.plan = None
+        self.plan_timer.cancel()
+        if self.enabled:
+            self.plan_command_pub.publish(plan.command.bytes())
+            if plan.count == 1:                  # a streamed set-point (pose, twist, accel together)
+                sec, nanosec = plan.reader.stamp
+                self._publish_setpoint(Time(sec=sec, nanosec=nanosec), plan.last)
+            elif plan.controller is not None:    # a plan keeps its own stamp and times
+                self.plan_controller_pub.publish(plan.controller.bytes())
+        sol = plan.last
+        self.status.accept(plan.compute_s, plan.notes,
+                           lambda: {**self._values(sol), "trajectory_points": plan.count})
 
     def _values(self, sol: InverseSolution) -> Dict[str, object]:
         lim = self.settings.limits
@@ -145,7 +172,9 @@ class InverseNode(Upu5dofNode):
 
     def on_reset(self) -> str:
         self._latest.clear()
-        return "stored twist/accel/wrench"
+        self.plan = None
+        self.plan_timer.cancel()
+        return "stored twist/accel/wrench, the plan being solved"
 
 
 def main(args=None) -> int:

@@ -43,7 +43,12 @@ def xyz(v: Vector3 | Point) -> Tuple[float, float, float]:
 
 def quaternion(q: Quaternion, what: str) -> Tuple[float, float, float, float]:
     """Unit quaternion xyzw; normalised only within QUATERNION_NORM_TOLERANCE."""
-    x, y, z, w = finite((q.x, q.y, q.z, q.w), what)
+    return unit_quaternion(q.x, q.y, q.z, q.w, what)
+
+
+def unit_quaternion(x: float, y: float, z: float, w: float, what: str) -> Tuple[float, float, float, float]:
+    """quaternion() of four numbers."""
+    x, y, z, w = finite((x, y, z, w), what)
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if not abs(n - 1.0) <= QUATERNION_NORM_TOLERANCE:
         raise InputRejected(f"{what} has norm {n:.9g}; a unit quaternion is required "
@@ -76,12 +81,12 @@ def duration(t: float) -> Duration:
     return Duration(sec=sec, nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
 
 
-def check_times(times: Sequence[float], what: str) -> None:
-    """time_from_start must be strictly increasing."""
+def check_times(times: Sequence[float], what: str, first: int = 0) -> None:
+    """time_from_start must be strictly increasing (times[0] is point `first`)."""
     for k in range(1, len(times)):
         if not times[k] > times[k - 1]:
-            raise InputRejected(f"{what}: time_from_start of point {k} ({times[k]:.9g} s) is not after point "
-                                f"{k - 1} ({times[k - 1]:.9g} s)")
+            raise InputRejected(f"{what}: time_from_start of point {k + first} ({times[k]:.9g} s) is not after "
+                                f"point {k + first - 1} ({times[k - 1]:.9g} s)")
 
 
 def joint_vector(names: Sequence[str], values: Sequence[float], wanted: Sequence[str], what: str

@@ -7,15 +7,16 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from numpy.typing import NDArray
-from std_msgs.msg import ColorRGBA, Header
+from std_msgs.msg import ColorRGBA, Float64MultiArray, Header
 from trajectory_msgs.msg import JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from ..config import CONTROLLER_FIELDS, Settings
 from ..core.inverse import InverseDisplacement
 from ..core.solve import InverseSolution
 from .messages import duration, fill_vector3, fill_wrench, floats
@@ -23,35 +24,47 @@ from .messages import duration, fill_vector3, fill_wrench, floats
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
 
 
-def fill_command_point(point: JointTrajectoryPoint, sol: InverseSolution) -> JointTrajectoryPoint:
-    """positions [m, m, m, rad, rad], velocities, accelerations, effort = [Fa1, Fa2, Fa3, T_alpha, T_lambda]."""
-    point.positions = floats(sol.actuators)
-    point.velocities = floats(sol.velocity)
-    point.accelerations = floats(sol.acceleration)
-    point.effort = floats(sol.efforts[:5])
+#: What each JointTrajectoryPoint field (and each controller/commands choice) carries, from an InverseSolution:
+#: positions [m, m, m, rad, rad], velocities, accelerations, effort = [Fa1, Fa2, Fa3, T_alpha, T_lambda].
+SOLUTION_FIELDS = {"positions": lambda sol: sol.actuators, "velocities": lambda sol: sol.velocity,
+                   "accelerations": lambda sol: sol.acceleration, "effort": lambda sol: sol.efforts[:5]}
+
+
+def fill_command_point(point: JointTrajectoryPoint, sol: InverseSolution,
+                       fields: Sequence[str] = CONTROLLER_FIELDS) -> JointTrajectoryPoint:
+    """The point's `fields` (all four by default: actuator/command's complete record) from sol."""
+    for name in fields:
+        setattr(point, name, floats(SOLUTION_FIELDS[name](sol)))
     return point
 
 
-def command_point(sol: InverseSolution, time_from_start: float = 0.0) -> JointTrajectoryPoint:
-    """A new point of a multi-point command (see fill_command_point), at time_from_start (s)."""
-    return fill_command_point(JointTrajectoryPoint(time_from_start=duration(time_from_start)), sol)
+def command_point(sol: InverseSolution, time_from_start: Duration,
+                  fields: Sequence[str] = CONTROLLER_FIELDS) -> JointTrajectoryPoint:
+    """A new point of a multi-point command (see fill_command_point), at time_from_start."""
+    return fill_command_point(JointTrajectoryPoint(time_from_start=time_from_start), sol, fields)
 
 
 class StreamOutputs:
     """The streamed outputs of the inverse node, preallocated: per message only the stamp and the numbers change
     (a message is serialised when published, so reusing the object is safe)."""
 
-    def __init__(self, frame_id: str, joint_names: Sequence[str]) -> None:
+    def __init__(self, settings: Settings) -> None:
         self.command = JointTrajectory(points=[JointTrajectoryPoint()])
         self.setpoint = JointState()
         self.constraint = WrenchStamped()
-        self.configure(frame_id, joint_names)
+        self.controller = JointTrajectory()
+        self.commands = Float64MultiArray()
+        self.configure(settings)
 
-    def configure(self, frame_id: str, joint_names: Sequence[str]) -> None:
-        for msg in (self.command, self.setpoint, self.constraint):
-            msg.header.frame_id = frame_id
-        self.command.joint_names = list(joint_names)
-        self.setpoint.name = list(joint_names)
+    def configure(self, settings: Settings) -> None:
+        for msg in (self.command, self.setpoint, self.constraint, self.controller):
+            msg.header.frame_id = settings.base_frame
+        self.command.joint_names = self.controller.joint_names = list(settings.joint_names)
+        self.setpoint.name = list(settings.joint_names)
+        # controller/joint_trajectory: stamp 0 (start now), one point at controller.time_from_start with only the
+        # chosen fields (JTC refuses effort without an effort interface, and a moving last point by default).
+        self.controller.points = [JointTrajectoryPoint(time_from_start=duration(settings.controller_time_from_start))]
+        self.fields, self.commands_field = settings.controller_fields, settings.controller_commands
 
     def fill_command(self, stamp: Time, sol: InverseSolution) -> JointTrajectory:
         self.command.header.stamp = stamp
@@ -68,6 +81,16 @@ class StreamOutputs:
         self.constraint.header.stamp = stamp
         fill_wrench(self.constraint.wrench, *sol.constraint_wrench)
         return self.constraint
+
+    def fill_controller(self, sol: InverseSolution) -> JointTrajectory:
+        """controller/joint_trajectory for one streamed set-point."""
+        fill_command_point(self.controller.points[0], sol, self.fields)
+        return self.controller
+
+    def fill_commands(self, sol: InverseSolution) -> Float64MultiArray:
+        """controller/commands (forward_command_controller): controller.commands of sol, in joint_names order."""
+        self.commands.data = floats(SOLUTION_FIELDS[self.commands_field](sol))
+        return self.commands
 
 
 def _point(p: NDArray[np.float64]) -> Point:

@@ -12,3 +12,8 @@ PLAN_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Reli
                      durability=DurabilityPolicy.VOLATILE)
 OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                  durability=DurabilityPolicy.VOLATILE)
+#: A plan's outputs (actuator/command, controller/joint_trajectory) go through publishers of their own on the same
+#: topics: in the streamed publishers' depth-10 history, ten 1 kHz set-points would replace a large plan sample
+#: before the middleware had delivered all of its fragments.
+PLAN_OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)

@@ -4,12 +4,11 @@ from __future__ import annotations
 import array
 from typing import Any, Callable, Dict, List
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..config import PARAMETERS, SPEC_BY_NAME, ParameterSpec, Settings, settings_from_values
-from ..core.constants import POLICIES
 from ..core.errors import GeometryError
 
 
@@ -28,10 +27,13 @@ def declare(node: Node) -> Settings:
         if spec.low is not None and isinstance(spec.default, float):
             desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high),
                                                             step=0.0)]
+        elif spec.low is not None and isinstance(spec.default, int):
+            desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
         elif spec.low is not None:
             desc.additional_constraints = f"each value in [{spec.low}, {spec.high}]"
-        if spec.name == "constraint_policy":
-            desc.additional_constraints = f"one of: {', '.join(POLICIES)}"
+        if spec.choices:
+            desc.additional_constraints = ("one of: " if isinstance(spec.default, str) else "each one of: ") + \
+                ", ".join(spec.choices)
         if spec.name in overrides:                                # `base_side: 1` in a file means 1.0
             overrides[spec.name] = _as_declared(spec, overrides[spec.name])
         node.declare_parameter(spec.name, spec.default, desc)

@@ -2,6 +2,7 @@
 a checked InverseSolution, or InputRejected with the reason. Pure Python + core; no rclpy."""
 from __future__ import annotations
 
+import math
 from typing import Optional, Sequence
 
 import numpy as np
@@ -9,8 +10,28 @@ from numpy.typing import NDArray
 
 from ..config import Settings
 from ..core.errors import Upu5dofError
-from ..core.solve import InverseSolution, PoseSolver
+from ..core.solve import InverseSolution, PoseBatch, PoseSolver
 from .messages import InputRejected
+
+
+#: (settings attribute, parameter name, unit) of the magnitude bound of each motion input: |linear| + e |angular|
+#: for twist and acceleration, |F| + |T| / e for the wrench (e = platform radius).
+MAGNITUDE_BOUNDS = {"twist": ("max_speed", "limits.max_speed", "m/s"),
+                    "accel": ("max_acceleration", "limits.max_acceleration", "m/s^2"),
+                    "wrench": ("max_wrench", "limits.max_wrench", "N")}
+
+
+def check_magnitude(settings: Settings, kind: str, value: Sequence[float], what: str) -> None:
+    """InputRejected when a (finite) twist, accel or wrench exceeds its bound in MAGNITUDE_BOUNDS: far beyond any
+    real motion of the machine, and large enough to overflow the velocity bias or the efforts."""
+    attr, name, unit = MAGNITUDE_BOUNDS[kind]
+    e = settings.geometry.e
+    lin, ang = math.hypot(*value[0:3]), math.hypot(*value[3:6])
+    size = lin + ang / e if kind == "wrench" else lin + e * ang
+    bound = getattr(settings, attr)
+    if not size <= bound:
+        formula = "|F| + |T| / e" if kind == "wrench" else "|linear| + e |angular|"
+        raise InputRejected(f"{what}: {formula} = {size:.4g} {unit} exceeds {name} = {bound:g} {unit}")
 
 
 def solver_for(settings: Settings) -> PoseSolver:
@@ -24,11 +45,36 @@ def solve_target(settings: Settings, position: Sequence[float], quat: Sequence[f
     """The actuator command for one target, or InputRejected (off-constraint under 'reject', unreachable,
     outside limits, near-singular, or anything the core refuses). One kernel call (core.solve.PoseSolver; pass
     the node's `solver_for(settings)` to reuse it)."""
-    limits = settings.limits
     try:
         sol = (solver or solver_for(settings)).solve(position, quat, twist, accel, wrench)
     except Upu5dofError as exc:
         raise InputRejected(str(exc)) from None
+    return check_solution(settings, sol)
+
+
+def solve_targets(settings: Settings, solver: PoseSolver, positions: NDArray[np.float64],
+                  quats: NDArray[np.float64], twists: Optional[NDArray[np.float64]] = None,
+                  accels: Optional[NDArray[np.float64]] = None, wrench: Optional[Sequence[float]] = None,
+                  first: int = 0) -> PoseBatch:
+    """solve_target for n targets in one batch kernel call (PoseSolver.solve_batch; NaN rows of twists/accels
+    mean "not given"); the first refused one raises InputRejected "point k: reason", k counted from `first`."""
+    try:
+        batch = solver.solve_batch(positions, quats, twists, accels, wrench, first)
+    except Upu5dofError as exc:
+        raise InputRejected(str(exc)) from None
+    ok = batch.inside_limits & (batch.condition <= settings.limits.max_condition) & batch.regular
+    if not ok.all():
+        i = int(np.argmin(ok))
+        try:
+            check_solution(settings, batch.solution(i))
+        except InputRejected as exc:
+            raise InputRejected(f"point {i + first}: {exc}") from None
+    return batch
+
+
+def check_solution(settings: Settings, sol: InverseSolution) -> InverseSolution:
+    """sol, or InputRejected when it is outside the limits, near-singular or singular."""
+    limits = settings.limits
     if not sol.inside_limits:
         raise InputRejected("unreachable: " + "; ".join(limits.violations(sol.q.tolist(), sol.actuators[:3].tolist())))
     if not sol.condition <= limits.max_condition:

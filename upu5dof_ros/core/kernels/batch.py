@@ -9,6 +9,7 @@ import numpy as np
 
 from .equations import (jacobian_rows, pose_distance, pose_terms, q_from_position_quaternion, quaternion_from_q,
                         rotation_into, velocity_bias)
+from .chains import inverse_chain as one_inverse_chain
 from .forward import eliminant, forward_modes, leg_coefficients
 from .jit import batch_kernel, prange
 from .linalg6 import condition_number, solve_square
@@ -111,3 +112,11 @@ def inverse_chain(G, q, V, A, W, act, J, rates, ain, f, ratio):
                 rhs[i] = -W[n, i]
             det, ratio[n] = solve_square(J[n], rhs, f[n], True)
             act[n, 0], act[n, 1], act[n, 2], act[n, 3], act[n, 4] = legs[0], legs[1], legs[2], q[n, 0], q[n, 2]
+
+
+@batch_kernel
+def inverse_chains(G, inp, out):
+    """chains.inverse_chain (the whole per-pose chain, from-pose mode, limits and checks included) for every row of
+    inp (n, IN_SIZE) into out (n, X_SIZE): a trajectory's points in one call."""
+    for n in prange(inp.shape[0]):
+        out[n] = one_inverse_chain(G, inp[n])

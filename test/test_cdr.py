@@ -1,0 +1,112 @@
+"""nodes.cdr against rclpy's own serialisation: seeded random messages read back and written out."""
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Transform, Twist
+from rclpy.serialization import deserialize_message, serialize_message
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint, MultiDOFJointTrajectory, \
+    MultiDOFJointTrajectoryPoint
+
+from upu5dof_ros.nodes.cdr import CdrError, JointTrajectoryWriter, MultiDofPlanReader
+
+FIELDS = ("positions", "velocities", "accelerations", "effort")
+
+
+def random_plan(rng, n):
+    msg = MultiDOFJointTrajectory()
+    msg.header.stamp = Time(sec=int(rng.integers(0, 2**31 - 1)), nanosec=int(rng.integers(0, 10**9)))
+    msg.header.frame_id = "f" * int(rng.integers(0, 9))                # every alignment of what follows
+    msg.joint_names = ["j" * int(rng.integers(1, 6)) for _ in range(int(rng.integers(0, 4)))]
+    for _ in range(n):
+        p = MultiDOFJointTrajectoryPoint(time_from_start=Duration(sec=int(rng.integers(0, 100)),
+                                                                  nanosec=int(rng.integers(0, 10**9))))
+        for _ in range(int(rng.integers(0, 3))):
+            t = Transform()
+            t.translation.x, t.translation.y, t.translation.z = rng.normal(size=3).tolist()
+            t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w = rng.normal(size=4).tolist()
+            p.transforms.append(t)
+        for seq in (p.velocities, p.accelerations):
+            for _ in range(int(rng.integers(0, 3))):
+                tw = Twist()
+                tw.linear.x, tw.linear.y, tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z = \
+                    rng.normal(size=6).tolist()
+                seq.append(tw)
+        msg.points.append(p)
+    return msg
+
+
+def twist_values(t):
+    return [t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_reader_matches_rclpy_messages(seed):
+    rng = np.random.default_rng(seed)
+    msg = random_plan(rng, int(rng.integers(1, 40)))
+    reader = MultiDofPlanReader(serialize_message(msg))
+    assert reader.stamp == (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    assert reader.frame_id == msg.header.frame_id and reader.joint_names == list(msg.joint_names)
+    assert reader.count == len(msg.points)
+    chunks = [reader.points(int(rng.integers(1, 7))) for _ in range(40)]
+    k = 0
+    for c in chunks:
+        for i in range(len(c.times)):
+            p = msg.points[k]
+            assert c.has_transform[i] == bool(p.transforms)
+            if p.transforms:
+                t = p.transforms[0]
+                np.testing.assert_array_equal(c.position[i], [t.translation.x, t.translation.y, t.translation.z])
+                np.testing.assert_array_equal(c.quaternion[i], [t.rotation.x, t.rotation.y, t.rotation.z,
+                                                                t.rotation.w])
+            for has, rows, seq in ((c.has_twist, c.twist, p.velocities), (c.has_accel, c.accel, p.accelerations)):
+                assert has[i] == bool(seq)
+                if seq:
+                    np.testing.assert_array_equal(rows[i], twist_values(seq[0]))
+            assert c.stamps[i] == (p.time_from_start.sec, p.time_from_start.nanosec)
+            k += 1
+    assert k == len(msg.points) and reader.read == reader.count
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_writer_gives_rclpys_bytes(seed):
+    rng = np.random.default_rng(100 + seed)
+    fields = [f for f in FIELDS if rng.random() < 0.6] or ["positions"]
+    n = int(rng.integers(1, 30))
+    values = [rng.normal(size=(n, 5)) for _ in FIELDS]
+    stamps = [(int(rng.integers(0, 1000)), int(rng.integers(0, 10**9))) for _ in range(n)]
+    frame, names = "b" * int(rng.integers(0, 9)), ["r1", "r2", "r3", "alpha", "lambda"]
+    header = (int(rng.integers(0, 2**31 - 1)), int(rng.integers(0, 10**9)))
+    w = JointTrajectoryWriter(header, frame, names, n, fields)
+    split = int(rng.integers(0, n + 1))                       # written in two chunks
+    w.points([v[:split] for v in values], stamps[:split])
+    w.points([v[split:] for v in values], stamps[split:])
+    expected = JointTrajectory(joint_names=names)
+    expected.header.stamp, expected.header.frame_id = Time(sec=header[0], nanosec=header[1]), frame
+    for i in range(n):
+        p = JointTrajectoryPoint(time_from_start=Duration(sec=stamps[i][0], nanosec=stamps[i][1]))
+        for f, v in zip(FIELDS, values):
+            if f in fields:
+                setattr(p, f, v[i].tolist())
+        expected.points.append(p)
+    ours = w.bytes()
+    assert deserialize_message(ours, JointTrajectory) == expected
+    # the same layout as rclpy's: same content length (rclpy's padding bytes are uninitialised, so not compared)
+    assert MultiDofPlanReader(ours).count == n and len(ours) <= len(serialize_message(expected))
+
+
+@pytest.mark.parametrize("data, match", [
+    (b"\x00\x00\x00\x00" + bytes(16), "not little-endian plain CDR"),
+    (b"\x00\x01\x00\x00\x01\x00", "message ends early"),
+])
+def test_unreadable_bytes_refused(data, match):
+    with pytest.raises(CdrError, match=match):
+        MultiDofPlanReader(data)
+
+
+def test_truncated_points_refused():
+    msg = random_plan(np.random.default_rng(7), 5)
+    msg.points[-1].transforms = [Transform()]
+    data = serialize_message(msg)
+    reader = MultiDofPlanReader(data[:len(data) // 2])
+    with pytest.raises(CdrError, match="message ends early"):
+        reader.points(5)
