@@ -13,6 +13,8 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
         (f"share/{package_name}/msg_config", glob("msg_config/*.yaml")),
+        (f"share/{package_name}/urdf", glob("urdf/*.urdf")),
+        (f"share/{package_name}/rviz", glob("rviz/*.rviz")),
     ],
     install_requires=["setuptools", "numpy", "pyyaml"],
     extras_require={"test": ["pytest"]},          # colcon test runs pytest (not unittest) when this names it

@@ -25,7 +25,10 @@ def test_colcon_build_and_test_run_pytest(tmp_path):
 
     build = colcon("build", "--packages-select", "upu5dof_ros")
     assert build.returncode == 0, build.stdout + build.stderr
-    assert (tmp_path / "install" / "upu5dof_ros" / "share" / "upu5dof_ros" / "package.xml").is_file()
+    share = tmp_path / "install" / "upu5dof_ros" / "share" / "upu5dof_ros"
+    assert (share / "package.xml").is_file()
+    assert (share / "urdf" / "upu5dof.urdf").read_text() == (ROOT / "urdf" / "upu5dof.urdf").read_text()
+    assert (share / "rviz" / "upu5dof.rviz").is_file()
     run = colcon("test", "--packages-select", "upu5dof_ros", "--pytest-args", "test/test_config.py",
                  "test/test_packaging.py")
     assert run.returncode == 0, run.stdout + run.stderr

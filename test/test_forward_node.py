@@ -191,3 +191,36 @@ def test_ik_fk_loopback_returns_pose_twist_and_acceleration(h):
 def test_self_test_service_passes(h):
     res = h.call(SelfTest, "/upu5dof_forward/self_test", SelfTest.Request(), timeout=20)
     assert res.passed == b"\x01" and all(s.level == b"\x00" for s in res.status)
+
+
+def test_platform_joint_states_draw_a_closed_mechanism(h):
+    """platform/joint_states carries every URDF joint; loaded with yourdfpy (independent of the package), the
+    printed URDF at those values puts each SPS rod end on its platform ball joint (1e-9 m) and the platform link
+    at platform/pose: what robot_state_publisher will draw (issue 9 item 3)."""
+    import io
+
+    yourdfpy = pytest.importorskip("yourdfpy")
+    from helpers import independent_actuators, pose_elementary
+    from upu5dof_ros.config import load_settings
+    from upu5dof_ros.core.pose import matrix_from_quaternion
+    from upu5dof_ros.description import urdf
+
+    settings = load_settings()
+    robot = yourdfpy.URDF.load(io.StringIO(urdf(settings)), build_scene_graph=True, load_meshes=False)
+    box = h.collect(JointState, "platform/joint_states")
+    h.wait_for_subscribers("platform/joint_states", JointState)
+    for q in (HOME, HOME + np.array([0.1, -0.05, 0.08, 0.02, -0.03])):
+        n = len(box)
+        pose = send_state(h, joint_state(independent_actuators(GEOM, q), stamp=11))
+        js = h.wait_new(box, n)[-1]
+        assert js.header.stamp.sec == 11 and js.header.frame_id == "base_link"
+        assert set(js.name) == set(robot.actuated_joint_names) and len(js.name) == len(js.position)
+        robot.update_cfg(dict(zip(js.name, js.position)))
+        position, quat = pose_of(pose.pose)
+        T = robot.get_transform("platform", "base_link")
+        np.testing.assert_allclose(T[:3, 3], position, atol=1e-9)
+        np.testing.assert_allclose(T[:3, :3], matrix_from_quaternion(quat), atol=1e-9)
+        o, R = pose_elementary(GEOM, q)
+        for i, leg in ((0, 1), (2, 3)):
+            tip = robot.get_transform(f"sps{leg}_rod", "base_link")[:3, 3]
+            np.testing.assert_allclose(tip, o + R @ GEOM.platform_joints[i], atol=1e-9)

@@ -158,8 +158,10 @@ def build_parser() -> argparse.ArgumentParser:
     wsp.add_argument("--out", help="write workspace_3d.png and workspace_views.png here")
     rep = sub.add_parser("report", help="Markdown design report with figures")
     rep.add_argument("--out", required=True, help="output folder")
-    for s in (inv, fwd, wsp, rep):
+    urd = sub.add_parser("urdf", help="print a URDF of the mechanism (a tree; see upu5dof_ros.description)")
+    for s in (inv, fwd, wsp, rep, urd):
         s.add_argument("--config", help="ROS 2 parameter file (default: built-in = msg_config/upu5dof.yaml)")
+    for s in (inv, fwd, wsp, rep):
         s.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
@@ -214,6 +216,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         settings = load_settings(args.config, node_names=("upu5dof_inverse", "upu5dof_forward"))
+        if args.command == "urdf":
+            from .description import urdf
+            sys.stdout.write(urdf(settings))
+            return 0
         if args.command == "inverse":
             report = inverse_report(settings, args.q, args.twist, args.accel, args.wrench, args.project)
             printer = print_inverse_table

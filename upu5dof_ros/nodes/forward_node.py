@@ -17,7 +17,9 @@ from ..core.inverse import inverse_displacement
 from ..core.pose import q_to_position_quaternion
 from . import messages as m
 from . import outputs, qos
+from ..description import joint_values, platform_joint_names
 from .common import Upu5dofNode
+from .tf_output import TfOutput
 from .runner import run_node
 from .tracking import BranchTracker, TrackedPose
 
@@ -39,11 +41,15 @@ class ForwardNode(Upu5dofNode):
         self.accel_pub = self.create_publisher(AccelStamped, "platform/accel", qos.OUT)
         self.traj_pub = self.create_publisher(MultiDOFJointTrajectory, "platform/trajectory", qos.OUT)
         self.modes_pub = self.create_publisher(PoseArray, "platform/assembly_modes", qos.OUT)
+        self.joints_pub = self.create_publisher(JointState, "platform/joint_states", qos.OUT)
+        self.tf = TfOutput(self)
         # preallocated streamed outputs: per message only the stamp and the numbers change
         self._state_msgs = (PoseStamped(), TwistStamped(), AccelStamped())
+        self._joints_msg = JointState(name=list(platform_joint_names(self.settings)))
 
     def on_settings(self, settings: Settings) -> None:
         self.tracker.settings = self.plan_tracker.settings = settings
+        self._joints_msg.name = list(platform_joint_names(settings))
 
     def on_reset(self) -> str:
         self.tracker.reset()
@@ -77,6 +83,11 @@ class ForwardNode(Upu5dofNode):
             positions, quats = q_to_position_quaternion(self.settings.geometry, tracked.all_modes)
             self.modes_pub.publish(PoseArray(header=header, poses=[
                 m.fill_pose(Pose(), p, u) for p, u in zip(positions, quats)]))
+        if self.wanted(self.joints_pub):              # every URDF joint, for robot_state_publisher
+            self._stamp(self._joints_msg, stamp)
+            self._joints_msg.position = m.floats(list(joint_values(self.settings, mode.q).values()))
+            self.joints_pub.publish(self._joints_msg)
+        self.tf.send(stamp, mode.position, mode.quaternion)
         if self.markers_due():
             ik = inverse_displacement(self.settings.geometry, mode.q)
             self.marker_pub.publish(outputs.machine_markers(header, self.settings.geometry.base_joints, ik))
