@@ -60,6 +60,15 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def stop(proc: subprocess.Popen) -> None:
+    """End a node process: SIGTERM (it finishes its callback), SIGKILL after 10 s."""
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
 def wait_until(ex, target_t: float) -> None:
     """Spin the driver's executor until time.monotonic() reaches target_t (the send pacing)."""
     while True:
@@ -134,11 +143,7 @@ def drive(name: str, rate: float, duration: float) -> dict:
         busy -= idle_rate * (time.monotonic() - t_start)
     finally:
         node.destroy_node()
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop(proc)
     lat = np.array([(recv[k] - k) / 1e6 for k in sent if k in recv])
     p = (lambda x: float(np.percentile(lat, x))) if len(lat) else (lambda x: float("nan"))
     return {"node": name, "rate_hz": rate, "sent": n, "received": len(lat), "achieved_send_hz": n / elapsed,

@@ -9,14 +9,13 @@ Run: .venv/bin/python benchmarks/bench_plan.py [--rate 200] [--duration 6] [--po
 from __future__ import annotations
 
 import argparse
-import signal
 import subprocess
 import sys
 import time
 
 import numpy as np
 
-from bench_nodes import GEOM, ROOT, make_inputs, wait_until  # noqa: E402  (sets up the DDS isolation and paths)
+from bench_nodes import GEOM, ROOT, make_inputs, stop, wait_until  # noqa: E402  (sets up the DDS isolation and paths)
 import rclpy  # noqa: E402
 from geometry_msgs.msg import Transform  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
@@ -45,7 +44,7 @@ def make_plan(n: int) -> MultiDOFJointTrajectory:
 
 def run(rate: float, duration: float, points: int) -> dict:
     proc = subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse_node"], cwd=ROOT,
-                            stdout=subprocess.DEVNULL, stderr=open("/tmp/bench_plan_node.log", "w"))
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     node = rclpy.create_node("bench_plan_driver")
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -91,11 +90,7 @@ def run(rate: float, duration: float, points: int) -> dict:
         ex.spin_once(timeout_sec=0.2)
     finally:
         node.destroy_node()
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop(proc)
     if not plan_done:
         raise SystemExit("the plan's output never arrived")
     end = plan_done[0]

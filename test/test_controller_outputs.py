@@ -14,6 +14,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiD
 
 from upu5dof_ros.core.pose import q_to_position_quaternion
 from upu5dof_ros.core.solve import solve_inverse
+from upu5dof_ros.nodes.common import SUBSCRIBER_CHECK_PERIOD
 from upu5dof_ros.nodes.messages import duration, fill_transform, fill_twist
 
 JOINTS = ["r1", "r2", "r3", "alpha", "lambda"]
@@ -41,7 +42,7 @@ def streamed(h, topic, msg_type, twist=None):
     box = h.collect(msg_type, topic)
     if twist is not None:
         h.publish("target/twist", stamped(TwistStamped, "twist", twist))
-        h.spin_for(0.2)
+    h.spin_for(2 * SUBSCRIBER_CHECK_PERIOD)          # twist stored; the node's subscriber-count cache expired
     n = len(box)
     send_pose(h, pose_msg(HOME, stamp_sec=3))
     return h.wait_new(box, n)[-1]
@@ -137,6 +138,7 @@ def test_plan_keeps_its_times_and_is_accepted(h, params):
     params(controller__fields=["positions", "velocities"])
     qs = [HOME + k * np.array([0.01, 0.01, 0.01, 0.005, 0.005]) for k in range(4)]
     box = h.collect(JointTrajectory, "controller/joint_trajectory")
+    h.spin_for(2 * SUBSCRIBER_CHECK_PERIOD)          # the node's cached "anyone subscribed?" answer expires
     n = len(box)
     h.publish("target/trajectory", plan(qs))
     out = h.wait_new(box, n)[-1]

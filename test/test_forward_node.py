@@ -204,11 +204,13 @@ def test_platform_joint_states_draw_a_closed_mechanism(h):
     from upu5dof_ros.config import load_settings
     from upu5dof_ros.core.pose import matrix_from_quaternion
     from upu5dof_ros.description import urdf
+    from upu5dof_ros.nodes.common import SUBSCRIBER_CHECK_PERIOD
 
     settings = load_settings()
     robot = yourdfpy.URDF.load(io.StringIO(urdf(settings)), build_scene_graph=True, load_meshes=False)
     box = h.collect(JointState, "platform/joint_states")
     h.wait_for_subscribers("platform/joint_states", JointState)
+    h.spin_for(2 * SUBSCRIBER_CHECK_PERIOD)          # the node's cached "anyone subscribed?" answer expires
     for q in (HOME, HOME + np.array([0.1, -0.05, 0.08, 0.02, -0.03])):
         n = len(box)
         pose = send_state(h, joint_state(independent_actuators(GEOM, q), stamp=11))
