@@ -416,3 +416,11 @@ def test_unreadable_plan_bytes_rejected(h):
                                     for d in diags[n:] if d.status), 5.0)
     cmd = send_pose(h, pose_msg(HOME))
     np.testing.assert_allclose(cmd.points[0].positions, independent_actuators(GEOM, HOME), atol=1e-12)
+
+
+def test_huge_velocity_in_a_plan_refused_at_its_point(h):
+    """The plan path applies the same magnitude bound as target/twist (targets.magnitude), naming the point."""
+    msg, _ = big_plan(400)
+    msg.points[321].velocities = [fill_twist(Twist(), [0.0, 0.0, 1e300, 0.0, 0.0, 0.0])]
+    expect_rejection(h, msg, "point 321: velocity: |linear| + e |angular| = 1e+300 m/s exceeds limits.max_speed",
+                     topic="target/trajectory")

@@ -115,7 +115,7 @@ class InverseNode(Upu5dofNode):
         """Check the plan's header, then solve it a chunk per executor turn (streamed set-points go between); a
         newer plan replaces one still being solved, as a controller replaces its trajectory."""
         if self.plan is not None:
-            self.plan = None
+            self._end_plan()
             self.reject("target/trajectory: a plan still being solved was replaced by a newer one")
         motion, flags = self._motion()
         self.plan = PlanJob(data, self.settings, motion["wrench"], [f for f in flags if "wrench" in f],
@@ -129,15 +129,13 @@ class InverseNode(Upu5dofNode):
         try:
             done = plan.step(self.settings, self.solver)
         except Exception:
-            self.plan = None
-            self.plan_timer.cancel()
+            self._end_plan()
             raise
         if not done:
             if self.plan_timer.is_canceled():
                 self.plan_timer.reset()
             return
-        self.plan = None
-        self.plan_timer.cancel()
+        self._end_plan()
         if self.enabled:
             self.plan_command_pub.publish(plan.command.bytes())
             if plan.count == 1:                  # a streamed set-point (pose, twist, accel together)
@@ -148,6 +146,11 @@ class InverseNode(Upu5dofNode):
         sol = plan.last
         self.status.accept(plan.compute_s, plan.notes,
                            lambda: {**self._values(sol), "trajectory_points": plan.count})
+
+    def _end_plan(self) -> None:
+        """No plan in progress: drop it and stop its timer."""
+        self.plan = None
+        self.plan_timer.cancel()
 
     def _values(self, sol: InverseSolution) -> Dict[str, object]:
         lim = self.settings.limits
@@ -172,8 +175,7 @@ class InverseNode(Upu5dofNode):
 
     def on_reset(self) -> str:
         self._latest.clear()
-        self.plan = None
-        self.plan_timer.cancel()
+        self._end_plan()
         return "stored twist/accel/wrench, the plan being solved"
 
 

@@ -11,7 +11,7 @@ from std_msgs.msg import ColorRGBA, Float64MultiArray, Header
 from trajectory_msgs.msg import JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
-from builtin_interfaces.msg import Duration, Time
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -36,12 +36,6 @@ def fill_command_point(point: JointTrajectoryPoint, sol: InverseSolution,
     for name in fields:
         setattr(point, name, floats(SOLUTION_FIELDS[name](sol)))
     return point
-
-
-def command_point(sol: InverseSolution, time_from_start: Duration,
-                  fields: Sequence[str] = CONTROLLER_FIELDS) -> JointTrajectoryPoint:
-    """A new point of a multi-point command (see fill_command_point), at time_from_start."""
-    return fill_command_point(JointTrajectoryPoint(time_from_start=time_from_start), sol, fields)
 
 
 class StreamOutputs:

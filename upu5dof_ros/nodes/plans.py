@@ -12,7 +12,7 @@ from ..config import CONTROLLER_FIELDS, Settings
 from ..core.solve import InverseSolution, PoseSolver
 from . import messages as m
 from .cdr import CdrError, JointTrajectoryWriter, MultiDofPlanReader, PlanChunk
-from .targets import MAGNITUDE_BOUNDS, check_magnitude, solve_targets
+from .targets import MAGNITUDE_BOUNDS, check_magnitude, magnitude, solve_targets
 
 #: Points solved per executor turn: about 1.5 ms of work here (benchmarks/bench_plan.py), which bounds what a
 #: streamed set-point waits behind a plan.
@@ -87,7 +87,7 @@ class PlanJob:
         pos, quat = c.position, c.quaternion
         if not c.has_transform.all():
             fail(int(np.argmin(c.has_transform)), "no transform")
-        norms = np.linalg.norm(quat, axis=1)
+        norms = np.hypot.reduce(quat, axis=1)
         bad = ~(np.isfinite(pos).all(axis=1) & (np.abs(norms - 1.0) <= m.QUATERNION_NORM_TOLERANCE))
         if bad.any():
             i = int(np.argmax(bad))
@@ -97,10 +97,10 @@ class PlanJob:
             except m.InputRejected as exc:
                 fail(i, str(exc))
         quat /= norms[:, None]
-        e = settings.geometry.e
         for rows, given, kind, what in ((c.twist, c.has_twist, "twist", "velocity"),
                                         (c.accel, c.has_accel, "accel", "acceleration")):
-            size = np.linalg.norm(rows[:, :3], axis=1) + e * np.linalg.norm(rows[:, 3:], axis=1)
+            size = magnitude(kind, np.hypot.reduce(rows[:, :3], axis=1), np.hypot.reduce(rows[:, 3:], axis=1),
+                             settings.geometry.e)          # hypot: no overflow warning for huge finite values
             bad = given & ~(size <= getattr(settings, MAGNITUDE_BOUNDS[kind][0]))    # NaN/Inf and too large
             if bad.any():
                 i = int(np.argmax(bad))

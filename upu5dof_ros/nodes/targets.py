@@ -21,13 +21,17 @@ MAGNITUDE_BOUNDS = {"twist": ("max_speed", "limits.max_speed", "m/s"),
                     "wrench": ("max_wrench", "limits.max_wrench", "N")}
 
 
+def magnitude(kind: str, linear, angular, e: float):
+    """The size bounded by MAGNITUDE_BOUNDS[kind] from the norms of the linear and angular parts (floats or
+    arrays): |linear| + e |angular| for a twist or acceleration, |F| + |T| / e for a wrench."""
+    return linear + angular / e if kind == "wrench" else linear + e * angular
+
+
 def check_magnitude(settings: Settings, kind: str, value: Sequence[float], what: str) -> None:
     """InputRejected when a (finite) twist, accel or wrench exceeds its bound in MAGNITUDE_BOUNDS: far beyond any
     real motion of the machine, and large enough to overflow the velocity bias or the efforts."""
     attr, name, unit = MAGNITUDE_BOUNDS[kind]
-    e = settings.geometry.e
-    lin, ang = math.hypot(*value[0:3]), math.hypot(*value[3:6])
-    size = lin + ang / e if kind == "wrench" else lin + e * ang
+    size = magnitude(kind, math.hypot(*value[0:3]), math.hypot(*value[3:6]), settings.geometry.e)
     bound = getattr(settings, attr)
     if not size <= bound:
         formula = "|F| + |T| / e" if kind == "wrench" else "|linear| + e |angular|"
