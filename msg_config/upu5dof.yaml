@@ -30,3 +30,16 @@
       fields: [positions]         # controller/joint_trajectory: any of positions, velocities, accelerations, effort
       time_from_start: 0.02       # s, of a streamed set-point (header stamp 0 = start now)
       commands: positions         # controller/commands (Float64MultiArray): positions | velocities | effort
+    dynamics:                     # mass model (README "Inverse dynamics"); all masses 0 = statics (Eq. 12b)
+      gravity: [0.0, 0.0, -9.81]  # m/s^2, base frame
+      platform:
+        mass: 0.0                 # kg
+        com: [0.0, 0.0, 0.0]      # m, platform frame, from o
+        inertia: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # kg m^2 about the CoM: Ixx Iyy Izz Ixy Ixz Iyz
+      legs:                       # the same for the three legs
+        lower_mass: 0.0           # kg, the cylinder, hinged at A_i
+        lower_com: 0.0            # m, from A_i along the leg
+        lower_inertia: [0.0, 0.0] # kg m^2 about its CoM: transverse, axial
+        upper_mass: 0.0           # kg, the piston rod, hinged at a_i
+        upper_com: 0.0            # m, from a_i towards A_i
+        upper_inertia: [0.0, 0.0] # kg m^2: transverse, axial

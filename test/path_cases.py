@@ -13,6 +13,7 @@ import sys
 import numpy as np
 
 from upu5dof_ros.core.acceleration import inverse_acceleration, project_acceleration, velocity_bias_direct
+from upu5dof_ros.core.dynamics import MassModel, actuator_dynamics, inverse_dynamics
 from upu5dof_ros.core.forward import forward_displacement, track_forward
 from upu5dof_ros.core.geometry import Geometry
 from upu5dof_ros.core.inverse import inverse_displacement
@@ -88,7 +89,24 @@ def evaluate(geom: Geometry, seed: int = 7) -> dict:
     out["m_A"] = np.array([m.accel if m.accel is not None else np.full(6, np.nan) for m in motions])
     out["m_pos"] = np.array([m.position for m in motions])
     out["fm_count"] = np.array([len(forward_modes(geom, a)[1]) for a in act])
+    # inverse dynamics (generic poses): batch, one pose, and the actuator-space terms
+    mass, n = mass_model(geom), 3 * N // 4
+    d = inverse_dynamics(geom, mass, q[:n], Vp[:n], Ap[:n], W[0], tolerance=1e-9)
+    out.update(d_total=d.total, d_gravity=d.gravity, d_inertial=d.inertial)
+    out["d_single"] = np.array([inverse_dynamics(geom, mass, q[k], Vp[k], Ap[k], W[0], tolerance=1e-9).total
+                                for k in range(0, n, 5)])
+    terms = [actuator_dynamics(geom, mass, q[k], Vp[k], tolerance=1e-9) for k in range(0, n, 9)]
+    out.update(d_M=np.array([t.M for t in terms]), d_h=np.array([t.h for t in terms]))
     return out
+
+
+def mass_model(geom: Geometry) -> MassModel:
+    """A mass model scaled to the machine (steel-like; full platform inertia, off-centre CoM)."""
+    s = geom.E
+    return MassModel(gravity=(0.3, -0.2, -9.81), platform_mass=40 * s ** 3, platform_com=(0.01 * s, -0.02 * s, 0.03 * s),
+                     platform_inertia=(2.0 * s ** 5, 2.5 * s ** 5, 4.0 * s ** 5, 0.1 * s ** 5, -0.2 * s ** 5, 0.05 * s ** 5),
+                     lower_mass=20 * s ** 3, lower_com=0.6 * s, lower_inertia=(3.0 * s ** 5, 0.1 * s ** 5),
+                     upper_mass=10 * s ** 3, upper_com=0.5 * s, upper_inertia=(1.0 * s ** 5, 0.02 * s ** 5))
 
 
 def evaluate_all() -> dict:

@@ -3,7 +3,8 @@ import json
 
 import numpy as np
 import pytest
-from helpers import GEOM, PAPER_WRENCH, QD_STAR, QDD_STAR, Q_STAR, Trajectory, independent_actuators, pose_elementary
+from helpers import (GEOM, PAPER_WRENCH, QD_STAR, QDD_STAR, Q_STAR, Trajectory, derivative, independent_actuators,
+                     pose_elementary)
 
 from upu5dof_ros.cli import main
 
@@ -97,3 +98,29 @@ def test_forward_reports_flipped_modes(capsys):
 def test_table_output_shows_units(capsys):
     code, out, _ = run(capsys, "inverse", "--q", *Q_STAR, "--wrench", *PAPER_WRENCH)
     assert code == 0 and "rad/s" in out and " N m" in out and "condition number" in out
+
+
+def test_inverse_with_the_example_mass_model_gives_dynamic_efforts(capsys):
+    """--config with a mass model: a `dynamics` block whose total is actuators.effort, and the power balance
+    efforts . rates = dE/dt - P_ext of the independent body-energy model; no block without masses."""
+    from pathlib import Path
+
+    from energy_oracle import energy
+
+    from upu5dof_ros.config import load_settings
+    example = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml"
+    tr = Trajectory(GEOM, Q_STAR, QD_STAR, QDD_STAR)
+    wrench = np.array([30.0, -20.0, 50.0, 4.0, -3.0, 2.0])
+    args = ("inverse", "--q", *Q_STAR, "--twist", *tr.twist(), "--accel", *tr.accel(), "--wrench", *wrench,
+            "--project")
+    r = run_json(capsys, *args, "--config", example)
+    d = r["dynamics"]
+    np.testing.assert_array_equal(r["actuators"]["effort"], d["efforts"])
+    assert r["constraint"]["force"] == d["constraint_force"]["total"]
+    np.testing.assert_allclose(np.sum([d[p] for p in ("static", "gravity", "inertial")], axis=0), d["efforts"],
+                               rtol=1e-12, atol=1e-9)
+    mass = load_settings(example).mass
+    p_act = np.dot(d["efforts"], tr.actuator_rates())
+    dEdt = derivative(lambda t: energy(GEOM, mass, tr.q, t), 0.0, h=1e-3)
+    assert abs(p_act - (dEdt - wrench @ tr.twist())) <= 1e-6 * (abs(p_act) + abs(dEdt))
+    assert "dynamics" not in run_json(capsys, *args)

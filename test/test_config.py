@@ -27,6 +27,9 @@ def test_every_parameter_has_a_description():
     ("constraint_policy", "ignore", "must be one of"),
     ("home", [0, 0, 0], "home must be"),
     ("base_frame", "", "non-empty"),
+    ("dynamics.platform.mass", -2.0, "outside its range"),
+    ("dynamics.legs.lower_inertia", [0.1, -0.1], r"dynamics\.legs\.lower_inertia must be >= 0"),
+    ("dynamics.platform.inertia", [1.0, 1.0, 5.0, 0.0, 0.0, 0.0], "triangle inequality"),
 ])
 def test_invalid_values_refused(name, value, match):
     with pytest.raises(GeometryError, match=match):
@@ -54,3 +57,26 @@ def test_params_file_found_through_the_ament_index(tmp_path, monkeypatch):
     (prefix / "share" / "upu5dof_ros" / "msg_config").mkdir(parents=True)
     monkeypatch.setenv("AMENT_PREFIX_PATH", str(prefix))
     assert prefix / "share" / "upu5dof_ros" / "msg_config" / "upu5dof.yaml" in params_file_candidates()
+
+
+EXAMPLE = SHIPPED.parent / "upu5dof_dynamics_example.yaml"
+
+
+def test_dynamics_example_is_the_steel_parts_its_comments_describe():
+    """Every number of the example mass model recomputed from the sizes in its header (steel, 7850 kg/m^3)."""
+    import math
+    mass = load_settings(EXAMPLE).mass
+    rho, side, t = 7850.0, 0.6, 0.02
+    m = rho * math.sqrt(3) / 4 * side ** 2 * t                          # triangular plate
+    expected = {"platform_mass": m, "platform_inertia": (m * side ** 2 / 24 + m * t ** 2 / 12,) * 2 + (
+        m * side ** 2 / 12, 0.0, 0.0, 0.0), "platform_com": (0.0, 0.0, t / 2)}
+    R, r, L = 0.04, 0.03, 0.75                                           # tube
+    m = rho * math.pi * (R * R - r * r) * L
+    expected.update(lower_mass=m, lower_com=L / 2, lower_inertia=(m * (3 * (R * R + r * r) + L * L) / 12,
+                                                                  m * (R * R + r * r) / 2))
+    r, L = 0.02, 0.6                                                     # bar
+    m = rho * math.pi * r * r * L
+    expected.update(upper_mass=m, upper_com=L / 2, upper_inertia=(m * (3 * r * r + L * L) / 12, m * r * r / 2))
+    for name, value in expected.items():
+        assert getattr(mass, name) == pytest.approx(value, rel=1e-4, abs=1e-9), name
+    assert mass.gravity == (0.0, 0.0, -9.81)

@@ -1,4 +1,6 @@
 """upu5dof_inverse through real DDS: every topic, bad inputs, parameters and services."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 import rclpy
@@ -19,6 +21,7 @@ from upu5dof_ros.core.geometry import Geometry
 from upu5dof_ros.core.inverse import actuator_positions
 from upu5dof_ros.core.pose import q_to_position_quaternion
 from upu5dof_ros.core.solve import solve_inverse
+from upu5dof_ros.nodes.common import SUBSCRIBER_CHECK_PERIOD
 from upu5dof_ros.nodes.inverse_node import InverseNode
 from upu5dof_ros.nodes.messages import duration, fill_pose, fill_transform, fill_twist, fill_wrench
 
@@ -424,3 +427,54 @@ def test_huge_velocity_in_a_plan_refused_at_its_point(h):
     msg.points[321].velocities = [fill_twist(Twist(), [0.0, 0.0, 1e300, 0.0, 0.0, 0.0])]
     expect_rejection(h, msg, "point 321: velocity: |linear| + e |angular| = 1e+300 m/s exceeds limits.max_speed",
                      topic="target/trajectory")
+
+
+EXAMPLE_MASS = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml"
+
+
+def example_mass_parameters():
+    """The example mass model as parameter overrides (what --params-file upu5dof_dynamics_example.yaml gives)."""
+    from upu5dof_ros.config import read_parameter_file
+    return [Parameter(k, value=v) for k, v in read_parameter_file(EXAMPLE_MASS).items()]
+
+
+def test_mass_model_gives_dynamic_efforts_and_their_parts_in_diagnostics(h):
+    """With the example mass model the command carries the dynamic efforts (the core's inverse_dynamics, itself
+    checked against physics in test_dynamics), /diagnostics their static, gravity and inertial parts; an
+    unphysical inertia set at run time is refused and the model in use stays."""
+    from upu5dof_ros.config import load_settings
+    from upu5dof_ros.core.dynamics import inverse_dynamics
+    node = InverseNode(namespace="/dyn", parameter_overrides=example_mass_parameters())
+    h.executor.add_node(node)
+    try:
+        mass = node.settings.mass
+        assert mass.platform_mass > 0 and mass == load_settings(EXAMPLE_MASS).mass     # the overrides arrived whole
+        tr = Trajectory(GEOM, HOME, QD, QDD)
+        h.publish("/dyn/target/twist", stamped(TwistStamped, "twist", tr.twist()))
+        h.publish("/dyn/target/accel", stamped(AccelStamped, "accel", tr.accel()))
+        h.publish("/dyn/target/wrench", stamped(WrenchStamped, "wrench", np.array([10.0, -5, 20, 1, 2, -1])))
+        h.spin_for(0.2)
+        diags = h.collect(DiagnosticArray, "/diagnostics")
+        box = h.collect(JointTrajectory, "/dyn/actuator/command")
+        h.spin_for(2 * SUBSCRIBER_CHECK_PERIOD)             # the node's subscriber-count cache sees us
+        h.publish("/dyn/target/pose", pose_msg(HOME))
+        cmd = h.wait_new(box, 0)[-1]
+        expected = inverse_dynamics(GEOM, mass, HOME, tr.twist(), tr.accel(), [10.0, -5, 20, 1, 2, -1],
+                                    tolerance=1e-6)
+        np.testing.assert_allclose(cmd.points[0].effort, expected.total[:5], rtol=1e-9, atol=1e-9)
+        assert np.abs(expected.inertial).max() > 1e-3 and np.abs(expected.gravity).max() > 10.0
+        mine = lambda: [d for d in diags if d.status[0].name.startswith("upu5dof_inverse") and
+                        any(v.key == "efforts_gravity" for v in d.status[0].values)]
+        assert h.spin_until(lambda: mine(), 3.0)
+        values = {v.key: v.value for v in mine()[-1].status[0].values}
+        for part in ("static", "gravity", "inertial"):
+            np.testing.assert_allclose([float(x) for x in values[f"efforts_{part}"].split()],
+                                       getattr(expected, part), rtol=1e-5, atol=1e-6)
+        req = SetParameters.Request(parameters=[Parameter("dynamics.platform.inertia", value=[
+            1.0, 1.0, 5.0, 0.0, 0.0, 0.0]).to_parameter_msg()])
+        res = h.call(SetParameters, "/dyn/upu5dof_inverse/set_parameters", req).results[0]
+        assert not res.successful and "triangle inequality" in res.reason
+        assert node.settings.mass == mass
+    finally:
+        h.executor.remove_node(node)
+        node.destroy_node()

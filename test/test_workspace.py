@@ -166,8 +166,16 @@ def test_report_small(tmp_path):
     data = json.loads((tmp_path / "report.json").read_text())
     assert data["volume_m3"] == pytest.approx(summary["volume_m3"]) and data["volume_m3"] > 0.3
     assert data["trajectory_extremes"]["forward_velocity_round_trip_error"] < 1e-9
-    for name in ("workspace_3d", "workspace_views", "maps_top", "maps_front", "trajectory"):
+    for name in ("workspace_3d", "workspace_views", "maps_top", "maps_front", "trajectory", "dynamics"):
         assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+    d = data["dynamics"]                                      # no masses configured: the shipped example is used
+    assert "EXAMPLE" in d["mass_model"] and "Inverse dynamics along the example trajectory" in text
+    # without the mass model the efforts are the statics of the trajectory study (another path: core.statics)
+    assert d["static"] == pytest.approx(data["trajectory_extremes"]["max_abs_Fa_N"]
+                                        + [data["trajectory_extremes"]["max_abs_T_alpha_Nm"],
+                                           data["trajectory_extremes"]["max_abs_T_lambda_Nm"],
+                                           data["trajectory_extremes"]["max_abs_Fc_N"]], rel=1e-9)
+    assert min(d["gravity"][:3]) > 50.0 and max(d["inertial"]) > 0.0   # the legs carry the machine's weight
 
 
 def test_cli_workspace_json(capsys):

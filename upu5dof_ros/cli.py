@@ -45,11 +45,16 @@ def _limit_warnings(settings: Settings, q: np.ndarray, legs: np.ndarray, cond: f
 def inverse_report(settings: Settings, q: Sequence[float], twist=None, accel=None, wrench=None,
                    project: bool = False) -> dict:
     """The JSON-able result of `upu5dof inverse`."""
+    dynamic = not settings.mass.is_static
     s = solve_inverse(settings.geometry, q, twist, accel, wrench,
                       policy=POLICY_PROJECT if project else POLICY_REJECT,
-                      twist_tolerance=settings.constraint_tolerance, accel_tolerance=settings.constraint_tolerance)
+                      twist_tolerance=settings.constraint_tolerance, accel_tolerance=settings.constraint_tolerance,
+                      mass=settings.mass if dynamic else None)
     warnings = list(s.notes) + _limit_warnings(settings, s.ik.q, s.ik.legs, s.condition)
+    if dynamic:
+        warnings.append(MASSLESS_ROD_LOADS)
     effort = None if s.efforts is None else s.efforts[:5]
+    extra = {"dynamics": None if s.dynamics is None else s.dynamics.as_dict()} if dynamic else {}
     return {
         "pose": {"q": s.ik.q, "position": s.ik.o, "quaternion_xyzw": s.quaternion},
         "twist": s.twist, "accel": s.accel, "wrench": s.wrench,
@@ -64,7 +69,14 @@ def inverse_report(settings: Settings, q: Sequence[float], twist=None, accel=Non
         },
         "jacobian": s.J, "det_j": s.det, "condition_number": s.condition,
         "warnings": warnings + ([] if math.isfinite(s.condition) else ["J is exactly singular"]),
+        **extra,
     }
+
+
+#: With a mass model, the rod loads still come from the efforts' rows of J (the UPU leg's wrench when legs are
+#: massless): the inertia and weight of the legs themselves are not in them.
+MASSLESS_ROD_LOADS = ("with a mass model, Tc, Tb and the rod loads treat the legs as massless (from the dynamic "
+                      "efforts through the rows of J)")
 
 
 def forward_report(settings: Settings, actuators: Sequence[float], rates=None, accels=None) -> dict:
@@ -115,6 +127,13 @@ def print_inverse_table(r: dict) -> None:
     print(f"Tc (Eq. 12c) [N m]: {c['Tc']}   Tb = Fc r2 [N m]: {c['Tb']}   rod torsion [N m]: {c['rod_torsion']}")
     print(f"bending moment at a2 / A2 [N m]: {c['bending_moment_platform']} / {c['bending_moment_base']}")
     print(f"det J: {r['det_j']:.6g}   condition number (unit-free): {r['condition_number']:.6g}")
+    if r.get("dynamics"):
+        d = r["dynamics"]
+        print(f"{'effort':>9} {'total':>12} {'static':>12} {'gravity':>12} {'inertial':>12}")
+        for k, name in enumerate(a["names"] + ["Fc"]):
+            parts = [d[p][k] for p in ("efforts", "static", "gravity", "inertial")] if k < 5 else \
+                [d["constraint_force"][p] for p in ("total", "static", "gravity", "inertial")]
+            print(f"{name:>9} " + " ".join(f"{x:>12.6g}" for x in parts))
     for w in r["warnings"]:
         print("warning:", w)
 

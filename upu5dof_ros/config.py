@@ -13,34 +13,37 @@ import yaml
 
 from .core.errors import GeometryError
 from .core.geometry import Geometry, Limits
+from .core.mass import PARAMETER_OF, MassModel
 from .core.pose import POLICIES
 
 CONFIG_NAME = "upu5dof.yaml"
+#: The example mass model shipped beside CONFIG_NAME (README "Inverse dynamics").
+DYNAMICS_EXAMPLE_NAME = "upu5dof_dynamics_example.yaml"
 #: JointTrajectoryPoint fields that controller/joint_trajectory may carry, and what controller/commands may carry.
 CONTROLLER_FIELDS = ("positions", "velocities", "accelerations", "effort")
 CONTROLLER_COMMANDS = ("positions", "velocities", "effort")
 
 
-def params_file_candidates() -> list[Path]:
-    """Where msg_config/upu5dof.yaml may be, in order: beside the source tree (a checkout), the package's share
+def params_file_candidates(name: str = CONFIG_NAME) -> list[Path]:
+    """Where msg_config/<name> may be, in order: beside the source tree (a checkout), the package's share
     folder from the ament index (a colcon install or a sourced workspace), and under sys.prefix (pip, the venv)."""
     import sys
-    out = [Path(__file__).resolve().parent.parent / "msg_config" / CONFIG_NAME]
+    out = [Path(__file__).resolve().parent.parent / "msg_config" / name]
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
         try:
-            out.append(Path(get_package_share_directory("upu5dof_ros")) / "msg_config" / CONFIG_NAME)
+            out.append(Path(get_package_share_directory("upu5dof_ros")) / "msg_config" / name)
         except (PackageNotFoundError, ValueError, LookupError, OSError):   # OSError: no AMENT_PREFIX_PATH
             pass
     except ImportError:                                  # ament_index_python not installed
         pass
-    out.append(Path(sys.prefix) / "share" / "upu5dof_ros" / "msg_config" / CONFIG_NAME)
+    out.append(Path(sys.prefix) / "share" / "upu5dof_ros" / "msg_config" / name)
     return out
 
 
-def default_params_file() -> Optional[Path]:
-    """The first existing file of params_file_candidates(), or None."""
-    return next((p for p in params_file_candidates() if p.is_file()), None)
+def default_params_file(name: str = CONFIG_NAME) -> Optional[Path]:
+    """The first existing file of params_file_candidates(name), or None."""
+    return next((p for p in params_file_candidates(name) if p.is_file()), None)
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,23 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
                   "controller/joint_trajectory (its header stamp is 0: the controller starts it now)", 0.0, 3600.0),
     ParameterSpec("controller.commands", "positions", "what controller/commands carries",
                   choices=CONTROLLER_COMMANDS),
+    # The mass model (README "Inverse dynamics"); all masses zero = the static efforts of Eq. 12b.
+    ParameterSpec("dynamics.gravity", [0.0, 0.0, -9.81], "gravity (m/s^2) in the base frame", -1000.0, 1000.0),
+    ParameterSpec("dynamics.platform.mass", 0.0, "platform mass (kg)", 0.0, 1e6),
+    ParameterSpec("dynamics.platform.com", [0.0, 0.0, 0.0], "platform centre of mass (m), platform frame, from o",
+                  -100.0, 100.0),
+    ParameterSpec("dynamics.platform.inertia", [0.0] * 6, "platform inertia about its CoM (kg m^2), platform "
+                  "axes: Ixx Iyy Izz Ixy Ixz Iyz", -1e6, 1e6),
+    ParameterSpec("dynamics.legs.lower_mass", 0.0, "mass of each leg's lower body, the cylinder hinged at A_i (kg)",
+                  0.0, 1e6),
+    ParameterSpec("dynamics.legs.lower_com", 0.0, "its centre of mass (m) from A_i along the leg", -100.0, 100.0),
+    ParameterSpec("dynamics.legs.lower_inertia", [0.0, 0.0], "its inertia about the CoM (kg m^2): transverse, "
+                  "axial", 0.0, 1e6),
+    ParameterSpec("dynamics.legs.upper_mass", 0.0, "mass of each leg's upper body, the rod hinged at a_i (kg)",
+                  0.0, 1e6),
+    ParameterSpec("dynamics.legs.upper_com", 0.0, "its centre of mass (m) from a_i towards A_i", -100.0, 100.0),
+    ParameterSpec("dynamics.legs.upper_inertia", [0.0, 0.0], "its inertia about the CoM (kg m^2): transverse, "
+                  "axial", 0.0, 1e6),
 )
 SPEC_BY_NAME: Dict[str, ParameterSpec] = {p.name: p for p in PARAMETERS}
 
@@ -114,6 +134,7 @@ class Settings:
     controller_fields: Tuple[str, ...]
     controller_time_from_start: float
     controller_commands: str
+    mass: MassModel
 
 
 def defaults() -> Dict[str, Any]:
@@ -195,7 +216,12 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
                     max_trajectory_points=int(v["max_trajectory_points"]),
                     controller_fields=fields,
                     controller_time_from_start=float(v["controller.time_from_start"]),
-                    controller_commands=v["controller.commands"])
+                    controller_commands=v["controller.commands"], mass=mass_model(v))
+
+
+def mass_model(values: Mapping[str, Any]) -> MassModel:
+    """The MassModel of the `dynamics.*` parameters (GeometryError when unphysical)."""
+    return MassModel(**{name: values[param] for name, param in PARAMETER_OF.items()})
 
 
 def load_settings(path: str | Path | None = None, node_names: Iterable[str] = ()) -> Settings:

@@ -146,3 +146,35 @@ def construction(surfaces, grid: Grid, out: Path) -> Path:
         ax.legend(fontsize=8, markerscale=3)
     fig.suptitle("Section 6 construction: r1, r3 at r_min/r_max steps, r2 = r_max (upper) / r_min (lower), over W")
     return _save(fig, out, "construction.png")
+
+
+EFFORT_NAMES = ("Fa1", "Fa2", "Fa3", "T_alpha", "T_lambda", "Fc")
+
+
+def dynamics(dyn: dict, out: Path, label: str) -> Path:
+    """Fig. 5 (g)-(h) side by side: the efforts without the mass model (statics, Eq. 12b) and with it, and, in a
+    row of their own, the mass model's share (gravity, inertial), which the paper's kN load dwarfs."""
+    t = dyn["t"]
+    fig, axes = plt.subplots(3, 2, figsize=(13, 11), sharex=True)
+    fig.suptitle(f"Example trajectory, paper's load: efforts without and with {label}", y=1.0)
+    for col, (key, title) in enumerate((("static", "without mass model (statics)"), ("total", "with mass model"))):
+        f = dyn[key] / 1e3
+        for k in (0, 1, 2, 5):
+            axes[0, col].plot(t, f[:, k], label=EFFORT_NAMES[k], ls="--" if k == 5 else "-")
+        for k in (3, 4):
+            axes[1, col].plot(t, f[:, k], label=EFFORT_NAMES[k])
+        axes[0, col].set_title(f"(g) forces, {title}")
+        axes[1, col].set_title(f"(h) motor torques, {title}")
+        axes[0, col].set_ylabel("force (kN)")
+        axes[1, col].set_ylabel("torque (kN m)")
+    for col, part in enumerate(("gravity", "inertial")):
+        for k in range(6):
+            axes[2, col].plot(t, dyn[part][:, k], label=f"{EFFORT_NAMES[k]} ({'N m' if k in (3, 4) else 'N'})",
+                              ls="--" if k == 5 else "-")
+        axes[2, col].set_title(f"the mass model's share: {part} part")
+        axes[2, col].set_ylabel("N, N m")
+        axes[2, col].set_xlabel("t (s)")
+    for a in axes.ravel():
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7, loc="best")
+    return _save(fig, Path(out), "dynamics.png")

@@ -5,16 +5,17 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable, Optional, Tuple
 
 import numpy as np
 
-from ..config import Settings
+from ..config import DYNAMICS_EXAMPLE_NAME, Settings, default_params_file, load_settings, params_file_candidates
+from ..core.mass import MassModel
 from ..trajectories import PAPER_WRENCH
 from . import design, plots
 from . import workspace as ws
 from .construction import paper_surfaces
-from .trajectory import extremes, trajectory_study
+from .trajectory import dynamics_extremes, dynamics_study, extremes, trajectory_study
 
 USABLE_THRESHOLDS = (100.0, 1000.0)
 
@@ -27,6 +28,16 @@ def workspace_summary(settings: Settings, options: ws.WorkspaceOptions, resoluti
                "convergence": [{"h_m": g.h, "volume_m3": v} for g, v in zip(study.grids, study.volumes)],
                "beta_refinement_cells": study.beta_refinement_cells, "undecided_cells": study.undecided_cells}
     return study, summary
+
+
+def report_mass_model(settings: Settings) -> Tuple[MassModel, str]:
+    """The configuration's mass model, or the shipped example's when every mass is zero; and how to name it."""
+    if not settings.mass.is_static:
+        return settings.mass, "the configured mass model"
+    path = default_params_file(DYNAMICS_EXAMPLE_NAME)
+    if path is None:
+        raise FileNotFoundError(f"{DYNAMICS_EXAMPLE_NAME} not found in {params_file_candidates(DYNAMICS_EXAMPLE_NAME)}")
+    return load_settings(path).mass, f"the EXAMPLE mass model of {DYNAMICS_EXAMPLE_NAME}, steel parts, estimated"
 
 
 def write_report(settings: Settings, out: Path, progress: Optional[Callable] = None,
@@ -64,6 +75,10 @@ def write_report(settings: Settings, out: Path, progress: Optional[Callable] = N
     traj = trajectory_study(g)
     figures["trajectory"] = plots.trajectory(traj, out)
     summary["trajectory_extremes"] = extremes(traj)
+    mass, label = report_mass_model(settings)
+    dyn = dynamics_study(g, mass, traj)
+    figures["dynamics"] = plots.dynamics(dyn, out, label)
+    summary["dynamics"] = {"mass_model": label, **dynamics_extremes(dyn)}
     summary["run_time_s"] = time.perf_counter() - t0
     (out / "report.json").write_text(json.dumps(summary, indent=2))
     (out / "report.md").write_text(_markdown(settings, summary, figures))
@@ -86,6 +101,17 @@ def _fraction_inside(geom, limits, surfaces) -> float:
 def _fraction(mask, data) -> float:
     valid = np.isfinite(data)
     return float(mask[valid].sum() / max(1, valid.sum()))
+
+
+def _dynamics_table(d: dict) -> str:
+    """Markdown table: largest |effort| without and with the mass model, and the mass model's share."""
+    names = ("Fa1 (N)", "Fa2 (N)", "Fa3 (N)", "T_alpha (N m)", "T_lambda (N m)", "Fc (N)")
+    rows = ["| max over the trajectory | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+    for key, label in (("static", "without mass model"), ("dynamic", "with mass model"),
+                       ("mass_share", "mass model's share"), ("gravity", "gravity part"),
+                       ("inertial", "inertial part")):
+        rows.append(f"| {label} | " + " | ".join(f"{x:.4g}" for x in d[key]) + " |")
+    return "\n".join(rows)
 
 
 def _markdown(settings: Settings, s: dict, figures: dict) -> str:
@@ -138,6 +164,13 @@ W itself comes from the exact membership test. See construction.png.
   torsion max {tr['max_abs_rod_torsion_Nm'] / 1e3:.1f} kN m, largest bending moment {tr['max_bending_moment_Nm'] / 1e3:.1f} kN m
   (size the rod with these, not with Tc/Tb)
 * Forward velocity/acceleration round trip: {tr['forward_velocity_round_trip_error']:.1e} / {tr['forward_acceleration_round_trip_error']:.1e}
+
+## Inverse dynamics along the example trajectory ({s['dynamics']['mass_model']})
+
+""" + _dynamics_table(s["dynamics"]) + f"""
+
+The paper's 60 kN load dwarfs the machine's own weight and inertia along this slow trajectory: the mass model's
+share is what the drives need on top of the statics (and all they need without an external load). See dynamics.png.
 
 Run time {s['run_time_s']:.0f} s.
 

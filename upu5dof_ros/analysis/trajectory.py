@@ -4,8 +4,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.acceleration import forward_acceleration, inverse_acceleration, velocity_bias_direct
+from ..core.constants import POLICY_PROJECT
+from ..core.dynamics import inverse_dynamics
 from ..core.geometry import Geometry
 from ..core.inverse import inverse_displacement
+from ..core.mass import MassModel
 from ..core.jacobian import constraint_line, forward_velocity, inverse_velocity, jacobian
 from ..core.rates import accel_from_rates, twist_from_rates
 from ..core.statics import actuator_efforts, paper_constraint_torque, rod_loads
@@ -31,6 +34,21 @@ def trajectory_study(geom: Geometry, duration: float = 10.0, n: int = 401, wrenc
             "twist": V_fwd, "accel": A_fwd, "twist_target": V, "accel_target": A, "efforts": f, "Tc": Tc, "Tb": Tb,
             "rod_torsion": rod.torsion, "bending_base": rod.bending_base_norm,
             "bending_platform": rod.bending_platform_norm}
+
+
+def dynamics_study(geom: Geometry, mass: MassModel, study: dict, wrench=PAPER_WRENCH) -> dict:
+    """The trajectory study's efforts with the mass model: total and its static, gravity and inertial parts (n, 6)."""
+    d = inverse_dynamics(geom, mass, study["q"], study["twist_target"], study["accel_target"], wrench,
+                         policy=POLICY_PROJECT, tolerance=1e-9)      # targets are admissible to rounding
+    return {"t": study["t"], "total": d.total, "static": d.static, "gravity": d.gravity, "inertial": d.inertial}
+
+
+def dynamics_extremes(dyn: dict) -> dict:
+    """Largest |effort| without (static) and with the mass model, and of the mass model's share, per effort."""
+    share = dyn["total"] - dyn["static"]
+    return {name: [float(np.abs(x).max(0)[k]) for k in range(6)] for name, x in
+            (("static", dyn["static"]), ("dynamic", dyn["total"]), ("mass_share", share),
+             ("gravity", dyn["gravity"]), ("inertial", dyn["inertial"]))}
 
 
 def extremes(study: dict) -> dict:

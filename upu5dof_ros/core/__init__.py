@@ -1,14 +1,16 @@
-"""Pure-numpy kinematics and statics of the 2SPS+UPU manipulator (no ROS). The most used entry points:
+"""Pure-numpy kinematics, statics and inverse dynamics of the 2SPS+UPU manipulator (no ROS). The most used entry points:
 
     from upu5dof_ros.core import Geometry, solve_inverse, forward_displacement
 """
 from .errors import (GeometryError, InadmissibleMotionError, InputShapeError, LegLengthError,  # noqa: F401
                      NonFiniteInputError, PoseDomainError, SingularPoseError, Upu5dofError)
+from .dynamics import actuator_dynamics, inverse_dynamics  # noqa: F401
 from .forward import forward_displacement, track_forward  # noqa: F401
 from .geometry import Geometry, Limits  # noqa: F401
 from .inverse import actuator_positions, inverse_displacement  # noqa: F401
+from .mass import MassModel  # noqa: F401
 from .solve import forward_modes, solve_inverse  # noqa: F401
 
 __all__ = ["Geometry", "Limits", "solve_inverse", "forward_modes", "forward_displacement", "track_forward",
-           "inverse_displacement", "actuator_positions", "Upu5dofError", "GeometryError", "InadmissibleMotionError",
+           "inverse_displacement", "actuator_positions", "MassModel", "inverse_dynamics", "actuator_dynamics", "Upu5dofError", "GeometryError", "InadmissibleMotionError",
            "InputShapeError", "LegLengthError", "NonFiniteInputError", "PoseDomainError", "SingularPoseError"]

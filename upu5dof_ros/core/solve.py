@@ -21,6 +21,7 @@ from .forward import forward_displacement, validate_actuators
 from .geometry import Geometry, Limits
 from .inverse import InverseDisplacement
 from .jacobian import ConstraintLine
+from .mass import DynamicEfforts, MassModel
 from .kernels import batch as kb
 from .kernels import chains as k
 from .kernels.equations import quaternion_from_q
@@ -118,8 +119,14 @@ class InverseSolution:
 
     @property
     def efforts(self) -> Optional[NDArray[np.float64]]:
-        """(6,) [Fa1, Fa2, Fa3, T_alpha, T_lambda, Fc] on the platform, or None when J is singular."""
+        """(6,) [Fa1, Fa2, Fa3, T_alpha, T_lambda, Fc] on the platform, or None when J is singular. With a mass
+        model these are the dynamic efforts (`dynamics` has their parts); without one, the static ones (Eq. 12b)."""
         return self.buffer[k.X_EFF:k.X_EFF + 6] if self.regular else None
+
+    @property
+    def dynamics(self) -> Optional[DynamicEfforts]:
+        """The efforts and their static, gravity and inertial parts; None when J is singular."""
+        return _dynamic_efforts(self.buffer) if self.regular else None
 
     # Rod loads are computed on first use (the nodes need them only for their 1 Hz diagnostics).
     @cached_property
@@ -156,6 +163,21 @@ class InverseSolution:
         """The UPU constraint force on the platform, Fc c (N), and its moment about o, d x Fc c (N m)."""
         at = k.X_CWRENCH
         return self.buffer[at:at + 3], self.buffer[at + 3:at + 6]
+
+
+def _dynamic_efforts(out: NDArray[np.float64]) -> DynamicEfforts:
+    """Views of a chain buffer (one row or a batch) as DynamicEfforts."""
+    def part(at: int) -> NDArray[np.float64]:
+        return out[..., at:at + 6]
+    return DynamicEfforts(total=part(k.X_EFF), static=part(k.X_STATIC), gravity=part(k.X_GRAVITY),
+                          inertial=part(k.X_INERTIAL))
+
+
+def with_mass(inp: NDArray[np.float64], mass: Optional[MassModel]) -> NDArray[np.float64]:
+    """The chain input with the mass model's block filled in (left at zero, statics, for None)."""
+    if mass is not None:
+        inp[..., k.IN_MASS:k.IN_MASS + mass.packed.size] = mass.packed
+    return inp
 
 
 def _one(x: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
@@ -236,10 +258,10 @@ class PoseSolver:
     set-points): the kernel's input buffer is prepared once, so a target costs one copy and one kernel call."""
 
     def __init__(self, geom: Geometry, policy: str = POLICY_REJECT, tolerance: float = 1e-9,
-                 limits: Limits | None = None) -> None:
+                 limits: Limits | None = None, mass: MassModel | None = None) -> None:
         check_policy(policy)
-        self.geom, self.policy, self.tolerance = geom, policy, tolerance
-        t = np.zeros(k.IN_SIZE)
+        self.geom, self.policy, self.tolerance, self.mass = geom, policy, tolerance, mass
+        t = with_mass(np.zeros(k.IN_SIZE), mass)
         t[k.IN_FROM_POSE], t[k.IN_POSE_TOL], t[k.IN_TWIST_TOL], t[k.IN_ACCEL_TOL] = 1.0, tolerance, tolerance, tolerance
         t[k.IN_PROJECT] = policy == POLICY_PROJECT
         if limits is not None:
@@ -248,7 +270,7 @@ class PoseSolver:
         self._template = t
 
     def solve(self, position, quaternion, twist=None, accel=None, wrench=None) -> InverseSolution:
-        """As solve_pose(geom, position, quaternion, twist, accel, wrench, policy, tolerance, limits)."""
+        """As solve_pose(geom, position, quaternion, twist, accel, wrench, policy, tolerance, limits, mass)."""
         inp = self._template.copy()
         try:
             inp[k.IN_POS:k.IN_POS + 3] = position
@@ -261,7 +283,8 @@ class PoseSolver:
             if wrench is not None:
                 inp[k.IN_W:k.IN_W + 6] = wrench
         except (ValueError, TypeError):                   # the shape errors of solve_pose
-            return solve_pose(self.geom, position, quaternion, twist, accel, wrench, self.policy, self.tolerance)
+            return solve_pose(self.geom, position, quaternion, twist, accel, wrench, self.policy, self.tolerance,
+                              mass=self.mass)
         return self._result(k.inverse_chain(self.geom.packed, inp), inp)
 
     def _result(self, out: NDArray[np.float64], inp: NDArray[np.float64]) -> InverseSolution:
@@ -296,7 +319,12 @@ class PoseSolver:
                 inp[:, k.IN_ACCEL_GIVEN] = given
         if wrench is not None:
             inp[:, k.IN_W:k.IN_W + 6] = _one(wrench, 6, "wrench")
-        out = np.empty((n, k.X_SIZE))
+        return self.solve_rows(inp, first)
+
+    def solve_rows(self, inp: NDArray[np.float64], first: int = 0) -> "PoseBatch":
+        """Chain inputs (n, IN_SIZE), built from this solver's template, solved in one parallel kernel call: the
+        errors and notes of solve_batch."""
+        out = np.empty((len(inp), k.X_SIZE))
         kb.inverse_chains(self.geom.packed, inp, out)
         flagged = np.flatnonzero(out[:, k.X_STATUS] + out[:, k.X_POSE_PROJECTED] + out[:, k.X_TWIST_PROJECTED]
                                  + out[:, k.X_ACCEL_PROJECTED])
@@ -319,6 +347,7 @@ class PoseBatch:
         self.velocity = out[:, k.X_RATES:k.X_RATES + 5]
         self.acceleration = out[:, k.X_AIN:k.X_AIN + 5]
         self.efforts = out[:, k.X_EFF:k.X_EFF + 6]
+        self.dynamics = _dynamic_efforts(out)
         self.condition = out[:, k.X_COND]
         self.inside_limits = out[:, k.X_INSIDE] != 0.0
         self.regular = out[:, k.X_RATIO] >= SINGULAR_RATIO
@@ -332,14 +361,15 @@ class PoseBatch:
 
 def solve_inverse(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None, accel: ArrayLike | None = None,
                   wrench: ArrayLike | None = None, policy: str = POLICY_REJECT, twist_tolerance: float = 1e-9,
-                  accel_tolerance: float = 1e-9) -> InverseSolution:
+                  accel_tolerance: float = 1e-9, mass: MassModel | None = None) -> InverseSolution:
     """IK, J, actuator rates and accelerations, efforts and rod loads for one pose q (5,): one kernel call
     (core.kernels.chains.inverse_chain), which also checks the input (finite, pose domain).
 
     A missing twist is zero. A missing acceleration is the admissible one with epsilon = a_y = a_z = 0 (a_x follows
-    from the constraint): with V != 0 a plain zero acceleration would leave the 5-DoF motion.
+    from the constraint): with V != 0 a plain zero acceleration would leave the 5-DoF motion. With a mass model the
+    efforts are the dynamic ones (core.kernels.dynamics).
     """
-    inp = np.zeros(k.IN_SIZE)
+    inp = with_mass(np.zeros(k.IN_SIZE), mass)
     inp[k.IN_Q:k.IN_Q + 5] = _one(q, 5, "pose parameters q")
     _motion_inputs(inp, twist, accel, wrench, policy, twist_tolerance, accel_tolerance)
     return _run_chain(geom, inp, policy, 0.0, twist_tolerance, accel_tolerance)
@@ -347,11 +377,12 @@ def solve_inverse(geom: Geometry, q: ArrayLike, twist: ArrayLike | None = None, 
 
 def solve_pose(geom: Geometry, position: ArrayLike, quaternion: ArrayLike, twist: ArrayLike | None = None,
                accel: ArrayLike | None = None, wrench: ArrayLike | None = None, policy: str = POLICY_REJECT,
-               tolerance: float = 1e-9, limits: Limits | None = None) -> InverseSolution:
+               tolerance: float = 1e-9, limits: Limits | None = None, mass: MassModel | None = None
+               ) -> InverseSolution:
     """solve_inverse for a pose given as a position and a unit quaternion xyzw (a node's target): the Z-X-Y
     decomposition and the Xo residual under the policy (Eq. 4c) happen in the same kernel call, and with `limits`
     the result says whether it is inside them (`inside_limits`). One tolerance serves pose, twist and acceleration."""
-    inp = np.zeros(k.IN_SIZE)
+    inp = with_mass(np.zeros(k.IN_SIZE), mass)
     inp[k.IN_POS:k.IN_POS + 3] = _one(position, 3, "position")
     inp[k.IN_QUAT:k.IN_QUAT + 4] = _one(quaternion, 4, "quaternion")
     inp[k.IN_FROM_POSE], inp[k.IN_POSE_TOL] = 1.0, tolerance

@@ -42,8 +42,8 @@ class Upu5dofNode(Node):
             f"geometry L = {g.base_side} m, l = {g.platform_side} m; legs [{lim.leg_min}, {lim.leg_max}] m, alpha "
             f"{list(lim.alpha)}, beta {list(lim.beta)}, lambda {list(lim.lambda_)} rad, max condition "
             f"{lim.max_condition:g}; constraint policy '{self.settings.constraint_policy}'; frames "
-            f"{self.settings.base_frame} -> {self.settings.platform_frame}; kernels {backend()} loaded in "
-            f"{self.kernel_load_s:.2f} s")
+            f"{self.settings.base_frame} -> {self.settings.platform_frame}; {self.settings.mass.summary()}; kernels "
+            f"{backend()} loaded in {self.kernel_load_s:.2f} s")
         ros_params.on_change(self, self._set_settings)
         self.status = NodeStatus()
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", qos.OUT)

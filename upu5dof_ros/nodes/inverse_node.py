@@ -24,6 +24,8 @@ from .plans import PlanJob
 from .targets import check_magnitude, solve_target, solver_for
 
 MOTION_INPUTS = ("twist", "accel", "wrench")
+#: The parts of the dynamic efforts that /diagnostics shows (keys efforts_<part>) when a mass model is set.
+DYNAMIC_PARTS = ("static", "gravity", "inertial")
 #: Period (s) of the timer that solves the next chunk of a plan (see plans.PLAN_CHUNK).
 PLAN_PERIOD = 0.001
 
@@ -161,6 +163,9 @@ class InverseNode(Upu5dofNode):
                        "rod_torsion_Nm": float(sol.rod.torsion),
                        "bending_platform_Nm": float(sol.rod.bending_platform_norm),
                        "bending_base_Nm": float(sol.rod.bending_base_norm)})
+        if not self.settings.mass.is_static:             # the parts of the dynamic efforts (Fa1 .. T_lambda, Fc)
+            for part in DYNAMIC_PARTS:
+                values[f"efforts_{part}"] = " ".join(f"{x:.6g}" for x in getattr(sol.dynamics, part))
         return values
 
     # -- services -----------------------------------------------------------------------------------------

@@ -39,8 +39,10 @@ def check_magnitude(settings: Settings, kind: str, value: Sequence[float], what:
 
 
 def solver_for(settings: Settings) -> PoseSolver:
-    """The core's stream solver for these settings (geometry, constraint policy and tolerance, limits)."""
-    return PoseSolver(settings.geometry, settings.constraint_policy, settings.constraint_tolerance, settings.limits)
+    """The core's stream solver for these settings (geometry, constraint policy and tolerance, limits, and the mass
+    model: dynamic efforts unless every mass is zero)."""
+    return PoseSolver(settings.geometry, settings.constraint_policy, settings.constraint_tolerance, settings.limits,
+                      None if settings.mass.is_static else settings.mass)
 
 
 def solve_target(settings: Settings, position: Sequence[float], quat: Sequence[float],

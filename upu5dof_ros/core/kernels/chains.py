@@ -12,19 +12,24 @@ import numpy as np
 from ..constants import HALF_PI_DOMAIN, MAX_SOLUTIONS, SINGULAR_RATIO
 from .equations import (G_E, G_e, jacobian_rows, pose_terms, q_from_position_quaternion, quaternion_from_q,
                         velocity_bias)
+from .dynamics import D_ON, D_SIZE, dynamic_efforts
 from .forward import track_modes
 from .jit import kernel
 from .linalg6 import condition_number, solve_square
 
 # Layout of the inverse-chain input: q 0:5 (or a position and a quaternion with IN_FROM_POSE), V, A, W, flags,
-# tolerances and the limits (leg_min, leg_max, alpha, beta, lambda [min, max]: Limits.packed).
+# tolerances, the limits (leg_min, leg_max, alpha, beta, lambda [min, max]: Limits.packed) and the mass model
+# (MassModel.packed, laid out by kernels.dynamics; all zero = statics).
 IN_Q, IN_V, IN_A, IN_W, IN_PROJECT, IN_ACCEL_GIVEN, IN_TWIST_TOL, IN_ACCEL_TOL = 0, 5, 11, 17, 23, 24, 25, 26
-IN_POS, IN_QUAT, IN_FROM_POSE, IN_POSE_TOL, IN_LIMITS, IN_CHECK_LIMITS, IN_SIZE = 27, 30, 34, 35, 36, 44, 45
+IN_POS, IN_QUAT, IN_FROM_POSE, IN_POSE_TOL, IN_LIMITS, IN_CHECK_LIMITS, IN_MASS = 27, 30, 34, 35, 36, 44, 45
+IN_SIZE = IN_MASS + D_SIZE
 # Outputs. STATUS: CHAIN_* below; the input checks come first, in the order of the inputs.
 (X_STATUS, X_TWIST_RES, X_ACCEL_RES, X_TWIST_PROJECTED, X_ACCEL_PROJECTED, X_DET, X_RATIO, X_COND) = range(8)
 X_R, X_O, X_E, X_A, X_LEGS, X_DELTA, X_LINE = 8, 17, 20, 29, 38, 41, 50
 X_J, X_V, X_ACC, X_RATES, X_AIN, X_EFF, X_ACT, X_CWRENCH = 59, 95, 101, 107, 112, 118, 124, 129
-X_Q, X_POSE_RES, X_POSE_PROJECTED, X_INSIDE, X_SIZE = 135, 140, 141, 142, 143
+X_Q, X_POSE_RES, X_POSE_PROJECTED, X_INSIDE = 135, 140, 141, 142
+# X_EFF is the total; its parts: static (Eq. 12b, the external wrench), gravity and inertial (kernels.dynamics).
+X_STATIC, X_GRAVITY, X_INERTIAL, X_SIZE = 143, 149, 155, 161
 CHAIN_OK, CHAIN_LEG, CHAIN_TWIST, CHAIN_ACCEL = 0, 1, 2, 3
 CHAIN_NONFINITE_Q, CHAIN_DOMAIN, CHAIN_NONFINITE_V, CHAIN_NONFINITE_A, CHAIN_NONFINITE_W = 4, 5, 6, 7, 8
 CHAIN_NONFINITE_POS, CHAIN_NONFINITE_QUAT, CHAIN_POSE, CHAIN_NONFINITE_RESULT = 9, 10, 11, 12
@@ -60,7 +65,8 @@ def _inverse_acceleration(J, bias, A, ain):
 @kernel
 def inverse_chain(G, inp):
     """IK, J, constraint policy on the twist and acceleration, actuator rates and accelerations (Eqs. 12a, 17),
-    efforts (Eq. 12b) and the condition number for one pose: the flat buffer laid out above."""
+    efforts (Eq. 12b; with a mass model, plus gravity and inertia) and the condition number for one pose: the flat
+    buffer laid out above."""
     out = np.zeros(X_SIZE)
     project = inp[IN_PROJECT] != 0.0
     q = out[X_Q:X_Q + 5]
@@ -126,6 +132,14 @@ def inverse_chain(G, inp):
         rhs[i] = -inp[IN_W + i]
     det, ratio = solve_square(J, rhs, f, True)        # J^T f + [F; T] = 0 (Eq. 12b)
     out[X_DET], out[X_RATIO] = det, ratio
+    for i in range(6):
+        out[X_STATIC + i] = f[i]
+    if inp[IN_MASS + D_ON] != 0.0:                    # inverse dynamics: f = static + gravity + inertial
+        fi, fg = out[X_INERTIAL:X_INERTIAL + 6], out[X_GRAVITY:X_GRAVITY + 6]
+        alpha_rate = J[3, 3] * V[3] + J[3, 4] * V[4] + J[3, 5] * V[5]
+        dynamic_efforts(inp[IN_MASS:IN_MASS + D_SIZE], R, e, delta, legs, J, V, A, alpha_rate, ain[3], fi, fg)
+        for i in range(6):
+            f[i] += fg[i] + fi[i]
     out[X_COND] = condition_number(G[G_e], J)
     for i in range(3):
         for k in range(3):
