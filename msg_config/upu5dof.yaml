@@ -43,3 +43,13 @@
         upper_mass: 0.0           # kg, the piston rod, hinged at a_i
         upper_com: 0.0            # m, from a_i towards A_i
         upper_inertia: [0.0, 0.0] # kg m^2: transverse, axial
+    sim:                          # the simulated machine, upu5dof_sim (README "Simulator")
+      rate: 1000.0                # Hz, fixed-step RK4
+      publish_rate: 100.0         # Hz (simulated time): joint_states, /clock, markers
+      command_interface: position # position | velocity | effort
+      kp: [1.3e+7, 1.3e+7, 1.3e+7, 2.05e+7, 1.8e+6]  # N/m, N m/rad (see README "Simulator")
+      kd: [8000.0, 8000.0, 8000.0, 1.2e+4, 1200.0]   # N s/m, N m s/rad (RK4-stable at 1 kHz)
+      max_effort: [5.0e+3, 5.0e+3, 5.0e+3, 2.0e+3, 2.0e+3]   # N, N m (~25x the example's own weight)
+      external_wrench: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]        # N, N m at o, until target/wrench arrives
+      publish_clock: false
+      real_time_factor: 1.0       # 0 = as fast as possible

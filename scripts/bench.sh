@@ -11,6 +11,7 @@ python benchmarks/bench_core.py
 python benchmarks/bench_fk.py
 python benchmarks/bench_jacobian.py
 python benchmarks/bench_dynamics.py
+python benchmarks/bench_sim.py --duration 60
 python benchmarks/bench_startup.py
 python benchmarks/bench_nodes.py --rates 1000 --duration 60
 python benchmarks/bench_nodes.py --chain --rates 500 --duration 90

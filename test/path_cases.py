@@ -97,7 +97,29 @@ def evaluate(geom: Geometry, seed: int = 7) -> dict:
                                 for k in range(0, n, 5)])
     terms = [actuator_dynamics(geom, mass, q[k], Vp[k], tolerance=1e-9) for k in range(0, n, 9)]
     out.update(d_M=np.array([t.M for t in terms]), d_h=np.array([t.h for t in terms]))
+    out.update(simulated(geom, mass))
     return out
+
+
+def simulated(geom: Geometry, mass: MassModel) -> dict:
+    """60 simulator steps (effort mode) from a moving state, the longest leg run into its stop (kernels.simulate)."""
+    from dataclasses import replace
+
+    from upu5dof_ros.config import load_settings
+    from upu5dof_ros.core.kernels import simulate as ks
+    from upu5dof_ros.sim.machine import Simulator
+    s = load_settings(None)
+    home = [0.15, 0.05, 0.2, 0.1 * geom.E, 1.9 * geom.E]
+    longest = solve_inverse(geom, home).actuators[:3].max()
+    limits = replace(s.limits, leg_min=1.2 * geom.E, leg_max=longest + 0.0005 * geom.E)
+    sim = Simulator(geom, mass, limits, replace(s.sim, command_interface="effort"), home)
+    sim.set_state(sim.positions, np.where(np.arange(5) == np.argmax(sim.positions[:3]), 0.03 * geom.E, 0.0)
+                  + [-0.01 * geom.E, 0.01 * geom.E, -0.01 * geom.E, 0.05, -0.04])
+    C = np.zeros((121, ks.C_SIZE))
+    C[:, ks.C_EFF:ks.C_EFF + 5] = inverse_dynamics(geom, mass, np.array(home), np.zeros(6), np.zeros(6)).gravity[:5]
+    report = sim.step(60, C, np.array([5.0, -3.0, 2.0, 0.5, 0.2, -0.1]) * geom.E ** 3)
+    return {"sim_y": sim.y.copy(), "sim_q": sim.q.copy(), "sim_effort": report.effort,
+            "sim_contact": report.contact, "sim_steps": np.array([report.steps, report.status])}
 
 
 def mass_model(geom: Geometry) -> MassModel:

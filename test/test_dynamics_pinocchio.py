@@ -2,6 +2,9 @@
 `upu5dof urdf`, closed at the two SPS ball joints by point constraints, solved for the five actuator efforts and the
 two closure forces. Fc is the force along c that the UPU rod passes through R3 to the platform (Pinocchio's joint
 force of upu_r3 once the closure forces are applied), the force of the README's virtual slide."""
+from dataclasses import replace
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -149,3 +152,79 @@ def test_pinocchio_closed_chain_agrees_on_efforts_and_constraint_force(geom):
         scale = np.abs(expected).max()
         np.testing.assert_allclose(got[:5], expected, rtol=1e-6, atol=1e-6 * scale)
         assert abs(got[5] - Fc) <= 1e-6 * max(abs(Fc), scale), (got[5], Fc)
+
+
+def kkt_accelerations(chain: ClosedChain, q, v, tau_act):
+    """Pinocchio's closed-chain forward dynamics: M a + b = S tau + J_c^T lambda with J_c a = -drift."""
+    m, d = chain.model, chain.data
+    M = pin.crba(m, d, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    b = pin.rnea(m, d, q, v, np.zeros(m.nv))
+    Jc, drift = chain.closure(q, v, np.zeros(m.nv))
+    S = np.zeros((m.nv, 5))
+    for k, name in enumerate(ACTUATED):
+        S[chain.col[name], k] = 1.0
+    n = len(drift)
+    K = np.block([[M, -Jc.T], [Jc, np.zeros((n, n))]])
+    return np.linalg.solve(K, np.concatenate([S @ tau_act - b, -drift]))[:m.nv]
+
+
+def actuated(chain: ClosedChain, x):
+    """The tree vector's entries of [r1 r2 r3 alpha lambda]."""
+    return np.array([x[chain.col[n]] for n in ACTUATED])
+
+
+@pytest.mark.parametrize("geom", (Geometry(1.0, 0.6), Geometry(2.0, 0.5)), ids=lambda g: f"E={g.E:.3f}")
+def test_pinocchio_forward_dynamics_agrees(geom):
+    """Actuator accelerations under given efforts: core.dynamics.forward_dynamics vs Pinocchio's KKT system."""
+    from upu5dof_ros.core.dynamics import forward_dynamics
+    rng = np.random.default_rng(int(geom.E * 31))
+    for _ in range(10):
+        mass = random_mass_model(rng, geom)
+        chain = ClosedChain(geom, mass)
+        q5 = random_motion(rng, geom).q(0.0)
+        q = chain.configuration(q5)
+        v, _ = chain.motion(q, rng)
+        V, _ = chain.platform_motion(q, v, np.zeros(chain.model.nv))
+        tau = rng.normal(scale=100.0 * geom.E ** 3, size=5)
+        expected = actuated(chain, kkt_accelerations(chain, q, v, tau))
+        got, _ = forward_dynamics(geom, mass, q5, V, tau)
+        np.testing.assert_allclose(got, expected, rtol=1e-7, atol=1e-7 * np.abs(expected).max())
+
+
+def test_pinocchio_free_motion_horizon_agrees_with_the_simulator():
+    """0.2 s of free motion under gravity (no efforts, stops out of reach) from a moving state: the simulator's RK4
+    in actuator space and an RK4 of Pinocchio's closed-chain dynamics in tree coordinates end at the same actuator
+    positions and rates."""
+    from upu5dof_ros.config import load_settings
+    from upu5dof_ros.core.kernels import simulate as ks
+    from upu5dof_ros.sim.machine import Simulator
+    settings = load_settings(Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml")
+    geom, mass = settings.geometry, settings.mass
+    chain = ClosedChain(geom, mass)
+    rng = np.random.default_rng(3)
+    q = chain.configuration(np.array(settings.home))
+    v, _ = chain.motion(q, rng)
+    v *= 0.05 / np.abs(actuated(chain, v)).max()            # a gentle start
+    Jc, _ = chain.closure(q, v, np.zeros(chain.model.nv))
+    wide = replace(settings.limits, leg_min=0.5, leg_max=2.0, alpha=(-1.5, 1.5), lambda_=(-1.5, 1.5))  # no stops
+    sim = Simulator(geom, mass, wide, replace(settings.sim, command_interface="effort"), settings.home)
+    sim.set_state(actuated(chain, q), actuated(chain, v))
+    h, n = sim.h, 200
+    for _ in range(n):                                       # RK4 on (q, v) of the tree
+        def f(x):
+            return np.concatenate([x[chain.model.nv:], kkt_accelerations(chain, x[:chain.model.nv],
+                                                                         x[chain.model.nv:], np.zeros(5))])
+        x = np.concatenate([q, v])
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        q, v = x[:chain.model.nv], x[chain.model.nv:]
+    report = sim.step(n, np.zeros((2 * n + 1, ks.C_SIZE)), np.zeros(6))
+    assert report.ok and report.steps == n
+    moved = np.abs(actuated(chain, q) - actuated(chain, chain.configuration(np.array(settings.home)))).max()
+    assert moved > 1e-3                                      # it really moved
+    np.testing.assert_allclose(sim.positions, actuated(chain, q), rtol=0, atol=1e-8)
+    np.testing.assert_allclose(sim.rates, actuated(chain, v), rtol=0, atol=1e-7)

@@ -124,8 +124,27 @@ def test_every_node_has_a_console_script():
     scripts = {e.name: e.value for e in entry_points(group="console_scripts")}
     for name, target in (("upu5dof_inverse", "upu5dof_ros.nodes.inverse_node:main"),
                          ("upu5dof_forward", "upu5dof_ros.nodes.forward_node:main"),
-                         ("upu5dof_demo", "upu5dof_ros.nodes.demo_node:main")):
+                         ("upu5dof_demo", "upu5dof_ros.nodes.demo_node:main"),
+                         ("upu5dof_sim", "upu5dof_ros.nodes.sim_node:main")):
         assert scripts.get(name) == target
+
+
+def test_sim_launch_closes_the_loop_and_prints_tracking_and_efforts():
+    """upu5dof_launch --sim: four processes on simulated time; the demo's line reports the tracking error and the
+    efforts once a simulated second; after the first seconds the error is millimetres, nothing is rejected."""
+    run = Launch("--sim", "--duration", "9")
+    try:
+        assert run.finish(timeout=40) == 0, run.output()
+    finally:
+        out = run.output()
+    assert "started 4 processes" in out and "closed loop through upu5dof_sim" in out
+    rows = [tuple(map(float, mt.groups())) for mt in re.finditer(
+        r"t=\s*([\d.]+)s \(sim\).*tracking max \|dp\|\s*([\d.]+) mm\s+\|dtheta\|\s*([\d.]+) mrad", out)]
+    assert len(rows) >= 3, out
+    late = [r for r in rows if r[0] >= 3.0]
+    assert late and max(r[1] for r in late) < 10.0 and max(r[2] for r in late) < 20.0, rows
+    assert "efforts Fa [" in out and "of limit [" in out
+    assert "simulation stopped" not in out and not re.search(r"rejected [^\n]*=[1-9]", out), out
 
 
 BAD_FILES = {

@@ -22,6 +22,8 @@ DYNAMICS_EXAMPLE_NAME = "upu5dof_dynamics_example.yaml"
 #: JointTrajectoryPoint fields that controller/joint_trajectory may carry, and what controller/commands may carry.
 CONTROLLER_FIELDS = ("positions", "velocities", "accelerations", "effort")
 CONTROLLER_COMMANDS = ("positions", "velocities", "effort")
+#: What the simulator's drives take (sim.command_interface).
+SIM_INTERFACES = ("position", "velocity", "effort")
 
 
 def params_file_candidates(name: str = CONFIG_NAME) -> list[Path]:
@@ -108,6 +110,23 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("dynamics.legs.upper_com", 0.0, "its centre of mass (m) from a_i towards A_i", -100.0, 100.0),
     ParameterSpec("dynamics.legs.upper_inertia", [0.0, 0.0], "its inertia about the CoM (kg m^2): transverse, "
                   "axial", 0.0, 1e6),
+    # The simulated machine (upu5dof_sim; README "Simulator"). Gains suit the example mass model (README "Simulator").
+    ParameterSpec("sim.rate", 1000.0, "integration rate (Hz): fixed-step RK4", 10.0, 100000.0),
+    ParameterSpec("sim.publish_rate", 100.0, "rate (Hz, simulated time) of joint_states, /clock and markers",
+                  1.0, 10000.0),
+    ParameterSpec("sim.command_interface", "position", "what the drives take: position | velocity | effort",
+                  choices=SIM_INTERFACES),
+    ParameterSpec("sim.kp", [1.3e7, 1.3e7, 1.3e7, 2.05e7, 1.8e6], "servo stiffness per actuator (N/m, N m/rad)",
+                  0.0, 1e12),
+    ParameterSpec("sim.kd", [8000.0, 8000.0, 8000.0, 12000.0, 1200.0], "servo damping per actuator (N s/m, N m s/rad)",
+                  0.0, 1e12),
+    ParameterSpec("sim.max_effort", [5.0e3, 5.0e3, 5.0e3, 2.0e3, 2.0e3], "drive effort limit per actuator (N, N m)",
+                  0.0, 1e12),
+    ParameterSpec("sim.external_wrench", [0.0] * 6, "load (F, T) on the platform at o (N, N m) until target/wrench "
+                  "arrives", -1e9, 1e9),
+    ParameterSpec("sim.publish_clock", False, "publish /clock (rosgraph_msgs/Clock) with the simulated time"),
+    ParameterSpec("sim.real_time_factor", 1.0, "simulated seconds per wall second; 0 = as fast as possible",
+                  0.0, 1000.0),
 )
 SPEC_BY_NAME: Dict[str, ParameterSpec] = {p.name: p for p in PARAMETERS}
 
@@ -135,6 +154,43 @@ class Settings:
     controller_time_from_start: float
     controller_commands: str
     mass: MassModel
+    sim: "SimSettings"
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """The simulator's parameters (sim.*), validated."""
+
+    rate: float
+    publish_rate: float
+    command_interface: str
+    kp: Tuple[float, ...]
+    kd: Tuple[float, ...]
+    max_effort: Tuple[float, ...]
+    external_wrench: Tuple[float, ...]
+    publish_clock: bool
+    real_time_factor: float
+
+
+def sim_settings(values: Mapping[str, Any]) -> SimSettings:
+    """SimSettings of the sim.* parameters (GeometryError with the reason when invalid)."""
+    def floats(name: str, n: int) -> Tuple[float, ...]:
+        out = tuple(float(x) for x in values[name])
+        if len(out) != n:
+            raise GeometryError(f"{name} must have {n} values, got {list(out)}")
+        return out
+    if values["sim.command_interface"] not in SIM_INTERFACES:
+        raise GeometryError(f"sim.command_interface must be one of {SIM_INTERFACES}, got "
+                            f"{values['sim.command_interface']!r}")
+    out = SimSettings(rate=float(values["sim.rate"]), publish_rate=float(values["sim.publish_rate"]),
+                      command_interface=values["sim.command_interface"], kp=floats("sim.kp", 5),
+                      kd=floats("sim.kd", 5), max_effort=floats("sim.max_effort", 5),
+                      external_wrench=floats("sim.external_wrench", 6),
+                      publish_clock=bool(values["sim.publish_clock"]),
+                      real_time_factor=float(values["sim.real_time_factor"]))
+    if out.publish_rate > out.rate:
+        raise GeometryError(f"sim.publish_rate {out.publish_rate:g} Hz must not exceed sim.rate {out.rate:g} Hz")
+    return out
 
 
 def defaults() -> Dict[str, Any]:
@@ -216,7 +272,7 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
                     max_trajectory_points=int(v["max_trajectory_points"]),
                     controller_fields=fields,
                     controller_time_from_start=float(v["controller.time_from_start"]),
-                    controller_commands=v["controller.commands"], mass=mass_model(v))
+                    controller_commands=v["controller.commands"], mass=mass_model(v), sim=sim_settings(v))
 
 
 def mass_model(values: Mapping[str, Any]) -> MassModel:

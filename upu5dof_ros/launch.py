@@ -1,6 +1,11 @@
 """upu5dof_launch: start both nodes (and, with --demo, the target generator) without `ros2 launch`.
 
-    upu5dof_launch [--params-file FILE] [--demo] [--duration S] [--ros-args ...]
+    upu5dof_launch [--params-file FILE] [--demo | --sim] [--duration S] [--ros-args ...]
+
+--sim closes the loop through the simulated machine: the inverse node (with the example mass model, feeding
+controller/joint_trajectory with positions, velocities, accelerations and effort), upu5dof_sim (position mode with
+feed-forward, publishing /clock) and the forward node reading the simulator's joint_states, all on simulated time,
+driven by the demo target generator, which prints the tracking error and the efforts.
 
 Arguments after --ros-args go to every node (remaps, namespaces, log levels). Children run in sessions of their
 own with a parent-death signal, so none outlives the launcher; SIGINT or SIGTERM stops them all cleanly
@@ -17,7 +22,16 @@ import time
 from pathlib import Path
 from typing import List, Optional, Sequence
 
-from .config import default_params_file
+from .config import DYNAMICS_EXAMPLE_NAME, default_params_file
+
+#: What --sim adds to the command line of each node (after the parameter file).
+SIM_ARGS = {
+    "inverse_node": ["-p", "controller.fields:=[positions, velocities, accelerations, effort]",
+                     "-p", "controller.time_from_start:=0.05", "-p", "use_sim_time:=true"],
+    "sim_node": ["-p", "sim.publish_clock:=true"],
+    "forward_node": ["-p", "use_sim_time:=true"],
+    "demo_node": ["-p", "use_sim_time:=true", "-p", "closed_loop:=true", "-p", "controller.time_from_start:=0.05"],
+}
 
 STOP_GRACE_S = 5.0
 
@@ -30,15 +44,20 @@ def _die_with_parent() -> None:
         pass
 
 
-def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str]) -> List[List[str]]:
+def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str], sim: bool = False) -> List[List[str]]:
     """Command lines of the child processes."""
-    ros = ["--ros-args"] + (["--params-file", params_file] if params_file else []) + list(ros_args)
+    files = [params_file] if params_file else []
+    if sim:
+        files.append(str(default_params_file(DYNAMICS_EXAMPLE_NAME)))
+    ros = ["--ros-args"] + [a for f in files for a in ("--params-file", f)] + list(ros_args)
     # The children import the same copy of the package as this launcher (`python -m` would put the working
     # directory first on sys.path, so a launcher installed in a venv and started from a source checkout ran the
     # checkout's nodes, with a kernel cache of their own to compile: 18 s of silence in a fresh demo).
     here = str(Path(__file__).resolve().parent.parent)
     py = [sys.executable, "-c", f"import runpy, sys; sys.path.insert(0, {here!r}); del sys.argv[0]; "
                                 f"runpy.run_module(sys.argv[0], run_name='__main__', alter_sys=True)"]
+    if sim:
+        return [py + [f"upu5dof_ros.nodes.{name}"] + ros + extra for name, extra in SIM_ARGS.items()]
     cmds = [py + ["upu5dof_ros.nodes.inverse_node"] + ros,
             py + ["upu5dof_ros.nodes.forward_node"] + ros + (["-r", "joint_states:=actuator/setpoint"] if demo else [])]
     if demo:
@@ -64,7 +83,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         argv, ros_args = argv[:k], argv[k + 1:]
     ap = argparse.ArgumentParser(prog="upu5dof_launch", description=__doc__.split("\n\n")[0])
     ap.add_argument("--params-file", help="ROS 2 parameter file (default: the package's msg_config/upu5dof.yaml)")
-    ap.add_argument("--demo", action="store_true", help="also run the target generator and print a live summary")
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument("--demo", action="store_true", help="also run the target generator and print a live summary")
+    mode.add_argument("--sim", action="store_true", help="close the loop through upu5dof_sim (see above)")
     ap.add_argument("--duration", type=float, help="stop after this many seconds (default: run until Ctrl-C)")
     args = ap.parse_args(argv)
     default = default_params_file()
@@ -77,7 +98,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     children = [subprocess.Popen(cmd, start_new_session=True, preexec_fn=_die_with_parent)
-                for cmd in commands(params, args.demo, ros_args)]
+                for cmd in commands(params, args.demo, ros_args, args.sim)]
     print(f"upu5dof_launch: started {len(children)} processes (pids {' '.join(str(c.pid) for c in children)}), "
           f"parameters from {params}", flush=True)
     deadline = None if args.duration is None else time.monotonic() + args.duration

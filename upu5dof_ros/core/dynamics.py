@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .constants import POLICY_PROJECT, POLICY_REJECT
+from .constants import POLICY_PROJECT, POLICY_REJECT, SINGULAR_RATIO
 from .errors import InputShapeError, SingularPoseError
 from .geometry import Geometry
 from .kernels import chains as k
@@ -20,7 +20,8 @@ from .pose import validate_q
 from .solve import PoseSolver, check_policy, solve_inverse, with_mass
 from .validation import as_array
 
-__all__ = ["MassModel", "STATICS", "DynamicEfforts", "ActuatorDynamics", "inverse_dynamics", "actuator_dynamics"]
+__all__ = ["MassModel", "STATICS", "DynamicEfforts", "ActuatorDynamics", "inverse_dynamics", "actuator_dynamics",
+           "forward_dynamics"]
 
 
 def inverse_dynamics(geom: Geometry, mass: MassModel, q: ArrayLike, twist: ArrayLike | None = None,
@@ -82,3 +83,22 @@ def actuator_dynamics(geom: Geometry, mass: MassModel, q: ArrayLike, twist: Arra
     return ActuatorDynamics(M=out[kd.T_M:kd.T_M + 25].reshape(5, 5), h=out[kd.T_H:kd.T_H + 5],
                             gravity=out[kd.T_G:kd.T_G + 5], M_c=out[kd.T_MC:kd.T_MC + 5], h_c=float(out[kd.T_H + 5]),
                             gravity_c=float(out[kd.T_G + 5]))
+
+
+def forward_dynamics(geom: Geometry, mass: MassModel, q: ArrayLike, twist: ArrayLike, efforts: ArrayLike,
+                     wrench: ArrayLike | None = None, policy: str = POLICY_REJECT,
+                     tolerance: float = 1e-9) -> tuple[NDArray[np.float64], float]:
+    """(actuator accelerations (5,), Fc) under efforts [Fa1 Fa2 Fa3 T_alpha T_lambda] and an external wrench at o,
+    at pose q with twist V (checked as in solve_inverse): the inverse dynamics solved for the accelerations
+    (kernels.dynamics.forward_dynamics; the simulator's right-hand side)."""
+    q = validate_q(q)
+    if q.shape != (5,):
+        raise InputShapeError(f"forward_dynamics takes one pose (5,), got shape {q.shape}")
+    sol = solve_inverse(geom, q, twist, None, None, policy, tolerance, tolerance)
+    tau = np.ascontiguousarray(as_array(efforts, 5, "efforts"))
+    W = np.zeros(6) if wrench is None else np.ascontiguousarray(as_array(wrench, 6, "wrench"))
+    out = kd.forward_dynamics_chain(geom.packed, mass.packed, np.ascontiguousarray(sol.q),
+                                    np.ascontiguousarray(sol.twist), tau, W)
+    if not out[6] >= SINGULAR_RATIO:
+        raise SingularPoseError("the dynamics are singular at this pose (J, or a mass matrix without inertia)")
+    return out[:5].copy(), float(out[5])

@@ -1,5 +1,7 @@
 """upu5dof_demo: drives the inverse node along the demo trajectory with the paper's example load and prints a
-compact live summary of what comes back (actuator commands, efforts, forward-kinematics error, rejections)."""
+compact live summary of what comes back (actuator commands, efforts, forward-kinematics error, rejections). With
+`closed_loop` (upu5dof_launch --sim) the platform is the simulated one: it prints the tracking error between the
+target and the forward node's pose, and the drives' efforts against their limits."""
 from __future__ import annotations
 
 import sys
@@ -11,6 +13,8 @@ from geometry_msgs.msg import PoseStamped, Transform, Twist, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+from sensor_msgs.msg import JointState
 
 from ..core.pose import q_to_position_quaternion
 from ..core.rates import accel_from_rates, twist_from_rates
@@ -27,8 +31,10 @@ class DemoNode(Node):
         rate = self.declare_parameter("rate", 100.0, ParameterDescriptor(
             description="target rate (Hz)", floating_point_range=[FloatingPointRange(from_value=1.0, to_value=2000.0,
                                                                                      step=0.0)])).value
+        self.closed_loop = self.declare_parameter("closed_loop", False, ParameterDescriptor(
+            description="the platform is upu5dof_sim's: print tracking error and drive efforts")).value
         settings = ros_params.declare(self)            # the same parameters (and file) as the two nodes
-        self.frame, self.geom = settings.base_frame, settings.geometry
+        self.frame, self.geom, self.settings = settings.base_frame, settings.geometry, settings
         # Pose, twist and acceleration travel together as a one-point trajectory, so that the inverse node never
         # pairs a pose with the previous tick's twist (separate topics are not synchronised).
         self.target_pub = self.create_publisher(MultiDOFJointTrajectory, "target/trajectory", qos.OUT)
@@ -36,7 +42,15 @@ class DemoNode(Node):
         self.create_subscription(JointTrajectory, "actuator/command", self._on_command, qos.OUT)
         self.create_subscription(PoseStamped, "platform/pose", self._on_fk_pose, qos.OUT)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos.OUT)
-        self.t0 = self.get_clock().now()
+        self.tracking = np.zeros(2)        # largest |position error| (m), |orientation error| (rad) this second
+        # closed loop: the controller reaches a set-point controller.time_from_start after it arrives, so targets
+        # are sent that far ahead (as a planner with look-ahead would)
+        self.lead = settings.controller_time_from_start if self.closed_loop else 0.0
+        self.efforts = None
+        if self.closed_loop:
+            self.create_subscription(JointState, "joint_states", self._on_joint_states, qos.STREAM_IN)
+            self.set_state_pub = self.create_publisher(JointState, "sim/set_state", qos.OUT)
+        self.t0 = None if self.closed_loop else self.get_clock().now()
         self.sent = OrderedDict()          # stamp (ns) -> target position, for the FK comparison
         self.n_sent = self.n_cmd = self.n_fk = 0
         self.last_cmd = None
@@ -44,18 +58,26 @@ class DemoNode(Node):
         self.rejected = {}
         self.create_timer(1.0 / rate, self._tick)
         self.create_timer(1.0, self._summary)
-        print("demo: driving upu5dof_inverse along the demo trajectory with the paper's load "
-              "F = (-20, 30, 60) kN, T = (-300, -300, 1000) N m; forward node reads actuator/setpoint", flush=True)
+        print("demo: driving upu5dof_inverse along the demo trajectory, " + (
+            "closed loop through upu5dof_sim on simulated time, no external load (the efforts are the machine's own "
+            "weight and inertia)" if self.closed_loop else "with the paper's load F = (-20, 30, 60) kN, "
+            "T = (-300, -300, 1000) N m; forward node reads actuator/setpoint"), flush=True)
 
     def _tick(self) -> None:
         now = self.get_clock().now()
+        if self.closed_loop and self.t0 is None:         # simulated time: start when /clock does
+            if now.nanoseconds == 0:
+                return
+            self.t0 = now
+            self._start_simulation()
         t = (now - self.t0).nanoseconds * 1e-9
-        q, qd, qdd = demo_trajectory(t)
+        q, qd, qdd = demo_trajectory(t + self.lead)
         stamp = now.to_msg()
-        w = WrenchStamped()
-        w.header.stamp, w.header.frame_id = stamp, self.frame
-        m.fill_wrench(w.wrench, PAPER_WRENCH[:3], PAPER_WRENCH[3:])
-        self.wrench_pub.publish(w)
+        if not self.closed_loop:                      # a 60 kN step would throw the simulated platform off
+            w = WrenchStamped()
+            w.header.stamp, w.header.frame_id = stamp, self.frame
+            m.fill_wrench(w.wrench, PAPER_WRENCH[:3], PAPER_WRENCH[3:])
+            self.wrench_pub.publish(w)
         pos, quat = q_to_position_quaternion(self.geom, q)
         point = MultiDOFJointTrajectoryPoint(transforms=[m.fill_transform(Transform(), pos, quat)],
                                              velocities=[m.fill_twist(Twist(), twist_from_rates(self.geom, q, qd))],
@@ -73,7 +95,33 @@ class DemoNode(Node):
         self.n_cmd += 1
         self.last_cmd = msg.points[0]
 
+    def _start_simulation(self) -> None:
+        """Put the simulated machine where (and as fast as) the trajectory starts: no transient from home."""
+        from ..core.solve import solve_inverse
+        q, qd, _ = demo_trajectory(self.lead)
+        start = solve_inverse(self.geom, q, twist_from_rates(self.geom, q, qd))
+        self.set_state_pub.publish(JointState(name=list(self.settings.joint_names),
+                                              position=m.floats(start.actuators), velocity=m.floats(start.velocity)))
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        self.efforts = np.array(msg.effort)
+
+    def _tracking(self, msg: PoseStamped) -> None:
+        """Target pose at the FK pose's stamp (the demo trajectory is a function of time) minus the FK pose."""
+        if self.t0 is None:
+            return
+        t = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec - self.t0.nanoseconds) * 1e-9
+        pos, quat = q_to_position_quaternion(self.geom, demo_trajectory(t)[0])
+        p, o = msg.pose.position, msg.pose.orientation
+        dp = float(np.linalg.norm(np.array([p.x, p.y, p.z]) - pos))
+        dot = min(1.0, abs(float(np.dot([o.x, o.y, o.z, o.w], quat))))
+        self.tracking = np.maximum(self.tracking, [dp, 2.0 * np.arccos(dot)])
+        self.n_fk += 1
+
     def _on_fk_pose(self, msg: PoseStamped) -> None:
+        if self.closed_loop:
+            self._tracking(msg)
+            return
         key = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if key in self.sent:
             p = msg.pose.position
@@ -87,6 +135,9 @@ class DemoNode(Node):
                 self.rejected[s.name.split(":")[0]] = values["rejected"]
 
     def _summary(self) -> None:
+        if self.closed_loop:
+            self._closed_loop_summary()
+            return
         t = (self.get_clock().now() - self.t0).nanoseconds * 1e-9
         line = f"t={t:5.1f}s  targets {self.n_sent:5d}  commands {self.n_cmd:5d}  FK poses {self.n_fk:5d}"
         if self.last_cmd is not None:
@@ -98,6 +149,23 @@ class DemoNode(Node):
             line += "  rejected " + " ".join(f"{k}={v}" for k, v in sorted(self.rejected.items()))
         print(line, flush=True)
         self.fk_error = 0.0
+
+
+    def _closed_loop_summary(self) -> None:
+        if self.t0 is None:
+            return
+        t = (self.get_clock().now() - self.t0).nanoseconds * 1e-9
+        line = (f"t={t:5.1f}s (sim)  targets {self.n_sent:5d}  FK poses {self.n_fk:5d}  tracking max |dp| "
+                f"{self.tracking[0] * 1e3:6.3f} mm  |dtheta| {self.tracking[1] * 1e3:6.3f} mrad")
+        if self.efforts is not None and len(self.efforts) == 5:
+            use = np.abs(self.efforts) / np.array(self.settings.sim.max_effort)
+            line += ("  efforts Fa [" + " ".join(f"{x:6.1f}" for x in self.efforts[:3]) + "] N  T ["
+                     + " ".join(f"{x:6.1f}" for x in self.efforts[3:]) + "] N m  of limit ["
+                     + " ".join(f"{100 * u:.2g}%" for u in use) + "]")
+        if self.rejected:
+            line += "  rejected " + " ".join(f"{k}={v}" for k, v in sorted(self.rejected.items()))
+        print(line, flush=True)
+        self.tracking[:] = 0.0
 
 
 def main(args=None) -> int:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..constants import SINGULAR_RATIO
 from .equations import jacobian_rows, pose_terms, velocity_bias
 from .jit import kernel
 from .linalg6 import solve_square
@@ -211,4 +212,62 @@ def actuator_chain(G, D, q, V):
     velocity_bias(G, q, e, delta, legs, line, V, bias)
     out = np.empty(T_SIZE)
     actuator_terms(D, R, e, delta, legs, J, bias, V, out)
+    return out
+
+
+@kernel
+def twist_mass_matrix(D, R, e, delta, legs, J, MV):
+    """MV (6x6): the inertial generalised force of unit platform accelerations at rest, Qi = MV A (V = 0)."""
+    A, Qi, Qg, zero = np.empty(6), np.empty(6), np.empty(6), np.zeros(6)
+    for j in range(6):
+        for k in range(6):
+            A[k] = 1.0 if k == j else 0.0
+        generalised_forces(D, R, e, delta, legs, J, zero, A, 0.0, J[3, j], Qi, Qg)
+        for k in range(6):
+            MV[k, j] = Qi[k]
+
+
+@kernel
+def forward_dynamics(D, R, e, delta, legs, J, bias, V, tau, W, acc):
+    """Actuator accelerations acc (5,) under efforts tau (5,) and the external wrench W at o, at a pose with
+    admissible twist V (J V = [rates; 0]) and bias = V^T H V. The platform acceleration A and Fc solve
+        MV A + Qv + Qg - W = J^T [tau; Fc],   J[5] A + bias[5] = 0     (the inverse dynamics, read backwards)
+    with Qv the velocity products (A = 0); then acc = J[:5] A + bias[:5]. Returns the Hadamard ratio of the system
+    (below SINGULAR_RATIO: singular, acc left at zero) and Fc."""
+    K, rhs, x = np.empty((7, 7)), np.empty(7), np.empty(7)
+    MV = np.empty((6, 6))
+    twist_mass_matrix(D, R, e, delta, legs, J, MV)
+    Qv, Qg, zero = np.empty(6), np.empty(6), np.zeros(6)
+    alpha_rate = J[3, 3] * V[3] + J[3, 4] * V[4] + J[3, 5] * V[5]
+    generalised_forces(D, R, e, delta, legs, J, V, zero, alpha_rate, bias[3], Qv, Qg)
+    for i in range(6):
+        s = W[i] - Qv[i] - Qg[i]
+        for k in range(5):
+            s += J[k, i] * tau[k]
+        rhs[i] = s
+        for j in range(6):
+            K[i, j] = MV[i, j]
+        K[i, 6] = -J[5, i]
+        K[6, i] = J[5, i]
+    K[6, 6] = 0.0
+    rhs[6] = -bias[5]
+    det, ratio = solve_square(K, rhs, x, False)
+    for k in range(5):
+        s = bias[k]
+        for j in range(6):
+            s += J[k, j] * x[j]
+        acc[k] = s if ratio >= SINGULAR_RATIO else 0.0
+    return ratio, x[6]
+
+
+@kernel
+def forward_dynamics_chain(G, D, q, V, tau, W):
+    """forward_dynamics at pose q with admissible twist V, from the pose up: [acc (5), Fc, Hadamard ratio]."""
+    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    legs, delta, line, J, bias = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty((6, 6)), np.empty(6)
+    pose_terms(G, q, R, o, e, a, legs, delta, line)
+    jacobian_rows(q, e, delta, line, J)
+    velocity_bias(G, q, e, delta, legs, line, V, bias)
+    out = np.zeros(7)
+    out[6], out[5] = forward_dynamics(D, R, e, delta, legs, J, bias, V, tau, W, out[0:5])
     return out

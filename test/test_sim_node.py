@@ -1,0 +1,190 @@
+"""upu5dof_sim through real DDS: the closed loop inverse node -> simulator -> forward node on simulated time,
+stroke ends, /clock, bad input, the singular stop, services."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, Transform, Twist
+from rclpy.parameter import Parameter
+from ros_harness import Harness
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint, MultiDOFJointTrajectory, \
+    MultiDOFJointTrajectoryPoint
+
+from upu5dof_ros.config import load_settings, read_parameter_file
+from upu5dof_ros.core.pose import q_to_position_quaternion
+from upu5dof_ros.core.rates import accel_from_rates, twist_from_rates
+from upu5dof_ros.core.solve import solve_inverse
+from upu5dof_ros.nodes import messages as m
+from upu5dof_ros.nodes.forward_node import ForwardNode
+from upu5dof_ros.nodes.inverse_node import InverseNode
+from upu5dof_ros.nodes.sim_node import SimNode
+from upu5dof_ros.trajectories import demo_trajectory
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml"
+SETTINGS = load_settings(EXAMPLE)
+GEOM, LIMITS, NAMES = SETTINGS.geometry, SETTINGS.limits, list(SETTINGS.joint_names)
+MASS_PARAMS = [Parameter(k, value=v) for k, v in read_parameter_file(EXAMPLE).items()]
+LEAD = 0.05                                   # controller.time_from_start in the loop, and the targets' look-ahead
+
+
+@pytest.fixture(scope="module")
+def h():
+    rclpy.init()
+    harness = Harness(SimNode(namespace="/solo", parameter_overrides=MASS_PARAMS))
+    yield harness
+    harness.close()
+    rclpy.shutdown()
+
+
+@pytest.fixture(autouse=True)
+def fresh(h):
+    h.call(Trigger, "/solo/upu5dof_sim/reset", Trigger.Request())
+    yield
+
+
+def sim_diagnostics(h):
+    """The simulator's diagnostics received so far (the /solo node: the other tests' simulators come and go)."""
+    box = h.collect(DiagnosticArray, "/diagnostics")
+    return lambda: [d.status[0] for d in box if d.status and d.status[0].name.startswith("upu5dof_sim")]
+
+
+def test_joint_states_like_joint_state_broadcaster(h):
+    states = h.collect(JointState, "/solo/joint_states")
+    assert h.spin_until(lambda: len(states) >= 20, 5.0)
+    msg = states[-1]
+    assert list(msg.name) == NAMES and len(msg.position) == len(msg.velocity) == len(msg.effort) == 5
+    home = solve_inverse(GEOM, np.array(SETTINGS.home)).actuators
+    assert np.abs(np.array(msg.position) - home).max() < 1e-3          # held at home (gravity sag only)
+    assert all(np.isfinite(x) for x in (*msg.position, *msg.velocity, *msg.effort))
+    t = [s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in states[-10:]]
+    np.testing.assert_allclose(np.diff(t), 1.0 / SETTINGS.sim.publish_rate, atol=1e-9)   # simulated time
+
+
+def test_stroke_end_command_stops_at_the_stop_and_says_so(h):
+    states, status = h.collect(JointState, "/solo/joint_states"), sim_diagnostics(h)
+    cmd = solve_inverse(GEOM, np.array(SETTINGS.home)).actuators.copy()
+    cmd[0] = LIMITS.leg_max + 0.02
+    h.publish("/solo/controller/commands", Float64MultiArray(data=cmd.tolist()))
+    assert h.spin_until(lambda: states and states[-1].position[0] == LIMITS.leg_max, 5.0)
+    assert h.spin_until(lambda: any("r1 at its upper stop" in s.message for s in status()), 3.0)
+    h.spin_for(0.3)
+    assert states[-1].position[0] == LIMITS.leg_max and abs(states[-1].velocity[0]) < 1e-9
+
+
+@pytest.mark.parametrize("msg, match", [
+    (Float64MultiArray(data=[1.0, 1.1, 1.2, 0.1]), "controller/commands has 4 values"),
+    (Float64MultiArray(data=[1.0, 1.1, float("nan"), 0.1, 0.2]), "contains NaN or Inf"),
+    (JointTrajectory(joint_names=["a", "b", "c", "d", "e"], points=[JointTrajectoryPoint(positions=[0.0] * 5)]),
+     "joint_names"),
+    (JointTrajectory(joint_names=NAMES, points=[JointTrajectoryPoint(positions=[1.1] * 5)]), "time_from_start"),
+    (JointState(name=NAMES, position=[2.0, 1.1, 1.2, 0.1, 0.2]), "sim/set_state"),
+])
+def test_bad_input_is_refused_and_the_simulation_goes_on(h, msg, match):
+    topic = {Float64MultiArray: "controller/commands", JointTrajectory: "controller/joint_trajectory",
+             JointState: "sim/set_state"}[type(msg)]
+    states, status = h.collect(JointState, "/solo/joint_states"), sim_diagnostics(h)
+    before = len(states)
+    h.publish(f"/solo/{topic}", msg)
+    assert h.spin_until(lambda: any(s.level == b"\x02" and match in s.message for s in status()), 5.0), match
+    assert h.spin_until(lambda: len(states) > before + 10, 3.0)           # still stepping and publishing
+    assert all(np.isfinite(states[-1].position))
+
+
+def test_singular_target_stops_the_simulation_with_an_error(h):
+    """Driven onto the singular slice alpha = lambda = 0, the simulation stops before it (ERROR on /diagnostics)
+    and keeps publishing its last, finite state; ~/reset starts it again."""
+    states, status = h.collect(JointState, "/solo/joint_states"), sim_diagnostics(h)
+    cmd = solve_inverse(GEOM, np.array(SETTINGS.home)).actuators.copy()
+    cmd[3] = cmd[4] = 0.0
+    h.publish("/solo/controller/commands", Float64MultiArray(data=cmd.tolist()))
+    assert h.spin_until(lambda: any(s.level == b"\x02" and "simulation stopped" in s.message for s in status()), 5.0)
+    n = len(states)
+    assert h.spin_until(lambda: len(states) > n + 5, 2.0)
+    frozen = np.array([s.position for s in states[-5:]])
+    assert np.isfinite(frozen).all() and np.ptp(frozen, axis=0).max() == 0.0
+    h.call(Trigger, "/solo/upu5dof_sim/reset", Trigger.Request())
+    n = len(states)
+    assert h.spin_until(lambda: len(states) > n + 5, 2.0)
+    assert abs(states[-1].position[3] - SETTINGS.home[0]) < 1e-3
+
+
+def test_clock_drives_a_use_sim_time_node_faster_than_real_time(h):
+    """sim.publish_clock with real_time_factor 3: a use_sim_time node's clock follows the simulated time."""
+    sim = SimNode(namespace="/fast", parameter_overrides=MASS_PARAMS + [
+        Parameter("sim.publish_clock", value=True), Parameter("sim.real_time_factor", value=3.0)])
+    listener = rclpy.create_node("sim_time_listener", parameter_overrides=[Parameter("use_sim_time", value=True)])
+    for n in (sim, listener):
+        h.executor.add_node(n)
+    try:
+        clocks = h.collect(Clock, "/clock")
+        assert h.spin_until(lambda: len(clocks) > 5, 5.0)
+        h.spin_for(1.0)
+        t_sim = sim.machine.t
+        t_listener = listener.get_clock().now().nanoseconds * 1e-9
+        assert 2.0 < t_sim < 4.0                              # about 3 s in 1 s of wall time (plus the start)
+        assert abs(t_listener - t_sim) <= 0.05
+    finally:
+        for n in (sim, listener):
+            h.executor.remove_node(n)
+            n.destroy_node()
+
+
+def test_closed_loop_tracks_the_demo_trajectory(h):
+    """inverse node (example mass model, positions + velocities + accelerations + effort) -> simulator (position
+    mode with feed-forward) -> forward node, all on simulated time; targets sent LEAD ahead on /clock. After the
+    first second the forward node's pose stays within 5 mm and 10 mrad of the target (README "Simulator")."""
+    loop = [Parameter("use_sim_time", value=True)]
+    inverse = InverseNode(namespace="/loop", parameter_overrides=MASS_PARAMS + loop + [
+        Parameter("controller.fields", value=["positions", "velocities", "accelerations", "effort"]),
+        Parameter("controller.time_from_start", value=LEAD)])
+    sim = SimNode(namespace="/loop", parameter_overrides=MASS_PARAMS + [Parameter("sim.publish_clock", value=True)])
+    forward = ForwardNode(namespace="/loop", parameter_overrides=MASS_PARAMS + loop)
+    nodes = (inverse, sim, forward)
+    for n in nodes:
+        h.executor.add_node(n)
+    try:
+        q0, qd0, _ = demo_trajectory(LEAD)
+        start = solve_inverse(GEOM, q0, twist_from_rates(GEOM, q0, qd0))
+        sim.machine.set_state(start.actuators, start.velocity)
+        sim.reference = start.actuators.copy()
+        t0 = sim.machine.t
+        target_pub = h.publisher(MultiDOFJointTrajectory, "/loop/target/trajectory")
+
+        def send(clock: Clock) -> None:
+            t = clock.clock.sec + clock.clock.nanosec * 1e-9 - t0 + LEAD
+            q, qd, qdd = demo_trajectory(t)
+            pos, quat = q_to_position_quaternion(GEOM, q)
+            point = MultiDOFJointTrajectoryPoint(
+                transforms=[m.fill_transform(Transform(), pos, quat)],
+                velocities=[m.fill_twist(Twist(), twist_from_rates(GEOM, q, qd))],
+                accelerations=[m.fill_twist(Twist(), accel_from_rates(GEOM, q, qd, qdd))])
+            msg = MultiDOFJointTrajectory(joint_names=["platform"], points=[point])
+            msg.header.frame_id = "base_link"
+            target_pub.publish(msg)
+
+        h.client.create_subscription(Clock, "/clock", send, 10)
+        poses = h.collect(PoseStamped, "/loop/platform/pose")
+        h.spin_for(3.5)
+        errors = []
+        for p in poses:
+            t = p.header.stamp.sec + p.header.stamp.nanosec * 1e-9 - t0
+            if t < 1.0:
+                continue
+            pos, quat = q_to_position_quaternion(GEOM, demo_trajectory(t)[0])
+            o = p.pose.orientation
+            errors.append((np.linalg.norm(np.array([p.pose.position.x, p.pose.position.y, p.pose.position.z]) - pos),
+                           2 * np.arccos(min(1.0, abs(np.dot([o.x, o.y, o.z, o.w], quat))))))
+        errors = np.array(errors)
+        assert len(errors) > 150, len(errors)                 # about 100 Hz of simulated time, 2.5 s
+        assert errors[:, 0].max() < 5e-3 and errors[:, 1].max() < 1e-2, errors.max(axis=0)
+        assert sim.machine.stopped is None
+    finally:
+        for n in nodes:
+            h.executor.remove_node(n)
+            n.destroy_node()

@@ -1,0 +1,73 @@
+"""The simulator node's inputs as arrays, checked: controller/commands, controller/joint_trajectory, sim/set_state.
+Bad input raises InputRejected with the reason (the node counts and reports it); nothing here needs a node."""
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from ..sim.interpolation import TrajectoryPlan
+from .messages import InputRejected, finite, joint_state, joint_vector
+
+
+def command_vector(msg: Float64MultiArray, names: Sequence[str]) -> NDArray[np.float64]:
+    """The 5 values of a forward_command_controller command, in joint_names order."""
+    if len(msg.data) != len(names):
+        raise InputRejected(f"controller/commands has {len(msg.data)} values, {len(names)} expected "
+                            f"({', '.join(names)})")
+    return np.array(finite(msg.data, "controller/commands"), dtype=float)
+
+
+def _field(msg: JointTrajectory, order, attr: str, n: int) -> Optional[NDArray[np.float64]]:
+    """(points, 5) of one JointTrajectoryPoint field in joint_names order, None when no point has it; every point
+    must then have it, with one value per joint."""
+    sizes = {len(getattr(p, attr)) for p in msg.points}
+    if sizes == {0}:
+        return None
+    if sizes != {n}:
+        raise InputRejected(f"controller/joint_trajectory: {attr} must have {n} values in every point or be empty "
+                            f"in all, got sizes {sorted(sizes)}")
+    rows = np.array([finite(getattr(p, attr), f"controller/joint_trajectory {attr}") for p in msg.points])
+    return rows[:, order]
+
+
+def trajectory_plan(msg: JointTrajectory, names: Sequence[str], now: float, x0: NDArray[np.float64],
+                    v0: NDArray[np.float64]) -> TrajectoryPlan:
+    """The spline plan of a joint_trajectory_controller command: it starts at the header stamp (0: now) from the
+    current state; times must increase from a first point after the start."""
+    if not msg.points:
+        raise InputRejected("controller/joint_trajectory has no points")
+    index = {n: k for k, n in enumerate(msg.joint_names)}
+    if len(index) != len(msg.joint_names) or set(index) != set(names):
+        raise InputRejected(f"controller/joint_trajectory joint_names {list(msg.joint_names)} must be "
+                            f"{list(names)} (any order)")
+    order = [index[n] for n in names]
+    n = len(names)
+    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    start = now if stamp == 0.0 else stamp
+    times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points])
+    if not (times[0] > 0.0 and np.all(np.diff(times) > 0.0)):
+        raise InputRejected("controller/joint_trajectory: time_from_start must increase, from a first point "
+                            "after the start (the simulator interpolates from its current state)")
+    pos = _field(msg, order, "positions", n)
+    if pos is None:
+        raise InputRejected("controller/joint_trajectory: points need positions")
+    vel, acc = _field(msg, order, "velocities", n), _field(msg, order, "accelerations", n)
+    if acc is not None and vel is None:
+        raise InputRejected("controller/joint_trajectory: accelerations need velocities")
+    return TrajectoryPlan.build(start, x0, v0, start + times, pos, vel, acc, _field(msg, order, "effort", n))
+
+
+def set_state(msg: JointState, names: Sequence[str]):
+    """(positions, rates) of a sim/set_state message: positions of every joint; velocities optional (zero)."""
+    pos, vel, notes = joint_state(msg, names)
+    if notes:
+        raise InputRejected(f"sim/set_state: {'; '.join(notes)}")
+    return pos, np.zeros(len(names)) if vel is None else vel
+
+
+__all__ = ["command_vector", "trajectory_plan", "set_state", "joint_vector"]

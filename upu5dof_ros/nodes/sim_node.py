@@ -1,0 +1,227 @@
+"""upu5dof_sim: a simulated 2SPS+UPU on the topics of a real one. It takes what a drive takes
+(controller/commands, controller/joint_trajectory, in sim.command_interface), integrates the dynamics
+(sim/machine.py) and publishes what joint_state_broadcaster would (joint_states), plus platform/joint_states,
+markers and, with sim.publish_clock, /clock. Topics are relative; see README "Simulator"."""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from typing import Optional
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from ..config import DYNAMICS_EXAMPLE_NAME, Settings, default_params_file, load_settings
+from ..core.errors import Upu5dofError
+from ..core.kernels import simulate as ks
+from ..description import joint_values, platform_joint_names
+from ..core.solve import solve_inverse
+from ..sim.machine import STATUS_TEXT, Simulator
+from . import messages as m
+from . import outputs, qos, sim_inputs
+from .common import Upu5dofNode
+from .messages import InputRejected
+from .runner import run_node
+from .targets import check_magnitude
+
+#: At most this many publish periods of steps per timer call when the simulation runs behind real time.
+CATCH_UP_PERIODS = 4
+
+
+class SimNode(Upu5dofNode):
+    node_name = "upu5dof_sim"
+    diagnostic_name = "simulator"
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(self.node_name, **kwargs)
+        self.create_subscription(Float64MultiArray, "controller/commands", lambda msg: self.guarded(
+            "controller/commands", lambda: self._on_commands(msg)), qos.STREAM_IN)
+        self.create_subscription(JointTrajectory, "controller/joint_trajectory", lambda msg: self.guarded(
+            "controller/joint_trajectory", lambda: self._on_trajectory(msg)), qos.PLAN_IN)
+        self.create_subscription(WrenchStamped, "target/wrench", lambda msg: self.guarded(
+            "target/wrench", lambda: self._on_wrench(msg)), qos.STREAM_IN)
+        self.create_subscription(JointState, "sim/set_state", lambda msg: self.guarded(
+            "sim/set_state", lambda: self._on_set_state(msg)), qos.PLAN_IN)
+        self.joints_pub = self.create_publisher(JointState, "joint_states", qos.OUT)
+        self.platform_pub = self.create_publisher(JointState, "platform/joint_states", qos.OUT)
+        self.clock_pub = self.create_publisher(Clock, "/clock", qos.OUT)
+        self.late_steps = 0
+        self._timer = None
+        self._build(self.settings)
+
+    # -- configuration ------------------------------------------------------------------------------------------
+    def _mass(self, settings: Settings):
+        if not settings.mass.is_static:
+            return settings.mass
+        path = default_params_file(DYNAMICS_EXAMPLE_NAME)
+        self.get_logger().warning(f"no mass model configured (dynamics.*): simulating the EXAMPLE model of {path}")
+        return load_settings(path).mass
+
+    def _build(self, settings: Settings) -> None:
+        """(Re)create the machine at home, at rest, and the stepping timer, for these settings."""
+        s = settings.sim
+        self.machine = Simulator(settings.geometry, self._mass(settings), settings.limits, s, settings.home)
+        self.steps_per_publish = max(1, round(s.rate / s.publish_rate))
+        self.wrench = np.array(s.external_wrench, dtype=float)
+        self.command: Optional[np.ndarray] = None        # controller/commands, as received
+        self.command_t = 0.0
+        self.reference = self.machine.positions.copy()    # velocity mode: the integrated position reference
+        self.plan = None
+        self.report = None
+        self._joints = JointState(name=list(settings.joint_names))
+        self._platform = JointState(name=list(platform_joint_names(settings)))
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        rtf = s.real_time_factor
+        period = 0.0 if rtf == 0.0 else self.steps_per_publish * self.machine.h / rtf
+        self._wall0, self._sim0 = time.monotonic(), self.machine.t
+        self._timer = self.create_timer(period, lambda: self.guarded("simulation", self._tick))
+
+    def on_settings(self, settings: Settings) -> None:
+        self._build(settings)
+
+    def on_reset(self) -> str:
+        self._build(self.settings)
+        return "the machine (at home, at rest), commands, trajectory, external wrench"
+
+    # -- inputs ---------------------------------------------------------------------------------------------
+    def _on_commands(self, msg: Float64MultiArray) -> None:
+        value = sim_inputs.command_vector(msg, self.settings.joint_names)
+        if self.settings.sim.command_interface == "velocity":
+            self.reference = self._reference_now()
+        self.command, self.command_t, self.plan = value, self.machine.t, None
+
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        """A new trajectory replaces the current one. It starts from the reference of the one it replaces (JTC's
+        open_loop_control: streamed set-points keep a continuous reference, so the servo's error is not reset with
+        every message), or from the measured state when none is active."""
+        if self.plan is not None:
+            x0, v0, _ = self.plan.sample(np.array([self.machine.t]))
+            x0, v0 = x0[0], v0[0]
+        else:
+            x0, v0 = self.machine.positions.copy(), self.machine.rates.copy()
+        self.plan = sim_inputs.trajectory_plan(msg, self.settings.joint_names, self.machine.t, x0, v0)
+        self.command = None
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        m.check_frame(msg.header.frame_id, self.settings.base_frame, "target/wrench")
+        value = m.wrench(msg.wrench, "target/wrench")
+        check_magnitude(self.settings, "wrench", value, "target/wrench")
+        self.wrench = np.array(value, dtype=float)
+
+    def _on_set_state(self, msg: JointState) -> None:
+        pos, vel = sim_inputs.set_state(msg, self.settings.joint_names)
+        try:
+            self.machine.set_state(pos, vel)
+        except Upu5dofError as exc:
+            raise InputRejected(f"sim/set_state: {exc}") from None
+        self.reference = self.machine.positions.copy()
+        self.plan = self.command = None
+
+    # -- stepping -------------------------------------------------------------------------------------------
+    def _reference_now(self) -> np.ndarray:
+        """The velocity-mode position reference at the current time (integrated from the last command)."""
+        if self.command is None:
+            return self.reference
+        return self.reference + self.command * (self.machine.t - self.command_t)
+
+    def _commands(self, n: int) -> np.ndarray:
+        """The command rows at the 2 n + 1 half steps from now (kernels.simulate layout)."""
+        C = np.zeros((2 * n + 1, ks.C_SIZE))
+        t = self.machine.t + 0.5 * self.machine.h * np.arange(2 * n + 1)
+        mode = self.settings.sim.command_interface
+        P, Vc, E = slice(ks.C_POS, ks.C_POS + 5), slice(ks.C_VEL, ks.C_VEL + 5), slice(ks.C_EFF, ks.C_EFF + 5)
+        if self.plan is not None:
+            C[:, P], C[:, Vc], C[:, E] = self.plan.sample(t)
+        elif self.command is None:
+            C[:, P] = self.reference                     # hold where the machine was put (home)
+        elif mode == "position":
+            C[:, P] = self.command
+        elif mode == "velocity":
+            C[:, P] = self.reference + np.multiply.outer(t - self.command_t, self.command)
+            C[:, Vc] = self.command
+        else:
+            C[:, E] = self.command
+        return C
+
+    def _steps_due(self) -> int:
+        """Steps to run now: one publish period's worth, or what real time asks (late ones counted)."""
+        rtf = self.settings.sim.real_time_factor
+        if rtf == 0.0:
+            return self.steps_per_publish
+        due = int(((time.monotonic() - self._wall0) * rtf - (self.machine.t - self._sim0)) / self.machine.h + 1e-9)
+        if due > 2 * self.steps_per_publish:             # more than a publish period behind its wall-clock time
+            self.late_steps += due - self.steps_per_publish
+        return min(due, CATCH_UP_PERIODS * self.steps_per_publish)
+
+    def _tick(self) -> None:
+        n = self._steps_due() if self.machine.stopped is None else 0
+        t0 = time.perf_counter()
+        if n > 0:
+            self.report = self.machine.step(n, self._commands(n), self.wrench)
+            if not self.report.ok:
+                self.reject(f"simulation stopped at t = {self.machine.t:.3f} s: {STATUS_TEXT[self.report.status]}")
+        self._publish()
+        if n > 0 and self.report is not None and self.report.ok:
+            flags = [f"{name} at its {'upper' if c > 0 else 'lower'} stop"
+                     for name, c in zip(self.settings.joint_names, self.report.contact) if c != 0.0]
+            self.status.accept(time.perf_counter() - t0, flags, self._values)
+
+    def _stamp(self) -> Time:
+        ns = int(round(self.machine.t * 1e9))
+        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def _publish(self) -> None:
+        stamp = self._stamp()
+        effort = np.zeros(5) if self.report is None else self.report.effort
+        x, v = self.machine.positions, self.machine.rates
+        if not (np.isfinite(x).all() and np.isfinite(v).all() and np.isfinite(effort).all()):
+            return                                        # never published (the kernel stops before this)
+        js = self._joints
+        js.header.stamp = stamp
+        js.position, js.velocity, js.effort = m.floats(x), m.floats(v), m.floats(effort)
+        self.joints_pub.publish(js)
+        if self.wanted(self.platform_pub):
+            values = joint_values(self.settings, self.machine.q)
+            p = self._platform
+            p.header.stamp = stamp
+            p.position = m.floats([values[n] for n in p.name])
+            self.platform_pub.publish(p)
+        if self.settings.sim.publish_clock:
+            self.clock_pub.publish(Clock(clock=stamp))
+        if self.markers_due():
+            ik = solve_inverse(self.settings.geometry, self.machine.q).ik
+            self.marker_pub.publish(outputs.machine_markers(self.header(stamp), self.settings.geometry.base_joints,
+                                                            ik))
+
+    def _values(self) -> dict:
+        r, lim = self.report, self.settings.limits
+        x = self.machine.positions
+        values = {"sim_time_s": self.machine.t, "late_steps": self.late_steps, "condition_number": r.condition,
+                  "beta_rad": float(self.machine.q[1])}
+        for k, name in enumerate(self.settings.joint_names):
+            limit = self.settings.sim.max_effort[k]
+            values[f"effort_{name}"] = float(r.effort[k])
+            values[f"effort_use_{name}"] = float(abs(r.effort[k]) / limit) if limit > 0 else math.inf
+        for k in range(3):
+            values[f"stroke_margin_r{k + 1}_m"] = float(min(x[k] - lim.leg_min, lim.leg_max - x[k]))
+        if not lim.beta[0] <= self.machine.q[1] <= lim.beta[1]:
+            values["beta_outside_limits"] = True
+        return values
+
+    def disabled_reason(self) -> Optional[str]:
+        return None
+
+
+def main(args=None) -> int:
+    return run_node(SimNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
