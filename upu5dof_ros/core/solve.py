@@ -436,16 +436,24 @@ def mode_motion(geom: Geometry, q: NDArray[np.float64], rates: NDArray[np.float6
     return _mode_from(out, q, np.array(quaternion_from_q(q)), rates is not None, accels is not None, upright)
 
 
-@dataclass(slots=True)
 class TrackedMotion:
     """One measurement through the forward chain: the upright mode nearest the previous pose and its motion."""
 
-    status: str                              # 'ok', 'no_solution' (no upright mode) or 'continuum'
-    mode: Optional[ForwardMode]              # the chosen mode with its twist/acceleration; None unless 'ok'
-    jump: float                              # pose_distance(previous, chosen); inf without a solution
-    upright_modes: NDArray[np.float64]       # (k, 5) every upright mode, the chosen one included
-    flipped: int                             # real modes with |beta| >= 90 deg (never chosen)
-    inside_limits: bool                      # the chosen mode's legs and angles within `limits`
+    __slots__ = ("status", "mode", "jump", "flipped", "inside_limits", "_modes", "_upright")
+
+    def __init__(self, status: str, mode: Optional[ForwardMode], jump: float, modes: NDArray[np.float64],
+                 upright: NDArray[np.float64], flipped: int, inside_limits: bool) -> None:
+        self.status = status                 # 'ok', 'no_solution' (no upright mode) or 'continuum'
+        self.mode = mode                     # the chosen mode with its twist/acceleration; None unless 'ok'
+        self.jump = jump                     # pose_distance(previous, chosen); inf without a solution
+        self.flipped = flipped               # real modes with |beta| >= 90 deg (never chosen)
+        self.inside_limits = inside_limits   # the chosen mode's legs and angles within `limits`
+        self._modes, self._upright = modes, upright
+
+    @property
+    def upright_modes(self) -> NDArray[np.float64]:
+        """(k, 5) every upright mode, the chosen one included (built on first use: most callers never ask)."""
+        return self._modes[self._upright != 0.0]
 
 
 def track_motion(geom: Geometry, actuators: ArrayLike, previous: ArrayLike, rates: ArrayLike | None = None,
@@ -473,15 +481,15 @@ def track_motion(geom: Geometry, actuators: ArrayLike, previous: ArrayLike, rate
             as_array(inp[at:at + 5], 5, name)
     count, best = int(head[k.FX_COUNT]), int(head[k.FX_BEST])
     modes = out[k.FX_MODES:k.FX_MODES + 5 * count].reshape(count, 5)
-    up_modes = modes[out[k.FX_UPRIGHT:k.FX_UPRIGHT + count] != 0.0]
-    flipped = count - len(up_modes)
+    upright = out[k.FX_UPRIGHT:k.FX_UPRIGHT + count]
+    flipped = count - int(np.count_nonzero(upright))
     if best < 0:
         code = int(head[k.FX_STATUS])
-        return TrackedMotion(STATUS_NONE if code == FK_OK else STATUSES[code], None, math.inf, up_modes, flipped,
-                             False)
+        return TrackedMotion(STATUS_NONE if code == FK_OK else STATUSES[code], None, math.inf, modes, upright,
+                             flipped, False)
     mode = _mode_from(out[k.FX_MOTION:k.FX_MOTION + k.M_SIZE], modes[best], out[k.FX_QUAT:k.FX_QUAT + 4],
                       rates is not None, accels is not None)
-    return TrackedMotion(STATUS_OK, mode, head[k.FX_JUMP], up_modes, flipped, out[k.FX_INSIDE] != 0.0)
+    return TrackedMotion(STATUS_OK, mode, head[k.FX_JUMP], modes, upright, flipped, out[k.FX_INSIDE] != 0.0)
 
 
 #: Limits that everything is inside (track_motion without limits).
@@ -505,11 +513,12 @@ def _mode_from(motion: NDArray[np.float64], q: NDArray[np.float64], quaternion: 
 
 
 def warm_up(geom: Geometry) -> None:
-    """Run every single-pose chain once, so that a node's first message does not pay for loading (or, on a cold
-    cache, compiling) the kernels."""
+    """Run every single-pose chain once, and the batch chain behind plans (PoseSolver.solve_batch), so that a
+    node's first message does not pay for loading (or, on a cold cache, compiling) the kernels."""
     q = np.array([0.15, 0.0, 0.2, 0.0, 1.1]) * [1, 1, 1, geom.E, geom.E]
     sol = solve_inverse(geom, q, np.zeros(6), np.zeros(6), np.zeros(6))
     solve_pose(geom, sol.ik.o, quaternion_from_q(q), limits=_NO_LIMITS)
+    PoseSolver(geom, limits=_NO_LIMITS).solve_batch(sol.ik.o[None, :], np.array(quaternion_from_q(q))[None, :])
     track_motion(geom, sol.actuators, q, np.zeros(5), np.zeros(5), _NO_LIMITS)
     mode_motion(geom, q, np.zeros(5), np.zeros(5))
     forward_displacement(geom, sol.actuators)

@@ -24,6 +24,10 @@ from .plans import PlanJob
 from .targets import check_magnitude, solve_target, solver_for
 
 MOTION_INPUTS = ("twist", "accel", "wrench")
+#: The flag raised for a motion input not received within input_timeout; and the answer when none ever was.
+MISSING_FLAG = {kind: f"no {kind} within input_timeout: zero used" for kind in MOTION_INPUTS}
+NO_MOTION = {kind: None for kind in MOTION_INPUTS}
+NO_MOTION_FLAGS = [MISSING_FLAG[kind] for kind in MOTION_INPUTS]
 #: The parts of the dynamic efforts that /diagnostics shows (keys efforts_<part>) when a mass model is set.
 DYNAMIC_PARTS = ("static", "gravity", "inertial")
 #: Period (s) of the timer that solves the next chunk of a plan (see plans.PLAN_CHUNK).
@@ -75,13 +79,15 @@ class InverseNode(Upu5dofNode):
 
     def _motion(self) -> Tuple[Dict[str, Optional[NDArray[np.float64]]], list[str]]:
         """The latest twist, accel and wrench received within input_timeout (else None) and what is missing."""
+        if not self._latest:                               # nothing received (a pose-only stream): no clock read
+            return NO_MOTION, NO_MOTION_FLAGS
         now, out, flags = self.now_s(), {}, []
         for kind in MOTION_INPUTS:
             value, t = self._latest.get(kind, (None, -np.inf))
-            fresh = now - t <= self.settings.input_timeout
+            fresh = 0.0 <= now - t <= self.settings.input_timeout   # (a clock switched or set back: stale)
             out[kind] = value if fresh else None
             if not fresh:
-                flags.append(f"no {kind} within input_timeout: zero used")
+                flags.append(MISSING_FLAG[kind])
         return out, flags
 
     def _on_pose(self, msg: PoseStamped) -> None:

@@ -1,6 +1,7 @@
 """Output messages built from core results: actuator commands, RViz markers, diagnostics. No kinematics here."""
 from __future__ import annotations
 
+import array
 from typing import Mapping, Optional, Sequence
 
 import numpy as np
@@ -18,23 +19,32 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..config import CONTROLLER_FIELDS, Settings
 from ..core.inverse import InverseDisplacement
+from ..core.kernels import chains as chain
 from ..core.solve import InverseSolution
 from .messages import duration, fill_vector3, fill_wrench, floats
 
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
 
 
-#: What each JointTrajectoryPoint field (and each controller/commands choice) carries, from an InverseSolution:
-#: positions [m, m, m, rad, rad], velocities, accelerations, effort = [Fa1, Fa2, Fa3, T_alpha, T_lambda].
-SOLUTION_FIELDS = {"positions": lambda sol: sol.actuators, "velocities": lambda sol: sol.velocity,
-                   "accelerations": lambda sol: sol.acceleration, "effort": lambda sol: sol.efforts[:5]}
+#: Where each JointTrajectoryPoint field (and each controller/commands choice) starts in an inverse-chain buffer
+#: (5 values each): positions [m, m, m, rad, rad], velocities, accelerations, effort [Fa1 Fa2 Fa3 T_alpha T_lambda].
+SOLUTION_FIELDS = {"positions": chain.X_ACT, "velocities": chain.X_RATES, "accelerations": chain.X_AIN,
+                   "effort": chain.X_EFF}
+
+
+def solution_field(raw: bytes, name: str) -> array.array:
+    """One field (5 float64) of a chain buffer's bytes, as a message field (array('d'): no per-element checks)."""
+    at = 8 * SOLUTION_FIELDS[name]
+    return array.array("d", raw[at:at + 40])
 
 
 def fill_command_point(point: JointTrajectoryPoint, sol: InverseSolution,
                        fields: Sequence[str] = CONTROLLER_FIELDS) -> JointTrajectoryPoint:
-    """The point's `fields` (all four by default: actuator/command's complete record) from sol."""
+    """The point's `fields` (all four by default: actuator/command's complete record) from sol (one copy of its
+    buffer's bytes; callers have checked sol with targets.check_solution, so the efforts exist)."""
+    raw = sol.buffer.tobytes()
     for name in fields:
-        setattr(point, name, floats(SOLUTION_FIELDS[name](sol)))
+        setattr(point, name, solution_field(raw, name))
     return point
 
 
@@ -83,7 +93,7 @@ class StreamOutputs:
 
     def fill_commands(self, sol: InverseSolution) -> Float64MultiArray:
         """controller/commands (forward_command_controller): controller.commands of sol, in joint_names order."""
-        self.commands.data = floats(SOLUTION_FIELDS[self.commands_field](sol))
+        self.commands.data = solution_field(sol.buffer.tobytes(), self.commands_field)
         return self.commands
 
 

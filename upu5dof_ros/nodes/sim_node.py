@@ -22,7 +22,7 @@ from ..core.errors import Upu5dofError
 from ..core.kernels import simulate as ks
 from ..description import joint_values, platform_joint_names
 from ..core.solve import solve_inverse
-from ..sim.machine import STATUS_TEXT, Simulator
+from ..sim.machine import STATUS_TEXT, Simulator, warm_up
 from . import messages as m
 from . import outputs, qos, sim_inputs
 from .common import Upu5dofNode
@@ -66,7 +66,9 @@ class SimNode(Upu5dofNode):
     def _build(self, settings: Settings) -> None:
         """(Re)create the machine at home, at rest, and the stepping timer, for these settings."""
         s = settings.sim
-        self.machine = Simulator(settings.geometry, self._mass(settings), settings.limits, s, settings.home)
+        mass = self._mass(settings)
+        warm_up(settings.geometry, mass, settings.limits, s, settings.home)   # the first tick is not the slow one
+        self.machine = Simulator(settings.geometry, mass, settings.limits, s, settings.home)
         self.steps_per_publish = max(1, round(s.rate / s.publish_rate))
         self.wrench = np.array(s.external_wrench, dtype=float)
         self.command: Optional[np.ndarray] = None        # controller/commands, as received

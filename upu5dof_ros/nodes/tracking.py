@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from ..config import Settings
 from ..core.errors import Upu5dofError
 from ..core.constants import STATUS_CONTINUUM, STATUS_NONE
-from ..core.solve import ForwardMode, track_motion
+from ..core.solve import ForwardMode, TrackedMotion, track_motion
 from .messages import InputRejected
 
 
@@ -23,10 +23,15 @@ PLAUSIBLE_LEG_FACTOR = 10.0
 @dataclass(slots=True)
 class TrackedPose:
     mode: ForwardMode                       # pose (+ twist, accel) of the chosen assembly mode
-    all_modes: NDArray[np.float64]          # (k, 5) every real solution, chosen one included
+    motion: TrackedMotion                   # the core's result (all_modes comes from it, on first use)
     jump: float                             # distance from the previous pose (0 on (re)initialisation)
     initialised: bool                       # True when chosen by nearness to `home`, not by continuity
     inside_limits: bool = True              # legs and angles within the configured limits
+
+    @property
+    def all_modes(self) -> NDArray[np.float64]:
+        """(k, 5) every upright solution, the chosen one included."""
+        return self.motion.upright_modes
 
 
 class BranchTracker:
@@ -67,5 +72,5 @@ class BranchTracker:
             raise InputRejected("; ".join(mode.notes) or "forward velocity/acceleration undefined at this pose")
         initialised = self.previous is None
         self.previous = mode.q
-        return TrackedPose(mode=mode, all_modes=tr.upright_modes, jump=0.0 if initialised else tr.jump,
+        return TrackedPose(mode=mode, motion=tr, jump=0.0 if initialised else tr.jump,
                            initialised=initialised, inside_limits=tr.inside_limits)

@@ -131,4 +131,10 @@ class Simulator:
         return C
 
 
-__all__ = ["Simulator", "StepReport", "STATUS_TEXT", "Upu5dofError"]
+def warm_up(geom: Geometry, mass: MassModel, limits: Limits, sim: SimSettings, home: Sequence[float]) -> None:
+    """One step of a throw-away Simulator: loads (or, on a cold cache, compiles) the simulation kernels."""
+    machine = Simulator(geom, mass, limits, sim, home)
+    machine.step(1, machine.hold(1), np.zeros(6))
+
+
+__all__ = ["Simulator", "StepReport", "STATUS_TEXT", "Upu5dofError", "warm_up"]
