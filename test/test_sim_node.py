@@ -188,3 +188,83 @@ def test_closed_loop_tracks_the_demo_trajectory(h):
         for n in nodes:
             h.executor.remove_node(n)
             n.destroy_node()
+
+
+def test_external_wrench_loads_the_servos(h):
+    """target/wrench on the platform: the held machine settles where each position servo supplies the efforts of
+    weight and load, kp (x_ref - x) = gravity(x) + static(x, W): the fixed point computed here from the inverse
+    dynamics and the statics (Eq. 12b) at the forward-kinematics pose of x."""
+    from geometry_msgs.msg import WrenchStamped
+
+    from upu5dof_ros.core.dynamics import inverse_dynamics
+    from upu5dof_ros.core.solve import track_motion
+    states = h.collect(JointState, "/solo/joint_states")
+    assert h.spin_until(lambda: len(states) > 30, 5.0)
+    wrench = np.array([300.0, -200.0, -800.0, 20.0, -30.0, 10.0])
+    msg = WrenchStamped()
+    msg.header.frame_id = "base_link"
+    m.fill_wrench(msg.wrench, wrench[:3], wrench[3:])
+    h.publish("/solo/target/wrench", msg)
+    h.spin_for(3.0)
+    x_ref, kp = solve_inverse(GEOM, np.array(SETTINGS.home)).actuators, np.array(SETTINGS.sim.kp)
+    x, q = x_ref.copy(), np.array(SETTINGS.home)
+    for _ in range(40):
+        q = track_motion(GEOM, x, q).mode.q
+        x = x_ref - inverse_dynamics(GEOM, SETTINGS.mass, q, np.zeros(6), np.zeros(6), wrench).total[:5] / kp
+    # the platform's slow tilt mode (about 2 Hz, damping ratio a few %: README "Simulator") still rings a little:
+    # the mean over its last two periods
+    got = np.array([st.position for st in states[-96:]]).mean(axis=0)
+    assert np.abs(got - x_ref).max() > 1e-4                                 # it gave way
+    np.testing.assert_allclose(got, x, rtol=0, atol=0.05 * np.abs(x - x_ref).max())
+
+
+@pytest.mark.parametrize("interface", ["velocity", "effort"])
+def test_velocity_and_effort_interfaces(h, interface):
+    """velocity: r2 driven at 0.01 m/s for a second lengthens by 1 cm, the others hold; effort: the gravity
+    efforts of the inverse dynamics hold the machine at rest."""
+    from upu5dof_ros.core.dynamics import inverse_dynamics
+    sim = SimNode(namespace=f"/{interface}", parameter_overrides=MASS_PARAMS + [
+        Parameter("sim.command_interface", value=interface)])
+    h.executor.add_node(sim)
+    try:
+        states = h.collect(JointState, f"/{interface}/joint_states")
+        assert h.spin_until(lambda: len(states) > 5, 5.0)
+        x0 = sim.machine.positions.copy()
+        if interface == "velocity":
+            cmd = np.array([0.0, 0.01, 0.0, 0.0, 0.0])
+        else:
+            sim.machine.set_state(x0, np.zeros(5))
+            cmd = inverse_dynamics(GEOM, SETTINGS.mass, sim.machine.q, np.zeros(6), np.zeros(6)).gravity[:5]
+        t0 = sim.machine.t
+        h.publish(f"/{interface}/controller/commands", Float64MultiArray(data=cmd.tolist()))
+        assert h.spin_until(lambda: sim.machine.t > t0 + 1.2, 5.0)
+        moved = sim.machine.positions - x0
+        if interface == "velocity":
+            assert abs(moved[1] - 0.01 * (sim.machine.t - sim.command_t)) < 2e-4
+            assert np.abs(np.delete(moved, 1)).max() < 2e-4
+        else:
+            assert np.abs(moved).max() < 1e-6 and np.abs(sim.machine.rates).max() < 1e-6
+    finally:
+        h.executor.remove_node(sim)
+        sim.destroy_node()
+
+
+def test_multi_point_trajectory_is_followed_to_its_end(h):
+    """A three-point controller/joint_trajectory (positions and velocities: cubic segments) ends held at its last
+    point."""
+    from builtin_interfaces.msg import Duration
+    home = solve_inverse(GEOM, np.array(SETTINGS.home)).actuators
+    target = home + [0.02, -0.01, 0.015, 0.03, -0.02]
+    points = [JointTrajectoryPoint(positions=(home + f * (target - home)).tolist(),
+                                   velocities=([0.0] * 5 if f == 1.0 else ((target - home) / 1.0).tolist()),
+                                   time_from_start=Duration(sec=int(t), nanosec=int((t % 1) * 1e9)))
+              for f, t in ((0.25, 0.3), (0.75, 0.8), (1.0, 1.1))]
+    ff = __import__("upu5dof_ros.core.dynamics", fromlist=["x"]).inverse_dynamics(
+        GEOM, SETTINGS.mass, np.array(SETTINGS.home), np.zeros(6), np.zeros(6)).gravity[:5]
+    for p in points:
+        p.effort = ff.tolist()
+    h.publish("/solo/controller/joint_trajectory", JointTrajectory(joint_names=NAMES, points=points))
+    states = h.collect(JointState, "/solo/joint_states")
+    h.spin_for(2.0)
+    np.testing.assert_allclose(states[-1].position, target, atol=2e-4)
+    assert np.abs(states[-1].velocity).max() < 1e-3
