@@ -110,3 +110,48 @@ def test_truncated_points_refused():
     reader = MultiDofPlanReader(data[:len(data) // 2])
     with pytest.raises(CdrError, match="message ends early"):
         reader.points(5)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_streamed_writers_give_rclpys_messages(seed):
+    """actuator/command (CommandWriter) and platform/pose (PoseStampedWriter) bytes read back by rclpy as the
+    messages they stand for; and read_pose_stamped / read_joint_state read rclpy's bytes."""
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import JointState
+
+    from upu5dof_ros.nodes.cdr import CommandWriter, PoseStampedWriter, read_joint_state, read_pose_stamped
+    rng = np.random.default_rng(300 + seed)
+    frame = "f" * int(rng.integers(0, 12))
+    names = [f"j{k}" * int(rng.integers(1, 4)) for k in range(5)]
+    stamp = (int(rng.integers(0, 2**31 - 1)), int(rng.integers(0, 10**9)))
+    values = rng.normal(size=20)
+    cmd = deserialize_message(CommandWriter(frame, names).write(stamp, values.tolist()), JointTrajectory)
+    assert cmd.header.frame_id == frame and list(cmd.joint_names) == names
+    assert (cmd.header.stamp.sec, cmd.header.stamp.nanosec) == stamp and len(cmd.points) == 1
+    p = cmd.points[0]
+    np.testing.assert_array_equal(np.concatenate([p.positions, p.velocities, p.accelerations, p.effort]), values)
+    assert (p.time_from_start.sec, p.time_from_start.nanosec) == (0, 0)
+    pos, quat = rng.normal(size=3), rng.normal(size=4)
+    pose = deserialize_message(PoseStampedWriter(frame).write(stamp, pos.tolist(), quat.tolist()), PoseStamped)
+    assert pose.header.frame_id == frame and (pose.header.stamp.sec, pose.header.stamp.nanosec) == stamp
+    o = pose.pose.orientation
+    np.testing.assert_array_equal([pose.pose.position.x, pose.pose.position.y, pose.pose.position.z], pos)
+    np.testing.assert_array_equal([o.x, o.y, o.z, o.w], quat)
+    assert read_pose_stamped(serialize_message(pose)) == (stamp, frame, tuple(pos), tuple(quat))
+    js = JointState(name=names, position=rng.normal(size=5).tolist(), velocity=rng.normal(size=5).tolist()
+                    if seed % 2 else [], effort=rng.normal(size=int(rng.integers(0, 6))).tolist())
+    js.header.stamp, js.header.frame_id = Time(sec=stamp[0], nanosec=stamp[1]), frame
+    got = read_joint_state(serialize_message(js))
+    assert got.stamp == stamp and got.frame_id == frame and got.name == tuple(names)
+    for field in ("position", "velocity", "effort"):
+        np.testing.assert_array_equal(getattr(got, field), np.array(getattr(js, field), dtype=float))
+
+
+@pytest.mark.parametrize("data", [b"\x00\x00\x00\x00" + bytes(40), b"\x00\x01\x00\x00" + bytes(8),
+                                  b"\x00\x01\x00\x00" + bytes(8) + b"\x05\x00\x00\x00ab"])
+def test_streamed_readers_refuse_bad_bytes(data):
+    from upu5dof_ros.nodes.cdr import read_joint_state, read_pose_stamped
+    with pytest.raises(CdrError):
+        read_pose_stamped(data)
+    with pytest.raises(CdrError):
+        read_joint_state(data)

@@ -26,6 +26,90 @@ class CdrError(ValueError):
     """The bytes are not a message of the expected type in little-endian plain CDR."""
 
 
+_POSE = struct.Struct("<7d")
+
+
+def read_pose_stamped(data: bytes) -> Tuple[Tuple[int, int], str, Tuple[float, ...], Tuple[float, ...]]:
+    """((sec, nanosec), frame_id, position xyz, orientation xyzw) of a serialised geometry_msgs/PoseStamped: the
+    streamed target, read without building the six Python message objects rclpy would (about 20 us at 1 kHz)."""
+    if bytes(data[:2]) != CDR_LE[:2] or len(data) < 16:
+        raise CdrError("not a little-endian plain-CDR PoseStamped")
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    (n,) = _U32.unpack_from(data, 12)
+    at = 16 + n
+    at += (-(at - 4)) % 8
+    if n == 0 or at + 56 > len(data):
+        raise CdrError("PoseStamped ends early")
+    frame = bytes(data[16:16 + n - 1]).decode("utf-8", errors="replace")
+    v = _POSE.unpack_from(data, at)
+    return (sec, nanosec), frame, v[0:3], v[3:7]
+
+
+@dataclass(frozen=True)
+class JointStateData:
+    """A sensor_msgs/JointState's fields as messages.joint_state reads them (no rclpy objects)."""
+
+    stamp: Tuple[int, int]
+    frame_id: str
+    name: Tuple[str, ...]
+    position: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    effort: NDArray[np.float64]
+
+
+def read_joint_state(data: bytes) -> JointStateData:
+    """A serialised sensor_msgs/JointState, read without building rclpy's message objects (the forward node's
+    1 kHz input). The names, the same in every message of a stream, are decoded once per distinct byte string."""
+    size = len(data)
+    if bytes(data[:2]) != CDR_LE[:2] or size < 20:
+        raise CdrError("not a little-endian plain-CDR JointState")
+    stamp = _STAMP.unpack_from(data, 4)
+    (n,) = _U32.unpack_from(data, 12)
+    at = 16 + n
+    if n == 0 or at + 4 > size:
+        raise CdrError("JointState ends early")
+    frame = bytes(data[16:at - 1]).decode("utf-8", errors="replace")
+    at += (-(at - 4)) % 4
+    start = at
+    (count,) = _U32.unpack_from(data, at)
+    at += 4
+    for _ in range(count):
+        if at + 4 > size:
+            raise CdrError("JointState ends early")
+        (k,) = _U32.unpack_from(data, at)
+        at += 4 + k
+        at += (-(at - 4)) % 4
+    if at > size:
+        raise CdrError("JointState ends early")
+    names = _names(bytes(data[start:at]))
+    arrays = []
+    for _ in range(3):
+        at += (-(at - 4)) % 4
+        if at + 4 > size:
+            raise CdrError("JointState ends early")
+        (k,) = _U32.unpack_from(data, at)
+        at += 4
+        if k:
+            at += (-(at - 4)) % 8
+            if at + 8 * k > size:
+                raise CdrError("JointState ends early")
+            arrays.append(np.frombuffer(data, dtype="<f8", count=k, offset=at))
+            at += 8 * k
+        else:
+            arrays.append(_EMPTY)
+    return JointStateData(stamp, frame, names, *arrays)
+
+
+_EMPTY = np.empty(0)
+
+
+@lru_cache(maxsize=16)
+def _names(section: bytes) -> Tuple[str, ...]:
+    """The strings of a CDR string sequence (count, then length-prefixed strings aligned to 4 from offset 4)."""
+    r = CdrReader(CDR_LE + section)
+    return tuple(r.string() for _ in range(r.u32()))
+
+
 class CdrReader:
     """Sequential reader over one serialised message (alignment relative to the encapsulation's end)."""
 
@@ -196,3 +280,32 @@ class JointTrajectoryWriter:
 
     def bytes(self) -> bytes:
         return bytes(self.buf)
+
+
+class CommandWriter:
+    """actuator/command as bytes: a one-point JointTrajectory carrying all four fields, time_from_start 0; per
+    message only the stamp and the 20 numbers change (rclpy's conversion of the message object costs more than
+    the rest of the inverse node's callback)."""
+
+    def __init__(self, frame_id: str, joint_names: Sequence[str]) -> None:
+        w = JointTrajectoryWriter((0, 0), frame_id, joint_names, 1, JointTrajectoryWriter.FIELDS)
+        w._align(4)
+        self.tail = bytes(w.buf[12:])                  # everything after the stamp, up to the point
+        self.point = _point_struct((True,) * 4, (len(w.buf) - 4) % 8)
+
+    def write(self, stamp: Tuple[int, int], values: Sequence[float]) -> bytes:
+        """values: positions, velocities, accelerations, effort (5 each, 20 in all)."""
+        v = values
+        return b"".join((CDR_LE, _STAMP.pack(*stamp), self.tail,
+                         self.point.pack(5, *v[0:5], 5, *v[5:10], 5, *v[10:15], 5, *v[15:20], 0, 0)))
+
+
+class PoseStampedWriter:
+    """geometry_msgs/PoseStamped as bytes for one frame_id: the forward node's platform/pose."""
+
+    def __init__(self, frame_id: str) -> None:
+        raw = frame_id.encode("utf-8") + b"\0"
+        self.tail = _U32.pack(len(raw)) + raw + b"\0" * ((-(12 + len(raw))) % 8)
+
+    def write(self, stamp: Tuple[int, int], position: Sequence[float], quaternion: Sequence[float]) -> bytes:
+        return b"".join((CDR_LE, _STAMP.pack(*stamp), self.tail, _POSE.pack(*position, *quaternion)))

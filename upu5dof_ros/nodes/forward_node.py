@@ -7,6 +7,7 @@ import time
 from typing import List, Optional
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import AccelStamped, Pose, PoseArray, PoseStamped, Transform, Twist, TwistStamped
 from numpy.typing import NDArray
 from sensor_msgs.msg import JointState
@@ -17,6 +18,7 @@ from ..core.inverse import inverse_displacement
 from ..core.pose import q_to_position_quaternion
 from . import messages as m
 from . import outputs, qos
+from .cdr import CdrError, PoseStampedWriter, read_joint_state
 from ..description import joint_values, platform_joint_names
 from .common import Upu5dofNode
 from .tf_output import TfOutput
@@ -32,8 +34,8 @@ class ForwardNode(Upu5dofNode):
         super().__init__(self.node_name, **kwargs)
         self.tracker = BranchTracker(self.settings)        # joint_states stream
         self.plan_tracker = BranchTracker(self.settings)   # actuator/trajectory stream
-        self.create_subscription(JointState, "joint_states", lambda msg: self.guarded(
-            "joint_states", lambda: self._on_joint_state(msg)), qos.STREAM_IN)
+        self.create_subscription(JointState, "joint_states", lambda data: self.guarded(
+            "joint_states", lambda: self._on_joint_state(data)), qos.STREAM_IN, raw=True)   # cdr.read_joint_state
         self.create_subscription(JointTrajectory, "actuator/trajectory", lambda msg: self.guarded(
             "actuator/trajectory", lambda: self._on_trajectory(msg)), qos.PLAN_IN)
         self.pose_pub = self.create_publisher(PoseStamped, "platform/pose", qos.OUT)
@@ -43,13 +45,15 @@ class ForwardNode(Upu5dofNode):
         self.modes_pub = self.create_publisher(PoseArray, "platform/assembly_modes", qos.OUT)
         self.joints_pub = self.create_publisher(JointState, "platform/joint_states", qos.OUT)
         self.tf = TfOutput(self)
-        # preallocated streamed outputs: per message only the stamp and the numbers change
-        self._state_msgs = (PoseStamped(), TwistStamped(), AccelStamped())
+        # preallocated streamed outputs (platform/pose is written as bytes): per message only the stamp and numbers change
+        self._state_msgs = (TwistStamped(), AccelStamped())
         self._joints_msg = JointState(name=list(platform_joint_names(self.settings)))
+        self._pose_writer = PoseStampedWriter(self.settings.base_frame)       # platform/pose as bytes
 
     def on_settings(self, settings: Settings) -> None:
         self.tracker.settings = self.plan_tracker.settings = settings
         self._joints_msg.name = list(platform_joint_names(settings))
+        self._pose_writer = PoseStampedWriter(settings.base_frame)
 
     def on_reset(self) -> str:
         self.tracker.reset()
@@ -57,20 +61,23 @@ class ForwardNode(Upu5dofNode):
         return "assembly-mode tracking (next solution is the one nearest `home`)"
 
     # -- joint_states ---------------------------------------------------------------------------------------
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, data: bytes) -> None:
         t0 = time.perf_counter()
+        try:
+            msg = read_joint_state(data)
+        except CdrError as exc:
+            raise m.InputRejected(f"joint_states: {exc}") from None
         positions, velocities, notes = m.joint_state(msg, self.settings.joint_names)
         tracked = self.tracker.update(positions, velocities)
-        self._publish_state(msg.header.stamp, tracked)
+        self._publish_state(Time(sec=msg.stamp[0], nanosec=msg.stamp[1]), tracked)
         self.status.accept(time.perf_counter() - t0, notes + self._flags(tracked, positions),
                            lambda: self._values(tracked))
 
     def _publish_state(self, stamp, tracked: TrackedPose) -> None:
         mode = tracked.mode
-        pose_msg, twist_msg, accel_msg = self._state_msgs
-        header = self._stamp(pose_msg, stamp)
-        m.fill_pose(pose_msg.pose, mode.position, mode.quaternion)
-        self.pose_pub.publish(pose_msg)
+        twist_msg, accel_msg = self._state_msgs
+        self.pose_pub.publish(self._pose_writer.write((stamp.sec, stamp.nanosec), mode.position.tolist(),
+                                                      mode.quaternion.tolist()))
         if mode.twist is not None and self.wanted(self.twist_pub):
             self._stamp(twist_msg, stamp)
             m.fill_twist(twist_msg.twist, mode.twist)
@@ -81,7 +88,7 @@ class ForwardNode(Upu5dofNode):
             self.accel_pub.publish(accel_msg)
         if self.wanted(self.modes_pub):
             positions, quats = q_to_position_quaternion(self.settings.geometry, tracked.all_modes)
-            self.modes_pub.publish(PoseArray(header=header, poses=[
+            self.modes_pub.publish(PoseArray(header=self.header(stamp), poses=[
                 m.fill_pose(Pose(), p, u) for p, u in zip(positions, quats)]))
         if self.wanted(self.joints_pub):              # every URDF joint, for robot_state_publisher
             self._stamp(self._joints_msg, stamp)
@@ -90,7 +97,8 @@ class ForwardNode(Upu5dofNode):
         self.tf.send(stamp, mode.position, mode.quaternion)
         if self.markers_due():
             ik = inverse_displacement(self.settings.geometry, mode.q)
-            self.marker_pub.publish(outputs.machine_markers(header, self.settings.geometry.base_joints, ik))
+            self.marker_pub.publish(outputs.machine_markers(self.header(stamp), self.settings.geometry.base_joints,
+                                                            ik))
 
     def _stamp(self, msg, stamp):
         """Set a preallocated message's header (input stamp, base frame); returns the header."""

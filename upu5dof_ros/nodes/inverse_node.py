@@ -20,6 +20,7 @@ from . import messages as m
 from . import outputs, qos
 from .common import Upu5dofNode
 from .runner import run_node
+from .cdr import CdrError, read_pose_stamped
 from .plans import PlanJob
 from .targets import check_magnitude, solve_target, solver_for
 
@@ -42,8 +43,8 @@ class InverseNode(Upu5dofNode):
         super().__init__(self.node_name, **kwargs)
         self.enabled = True
         self._latest: Dict[str, Tuple[NDArray[np.float64], float]] = {}
-        self.create_subscription(PoseStamped, "target/pose", lambda msg: self.guarded(
-            "target/pose", lambda: self._on_pose(msg)), qos.STREAM_IN)
+        self.create_subscription(PoseStamped, "target/pose", lambda data: self.guarded(
+            "target/pose", lambda: self._on_pose(data)), qos.STREAM_IN, raw=True)     # bytes: cdr.read_pose_stamped
         self.create_subscription(TwistStamped, "target/twist", lambda msg: self.guarded(
             "target/twist", lambda: self._store("twist", msg.header, m.twist(msg.twist, "target/twist"))), qos.STREAM_IN)
         self.create_subscription(AccelStamped, "target/accel", lambda msg: self.guarded(
@@ -90,17 +91,21 @@ class InverseNode(Upu5dofNode):
                 flags.append(MISSING_FLAG[kind])
         return out, flags
 
-    def _on_pose(self, msg: PoseStamped) -> None:
+    def _on_pose(self, data: bytes) -> None:
         t0 = time.perf_counter()
-        m.check_frame(msg.header.frame_id, self.settings.base_frame, "pose")
-        position, quat = m.pose(msg.pose, "pose")
+        try:
+            (sec, nanosec), frame, position, orientation = read_pose_stamped(data)
+        except CdrError as exc:
+            raise m.InputRejected(f"pose: {exc}") from None
+        m.check_frame(frame, self.settings.base_frame, "pose")
+        position = m.finite(position, "pose position")
+        quat = m.unit_quaternion(*orientation, "pose orientation")
         motion, flags = self._motion()
         sol = solve_target(self.settings, position, quat, **motion, solver=self.solver)
         if not self.enabled:
             return
-        stamp = msg.header.stamp
-        self.command_pub.publish(self.stream.fill_command(stamp, sol))
-        self._publish_setpoint(stamp, sol)
+        self.command_pub.publish(self.stream.command_bytes((sec, nanosec), sol))
+        self._publish_setpoint(Time(sec=sec, nanosec=nanosec), sol)
         self.status.accept(time.perf_counter() - t0, flags + sol.notes if flags or sol.notes else flags,
                            lambda: self._values(sol))
 

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import array
-from typing import Mapping, Optional, Sequence
+from typing import Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -21,6 +21,7 @@ from ..config import CONTROLLER_FIELDS, Settings
 from ..core.inverse import InverseDisplacement
 from ..core.kernels import chains as chain
 from ..core.solve import InverseSolution
+from .cdr import CommandWriter
 from .messages import duration, fill_vector3, fill_wrench, floats
 
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
@@ -30,6 +31,10 @@ LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": Dia
 #: (5 values each): positions [m, m, m, rad, rad], velocities, accelerations, effort [Fa1 Fa2 Fa3 T_alpha T_lambda].
 SOLUTION_FIELDS = {"positions": chain.X_ACT, "velocities": chain.X_RATES, "accelerations": chain.X_AIN,
                    "effort": chain.X_EFF}
+
+
+#: The indices of actuator/command's 20 numbers (CONTROLLER_FIELDS order) in a chain buffer.
+COMMAND_INDEX = np.concatenate([np.arange(SOLUTION_FIELDS[f], SOLUTION_FIELDS[f] + 5) for f in CONTROLLER_FIELDS])
 
 
 def solution_field(raw: bytes, name: str) -> array.array:
@@ -53,7 +58,6 @@ class StreamOutputs:
     (a message is serialised when published, so reusing the object is safe)."""
 
     def __init__(self, settings: Settings) -> None:
-        self.command = JointTrajectory(points=[JointTrajectoryPoint()])
         self.setpoint = JointState()
         self.constraint = WrenchStamped()
         self.controller = JointTrajectory()
@@ -61,19 +65,19 @@ class StreamOutputs:
         self.configure(settings)
 
     def configure(self, settings: Settings) -> None:
-        for msg in (self.command, self.setpoint, self.constraint, self.controller):
+        for msg in (self.setpoint, self.constraint, self.controller):
             msg.header.frame_id = settings.base_frame
-        self.command.joint_names = self.controller.joint_names = list(settings.joint_names)
+        self.controller.joint_names = list(settings.joint_names)
+        self.command_writer = CommandWriter(settings.base_frame, settings.joint_names)
         self.setpoint.name = list(settings.joint_names)
         # controller/joint_trajectory: stamp 0 (start now), one point at controller.time_from_start with only the
         # chosen fields (JTC refuses effort without an effort interface, and a moving last point by default).
         self.controller.points = [JointTrajectoryPoint(time_from_start=duration(settings.controller_time_from_start))]
         self.fields, self.commands_field = settings.controller_fields, settings.controller_commands
 
-    def fill_command(self, stamp: Time, sol: InverseSolution) -> JointTrajectory:
-        self.command.header.stamp = stamp
-        fill_command_point(self.command.points[0], sol)
-        return self.command
+    def command_bytes(self, stamp: Tuple[int, int], sol: InverseSolution) -> bytes:
+        """actuator/command (all four fields) serialised: see cdr.CommandWriter."""
+        return self.command_writer.write(stamp, sol.buffer[COMMAND_INDEX].tolist())
 
     def fill_setpoint(self, stamp: Time, sol: InverseSolution) -> JointState:
         msg = self.setpoint
