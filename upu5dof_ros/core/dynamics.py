@@ -35,8 +35,7 @@ def inverse_dynamics(geom: Geometry, mass: MassModel, q: ArrayLike, twist: Array
         sol = solve_inverse(geom, q, twist, accel, wrench, policy, tolerance, tolerance, mass)
         if sol.dynamics is None:
             raise SingularPoseError("J is singular at this pose: the efforts are undefined")
-        return DynamicEfforts(*(np.array(x) for x in (sol.dynamics.total, sol.dynamics.static,
-                                                       sol.dynamics.gravity, sol.dynamics.inertial)))
+        return sol.dynamics.copy()
     check_policy(policy)
     n = len(q)
     inp = np.zeros((n, k.IN_SIZE))
@@ -51,8 +50,7 @@ def inverse_dynamics(geom: Geometry, mass: MassModel, q: ArrayLike, twist: Array
     if not batch.regular.all():
         raise SingularPoseError(f"point {int(np.flatnonzero(~batch.regular)[0])}: J is singular at this pose: "
                                 f"the efforts are undefined")
-    d = batch.dynamics
-    return DynamicEfforts(*(np.array(x) for x in (d.total, d.static, d.gravity, d.inertial)))
+    return batch.dynamics.copy()
 
 
 @dataclass(frozen=True)

@@ -118,6 +118,11 @@ class DynamicEfforts:
     gravity: NDArray[np.float64]
     inertial: NDArray[np.float64]
 
+    def copy(self) -> "DynamicEfforts":
+        """The same parts as arrays of their own (not views of a chain buffer)."""
+        return DynamicEfforts(np.array(self.total), np.array(self.static), np.array(self.gravity),
+                              np.array(self.inertial))
+
     def as_dict(self) -> dict:
         """The JSON form of the CLI's `dynamics` block (efforts without Fc, and Fc as constraint_force)."""
         return {"efforts": self.total[..., :5].tolist(), "static": self.static[..., :5].tolist(),

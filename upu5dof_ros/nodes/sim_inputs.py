@@ -11,7 +11,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from ..sim.interpolation import TrajectoryPlan
-from .messages import InputRejected, finite, joint_state, joint_vector
+from .messages import InputRejected, finite, joint_state
 
 
 def command_vector(msg: Float64MultiArray, names: Sequence[str]) -> NDArray[np.float64]:
@@ -70,4 +70,4 @@ def set_state(msg: JointState, names: Sequence[str]):
     return pos, np.zeros(len(names)) if vel is None else vel
 
 
-__all__ = ["command_vector", "trajectory_plan", "set_state", "joint_vector"]
+__all__ = ["command_vector", "trajectory_plan", "set_state"]

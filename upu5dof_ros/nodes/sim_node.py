@@ -53,7 +53,7 @@ class SimNode(Upu5dofNode):
         self.clock_pub = self.create_publisher(Clock, "/clock", qos.OUT)
         self.late_steps = 0
         self._timer = None
-        self._build(self.settings)
+        self._build(self.settings, warm=True)
 
     # -- configuration ------------------------------------------------------------------------------------------
     def _mass(self, settings: Settings):
@@ -63,11 +63,13 @@ class SimNode(Upu5dofNode):
         self.get_logger().warning(f"no mass model configured (dynamics.*): simulating the EXAMPLE model of {path}")
         return load_settings(path).mass
 
-    def _build(self, settings: Settings) -> None:
-        """(Re)create the machine at home, at rest, and the stepping timer, for these settings."""
+    def _build(self, settings: Settings, warm: bool = False) -> None:
+        """(Re)create the machine at home, at rest, and the stepping timer, for these settings; at start-up (`warm`)
+        load the simulation kernels first, so that the first tick is not the slow one."""
         s = settings.sim
         mass = self._mass(settings)
-        warm_up(settings.geometry, mass, settings.limits, s, settings.home)   # the first tick is not the slow one
+        if warm:
+            warm_up(settings.geometry, mass, settings.limits, s, settings.home)
         self.machine = Simulator(settings.geometry, mass, settings.limits, s, settings.home)
         self.steps_per_publish = max(1, round(s.rate / s.publish_rate))
         self.wrench = np.array(s.external_wrench, dtype=float)
@@ -217,8 +219,6 @@ class SimNode(Upu5dofNode):
             values["beta_outside_limits"] = True
         return values
 
-    def disabled_reason(self) -> Optional[str]:
-        return None
 
 
 def main(args=None) -> int:

@@ -68,8 +68,7 @@ class TrajectoryPlan:
         vel = (((5 * c[5] * s + 4 * c[4]) * s + 3 * c[3]) * s + 2 * c[2]) * s + c[1]
         after = t >= self.knots[-1]
         pos[after], vel[after] = self.last, 0.0
-        before = t < self.knots[0]
-        pos[before], vel[before] = c[0][before], 0.0
+        vel[t < self.knots[0]] = 0.0                    # before the start: held (s is clipped to 0 there)
         if self.efforts is None:
             eff = np.zeros_like(pos)
         else:

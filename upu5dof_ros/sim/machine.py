@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..config import SimSettings
-from ..core.errors import GeometryError, NonFiniteInputError, Upu5dofError
+from ..core.errors import GeometryError, NonFiniteInputError
 from ..core.geometry import Geometry, Limits
 from ..core.kernels import simulate as ks
 from ..core.mass import MassModel
@@ -28,7 +28,6 @@ STATUS_TEXT = {ks.SIM_OK: "ok", ks.SIM_SINGULAR: "J singular: the simulation sto
                ks.SIM_NONFINITE: "non-finite accelerations: the simulation stopped",
                ks.SIM_ILL_CONDITIONED: "condition number above limits.max_condition: the simulation stopped "
                                        "before leaving the regular workspace"}
-ACTUATOR_STOPS = ("r1", "r2", "r3", "alpha", "lambda")
 
 
 @dataclass(frozen=True)
@@ -137,4 +136,4 @@ def warm_up(geom: Geometry, mass: MassModel, limits: Limits, sim: SimSettings, h
     machine.step(1, machine.hold(1), np.zeros(6))
 
 
-__all__ = ["Simulator", "StepReport", "STATUS_TEXT", "Upu5dofError", "warm_up"]
+__all__ = ["Simulator", "StepReport", "STATUS_TEXT", "warm_up"]

@@ -182,13 +182,21 @@ T_M, T_MC, T_H, T_G, T_SIZE = 0, 25, 30, 36, 42
 @kernel
 def actuator_terms(D, R, e, delta, legs, J, bias, V, out):
     """M(q), h(q, v) and gravity so that efforts = M a_act + h + gravity + static, a_act the actuator accelerations
-    (five; the constraint row of J A + bias is zero). Column k of M: the inertial efforts at rest for a_act = e_k."""
-    inertial, gravity, rhs, A, zero = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.zeros(6)
+    (five; the constraint row of J A + bias is zero). Column k of M: J^-T MV A_k with J A_k = e_k (twist_mass_matrix:
+    the inertial efforts at rest for a_act = e_k)."""
+    inertial, gravity, rhs, A, Qi = np.empty(6), np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    MV = np.empty((6, 6))
+    twist_mass_matrix(D, R, e, delta, legs, J, MV)
     for k in range(5):
         for j in range(6):
             rhs[j] = 1.0 if j == k else 0.0
         solve_square(J, rhs, A, False)
-        dynamic_efforts(D, R, e, delta, legs, J, zero, A, 0.0, rhs[3], inertial, gravity)
+        for i in range(6):
+            s = 0.0
+            for j in range(6):
+                s += MV[i, j] * A[j]
+            Qi[i] = s
+        solve_square(J, Qi, inertial, True)
         for j in range(5):
             out[T_M + 5 * j + k] = inertial[j]
         out[T_MC + k] = inertial[5]
