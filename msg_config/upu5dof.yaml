@@ -16,6 +16,13 @@
       max_speed: 100.0      # m/s: largest |v| + e |omega| of a target twist (e = platform radius)
       max_acceleration: 1.0e+4  # m/s^2: largest |a| + e |omega_dot| of a target acceleration
       max_wrench: 1.0e+7    # N: largest |F| + |T| / e of a target wrench
+      # The drives, r1 r2 r3 then alpha lambda (docs/planning.md "Limits"); 1e6 and up = no limit in practice.
+      actuator_velocity: [0.2, 0.2, 0.2, 0.5, 0.5]        # m/s (electric cylinders), rad/s
+      actuator_acceleration: [1.0, 1.0, 1.0, 2.0, 2.0]    # m/s^2, rad/s^2
+      actuator_effort: [8.0e+5, 8.0e+5, 8.0e+5, 2.0e+5, 5.0e+5]   # N, N m: the demo with the paper's load fits
+      actuator_jerk: [10.0, 10.0, 10.0, 20.0, 20.0]       # m/s^3, rad/s^3
+    plan:
+      rate: 1000.0                # Hz: points per second of a planned trajectory (upu5dof plan, target/path)
     base_frame: base_link
     platform_frame: platform
     joint_names: [r1, r2, r3, alpha, lambda]
@@ -25,6 +32,8 @@
     home: [0.15, 0.0, 0.2, 0.0, 1.1]   # alpha, beta, lambda (rad), Yo, Zo (m): regular, off the singular slice
     max_branch_jump: 0.2          # unit-free pose distance (rad; m / e)
     marker_rate: 20.0             # Hz, 0 disables the RViz markers
+    tf:
+      publish: true               # forward node: base_frame -> platform on /tf (false with robot_state_publisher)
     max_trajectory_points: 10000  # largest target/trajectory accepted
     controller:                   # outputs for ros2_control (README: "Driving ros2_control controllers")
       fields: [positions]         # controller/joint_trajectory: any of positions, velocities, accelerations, effort
@@ -51,5 +60,5 @@
       kd: [8000.0, 8000.0, 8000.0, 1.2e+4, 1200.0]   # N s/m, N m s/rad (RK4-stable at 1 kHz)
       max_effort: [5.0e+3, 5.0e+3, 5.0e+3, 2.0e+3, 2.0e+3]   # N, N m (~25x the example's own weight)
       external_wrench: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]        # N, N m at o, until target/wrench arrives
-      publish_clock: false
+      publish_clock: false        # /clock and stamps in simulated time (read-only); false: the node's clock
       real_time_factor: 1.0       # 0 = as fast as possible

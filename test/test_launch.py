@@ -9,6 +9,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -129,14 +130,55 @@ def test_every_node_has_a_console_script():
         assert scripts.get(name) == target
 
 
+#: Topics every node publishes by design (logs, parameter events, diagnostics, which an aggregator collects).
+SHARED_TOPICS = {"/rosout", "/parameter_events", "/diagnostics"}
+
+
+def watch_graph(seconds: float):
+    """From this process, while a launch runs: the publishing nodes of every topic (seen at the end) and the
+    stamps of platform/joint_states."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+    rclpy.init()
+    node = rclpy.create_node("graph_watcher")
+    stamps = []
+    node.create_subscription(JointState, "/platform/joint_states",
+                             lambda m: stamps.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9), 50)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        publishers = {topic: sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                                     for i in node.get_publishers_info_by_topic(topic)})
+                      for topic, _ in node.get_topic_names_and_types()}
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown()
+    return publishers, stamps
+
+
 def test_sim_launch_closes_the_loop_and_prints_tracking_and_efforts():
     """upu5dof_launch --sim: four processes on simulated time; the demo's line reports the tracking error and the
-    efforts once a simulated second; after the first seconds the error is millimetres, nothing is rejected."""
+    efforts once a simulated second; after the first seconds the error is millimetres, nothing is rejected.
+    Regression (issue 16): the simulator and the forward node both published platform/joint_states (stamps twice
+    and backwards) and three nodes published markers: now each topic has exactly one publishing node, and the
+    stamps of platform/joint_states only go forward."""
     run = Launch("--sim", "--duration", "9")
     try:
+        assert run.wait_for(r"pids ([\d ]+)\)", 20), run.output()
+        publishers, stamps = watch_graph(6.0)
         assert run.finish(timeout=40) == 0, run.output()
     finally:
         out = run.output()
+    shared = {t: p for t, p in publishers.items() if len(p) > 1 and t not in SHARED_TOPICS}
+    assert not shared, shared
+    assert publishers.get("/clock") == ["/upu5dof_sim"] and publishers.get("/platform/joint_states") == [
+        "/upu5dof_forward"], publishers
+    assert len(stamps) > 50 and np.all(np.diff(stamps) > 0.0), np.diff(stamps)[np.diff(stamps) <= 0.0]
     assert "started 4 processes" in out and "closed loop through upu5dof_sim" in out
     rows = [tuple(map(float, mt.groups())) for mt in re.finditer(
         r"t=\s*([\d.]+)s \(sim\).*tracking max \|dp\|\s*([\d.]+) mm\s+\|dtheta\|\s*([\d.]+) mrad", out)]

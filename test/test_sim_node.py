@@ -63,7 +63,10 @@ def test_joint_states_like_joint_state_broadcaster(h):
     assert np.abs(np.array(msg.position) - home).max() < 1e-3          # held at home (gravity sag only)
     assert all(np.isfinite(x) for x in (*msg.position, *msg.velocity, *msg.effort))
     t = [s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in states[-10:]]
-    np.testing.assert_allclose(np.diff(t), 1.0 / SETTINGS.sim.publish_rate, atol=1e-9)   # simulated time
+    # without /clock, stamped with the node's (wall) clock at sim.publish_rate (issue 16: it was simulated time)
+    import time
+    assert abs(t[-1] - time.time()) < 5.0 and np.all(np.diff(t) > 0.0)
+    np.testing.assert_allclose(np.mean(np.diff(t)), 1.0 / SETTINGS.sim.publish_rate, rtol=0.2)
 
 
 def test_stroke_end_command_stops_at_the_stop_and_says_so(h):

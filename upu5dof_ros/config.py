@@ -11,6 +11,7 @@ from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
 
 import yaml
 
+from .core.actuator_limits import ActuatorLimits
 from .core.errors import GeometryError
 from .core.geometry import Geometry, Limits
 from .core.mass import PARAMETER_OF, MassModel
@@ -59,6 +60,7 @@ class ParameterSpec:
     low: Optional[float] = None
     high: Optional[float] = None
     choices: Tuple[str, ...] = ()
+    read_only: bool = False             # fixed at start-up: a change at run time is refused
 
 
 PARAMETERS: Tuple[ParameterSpec, ...] = (
@@ -81,11 +83,27 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("max_branch_jump", 0.2, "largest pose change between FK updates before it is a branch jump "
                   "(unit-free: rad, and m divided by the platform radius e)", 0.0, 100.0),
     ParameterSpec("marker_rate", 20.0, "largest rate (Hz) of RViz marker updates; 0 disables markers", 0.0, 1000.0),
+    ParameterSpec("tf.publish", True, "forward node: broadcast base_frame -> platform_frame on /tf (false when "
+                  "robot_state_publisher publishes the tree from platform/joint_states)"),
     ParameterSpec("limits.max_speed", 100.0, "largest accepted target twist: |v| + e |omega| (m/s), e the platform "
                   "radius", 1e-6, 1e6),
     ParameterSpec("limits.max_acceleration", 1e4, "largest accepted target acceleration: |a| + e |omega_dot| "
                   "(m/s^2)", 1e-6, 1e9),
     ParameterSpec("limits.max_wrench", 1e7, "largest accepted target wrench: |F| + |T| / e (N)", 1e-6, 1e12),
+    # The drives (r1 r2 r3 in m, alpha lambda in rad; docs/planning.md "Limits"): what the planner keeps to. A value
+    # of 1e6 and up means "no limit in practice". Efforts: the peaks along trajectories.demo_trajectory with the
+    # paper's load and the example mass model are 581, 26, 551 kN and 125, 333 kN m; these leave >= 1.35x margin.
+    ParameterSpec("limits.actuator_velocity", [0.2, 0.2, 0.2, 0.5, 0.5], "largest |actuator rate|: r1 r2 r3 (m/s; "
+                  "ball/roller-screw electric cylinders run 0.1-0.3 m/s), alpha lambda (rad/s; geared motors)",
+                  1e-9, 1e12),
+    ParameterSpec("limits.actuator_acceleration", [1.0, 1.0, 1.0, 2.0, 2.0], "largest |actuator acceleration|: "
+                  "r1 r2 r3 (m/s^2), alpha lambda (rad/s^2)", 1e-9, 1e12),
+    ParameterSpec("limits.actuator_effort", [8.0e5, 8.0e5, 8.0e5, 2.0e5, 5.0e5], "largest |dynamic effort| (mass "
+                  "model, gravity and load): Fa1 Fa2 Fa3 (N; roller-screw actuators), T_alpha T_lambda (N m); sized "
+                  "for the demo trajectory with the paper's load", 1e-9, 1e12),
+    ParameterSpec("limits.actuator_jerk", [10.0, 10.0, 10.0, 20.0, 20.0], "largest |actuator jerk| (online "
+                  "filter): r1 r2 r3 (m/s^3), alpha lambda (rad/s^3)", 1e-9, 1e12),
+    ParameterSpec("plan.rate", 1000.0, "points per second (Hz) of a planned trajectory's samples", 1.0, 100000.0),
     ParameterSpec("max_trajectory_points", 10000, "largest target/trajectory accepted (points)", 1, 1000000),
     ParameterSpec("controller.fields", ["positions"], "fields of controller/joint_trajectory points",
                   choices=CONTROLLER_FIELDS),
@@ -124,7 +142,9 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
                   0.0, 1e12),
     ParameterSpec("sim.external_wrench", [0.0] * 6, "load (F, T) on the platform at o (N, N m) until target/wrench "
                   "arrives", -1e9, 1e9),
-    ParameterSpec("sim.publish_clock", False, "publish /clock (rosgraph_msgs/Clock) with the simulated time"),
+    ParameterSpec("sim.publish_clock", False, "publish /clock (rosgraph_msgs/Clock) with the simulated time and "
+                  "stamp every output with it; false: stamp with the node's clock (wall time). Fixed at start-up",
+                  read_only=True),
     ParameterSpec("sim.real_time_factor", 1.0, "simulated seconds per wall second; 0 = as fast as possible",
                   0.0, 1000.0),
 )
@@ -146,6 +166,7 @@ class Settings:
     home: Tuple[float, ...]
     max_branch_jump: float
     marker_rate: float
+    tf_publish: bool
     max_speed: float
     max_acceleration: float
     max_wrench: float
@@ -155,6 +176,8 @@ class Settings:
     controller_commands: str
     mass: MassModel
     sim: "SimSettings"
+    actuator_limits: ActuatorLimits
+    plan_rate: float
 
 
 @dataclass(frozen=True)
@@ -267,12 +290,17 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
                     joint_names=names, constraint_policy=v["constraint_policy"],
                     constraint_tolerance=float(v["constraint_tolerance"]), input_timeout=float(v["input_timeout"]),
                     home=home, max_branch_jump=float(v["max_branch_jump"]),
-                    marker_rate=float(v["marker_rate"]), max_speed=float(v["limits.max_speed"]),
+                    marker_rate=float(v["marker_rate"]),
+                    tf_publish=bool(v["tf.publish"]), max_speed=float(v["limits.max_speed"]),
                     max_acceleration=float(v["limits.max_acceleration"]), max_wrench=float(v["limits.max_wrench"]),
                     max_trajectory_points=int(v["max_trajectory_points"]),
                     controller_fields=fields,
                     controller_time_from_start=float(v["controller.time_from_start"]),
-                    controller_commands=v["controller.commands"], mass=mass_model(v), sim=sim_settings(v))
+                    controller_commands=v["controller.commands"], mass=mass_model(v), sim=sim_settings(v),
+                    actuator_limits=ActuatorLimits(velocity=v["limits.actuator_velocity"],
+                                                   acceleration=v["limits.actuator_acceleration"],
+                                                   effort=v["limits.actuator_effort"], jerk=v["limits.actuator_jerk"]),
+                    plan_rate=float(v["plan.rate"]))
 
 
 def mass_model(values: Mapping[str, Any]) -> MassModel:

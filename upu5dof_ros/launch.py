@@ -7,7 +7,7 @@ controller/joint_trajectory with positions, velocities, accelerations and effort
 feed-forward, publishing /clock) and the forward node reading the simulator's joint_states, all on simulated time,
 driven by the demo target generator, which prints the tracking error and the efforts.
 
-Arguments after --ros-args go to every node (remaps, namespaces, log levels). Children run in sessions of their
+Each topic has exactly one publishing node (SETPOINT_REMAPS, SIM_REMAPS). Arguments after --ros-args go to every node (remaps, namespaces, log levels). Children run in sessions of their
 own with a parent-death signal, so none outlives the launcher; SIGINT or SIGTERM stops them all cleanly
 (SIGTERM, which each node answers by finishing its callback and exiting; SIGKILL after 5 s).
 """
@@ -24,11 +24,16 @@ from typing import List, Optional, Sequence
 
 from .config import DYNAMICS_EXAMPLE_NAME, default_params_file
 
+#: Remaps that give each topic exactly one publishing node when the nodes run together: the forward node's
+#: markers and platform/joint_states (the machine as measured) keep the plain names; the inverse node's markers (the
+#: set-point) and the simulator's (the simulated truth) move under setpoint/ and sim/.
+SETPOINT_REMAPS = ["-r", "markers:=setpoint/markers"]
+SIM_REMAPS = ["-r", "markers:=sim/markers", "-r", "platform/joint_states:=sim/platform/joint_states"]
 #: What --sim adds to the command line of each node (after the parameter file).
 SIM_ARGS = {
     "inverse_node": ["-p", "controller.fields:=[positions, velocities, accelerations, effort]",
-                     "-p", "controller.time_from_start:=0.05", "-p", "use_sim_time:=true"],
-    "sim_node": ["-p", "sim.publish_clock:=true"],
+                     "-p", "controller.time_from_start:=0.05", "-p", "use_sim_time:=true", *SETPOINT_REMAPS],
+    "sim_node": ["-p", "sim.publish_clock:=true", *SIM_REMAPS],
     "forward_node": ["-p", "use_sim_time:=true"],
     "demo_node": ["-p", "use_sim_time:=true", "-p", "closed_loop:=true", "-p", "controller.time_from_start:=0.05"],
 }
@@ -58,7 +63,7 @@ def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str], si
                                 f"runpy.run_module(sys.argv[0], run_name='__main__', alter_sys=True)"]
     if sim:
         return [py + [f"upu5dof_ros.nodes.{name}"] + ros + extra for name, extra in SIM_ARGS.items()]
-    cmds = [py + ["upu5dof_ros.nodes.inverse_node"] + ros,
+    cmds = [py + ["upu5dof_ros.nodes.inverse_node"] + ros + SETPOINT_REMAPS,
             py + ["upu5dof_ros.nodes.forward_node"] + ros + (["-r", "joint_states:=actuator/setpoint"] if demo else [])]
     if demo:
         cmds.append(py + ["upu5dof_ros.nodes.demo_node"] + ros)          # the same geometry as the nodes

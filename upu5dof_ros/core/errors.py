@@ -35,3 +35,12 @@ class InadmissibleMotionError(Upu5dofError):
 
 class NonFiniteResultError(Upu5dofError):
     """Finite inputs gave a result that is not finite: they are too large for double precision."""
+
+
+class PathRefusedError(Upu5dofError):
+    """A path to plan leaves the limits (stroke, angles, max_condition, a singularity) or cannot be followed within
+    the actuator limits; `s` is the first path parameter where it does (None when no single place is to blame)."""
+
+    def __init__(self, reason: str, s: float | None = None) -> None:
+        self.reason, self.s = reason, s
+        super().__init__(reason if s is None else f"path refused at s = {s:.6g}: {reason}")

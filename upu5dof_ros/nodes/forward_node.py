@@ -54,6 +54,7 @@ class ForwardNode(Upu5dofNode):
         self.tracker.settings = self.plan_tracker.settings = settings
         self._joints_msg.name = list(platform_joint_names(settings))
         self._pose_writer = PoseStampedWriter(settings.base_frame)
+        self.tf.configure(settings.tf_publish)
 
     def on_reset(self) -> str:
         self.tracker.reset()

@@ -25,10 +25,12 @@ from .plans import PlanJob
 from .targets import check_magnitude, solve_target, solver_for
 
 MOTION_INPUTS = ("twist", "accel", "wrench")
-#: The flag raised for a motion input not received within input_timeout; and the answer when none ever was.
+#: The flag (WARN) for a motion input that was streaming and stopped: none within input_timeout.
 MISSING_FLAG = {kind: f"no {kind} within input_timeout: zero used" for kind in MOTION_INPUTS}
+#: The note (OK) for motion inputs never received: a pose-only stream, the most common use, is healthy.
+NEVER_NOTE = {kind: f"no {kind} received: zero used" for kind in MOTION_INPUTS}
 NO_MOTION = {kind: None for kind in MOTION_INPUTS}
-NO_MOTION_FLAGS = [MISSING_FLAG[kind] for kind in MOTION_INPUTS]
+NO_MOTION_NOTES = ("no twist, accel or wrench received: zeros used (pose-only stream)",)
 #: The parts of the dynamic efforts that /diagnostics shows (keys efforts_<part>) when a mass model is set.
 DYNAMIC_PARTS = ("static", "gravity", "inertial")
 #: Period (s) of the timer that solves the next chunk of a plan (see plans.PLAN_CHUNK).
@@ -78,18 +80,23 @@ class InverseNode(Upu5dofNode):
         check_magnitude(self.settings, kind, value, f"target/{kind}")
         self._latest[kind] = (np.array(value, dtype=float), self.now_s())
 
-    def _motion(self) -> Tuple[Dict[str, Optional[NDArray[np.float64]]], list[str]]:
-        """The latest twist, accel and wrench received within input_timeout (else None) and what is missing."""
+    def _motion(self) -> Tuple[Dict[str, Optional[NDArray[np.float64]]], list[str], Tuple[str, ...]]:
+        """The latest twist, accel and wrench received within input_timeout (else None), the flags of those that
+        were received and stopped (WARN), and the notes of those never received (OK: zero is what was meant)."""
         if not self._latest:                               # nothing received (a pose-only stream): no clock read
-            return NO_MOTION, NO_MOTION_FLAGS
-        now, out, flags = self.now_s(), {}, []
+            return NO_MOTION, [], NO_MOTION_NOTES
+        now, out, flags, notes = self.now_s(), {}, [], []
         for kind in MOTION_INPUTS:
-            value, t = self._latest.get(kind, (None, -np.inf))
+            value, t = self._latest.get(kind, (None, None))
+            if t is None:
+                out[kind] = None
+                notes.append(NEVER_NOTE[kind])
+                continue
             fresh = 0.0 <= now - t <= self.settings.input_timeout   # (a clock switched or set back: stale)
             out[kind] = value if fresh else None
             if not fresh:
                 flags.append(MISSING_FLAG[kind])
-        return out, flags
+        return out, flags, tuple(notes)
 
     def _on_pose(self, data: bytes) -> None:
         t0 = time.perf_counter()
@@ -100,14 +107,14 @@ class InverseNode(Upu5dofNode):
         m.check_frame(frame, self.settings.base_frame, "pose")
         position = m.finite(position, "pose position")
         quat = m.unit_quaternion(*orientation, "pose orientation")
-        motion, flags = self._motion()
+        motion, flags, notes = self._motion()
         sol = solve_target(self.settings, position, quat, **motion, solver=self.solver)
         if not self.enabled:
             return
         self.command_pub.publish(self.stream.command_bytes((sec, nanosec), sol))
         self._publish_setpoint(Time(sec=sec, nanosec=nanosec), sol)
         self.status.accept(time.perf_counter() - t0, flags + sol.notes if flags or sol.notes else flags,
-                           lambda: self._values(sol))
+                           lambda: self._values(sol), notes)
 
     def _publish_setpoint(self, stamp, sol: InverseSolution) -> None:
         """The streamed outputs beside actuator/command: actuator/setpoint, constraint/wrench, the controller
@@ -130,7 +137,8 @@ class InverseNode(Upu5dofNode):
         if self.plan is not None:
             self._end_plan()
             self.reject("target/trajectory: a plan still being solved was replaced by a newer one")
-        motion, flags = self._motion()
+        motion, flags, notes = self._motion()
+        self._plan_motion_notes = tuple(n for n in notes if "wrench" in n)
         self.plan = PlanJob(data, self.settings, motion["wrench"], [f for f in flags if "wrench" in f],
                             controller=self.wanted(self.plan_controller_pub))
         self._advance_plan()
@@ -158,7 +166,7 @@ class InverseNode(Upu5dofNode):
                 self.plan_controller_pub.publish(plan.controller.bytes())
         sol = plan.last
         self.status.accept(plan.compute_s, plan.notes,
-                           lambda: {**self._values(sol), "trajectory_points": plan.count})
+                           lambda: {**self._values(sol), "trajectory_points": plan.count}, self._plan_motion_notes)
 
     def _end_plan(self) -> None:
         """No plan in progress: drop it and stop its timer."""

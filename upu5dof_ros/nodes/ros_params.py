@@ -23,7 +23,7 @@ def declare(node: Node) -> Settings:
     """
     overrides = getattr(node, "_parameter_overrides", {})      # what --params-file / overrides gave
     for spec in PARAMETERS:
-        desc = ParameterDescriptor(description=spec.description)
+        desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
         if spec.low is not None and isinstance(spec.default, float):
             desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high),
                                                             step=0.0)]

@@ -35,10 +35,11 @@ def _field(msg: JointTrajectory, order, attr: str, n: int) -> Optional[NDArray[n
     return rows[:, order]
 
 
-def trajectory_plan(msg: JointTrajectory, names: Sequence[str], now: float, x0: NDArray[np.float64],
+def trajectory_plan(msg: JointTrajectory, names: Sequence[str], start: float, x0: NDArray[np.float64],
                     v0: NDArray[np.float64]) -> TrajectoryPlan:
-    """The spline plan of a joint_trajectory_controller command: it starts at the header stamp (0: now) from the
-    current state; times must increase from a first point after the start."""
+    """The spline plan of a joint_trajectory_controller command: it starts at `start` (the header stamp as
+    simulated time; now when the stamp is 0) from the current state; times must increase from a first point after
+    the start."""
     if not msg.points:
         raise InputRejected("controller/joint_trajectory has no points")
     index = {n: k for k, n in enumerate(msg.joint_names)}
@@ -47,8 +48,6 @@ def trajectory_plan(msg: JointTrajectory, names: Sequence[str], now: float, x0: 
                             f"{list(names)} (any order)")
     order = [index[n] for n in names]
     n = len(names)
-    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-    start = now if stamp == 0.0 else stamp
     times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points])
     if not (times[0] > 0.0 and np.all(np.diff(times) > 0.0)):
         raise InputRejected("controller/joint_trajectory: time_from_start must increase, from a first point "

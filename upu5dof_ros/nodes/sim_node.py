@@ -1,7 +1,12 @@
 """upu5dof_sim: a simulated 2SPS+UPU on the topics of a real one. It takes what a drive takes
 (controller/commands, controller/joint_trajectory, in sim.command_interface), integrates the dynamics
 (sim/machine.py) and publishes what joint_state_broadcaster would (joint_states), plus platform/joint_states,
-markers and, with sim.publish_clock, /clock. Topics are relative; see README "Simulator"."""
+markers and, with sim.publish_clock, /clock. Topics are relative; see README "Simulator".
+
+Time: the simulation steps on the steady clock whatever use_sim_time says (its own /clock must not be what it
+waits for). With sim.publish_clock every output is stamped with the simulated time it publishes on /clock; without,
+with the node's clock (wall time, or a /clock from elsewhere). Either way stamps never go backwards: a parameter
+change, ~/reset or sim/set_state keeps the time running."""
 from __future__ import annotations
 
 import math
@@ -12,6 +17,8 @@ from typing import Optional
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
+from rclpy.clock import Clock as SteadyClock
+from rclpy.clock import ClockType
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -53,7 +60,15 @@ class SimNode(Upu5dofNode):
         self.clock_pub = self.create_publisher(Clock, "/clock", qos.OUT)
         self.late_steps = 0
         self._timer = None
+        self._steady = SteadyClock(clock_type=ClockType.STEADY_TIME)
+        self._last_stamp_ns = 0
+        self.machine: Optional[Simulator] = None
+        self._applied = self.settings
         self._build(self.settings, warm=True)
+        if self.get_parameter("use_sim_time").value and not self.settings.sim.publish_clock:
+            self.get_logger().warning("use_sim_time is true but sim.publish_clock is false: outputs are stamped "
+                                      "with a /clock from elsewhere (0 until one is published); the simulation "
+                                      "itself steps on the steady clock")
 
     # -- configuration ------------------------------------------------------------------------------------------
     def _mass(self, settings: Settings):
@@ -64,20 +79,39 @@ class SimNode(Upu5dofNode):
         return load_settings(path).mass
 
     def _build(self, settings: Settings, warm: bool = False) -> None:
-        """(Re)create the machine at home, at rest, and the stepping timer, for these settings; at start-up (`warm`)
-        load the simulation kernels first, so that the first tick is not the slow one."""
-        s = settings.sim
+        """(Re)create the machine at home, at rest, for this geometry and mass, keeping the simulated time; at
+        start-up (`warm`) load the simulation kernels first, so that the first tick is not the slow one."""
         mass = self._mass(settings)
         if warm:
-            warm_up(settings.geometry, mass, settings.limits, s, settings.home)
-        self.machine = Simulator(settings.geometry, mass, settings.limits, s, settings.home)
-        self.steps_per_publish = max(1, round(s.rate / s.publish_rate))
-        self.wrench = np.array(s.external_wrench, dtype=float)
+            warm_up(settings.geometry, mass, settings.limits, settings.sim, settings.home)
+        t = 0.0 if self.machine is None else self.machine.t
+        self.machine = Simulator(settings.geometry, mass, settings.limits, settings.sim, settings.home)
+        self.machine.t = t
+        self._structure = self._structure_of(settings)
+        self._clear_inputs(settings)
+        self._configure(settings)
+
+    @staticmethod
+    def _structure_of(settings: Settings) -> tuple:
+        """What a new machine is needed for: the geometry and the mass model (the rest applies in place)."""
+        g = settings.geometry
+        return (g.base_side, g.platform_side), tuple(settings.mass.packed.tolist())
+
+    def _clear_inputs(self, settings: Settings) -> None:
+        """No command, no trajectory, the configured load; hold where the machine is."""
+        self.wrench = np.array(settings.sim.external_wrench, dtype=float)
         self.command: Optional[np.ndarray] = None        # controller/commands, as received
         self.command_t = 0.0
         self.reference = self.machine.positions.copy()    # velocity mode: the integrated position reference
         self.plan = None
         self.report = None
+
+    def _configure(self, settings: Settings) -> None:
+        """Apply gains, effort limits, stops, rates and names to the running machine (state and time kept), and
+        (re)start the stepping timer on the steady clock."""
+        s = settings.sim
+        self.machine.configure(settings.limits, s)
+        self.steps_per_publish = max(1, round(s.rate / s.publish_rate))
         self._joints = JointState(name=list(settings.joint_names))
         self._platform = JointState(name=list(platform_joint_names(settings)))
         if self._timer is not None:
@@ -85,14 +119,31 @@ class SimNode(Upu5dofNode):
         rtf = s.real_time_factor
         period = 0.0 if rtf == 0.0 else self.steps_per_publish * self.machine.h / rtf
         self._wall0, self._sim0 = time.monotonic(), self.machine.t
-        self._timer = self.create_timer(period, lambda: self.guarded("simulation", self._tick))
+        self._timer = self.create_timer(period, lambda: self.guarded("simulation", self._tick), clock=self._steady)
 
     def on_settings(self, settings: Settings) -> None:
-        self._build(settings)
+        """Gains, limits, rates, markers, names, the load and the command interface apply to the running machine;
+        a new geometry or mass model needs a new machine: it is reset to home, at rest, with a WARN (time goes
+        on)."""
+        old = self._applied
+        self._applied = settings
+        if self._structure_of(settings) != self._structure:
+            self.get_logger().warning("geometry or mass model changed: the simulated machine was rebuilt and reset to "
+                                      "home, at rest (commands and trajectory dropped; the time goes on)")
+            self._build(settings)
+            return
+        if settings.sim.command_interface != old.sim.command_interface:
+            self.get_logger().info(f"sim.command_interface is now {settings.sim.command_interface!r}: the current "
+                                   f"command is dropped and the drives hold where they are")
+            self.command, self.plan, self.reference = None, None, self.machine.positions.copy()
+        if settings.sim.external_wrench != old.sim.external_wrench:
+            self.wrench = np.array(settings.sim.external_wrench, dtype=float)
+        self._configure(settings)
 
     def on_reset(self) -> str:
-        self._build(self.settings)
-        return "the machine (at home, at rest), commands, trajectory, external wrench"
+        self.machine.reset()
+        self._clear_inputs(self.settings)
+        return "the machine (at home, at rest; the time goes on), commands, trajectory, external wrench"
 
     # -- inputs ---------------------------------------------------------------------------------------------
     def _on_commands(self, msg: Float64MultiArray) -> None:
@@ -110,7 +161,8 @@ class SimNode(Upu5dofNode):
             x0, v0 = x0[0], v0[0]
         else:
             x0, v0 = self.machine.positions.copy(), self.machine.rates.copy()
-        self.plan = sim_inputs.trajectory_plan(msg, self.settings.joint_names, self.machine.t, x0, v0)
+        self.plan = sim_inputs.trajectory_plan(msg, self.settings.joint_names, self._machine_time(msg.header.stamp),
+                                               x0, v0)
         self.command = None
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
@@ -177,9 +229,25 @@ class SimNode(Upu5dofNode):
                      for name, c in zip(self.settings.joint_names, self.report.contact) if c != 0.0]
             self.status.accept(time.perf_counter() - t0, flags, self._values)
 
+    # -- time ---------------------------------------------------------------------------------------------
     def _stamp(self) -> Time:
-        ns = int(round(self.machine.t * 1e9))
+        """The outputs' stamp: the simulated time with /clock, else the node's clock; never earlier than the last."""
+        if self.settings.sim.publish_clock:
+            ns = int(round(self.machine.t * 1e9))
+        else:
+            ns = self.get_clock().now().nanoseconds
+        ns = max(ns, self._last_stamp_ns)                # (a wall clock set back: hold, never go backwards)
+        self._last_stamp_ns = ns
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def _machine_time(self, stamp) -> float:
+        """A header stamp (the time base of the outputs) as simulated time; 0 means now."""
+        s = stamp.sec + stamp.nanosec * 1e-9
+        if s == 0.0:
+            return self.machine.t
+        if self.settings.sim.publish_clock:
+            return s
+        return self.machine.t + (s - self.get_clock().now().nanoseconds * 1e-9)
 
     def _publish(self) -> None:
         stamp = self._stamp()

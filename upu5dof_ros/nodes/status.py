@@ -1,9 +1,12 @@
-"""Health bookkeeping shared by both nodes: accepted/rejected counts, last reason, achieved rate, compute time."""
+"""Health bookkeeping shared by both nodes: accepted/rejected counts, last reason, achieved rate, compute time.
+
+Flags make the level WARN (something the user should act on); notes keep it OK and are only said (an input never
+given, whose default is what was meant)."""
 from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Callable, Dict, Optional, Union
+from typing import Callable, Dict, Optional, Sequence, Union
 
 Values = Union[Dict[str, object], Callable[[], Dict[str, object]]]
 
@@ -20,15 +23,17 @@ class NodeStatus:
         self.last_rejection = ""
         self.last_ok = True
         self.flags: list[str] = []
+        self.notes: Sequence[str] = ()
         self.values: Values = {}
         self._stamps: deque[float] = deque(maxlen=200)
         self.compute_us = 0.0
 
-    def accept(self, compute_s: float, flags: list[str], values: Values) -> None:
+    def accept(self, compute_s: float, flags: list[str], values: Values, notes: Sequence[str] = ()) -> None:
         """Count an accepted input; `values` may be a callable, evaluated only when diagnostics are published."""
         self.accepted += 1
         self.last_ok = True
         self.flags = list(flags)
+        self.notes = notes
         self.values = values
         self.compute_us = compute_s * 1e6
         self._stamps.append(time.monotonic())
@@ -55,7 +60,7 @@ class NodeStatus:
         elif self.accepted == 0:
             level, msg = "OK", "waiting for input"
         else:
-            level, msg = "OK", "ok"
+            level, msg = "OK", "; ".join(("ok", *self.notes))
         extra = self.values() if callable(self.values) else self.values
         values = {**extra, "accepted": self.accepted, "rejected": self.rejected,
                   "last_rejection": self.last_rejection, "rate_hz": self.rate_hz(), "compute_time_us": self.compute_us}

@@ -52,13 +52,19 @@ class Simulator:
                  home: Sequence[float]) -> None:
         if mass.is_static:
             raise GeometryError("the simulator needs a mass model (dynamics.* parameters): every mass is zero")
-        self.geom, self.mass, self.limits, self.settings = geom, mass, limits, sim
+        self.geom, self.mass = geom, mass
         self.home = np.asarray(home, dtype=float)
-        self.h = 1.0 / sim.rate
         self.y, self.q, self.t = np.zeros(10), self.home.copy(), 0.0
         self.stopped: Optional[str] = None
-        self.S = self._packed()
+        self.configure(limits, sim)
         self.reset()
+
+    def configure(self, limits: Limits, sim: SimSettings) -> None:
+        """New drive gains, effort limits, stops and step (sim.rate), applied from the next step on: the state and
+        the time are kept (only geometry and mass need a new Simulator)."""
+        self.limits, self.settings = limits, sim
+        self.h = 1.0 / sim.rate
+        self.S = self._packed()
 
     def _packed(self) -> NDArray[np.float64]:
         s, lim = self.settings, self.limits
