@@ -23,6 +23,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <!-- toppra has no distribution package: the rosdep pip key (pip install toppra==0.6.10) -->
+  <exec_depend>python3-toppra-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>pinocchio</test_depend>

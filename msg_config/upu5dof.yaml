@@ -58,7 +58,7 @@
       command_interface: position # position | velocity | effort
       kp: [1.3e+7, 1.3e+7, 1.3e+7, 2.05e+7, 1.8e+6]  # N/m, N m/rad (see README "Simulator")
       kd: [8000.0, 8000.0, 8000.0, 1.2e+4, 1200.0]   # N s/m, N m s/rad (RK4-stable at 1 kHz)
-      max_effort: [5.0e+3, 5.0e+3, 5.0e+3, 2.0e+3, 2.0e+3]   # N, N m (~25x the example's own weight)
+      # (the drives saturate at limits.actuator_effort)
       external_wrench: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]        # N, N m at o, until target/wrench arrives
       publish_clock: false        # /clock and stamps in simulated time (read-only); false: the node's clock
       real_time_factor: 1.0       # 0 = as fast as possible

@@ -25,3 +25,7 @@
         upper_mass: 5.9188
         upper_com: 0.3
         upper_inertia: [0.17815, 0.0011838]
+    # The drives of this light machine (what upu5dof_sim saturates at, and what a plan keeps to): about 25x its
+    # own weight in each leg and motor, not the 60 kN-load sizing of the default table (msg_config/upu5dof.yaml).
+    limits:
+      actuator_effort: [5.0e+3, 5.0e+3, 5.0e+3, 2.0e+3, 2.0e+3]   # N (Fa1 Fa2 Fa3), N m (T_alpha T_lambda)

@@ -141,6 +141,30 @@ def test_stale_inputs_are_zero_and_flagged(h):
         set_params(h, [Parameter("input_timeout", value=0.5)])
 
 
+def test_set_point_beyond_the_drives_is_answered_and_flagged(h):
+    """Issue 20: a streamed set-point whose actuator rates exceed limits.actuator_velocity is still answered, with
+    the rates it asks for, and /diagnostics warns that the drives cannot follow (naming the actuator and limit)."""
+    from upu5dof_ros.config import load_settings
+    limit = np.array(load_settings().actuator_limits.velocity)
+    fast = Trajectory(GEOM, HOME, 20.0 * QD, QDD)
+    expected = solve_inverse(GEOM, HOME, fast.twist()).velocity
+    over = np.flatnonzero(np.abs(expected) > limit)
+    assert over.size > 0                                    # the test's own premise: some drive is too slow
+    h.publish("target/twist", stamped(TwistStamped, "twist", fast.twist()))
+    h.spin_for(0.1)
+    cmd = send_pose(h, pose_msg(HOME))
+    np.testing.assert_allclose(cmd.points[0].velocities, expected, rtol=1e-9)      # answered, unchanged
+    diags = h.collect(DiagnosticArray, "/diagnostics")
+    name = ["r1", "r2", "r3", "alpha", "lambda"][over[0]]
+    assert h.spin_until(lambda: any(d.status[0].level == b"\x01" and f"{name} velocity" in d.status[0].message
+                                    and "above limits.actuator_velocity" in d.status[0].message
+                                    for d in diags if d.status), 3)
+    h.publish("target/twist", stamped(TwistStamped, "twist", Trajectory(GEOM, HOME, 0.1 * QD, QDD).twist()))
+    h.spin_for(0.1)
+    send_pose(h, pose_msg(HOME))
+    assert not [f for f in h.nodes[0].status.flags if "above limits.actuator" in f]   # slow enough: no flag
+
+
 def test_trajectory_one_output_point_per_input_point(h):
     msg = MultiDOFJointTrajectory()
     msg.header.frame_id = "base_link"

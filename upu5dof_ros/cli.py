@@ -14,6 +14,9 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
+import yaml
+
+from .cli_plan import add_plan_parser, plan_command, print_plan_table
 from .config import Settings, load_settings
 from .core.errors import Upu5dofError
 from .core.solve import forward_modes, solve_inverse
@@ -178,9 +181,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="Markdown design report with figures")
     rep.add_argument("--out", required=True, help="output folder")
     urd = sub.add_parser("urdf", help="print a URDF of the mechanism (a tree; see upu5dof_ros.description)")
-    for s in (inv, fwd, wsp, rep, urd):
+    pln = add_plan_parser(sub)
+    for s in (inv, fwd, wsp, rep, urd, pln):
         s.add_argument("--config", help="ROS 2 parameter file (default: built-in = msg_config/upu5dof.yaml)")
-    for s in (inv, fwd, wsp, rep):
+    for s in (inv, fwd, wsp, rep, pln):
         s.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
@@ -248,12 +252,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         elif args.command == "workspace":
             report = workspace_command(args, settings)
             printer = print_workspace_table
+        elif args.command == "plan":
+            report = plan_command(args, settings)
+            printer = lambda r: print_plan_table(r, settings, args.plot)  # noqa: E731
         else:
             from .analysis.report import write_report
             report = write_report(settings, Path(args.out), _progress(sys.stderr.isatty() and not args.json))
             printer = lambda r: print(f"wrote {Path(args.out) / 'report.md'} in {r['run_time_s']:.0f} s")  # noqa: E731
-    except (Upu5dofError, ValueError, OSError) as exc:
-        print(f"upu5dof: error: {exc}", file=sys.stderr)
+    except (Upu5dofError, ValueError, OSError, yaml.YAMLError) as exc:
+        print(f"upu5dof: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     if args.json:
         print(json.dumps(jsonable(report), allow_nan=False))

@@ -138,8 +138,6 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
                   0.0, 1e12),
     ParameterSpec("sim.kd", [8000.0, 8000.0, 8000.0, 12000.0, 1200.0], "servo damping per actuator (N s/m, N m s/rad)",
                   0.0, 1e12),
-    ParameterSpec("sim.max_effort", [5.0e3, 5.0e3, 5.0e3, 2.0e3, 2.0e3], "drive effort limit per actuator (N, N m)",
-                  0.0, 1e12),
     ParameterSpec("sim.external_wrench", [0.0] * 6, "load (F, T) on the platform at o (N, N m) until target/wrench "
                   "arrives", -1e9, 1e9),
     ParameterSpec("sim.publish_clock", False, "publish /clock (rosgraph_msgs/Clock) with the simulated time and "
@@ -189,7 +187,7 @@ class SimSettings:
     command_interface: str
     kp: Tuple[float, ...]
     kd: Tuple[float, ...]
-    max_effort: Tuple[float, ...]
+    max_effort: Tuple[float, ...]         # the drives' saturation: limits.actuator_effort (one number per drive)
     external_wrench: Tuple[float, ...]
     publish_clock: bool
     real_time_factor: float
@@ -207,7 +205,7 @@ def sim_settings(values: Mapping[str, Any]) -> SimSettings:
                             f"{values['sim.command_interface']!r}")
     out = SimSettings(rate=float(values["sim.rate"]), publish_rate=float(values["sim.publish_rate"]),
                       command_interface=values["sim.command_interface"], kp=floats("sim.kp", 5),
-                      kd=floats("sim.kd", 5), max_effort=floats("sim.max_effort", 5),
+                      kd=floats("sim.kd", 5), max_effort=floats("limits.actuator_effort", 5),
                       external_wrench=floats("sim.external_wrench", 6),
                       publish_clock=bool(values["sim.publish_clock"]),
                       real_time_factor=float(values["sim.real_time_factor"]))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from operator import le
 from typing import Tuple
 
 import numpy as np
@@ -13,6 +14,8 @@ from .errors import GeometryError
 #: The units of each limit, legs first (r1 r2 r3), then the two motor angles (alpha lambda).
 UNITS = {"velocity": ("m/s", "rad/s"), "acceleration": ("m/s^2", "rad/s^2"), "effort": ("N", "N m"),
          "jerk": ("m/s^3", "rad/s^3")}
+#: What a streamed set-point is checked against (ActuatorLimits.exceeded), in this order.
+CHECKED = ("velocity", "acceleration", "effort")
 
 
 @dataclass(frozen=True)
@@ -41,3 +44,22 @@ class ActuatorLimits:
     def array(self, name: str) -> NDArray[np.float64]:
         """One limit as a (5,) array: 'velocity', 'acceleration', 'effort' or 'jerk'."""
         return np.array(getattr(self, name), dtype=np.float64)
+
+    def exceeded(self, names, velocity: NDArray[np.float64], acceleration: NDArray[np.float64],
+                 effort: NDArray[np.float64] | None) -> list[str]:
+        """What a set-point asks beyond the drives, one line per actuator and quantity ("r1 velocity 0.25 m/s
+        above limits.actuator_velocity 0.2"): empty when the drives can follow. `effort` is the (5,) or (6,)
+        [Fa1 Fa2 Fa3 T_alpha T_lambda (Fc)] (Fc is not limited); None (a singular pose) is not checked."""
+        bounds = self.__dict__.get("_bounds")
+        if bounds is None:                       # velocity, acceleration, effort (15 floats), built once
+            bounds = self.__dict__["_bounds"] = [x for k in CHECKED for x in getattr(self, k)]
+        values = velocity.tolist() + acceleration.tolist() + ([] if effort is None else effort[:5].tolist())
+        if all(map(le, map(abs, values), bounds)):     # plain floats, C-level maps: cheaper than numpy on 15
+            return []
+        out = []
+        for i, (x, b) in enumerate(zip(values, bounds)):
+            if not abs(x) <= b:
+                kind, j = CHECKED[i // 5], i % 5
+                out.append(f"{names[j]} {kind} {abs(x):.4g} {UNITS[kind][0 if j < 3 else 1]} above "
+                           f"limits.actuator_{kind} {b:g}")
+        return out

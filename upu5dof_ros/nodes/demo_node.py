@@ -158,7 +158,7 @@ class DemoNode(Node):
         line = (f"t={t:5.1f}s (sim)  targets {self.n_sent:5d}  FK poses {self.n_fk:5d}  tracking max |dp| "
                 f"{self.tracking[0] * 1e3:6.3f} mm  |dtheta| {self.tracking[1] * 1e3:6.3f} mrad")
         if self.efforts is not None and len(self.efforts) == 5:
-            use = np.abs(self.efforts) / np.array(self.settings.sim.max_effort)
+            use = np.abs(self.efforts) / np.array(self.settings.actuator_limits.effort)
             line += ("  efforts Fa [" + " ".join(f"{x:6.1f}" for x in self.efforts[:3]) + "] N  T ["
                      + " ".join(f"{x:6.1f}" for x in self.efforts[3:]) + "] N m  of limit ["
                      + " ".join(f"{100 * u:.2g}%" for u in use) + "]")

@@ -113,8 +113,9 @@ class InverseNode(Upu5dofNode):
             return
         self.command_pub.publish(self.stream.command_bytes((sec, nanosec), sol))
         self._publish_setpoint(Time(sec=sec, nanosec=nanosec), sol)
-        self.status.accept(time.perf_counter() - t0, flags + sol.notes if flags or sol.notes else flags,
-                           lambda: self._values(sol), notes)
+        beyond = self._beyond_drives(sol)
+        self.status.accept(time.perf_counter() - t0, flags + sol.notes + beyond if flags or sol.notes or beyond
+                           else flags, lambda: self._values(sol), notes)
 
     def _publish_setpoint(self, stamp, sol: InverseSolution) -> None:
         """The streamed outputs beside actuator/command: actuator/setpoint, constraint/wrench, the controller
@@ -130,6 +131,12 @@ class InverseNode(Upu5dofNode):
         if self.markers_due():
             self.marker_pub.publish(outputs.machine_markers(self.header(stamp), self.settings.geometry.base_joints,
                                                             sol.ik, (sol.line.Q, sol.constraint_wrench[0])))
+
+    def _beyond_drives(self, sol: InverseSolution) -> list[str]:
+        """The flags of a streamed set-point that asks more than limits.actuator_velocity, _acceleration or
+        _effort: it is still answered (the user learns that the drives cannot follow)."""
+        return self.settings.actuator_limits.exceeded(self.settings.joint_names, sol.velocity, sol.acceleration,
+                                                      sol.efforts)
 
     def _on_trajectory(self, data: bytes) -> None:
         """Check the plan's header, then solve it a chunk per executor turn (streamed set-points go between); a
@@ -165,7 +172,8 @@ class InverseNode(Upu5dofNode):
             elif plan.controller is not None:    # a plan keeps its own stamp and times
                 self.plan_controller_pub.publish(plan.controller.bytes())
         sol = plan.last
-        self.status.accept(plan.compute_s, plan.notes,
+        flags = plan.notes + self._beyond_drives(sol) if plan.count == 1 else plan.notes
+        self.status.accept(plan.compute_s, flags,
                            lambda: {**self._values(sol), "trajectory_points": plan.count}, self._plan_motion_notes)
 
     def _end_plan(self) -> None:

@@ -278,7 +278,7 @@ class SimNode(Upu5dofNode):
         values = {"sim_time_s": self.machine.t, "late_steps": self.late_steps, "condition_number": r.condition,
                   "beta_rad": float(self.machine.q[1])}
         for k, name in enumerate(self.settings.joint_names):
-            limit = self.settings.sim.max_effort[k]
+            limit = self.settings.actuator_limits.effort[k]
             values[f"effort_{name}"] = float(r.effort[k])
             values[f"effort_use_{name}"] = float(abs(r.effort[k]) / limit) if limit > 0 else math.inf
         for k in range(3):

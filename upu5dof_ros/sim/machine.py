@@ -1,6 +1,6 @@
 """Simulator: the state of the simulated 2SPS+UPU and its fixed-step RK4 steps (core.kernels.simulate).
 
-Drives: efforts = saturate(kp (x_ref - x) + kd (v_ref - v) + feed-forward, max_effort) per actuator (kp = kd = 0 in
+Drives: efforts = saturate(kp (x_ref - x) + kd (v_ref - v) + feed-forward, limits.actuator_effort) per actuator (kp = kd = 0 in
 effort mode), evaluated at every RK4 stage (a continuous drive, not a sampled one). Hard stops at the stroke ends
 (limits.leg_min, leg_max) and the motor-angle limits (limits.alpha, limits.lambda) are inelastic: after a step, an
 actuator past its limit is put back on it and its rate into the stop is removed by an impulse through the mass
