@@ -17,6 +17,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
@@ -24,8 +25,12 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <!-- numba compiles the kernels (without it they run interpreted, UPU5DOF_JIT=0 behaviour) -->
+  <exec_depend>python3-numba</exec_depend>
   <!-- toppra has no distribution package: the rosdep pip key (pip install toppra==0.6.10) -->
   <exec_depend>python3-toppra-pip</exec_depend>
+  <!-- ruckig: the rosdep pip key (pip install ruckig==0.19.4) -->
+  <exec_depend>python3-ruckig-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>pinocchio</test_depend>

@@ -31,6 +31,7 @@ setup(
             "upu5dof_forward = upu5dof_ros.nodes.forward_node:main",
             "upu5dof_launch = upu5dof_ros.launch:main",
             "upu5dof_demo = upu5dof_ros.nodes.demo_node:main",
+            "upu5dof_demo_plan = upu5dof_ros.nodes.demo_plan:main",
             "upu5dof_sim = upu5dof_ros.nodes.sim_node:main",
         ],
     },

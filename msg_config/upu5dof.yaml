@@ -23,6 +23,9 @@
       actuator_jerk: [10.0, 10.0, 10.0, 20.0, 20.0]       # m/s^3, rad/s^3
     plan:
       rate: 1000.0                # Hz: points per second of a planned trajectory (upu5dof plan, target/path)
+    motion:
+      online_filter: none         # none | ruckig: streamed set-points through Ruckig within the drives' limits
+      rate: 1000.0                # Hz: the online filter's command rate
     base_frame: base_link
     platform_frame: platform
     joint_names: [r1, r2, r3, alpha, lambda]

@@ -126,7 +126,8 @@ def test_every_node_has_a_console_script():
     for name, target in (("upu5dof_inverse", "upu5dof_ros.nodes.inverse_node:main"),
                          ("upu5dof_forward", "upu5dof_ros.nodes.forward_node:main"),
                          ("upu5dof_demo", "upu5dof_ros.nodes.demo_node:main"),
-                         ("upu5dof_sim", "upu5dof_ros.nodes.sim_node:main")):
+                         ("upu5dof_sim", "upu5dof_ros.nodes.sim_node:main"),
+                         ("upu5dof_demo_plan", "upu5dof_ros.nodes.demo_plan:main")):
         assert scripts.get(name) == target
 
 
@@ -195,6 +196,28 @@ BAD_FILES = {
     "wrong type": ("/**:\n  ros__parameters:\n    geometry:\n      base_side: abc\n", "expecting type 'DOUBLE'"),
     "invalid together": ("/**:\n  ros__parameters:\n    limits:\n      leg_min: 1.4\n", "leg_min < leg_max"),
 }
+
+
+def test_plan_launch_executes_a_planned_path_within_the_drives():
+    """upu5dof_launch --plan (DEMO=plan, issue 20): the simulator executes the inverse node's plan of the example
+    path under the load; the demo reports the planned duration, the tracking error against the plan (sub-millimetre:
+    the plan is within the drives and the feed-forward efforts are the plan's), each drive's peak effort below its
+    limit, and no stop."""
+    run = Launch("--plan", "--duration", "14")
+    try:
+        assert run.wait_for(r"path 1: planned", 40), run.output()
+    finally:
+        run.finish(timeout=30)
+    out = run.output()
+    mt = re.search(r"path 1: planned ([\d.]+) s \((\d+) points, arrived [\d.]+ s before its start\); tracking max "
+                   r"\|dr\| \[([\d. ]+)\] mm  \|dalpha\| ([\d.]+) \|dlambda\| ([\d.]+) mrad; peak effort "
+                   r"\[[\d ]+\] N, N m = \[([\d% ]+)\] of the limits .*; no drive saturated; no stop hit", out)
+    assert mt, out
+    duration, points = float(mt.group(1)), int(mt.group(2))
+    assert 1.0 < duration < 10.0 and abs(points - duration * 1000) <= 2         # plan.rate 1 kHz, after t = 0
+    assert max(map(float, mt.group(3).split())) < 1.0 and float(mt.group(4)) < 2.0 and float(mt.group(5)) < 2.0
+    assert all(0 < int(u.rstrip("%")) < 100 for u in mt.group(6).split())
+    assert "rejected" not in out, out
 
 
 @pytest.mark.parametrize("node", ["inverse_node", "forward_node"])

@@ -7,7 +7,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 #: Imported top-level modules that are ROS packages (declared by their own name) or rosdep Python keys.
 PYTHON_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
-               "scipy": "python3-scipy", "toppra": "python3-toppra-pip"}
+               "scipy": "python3-scipy", "numba": "python3-numba", "toppra": "python3-toppra-pip",
+               "ruckig": "python3-ruckig-pip"}
 
 
 def imported_modules():

@@ -25,6 +25,8 @@ CONTROLLER_FIELDS = ("positions", "velocities", "accelerations", "effort")
 CONTROLLER_COMMANDS = ("positions", "velocities", "effort")
 #: What the simulator's drives take (sim.command_interface).
 SIM_INTERFACES = ("position", "velocity", "effort")
+#: How streamed set-points reach the drives (motion.online_filter; nodes.online).
+ONLINE_FILTERS = ("none", "ruckig")
 
 
 def params_file_candidates(name: str = CONFIG_NAME) -> list[Path]:
@@ -104,6 +106,10 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("limits.actuator_jerk", [10.0, 10.0, 10.0, 20.0, 20.0], "largest |actuator jerk| (online "
                   "filter): r1 r2 r3 (m/s^3), alpha lambda (rad/s^3)", 1e-9, 1e12),
     ParameterSpec("plan.rate", 1000.0, "points per second (Hz) of a planned trajectory's samples", 1.0, 100000.0),
+    ParameterSpec("motion.online_filter", "none", "streamed set-points: 'none' (each solved target is commanded as "
+                  "it arrives) or 'ruckig' (commands on a timer at motion.rate, each Ruckig's next state towards the "
+                  "latest target within limits.actuator_velocity, _acceleration and _jerk)", choices=ONLINE_FILTERS),
+    ParameterSpec("motion.rate", 1000.0, "rate (Hz) of the online filter's commands", 1.0, 10000.0),
     ParameterSpec("max_trajectory_points", 10000, "largest target/trajectory accepted (points)", 1, 1000000),
     ParameterSpec("controller.fields", ["positions"], "fields of controller/joint_trajectory points",
                   choices=CONTROLLER_FIELDS),
@@ -176,6 +182,8 @@ class Settings:
     sim: "SimSettings"
     actuator_limits: ActuatorLimits
     plan_rate: float
+    online_filter: str
+    motion_rate: float
 
 
 @dataclass(frozen=True)
@@ -298,7 +306,8 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
                     actuator_limits=ActuatorLimits(velocity=v["limits.actuator_velocity"],
                                                    acceleration=v["limits.actuator_acceleration"],
                                                    effort=v["limits.actuator_effort"], jerk=v["limits.actuator_jerk"]),
-                    plan_rate=float(v["plan.rate"]))
+                    plan_rate=float(v["plan.rate"]), online_filter=v["motion.online_filter"],
+                    motion_rate=float(v["motion.rate"]))
 
 
 def mass_model(values: Mapping[str, Any]) -> MassModel:

@@ -1,11 +1,12 @@
 """upu5dof_launch: start both nodes (and, with --demo, the target generator) without `ros2 launch`.
 
-    upu5dof_launch [--params-file FILE] [--demo | --sim] [--duration S] [--ros-args ...]
+    upu5dof_launch [--params-file FILE] [--demo | --sim | --plan] [--duration S] [--ros-args ...]
 
 --sim closes the loop through the simulated machine: the inverse node (with the example mass model, feeding
 controller/joint_trajectory with positions, velocities, accelerations and effort), upu5dof_sim (position mode with
 feed-forward, publishing /clock) and the forward node reading the simulator's joint_states, all on simulated time,
-driven by the demo target generator, which prints the tracking error and the efforts.
+driven by the demo target generator, which prints the tracking error and the efforts. --plan is the same loop
+driven by planned paths instead (upu5dof_demo_plan: target/path, time-optimal within the drives' limits).
 
 Each topic has exactly one publishing node (SETPOINT_REMAPS, SIM_REMAPS). Arguments after --ros-args go to every node (remaps, namespaces, log levels). Children run in sessions of their
 own with a parent-death signal, so none outlives the launcher; SIGINT or SIGTERM stops them all cleanly
@@ -37,6 +38,8 @@ SIM_ARGS = {
     "forward_node": ["-p", "use_sim_time:=true"],
     "demo_node": ["-p", "use_sim_time:=true", "-p", "closed_loop:=true", "-p", "controller.time_from_start:=0.05"],
 }
+#: --plan: as --sim, with upu5dof_demo_plan (planned paths) in place of the demo trajectory.
+PLAN_ARGS = {**{k: v for k, v in SIM_ARGS.items() if k != "demo_node"}, "demo_plan": ["-p", "use_sim_time:=true"]}
 
 STOP_GRACE_S = 5.0
 
@@ -49,10 +52,11 @@ def _die_with_parent() -> None:
         pass
 
 
-def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str], sim: bool = False) -> List[List[str]]:
+def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str], sim: bool = False,
+             plan: bool = False) -> List[List[str]]:
     """Command lines of the child processes."""
     files = [params_file] if params_file else []
-    if sim:
+    if sim or plan:
         files.append(str(default_params_file(DYNAMICS_EXAMPLE_NAME)))
     ros = ["--ros-args"] + [a for f in files for a in ("--params-file", f)] + list(ros_args)
     # The children import the same copy of the package as this launcher (`python -m` would put the working
@@ -61,8 +65,9 @@ def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str], si
     here = str(Path(__file__).resolve().parent.parent)
     py = [sys.executable, "-c", f"import runpy, sys; sys.path.insert(0, {here!r}); del sys.argv[0]; "
                                 f"runpy.run_module(sys.argv[0], run_name='__main__', alter_sys=True)"]
-    if sim:
-        return [py + [f"upu5dof_ros.nodes.{name}"] + ros + extra for name, extra in SIM_ARGS.items()]
+    if sim or plan:
+        return [py + [f"upu5dof_ros.nodes.{name}"] + ros + extra
+                for name, extra in (PLAN_ARGS if plan else SIM_ARGS).items()]
     cmds = [py + ["upu5dof_ros.nodes.inverse_node"] + ros + SETPOINT_REMAPS,
             py + ["upu5dof_ros.nodes.forward_node"] + ros + (["-r", "joint_states:=actuator/setpoint"] if demo else [])]
     if demo:
@@ -91,6 +96,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     mode = ap.add_mutually_exclusive_group()
     mode.add_argument("--demo", action="store_true", help="also run the target generator and print a live summary")
     mode.add_argument("--sim", action="store_true", help="close the loop through upu5dof_sim (see above)")
+    mode.add_argument("--plan", action="store_true", help="as --sim, executing time-optimal plans along the example "
+                                                          "path (upu5dof_demo_plan)")
     ap.add_argument("--duration", type=float, help="stop after this many seconds (default: run until Ctrl-C)")
     args = ap.parse_args(argv)
     default = default_params_file()
@@ -103,7 +110,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     children = [subprocess.Popen(cmd, start_new_session=True, preexec_fn=_die_with_parent)
-                for cmd in commands(params, args.demo, ros_args, args.sim)]
+                for cmd in commands(params, args.demo, ros_args, args.sim, args.plan)]
     print(f"upu5dof_launch: started {len(children)} processes (pids {' '.join(str(c.pid) for c in children)}), "
           f"parameters from {params}", flush=True)
     deadline = None if args.duration is None else time.monotonic() + args.duration

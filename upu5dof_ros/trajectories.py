@@ -21,3 +21,12 @@ def demo_trajectory(t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float
     t = np.asarray(t, dtype=float)[..., None]
     s, c = np.sin(FREQUENCY * t), np.cos(FREQUENCY * t)
     return CENTRE + AMPLITUDE * s, AMPLITUDE * FREQUENCY * c, -AMPLITUDE * FREQUENCY**2 * s
+
+
+#: The example path of `upu5dof plan` (docs/plan_example.yaml) and of `DEMO=plan`: waypoints q = [alpha, beta,
+#: lambda, Yo, Zo] (rad, m), inside the default limits all along the spline through them (test_planning).
+DEMO_PATH = np.array([[0.15, 0.0, 0.2, 0.0, 1.1], [0.25, 0.05, 0.1, 0.05, 1.15], [0.1, -0.1, 0.3, 0.02, 1.12],
+                      [0.2, 0.1, 0.25, -0.05, 1.12], [0.3, 0.0, 0.15, 0.0, 1.12], [0.15, 0.05, 0.2, 0.03, 1.1]])
+#: The load of `DEMO=plan`: the paper's example load scaled by 1/400, so that the example machine's drives
+#: (msg_config/upu5dof_dynamics_example.yaml: 5 kN, 2 kN m) carry it with room for the servo's corrections.
+DEMO_PATH_WRENCH = PAPER_WRENCH / 400.0

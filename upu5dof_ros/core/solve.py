@@ -52,6 +52,7 @@ class InverseSolution:
 
     def __init__(self, geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.float64], notes: list[str]):
         self.buffer, self._inp, self.notes = out, inp, notes
+        self.geometry = geom
         self.geometry_base_joint_2 = geom.base_joints[1]
         self.regular = bool(out[k.X_RATIO] >= SINGULAR_RATIO)
         if not self.regular:
@@ -163,6 +164,17 @@ class InverseSolution:
         """The UPU constraint force on the platform, Fc c (N), and its moment about o, d x Fc c (N m)."""
         at = k.X_CWRENCH
         return self.buffer[at:at + 3], self.buffer[at + 3:at + 6]
+
+    def with_actuator_motion(self, position: NDArray[np.float64], velocity: NDArray[np.float64],
+                             acceleration: NDArray[np.float64]) -> "InverseSolution":
+        """A copy whose actuator positions, rates and accelerations are the given set-point (an online filter's
+        state on the way to this target); everything else (pose, J, efforts, constraint loads) stays the
+        target's."""
+        out = self.buffer.copy()
+        out[k.X_ACT:k.X_ACT + 5] = position
+        out[k.X_RATES:k.X_RATES + 5] = velocity
+        out[k.X_AIN:k.X_AIN + 5] = acceleration
+        return InverseSolution(self.geometry, out, self._inp, list(self.notes))
 
 
 def _dynamic_efforts(out: NDArray[np.float64]) -> DynamicEfforts:

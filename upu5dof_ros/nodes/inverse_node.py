@@ -9,6 +9,7 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
+from nav_msgs.msg import Path
 from numpy.typing import NDArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -21,6 +22,8 @@ from . import outputs, qos
 from .common import Upu5dofNode
 from .runner import run_node
 from .cdr import CdrError, read_pose_stamped
+from .online import AT_REST, BRAKING, OnlineFilter
+from .paths import PathPlanner, path_waypoints
 from .plans import PlanJob
 from .targets import check_magnitude, solve_target, solver_for
 
@@ -35,6 +38,8 @@ NO_MOTION_NOTES = ("no twist, accel or wrench received: zeros used (pose-only st
 DYNAMIC_PARTS = ("static", "gravity", "inertial")
 #: Period (s) of the timer that solves the next chunk of a plan (see plans.PLAN_CHUNK).
 PLAN_PERIOD = 0.001
+#: Period (s) of the timer that collects a target/path planned in the worker process.
+PATH_POLL_PERIOD = 0.01
 
 
 class InverseNode(Upu5dofNode):
@@ -56,6 +61,8 @@ class InverseNode(Upu5dofNode):
             qos.STREAM_IN)
         self.create_subscription(MultiDOFJointTrajectory, "target/trajectory", lambda data: self.guarded(
             "target/trajectory", lambda: self._on_trajectory(data)), qos.PLAN_IN, raw=True)   # bytes: see plans
+        self.create_subscription(Path, "target/path", lambda msg: self.guarded(
+            "target/path", lambda: self._on_path(msg)), qos.PLAN_IN)
         self.command_pub = self.create_publisher(JointTrajectory, "actuator/command", qos.OUT)
         self.setpoint_pub = self.create_publisher(JointState, "actuator/setpoint", qos.OUT)
         self.constraint_pub = self.create_publisher(WrenchStamped, "constraint/wrench", qos.OUT)
@@ -69,10 +76,52 @@ class InverseNode(Upu5dofNode):
         self.plan: Optional[PlanJob] = None               # a target/trajectory being solved, chunk by chunk
         self.plan_timer = self.create_timer(PLAN_PERIOD, lambda: self.guarded("target/trajectory", self._advance_plan))
         self.plan_timer.cancel()
+        self._last_q: Optional[NDArray[np.float64]] = None   # q of the latest commanded set-point (a path's start)
+        self.paths = PathPlanner()                        # a target/path being planned, in a worker process
+        self.path_timer = self.create_timer(PATH_POLL_PERIOD, lambda: self.guarded("target/path", self._collect_path))
+        self.path_timer.cancel()
+        self.online: Optional[OnlineFilter] = None         # motion.online_filter: ruckig
+        self.online_timer = None
+        self._configure_online(self.settings)
+
+    def _configure_online(self, settings) -> None:
+        """Start, retune or stop the online filter and its timer at motion.rate (the drives' state is kept)."""
+        if settings.online_filter != "ruckig":
+            self.online = None
+        elif self.online is None:
+            self.online = OnlineFilter(settings)
+        else:
+            self.online.configure(settings)
+        period = 1.0 / settings.motion_rate
+        if self.online_timer is not None and (self.online is None or self.online_timer.timer_period_ns !=
+                                              int(round(period * 1e9))):
+            self.destroy_timer(self.online_timer)
+            self.online_timer = None
+        if self.online is not None and self.online_timer is None:
+            self.online_timer = self.create_timer(period, lambda: self.guarded("online filter", self._online_tick))
+
+    def _online_tick(self) -> None:
+        cmd = self.online.tick(self.now_s())
+        if cmd is None or not self.enabled:
+            return
+        t = self.get_clock().now().nanoseconds
+        sec, nanosec = divmod(t, 1_000_000_000)
+        self.command_pub.publish(self.stream.command_bytes((sec, nanosec), cmd))
+        self._publish_setpoint(Time(sec=sec, nanosec=nanosec), cmd)
+
+    def reject(self, reason: str) -> None:
+        if self.online is not None and reason.startswith(("target/pose", "target/trajectory")):
+            self.online.refuse()                         # a refused streamed target: the drives brake to rest
+        super().reject(reason)
+
+    def destroy_node(self) -> None:
+        self.paths.close()
+        super().destroy_node()
 
     def on_settings(self, settings) -> None:
         self.stream.configure(settings)
         self.solver = solver_for(settings)
+        self._configure_online(settings)
 
     # -- inputs -------------------------------------------------------------------------------------------
     def _store(self, kind: str, header, value: NDArray[np.float64]) -> None:
@@ -111,8 +160,12 @@ class InverseNode(Upu5dofNode):
         sol = solve_target(self.settings, position, quat, **motion, solver=self.solver)
         if not self.enabled:
             return
-        self.command_pub.publish(self.stream.command_bytes((sec, nanosec), sol))
-        self._publish_setpoint(Time(sec=sec, nanosec=nanosec), sol)
+        self._last_q = sol.q
+        if self.online is not None:                       # commanded by the online filter's timer
+            self.online.set_target(sol, self.now_s())
+        else:
+            self.command_pub.publish(self.stream.command_bytes((sec, nanosec), sol))
+            self._publish_setpoint(Time(sec=sec, nanosec=nanosec), sol)
         beyond = self._beyond_drives(sol)
         self.status.accept(time.perf_counter() - t0, flags + sol.notes + beyond if flags or sol.notes or beyond
                            else flags, lambda: self._values(sol), notes)
@@ -164,8 +217,12 @@ class InverseNode(Upu5dofNode):
                 self.plan_timer.reset()
             return
         self._end_plan()
-        if self.enabled:
+        if self.enabled and plan.count == 1 and self.online is not None:    # a streamed set-point, filtered
+            self._last_q = plan.last.q
+            self.online.set_target(plan.last, self.now_s())
+        elif self.enabled:
             self.plan_command_pub.publish(plan.command.bytes())
+            self._last_q = plan.last.q
             if plan.count == 1:                  # a streamed set-point (pose, twist, accel together)
                 sec, nanosec = plan.reader.stamp
                 self._publish_setpoint(Time(sec=sec, nanosec=nanosec), plan.last)
@@ -175,6 +232,37 @@ class InverseNode(Upu5dofNode):
         flags = plan.notes + self._beyond_drives(sol) if plan.count == 1 else plan.notes
         self.status.accept(plan.compute_s, flags,
                            lambda: {**self._values(sol), "trajectory_points": plan.count}, self._plan_motion_notes)
+
+    def _on_path(self, msg: Path) -> None:
+        """Read the path's poses as target/pose reads them, then plan it in the worker process (a newer path
+        replaces one still being planned); _collect_path publishes the result."""
+        if self.paths.busy:
+            self.reject("target/path: a path still being planned was replaced by a newer one")
+        waypoints = path_waypoints(self.settings, self.solver, msg, self._last_q)
+        motion, flags, notes = self._motion()
+        self._path_flags = [f for f in flags if "wrench" in f]
+        self._path_notes = tuple(n for n in notes if "wrench" in n)
+        stamp = msg.header.stamp
+        self.paths.start(self.settings, waypoints, motion["wrench"], (stamp.sec, stamp.nanosec),
+                         controller=self.wanted(self.plan_controller_pub))
+        if self.path_timer.is_canceled():
+            self.path_timer.reset()
+
+    def _collect_path(self) -> None:
+        result = self.paths.poll()
+        if not self.paths.busy:
+            self.path_timer.cancel()
+        if result is None:
+            return
+        if result.reason is not None:
+            raise m.InputRejected(result.reason)
+        if self.enabled:
+            self.plan_command_pub.publish(result.command)
+            if result.controller is not None:
+                self.plan_controller_pub.publish(result.controller)
+            self._last_q = result.end_q
+        self.status.accept(result.solve_s, self._path_flags,
+                           {"path_duration_s": result.duration, "path_points": result.points}, self._path_notes)
 
     def _end_plan(self) -> None:
         """No plan in progress: drop it and stop its timer."""
@@ -190,6 +278,9 @@ class InverseNode(Upu5dofNode):
                        "rod_torsion_Nm": float(sol.rod.torsion),
                        "bending_platform_Nm": float(sol.rod.bending_platform_norm),
                        "bending_base_Nm": float(sol.rod.bending_base_norm)})
+        if self.online is not None:
+            values["online_filter"] = self.online.mode + (f" ({self.online.why})" if self.online.mode in (
+                BRAKING, AT_REST) else "")
         if not self.settings.mass.is_static:             # the parts of the dynamic efforts (Fa1 .. T_lambda, Fc)
             for part in DYNAMIC_PARTS:
                 values[f"efforts_{part}"] = " ".join(f"{x:.6g}" for x in getattr(sol.dynamics, part))
@@ -208,7 +299,12 @@ class InverseNode(Upu5dofNode):
     def on_reset(self) -> str:
         self._latest.clear()
         self._end_plan()
-        return "stored twist/accel/wrench, the plan being solved"
+        self.paths.cancel()
+        self.path_timer.cancel()
+        self._last_q = None
+        if self.online is not None:
+            self.online.stop()
+        return "stored twist/accel/wrench, the plan being solved, the path being planned, the path start"
 
 
 def main(args=None) -> int:

@@ -1,0 +1,161 @@
+"""upu5dof_demo_plan (`DEMO=plan bash scripts/demo.sh`, `upu5dof_launch --plan`): the simulated machine executes
+time-optimal plans along the example path (trajectories.DEMO_PATH), forth and back, under a load within the drives'
+limits. It sends target/path to the inverse node, which plans it and commands the simulator through
+controller/joint_trajectory (its interpolation, as joint_trajectory_controller's); for each plan it prints the
+planned duration, the drives' tracking error against the plan, and each drive's peak effort against its limit, with
+any saturation or stop the simulator reports."""
+from __future__ import annotations
+
+import sys
+from typing import Optional
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Path
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from ..core.pose import q_to_position_quaternion
+from ..core.solve import solve_inverse
+from ..trajectories import DEMO_PATH, DEMO_PATH_WRENCH
+from . import messages as m
+from . import qos, ros_params
+from .runner import run_node
+
+#: Simulated seconds between a path's send and its plan's start (its header stamp): time to plan it. The first
+#: path also starts the planner's worker process (imports, compiled kernels).
+FIRST_LEAD_S, LEAD_S = 6.0, 1.5
+#: Simulated seconds after a plan's end before its report (the servo settles) and the next path.
+SETTLE_S = 0.5
+#: Period (s) of target/wrench: kept fresh for the inverse node's input_timeout.
+WRENCH_PERIOD_S = 0.1
+
+
+class PlanDemoNode(Node):
+    node_name = "upu5dof_demo_plan"
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(self.node_name, **kwargs)
+        self.settings = ros_params.declare(self)
+        self.path_pub = self.create_publisher(Path, "target/path", qos.OUT)
+        self.wrench_pub = self.create_publisher(WrenchStamped, "target/wrench", qos.OUT)
+        self.set_state_pub = self.create_publisher(JointState, "sim/set_state", qos.OUT)
+        self.create_subscription(JointTrajectory, "actuator/command", self._on_command, qos.PLAN_OUT)
+        self.create_subscription(JointState, "joint_states", self._on_joint_states, qos.STREAM_IN)
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos.OUT)
+        self.limit = np.array(self.settings.actuator_limits.effort)
+        self.started = False
+        self.count = 0                      # paths sent
+        self.plan: Optional[dict] = None    # the plan being executed: start, t, positions, errors, efforts
+        self.waiting_since: Optional[float] = None
+        self.sim_flags: set = set()
+        self.create_timer(WRENCH_PERIOD_S, self._tick)
+        print("demo: the simulated machine executes time-optimal plans along the example path (forth and back), load "
+              f"F = {DEMO_PATH_WRENCH[:3].tolist()} N, T = {DEMO_PATH_WRENCH[3:].tolist()} N m; drive limits "
+              f"{self.limit.tolist()} N, N m", flush=True)
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _tick(self) -> None:
+        now = self._now()
+        if now == 0.0:                                   # simulated time: start when /clock does
+            return
+        w = WrenchStamped()
+        w.header.frame_id = self.settings.base_frame
+        m.fill_wrench(w.wrench, DEMO_PATH_WRENCH[:3], DEMO_PATH_WRENCH[3:])
+        self.wrench_pub.publish(w)
+        if not self.started:                             # the machine at rest at the path's start
+            start = solve_inverse(self.settings.geometry, DEMO_PATH[0])
+            self.set_state_pub.publish(JointState(name=list(self.settings.joint_names),
+                                                  position=m.floats(start.actuators)))
+            self.started, self.next_send = True, now + 0.5
+            return
+        plan = self.plan
+        if plan is not None and now >= plan["t"][-1] + SETTLE_S:
+            self._report(plan)
+            self.plan, self.next_send = None, now
+        if self.plan is None and self.waiting_since is None and now >= self.next_send:
+            self._send_path(now)
+        elif self.waiting_since is not None and now > self.waiting_since + 3 * FIRST_LEAD_S:
+            print(f"path {self.count}: no plan within {3 * FIRST_LEAD_S:.0f} s (see the inverse node's "
+                  "/diagnostics); sending the next", flush=True)
+            self.waiting_since, self.next_send = None, now
+
+    def _send_path(self, now: float) -> None:
+        waypoints = DEMO_PATH if self.count % 2 == 0 else DEMO_PATH[::-1]
+        start = now + (FIRST_LEAD_S if self.count == 0 else LEAD_S)
+        msg = Path()
+        msg.header.frame_id = self.settings.base_frame
+        sec, nsec = divmod(int(round(start * 1e9)), 1_000_000_000)
+        msg.header.stamp = Time(sec=sec, nanosec=nsec)
+        pos, quat = q_to_position_quaternion(self.settings.geometry, waypoints)
+        for p, o in zip(pos, quat):
+            ps = PoseStamped()
+            ps.header = msg.header
+            m.fill_pose(ps.pose, p, o)
+            msg.poses.append(ps)
+        self.path_pub.publish(msg)
+        self.count += 1
+        self.waiting_since, self.sim_flags = now, set()
+
+    def _on_command(self, msg: JointTrajectory) -> None:
+        if len(msg.points) < 2 or self.waiting_since is None:
+            return                                       # a streamed set-point, or not ours
+        start = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        t = start + np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points])
+        late = self._now() - start
+        self.plan = {"start": start, "t": t, "x": np.array([p.positions for p in msg.points]),
+                     "planned_effort": np.abs(np.array([p.effort for p in msg.points])).max(axis=0),
+                     "error": np.zeros(5), "effort": np.zeros(5), "late": late, "x0": None}
+        self.waiting_since = None
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        plan = self.plan
+        if plan is None or len(msg.position) != 5:
+            return
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if t < plan["start"]:
+            return
+        x = np.asarray(msg.position)
+        ref = np.array([np.interp(t, np.r_[plan["start"], plan["t"]],
+                                  np.r_[plan["x"][0, j] if plan["x0"] is None else plan["x0"][j], plan["x"][:, j]])
+                        for j in range(5)])
+        if plan["x0"] is None:
+            plan["x0"] = x
+        plan["error"] = np.maximum(plan["error"], np.abs(x - ref))
+        if len(msg.effort) == 5:
+            plan["effort"] = np.maximum(plan["effort"], np.abs(np.asarray(msg.effort)))
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            if "upu5dof_sim" in s.name and (" stop" in s.message or "stopped" in s.message):
+                self.sim_flags.add(s.message)
+
+    def _report(self, plan: dict) -> None:
+        names = self.settings.joint_names
+        err = plan["error"]
+        use = plan["effort"] / self.limit
+        saturated = [n for n, u in zip(names, use) if u >= 1.0 - 1e-9]
+        late = plan["late"]
+        when = (f"arrived {-late:.2f} s before its start" if late <= 0.0 else
+                f"arrived {late:.2f} s AFTER its start: the simulator jumped into it, raise FIRST_LEAD_S/LEAD_S")
+        print(f"path {self.count}: planned {plan['t'][-1] - plan['start']:.3f} s ({len(plan['t'])} points, "
+              f"{when}); tracking max |dr| "
+              f"[{' '.join(f'{1e3 * e:.3f}' for e in err[:3])}] mm  |dalpha| {1e3 * err[3]:.3f} |dlambda| "
+              f"{1e3 * err[4]:.3f} mrad; peak effort [{' '.join(f'{x:.0f}' for x in plan['effort'])}] N, N m = "
+              f"[{' '.join(f'{100 * u:.0f}%' for u in use)}] of the limits (planned "
+              f"[{' '.join(f'{100 * u:.0f}%' for u in plan['planned_effort'] / self.limit)}]); "
+              f"{'saturated: ' + ', '.join(saturated) if saturated else 'no drive saturated'}; "
+              f"{'; '.join(sorted(self.sim_flags)) if self.sim_flags else 'no stop hit'}", flush=True)
+
+
+def main(args=None) -> int:
+    return run_node(PlanDemoNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
