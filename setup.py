@@ -15,6 +15,7 @@ setup(
         (f"share/{package_name}/msg_config", glob("msg_config/*.yaml")),
         (f"share/{package_name}/urdf", glob("urdf/*.urdf")),
         (f"share/{package_name}/rviz", glob("rviz/*.rviz")),
+        (f"share/{package_name}/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools", "numpy", "pyyaml"],
     extras_require={"test": ["pytest"]},          # colcon test runs pytest (not unittest) when this names it

@@ -29,6 +29,8 @@
     base_frame: base_link
     platform_frame: platform
     joint_names: [r1, r2, r3, alpha, lambda]
+    description:
+      prefix: ""                  # the URDF's passive joints and inner links (several machines: upu5dof urdf --prefix)
     constraint_policy: reject     # reject | project
     constraint_tolerance: 1.0e-6  # m (pose Xo), m/s (twist), m/s^2 (acceleration)
     input_timeout: 0.5            # s

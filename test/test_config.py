@@ -80,3 +80,18 @@ def test_dynamics_example_is_the_steel_parts_its_comments_describe():
     for name, value in expected.items():
         assert getattr(mass, name) == pytest.approx(value, rel=1e-4, abs=1e-9), name
     assert mass.gravity == (0.0, 0.0, -9.81)
+
+
+@pytest.mark.parametrize("name, value, match", [
+    ("controller.fields", ["effort"], "needs positions or velocities"),
+    ("controller.fields", ["accelerations", "effort"], "needs positions or velocities"),
+    ("controller.time_from_start", 0.0, "controller.time_from_start = 0.0 outside its range"),
+    ("description.prefix", "robot 1", "description.prefix must be letters"),
+    ("motion.online_filter", "kalman", "motion.online_filter"),
+])
+def test_settings_jtc_would_reject_are_refused(name, value, match):
+    """Regression (issue 18): controller.fields [effort] (JTC rejects every such point) and
+    controller.time_from_start 0 (every set-point a step) were accepted."""
+    from upu5dof_ros.config import settings_from_values
+    with pytest.raises(Exception, match=match):
+        settings_from_values({name: value})

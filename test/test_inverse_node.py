@@ -119,10 +119,13 @@ def test_pose_with_twist_accel_wrench_gives_every_output(h):
     js = setp[-1]
     assert js.header.stamp.sec == 42 and list(js.name) == cmd.joint_names
     np.testing.assert_allclose(js.position, p.positions)
+    # in platform_frame (RViz draws it at o), platform axes, about o (issue 18: it was base_link, drawn at O)
+    assert cons[-1].header.frame_id == "platform"
     w = cons[-1].wrench
-    F = np.array([w.force.x, w.force.y, w.force.z])
-    np.testing.assert_allclose(F, ref.efforts[5] * ref.line.c, rtol=1e-9)
-    np.testing.assert_allclose([w.torque.x, w.torque.y, w.torque.z], np.cross(ref.line.Q - ref.ik.o, F),
+    R = np.asarray(ref.ik.R)
+    F = R @ [w.force.x, w.force.y, w.force.z]
+    np.testing.assert_allclose(F, ref.efforts[5] * ref.line.c, atol=1e-12 * np.linalg.norm(F))
+    np.testing.assert_allclose(R @ [w.torque.x, w.torque.y, w.torque.z], np.cross(ref.line.Q - ref.ik.o, F),
                                atol=1e-12 * np.linalg.norm(F))
     assert h.spin_until(lambda: len(markers) > 0)
     assert {mk.ns for mk in markers[-1].markers} >= {"base", "platform", "legs", "constraint_force"}
@@ -502,3 +505,13 @@ def test_mass_model_gives_dynamic_efforts_and_their_parts_in_diagnostics(h):
     finally:
         h.executor.remove_node(node)
         node.destroy_node()
+
+
+def test_the_package_yaml_loads_through_the_parameter_services(h):
+    """Regression (issue 18): loading the package's own msg_config/upu5dof.yaml through SetParameters (what
+    `ros2 param load` does) failed; every value of it is now accepted, the fixed-at-start-up one included."""
+    from upu5dof_ros.config import read_parameter_file
+    values = read_parameter_file(Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof.yaml")
+    results = set_params(h, [Parameter(k, value=v) for k, v in values.items()])
+    assert len(results) == len(values) > 50
+    assert [r.reason for r in results if not r.successful] == []

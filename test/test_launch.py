@@ -185,7 +185,7 @@ def test_sim_launch_closes_the_loop_and_prints_tracking_and_efforts():
         r"t=\s*([\d.]+)s \(sim\).*tracking max \|dp\|\s*([\d.]+) mm\s+\|dtheta\|\s*([\d.]+) mrad", out)]
     assert len(rows) >= 3, out
     late = [r for r in rows if r[0] >= 3.0]
-    assert late and max(r[1] for r in late) < 10.0 and max(r[2] for r in late) < 20.0, rows
+    assert late and max(r[1] for r in late) < 10.0 and max(r[2] for r in late) < 20.0, (rows, out[-3000:])
     assert "efforts Fa [" in out and "of limit [" in out
     assert "simulation stopped" not in out and not re.search(r"rejected [^\n]*=[1-9]", out), out
 
@@ -203,9 +203,10 @@ def test_plan_launch_executes_a_planned_path_within_the_drives():
     path under the load; the demo reports the planned duration, the tracking error against the plan (sub-millimetre:
     the plan is within the drives and the feed-forward efforts are the plan's), each drive's peak effort below its
     limit, and no stop."""
-    run = Launch("--plan", "--duration", "14")
+    run = Launch("--plan", "--duration", "60")
     try:
-        assert run.wait_for(r"path 1: planned", 40), run.output()
+        assert run.wait_for(r"path 1: planned", 60), run.output()   # ~12 s: start-up, the worker, 2.9 s of motion
+        run.proc.send_signal(signal.SIGINT)
     finally:
         run.finish(timeout=30)
     out = run.output()
@@ -255,3 +256,69 @@ def test_unknown_parameter_is_named_in_a_warning(tmp_path):
     reader.join(5)
     assert any("[WARN]" in line and "geometry.base_sid" in line for line in lines)
     assert any("[INFO]" in line and "constraint policy 'reject'" in line and "L = 1.0 m" in line for line in lines)
+
+
+def _stub_launch_modules(monkeypatch):
+    """launch and launch_ros are not on PyPI: stand-ins that record what the launch file builds."""
+    import types
+
+    class Recorded:
+        def __init__(self, *args, **kwargs):
+            self.args, self.kwargs = args, kwargs
+
+    class LaunchConfiguration:
+        def __init__(self, name):
+            self.name = name
+
+        def perform(self, context):
+            return context.launch_configurations[self.name]
+
+    mods = {"launch": types.ModuleType("launch"), "launch.actions": types.ModuleType("launch.actions"),
+            "launch.substitutions": types.ModuleType("launch.substitutions"),
+            "launch_ros": types.ModuleType("launch_ros"), "launch_ros.actions": types.ModuleType("launch_ros.actions")}
+    mods["launch"].LaunchDescription = Recorded
+    mods["launch.actions"].DeclareLaunchArgument = Recorded
+    mods["launch.actions"].OpaqueFunction = Recorded
+    mods["launch.substitutions"].LaunchConfiguration = LaunchConfiguration
+    mods["launch_ros.actions"].Node = Recorded
+    for name, mod in mods.items():
+        monkeypatch.setitem(sys.modules, name, mod)
+
+
+@pytest.mark.parametrize("mode, flags", [("nodes", []), ("demo", ["--demo"]), ("sim", ["--sim"]),
+                                         ("plan", ["--plan"])])
+def test_launch_file_starts_what_upu5dof_launch_starts(monkeypatch, mode, flags):
+    """launch/upu5dof.launch.py (issue 18) for a full ROS install: per mode, the console scripts of the modules
+    that upu5dof_launch runs (setup.py's entry points), with the same parameter files, overrides and remaps."""
+    import importlib.util
+    import types
+    from importlib.metadata import entry_points
+
+    import yaml
+
+    from upu5dof_ros.launch import commands
+    _stub_launch_modules(monkeypatch)
+    spec = importlib.util.spec_from_file_location("upu5dof_launch_file", ROOT / "launch" / "upu5dof.launch.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    description = module.generate_launch_description()
+    declared = {a.args[0]: a.kwargs for a in description.args[0] if "default_value" in a.kwargs}
+    assert declared["mode"]["default_value"] == "nodes" and mode in declared["mode"]["choices"]
+    opaque = next(a for a in description.args[0] if "function" in a.kwargs)
+    context = types.SimpleNamespace(launch_configurations={"mode": mode, "params_file": "/tmp/machine.yaml"})
+    nodes = opaque.kwargs["function"](context)
+    scripts = {e.name: e.value.split(":")[0] for e in entry_points(group="console_scripts")}
+    expected = commands("/tmp/machine.yaml", mode == "demo", [], mode == "sim", mode == "plan")
+    assert len(nodes) == len(expected)
+    for node, cmd in zip(nodes, expected):
+        k = cmd.index("--ros-args")
+        assert scripts[node.kwargs["executable"]] == cmd[k - 1]            # the same module
+        rest = cmd[k + 1:]
+        files = [rest[i + 1] for i in range(0, len(rest), 2) if rest[i] == "--params-file"]
+        params = node.kwargs["parameters"]
+        assert params[:len(files)] == files
+        overrides = {v.partition(":=")[0]: yaml.safe_load(v.partition(":=")[2])
+                     for f, v in zip(rest[::2], rest[1::2]) if f == "-p"}
+        assert (params[len(files)] if len(params) > len(files) else {}) == overrides
+        remaps = [tuple(v.split(":=")) for f, v in zip(rest[::2], rest[1::2]) if f == "-r"]
+        assert list(node.kwargs["remappings"]) == remaps

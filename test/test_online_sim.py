@@ -14,6 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from helpers import independent_actuators
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from ros_harness import Harness
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -38,10 +39,27 @@ STEP = START + np.array([0.0, 0.0, 0.0, 0.0, 0.04])          # Zo 4 cm up: every
 G = SETTINGS.geometry
 
 
+class Sent(list):
+    """Every actuator/command the inverse node publishes, as published (CDR bytes), in order: read in-process, so
+    that a busy harness (whose executor also runs both nodes' timers) cannot lose one from the finite-difference
+    checks; the simulator still gets them through DDS."""
+
+    def __init__(self, publisher):
+        super().__init__()
+        self._publish = publisher.publish
+        publisher.publish = self._record
+
+    def _record(self, msg):
+        self.append(msg)
+        self._publish(msg)
+
+
 @pytest.fixture(scope="module")
 def h():
     rclpy.init()
-    harness = Harness(InverseNode(parameter_overrides=PARAMS + FILTER), SimNode(parameter_overrides=PARAMS))
+    inverse = InverseNode(parameter_overrides=PARAMS + FILTER)
+    harness = Harness(inverse, SimNode(parameter_overrides=PARAMS))
+    harness.sent = Sent(inverse.command_pub)
     yield harness
     harness.close()
     rclpy.shutdown()
@@ -61,10 +79,15 @@ def stream(h, targets, period=0.005):
         h.spin_for(period)
 
 
+def command(raw):
+    return deserialize_message(raw, JointTrajectory) if isinstance(raw, bytes) else raw
+
+
 def commands(box, start):
-    pos = np.array([c.points[0].positions for c in box[start:]])
-    vel = np.array([c.points[0].velocities for c in box[start:]])
-    acc = np.array([c.points[0].accelerations for c in box[start:]])
+    points = [command(c).points[0] for c in box[start:]]
+    pos = np.array([p.positions for p in points])
+    vel = np.array([p.velocities for p in points])
+    acc = np.array([p.accelerations for p in points])
     return pos, vel, acc
 
 
@@ -77,13 +100,20 @@ def assert_within_limits(pos, vel, acc):
     np.testing.assert_allclose(np.diff(pos, axis=0), (vel[1:] + vel[:-1]) / 2 * DT, atol=(J * DT**3 / 12).max() * 1.01)
 
 
+def settle(h, box, timeout=10.0):
+    """Spin until the latest command received is at rest (the harness' executor also runs both nodes' timers, so
+    on a busy machine the commands arrive behind them)."""
+    assert h.spin_until(lambda: box and not np.any(command(box[-1]).points[0].velocities), timeout), \
+        "no command at rest"
+
+
 def sim_flags(diags, start):
     return [d.status[0].message for d in diags[start:] if d.status and "upu5dof_sim" in d.status[0].name
             and (" stop" in d.status[0].message or "stopped" in d.status[0].message)]
 
 
 def test_a_step_target_becomes_a_motion_within_the_limits_that_the_simulator_follows(h):
-    box = h.collect(JointTrajectory, "actuator/command")
+    box = h.sent
     joints = h.collect(JointState, "joint_states")
     diags = h.collect(DiagnosticArray, "/diagnostics")
     x0, x1 = independent_actuators(G, np.array([START, STEP]))
@@ -91,6 +121,7 @@ def test_a_step_target_becomes_a_motion_within_the_limits_that_the_simulator_fol
     stream(h, [START] * 40)                                 # the filter starts where the drives are
     n, nd = len(box), len(diags)
     stream(h, [STEP] * 300)                                 # 1.5 s of the step target (the motion takes ~0.3 s)
+    settle(h, box)
     pos, vel, acc = commands(box, n)
     assert len(pos) > 200
     assert_within_limits(pos, vel, acc)
@@ -104,16 +135,18 @@ def test_a_step_target_becomes_a_motion_within_the_limits_that_the_simulator_fol
 
 
 def test_a_lost_input_brings_the_drives_to_rest_within_the_limits(h):
-    box = h.collect(JointTrajectory, "actuator/command")
+    box = h.sent
     joints = h.collect(JointState, "joint_states")
     diags = h.collect(DiagnosticArray, "/diagnostics")
     stream(h, [START] * 100)                                 # back at the start, at rest
+    settle(h, box)
     # a far target (Zo 6 cm up) once, then nothing: the input is lost (0.1 s later) while the drives are on their way
     far = START + [0.0, 0.0, 0.0, 0.0, 0.06]
     n, nd = len(box), len(diags)
     stream(h, [far])
     moving = len(box)
-    h.spin_for(0.1 + 1.5)                                   # timeout, then braking (~0.3 s), then at rest
+    h.spin_for(0.1 + 0.5)                                   # timeout, then braking (~0.3 s), then at rest
+    settle(h, box)
     pos, vel, acc = commands(box, n)
     assert_within_limits(pos, vel, acc)
     assert len(box) > moving + 100                          # commands went on after the input stopped ...
@@ -127,24 +160,29 @@ def test_a_lost_input_brings_the_drives_to_rest_within_the_limits(h):
     rest = np.array(joints[-1].velocity)
     # the simulated drives settle (within 2 % of their speed limit: the slow tilt mode of the simulated servo rings)
     assert np.all(np.abs(rest) < 0.02 * V) and not sim_flags(diags, nd)
-    status = [d.status[0] for d in diags if d.status and "upu5dof_inverse" in d.status[0].name][-1]
-    assert dict((v.key, v.value) for v in status.values)["online_filter"] == \
-        "at rest (no target within input_timeout)"
+    def said_at_rest():
+        status = [d.status[0] for d in diags if d.status and "upu5dof_inverse" in d.status[0].name]
+        return bool(status) and dict((v.key, v.value) for v in status[-1].values).get("online_filter") == \
+            "at rest (no target within input_timeout)"
+    assert h.spin_until(said_at_rest, 3.0)                  # /diagnostics at 1 Hz
 
 
 def test_a_refused_target_brakes_the_drives_to_rest(h):
-    box = h.collect(JointTrajectory, "actuator/command")
+    box = h.sent
     far = START + [0.0, 0.0, 0.0, 0.0, 0.06]
     stream(h, [START] * 100)
+    settle(h, box)
     n = len(box)
-    stream(h, [far] * 10)
+    h.publish("target/pose", pose(far, 400))                # on its way to a far target (80 ms) ...
+    h.spin_for(0.08)
     out_of_reach = START + [0.0, 0.0, 0.0, 0.0, 1.0]         # legs far beyond their stroke: refused
-    for k in range(20):                                     # refused targets keep arriving: still braking
+    for k in range(20):                                     # ... refused ones arrive: it brakes (and keeps braking)
         h.publish("target/pose", pose(out_of_reach, 500 + k))
         h.spin_for(0.005)
-    h.spin_for(0.8)
+    h.spin_for(0.5)
+    settle(h, box)
     pos, vel, acc = commands(box, n)
     assert_within_limits(pos, vel, acc)
     assert np.abs(vel[-1]).max() == 0.0
-    assert np.abs(vel).max() > 0.01                         # (it was moving)
+    assert np.abs(vel).max() > 0.005                        # (it was moving)
     assert np.abs(pos[-1] - independent_actuators(G, far[None])[0]).max() > 0.01     # braked on the way

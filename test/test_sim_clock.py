@@ -158,7 +158,9 @@ def test_parameter_changes_keep_the_state_and_time_never_runs_backwards(h):
         assert np.all(np.diff(own) > 0.0), "joint_states stamps went backwards"
         # the time base cannot change under a running stack
         res = set_params(h, name, [Parameter("sim.publish_clock", value=False)])
-        assert not res[0].successful
+        assert not res[0].successful and "fixed at start-up" in res[0].reason
+        # ... while setting it to what it is passes (the package's YAML loads through the parameter services)
+        assert set_params(h, name, [Parameter("sim.publish_clock", value=True)])[0].successful
 
 
 def test_forward_node_tf_can_be_switched_off(h):

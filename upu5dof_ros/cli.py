@@ -181,6 +181,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="Markdown design report with figures")
     rep.add_argument("--out", required=True, help="output folder")
     urd = sub.add_parser("urdf", help="print a URDF of the mechanism (a tree; see upu5dof_ros.description)")
+    urd.add_argument("--ros2-control", choices=("mock", "topic"),
+                     help="add a <ros2_control> block: mock_components/GenericSystem, or "
+                          "topic_based_ros2_control/TopicBasedSystem on sim/joint_commands and sim/joint_states")
+    urd.add_argument("--prefix", default="", help="prefix every joint and link (and both frames): one of several "
+                                                  "machines in one TF tree; give the nodes the same names")
     pln = add_plan_parser(sub)
     for s in (inv, fwd, wsp, rep, urd, pln):
         s.add_argument("--config", help="ROS 2 parameter file (default: built-in = msg_config/upu5dof.yaml)")
@@ -240,8 +245,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         settings = load_settings(args.config, node_names=("upu5dof_inverse", "upu5dof_forward"))
         if args.command == "urdf":
-            from .description import urdf
-            sys.stdout.write(urdf(settings))
+            from .description import prefixed, urdf
+            if args.prefix and not all(c.isalnum() or c in "_/" for c in args.prefix):
+                raise ValueError(f"--prefix must be letters, digits, '_' or '/', got {args.prefix!r}")
+            sys.stdout.write(urdf(prefixed(settings, args.prefix) if args.prefix else settings, args.ros2_control))
             return 0
         if args.command == "inverse":
             report = inverse_report(settings, args.q, args.twist, args.accel, args.wrench, args.project)

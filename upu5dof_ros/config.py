@@ -62,7 +62,8 @@ class ParameterSpec:
     low: Optional[float] = None
     high: Optional[float] = None
     choices: Tuple[str, ...] = ()
-    read_only: bool = False             # fixed at start-up: a change at run time is refused
+    read_only: bool = False             # fixed at start-up: a change at run time is refused (setting the same value
+                                        # passes, so that a whole parameter file loads through the services)
 
 
 PARAMETERS: Tuple[ParameterSpec, ...] = (
@@ -77,6 +78,9 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("base_frame", "base_link", "frame of the fixed base {B}, origin O"),
     ParameterSpec("platform_frame", "platform", "frame of the moving platform {m}, origin o"),
     ParameterSpec("joint_names", ["r1", "r2", "r3", "alpha", "lambda"], "actuator names, in the order r1 r2 r3 alpha lambda"),
+    ParameterSpec("description.prefix", "", "prefix of the URDF's passive joints and inner links (platform/joint_states "
+                  "names them so); give joint_names, base_frame and platform_frame the same prefix for several "
+                  "machines in one TF tree (upu5dof urdf --prefix)"),
     ParameterSpec("constraint_policy", "reject", "off-constraint pose/twist/accel targets: 'reject' or 'project'",
                   choices=POLICIES),
     ParameterSpec("constraint_tolerance", 1e-6, "accepted 5-DoF constraint residual (m, m/s, m/s^2)", 0.0, 1.0),
@@ -114,7 +118,8 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("controller.fields", ["positions"], "fields of controller/joint_trajectory points",
                   choices=CONTROLLER_FIELDS),
     ParameterSpec("controller.time_from_start", 0.02, "time_from_start (s) of a streamed set-point on "
-                  "controller/joint_trajectory (its header stamp is 0: the controller starts it now)", 0.0, 3600.0),
+                  "controller/joint_trajectory (its header stamp is 0: the controller starts it now; > 0: at 0 every "
+                  "set-point would be a step)", 1e-6, 3600.0),
     ParameterSpec("controller.commands", "positions", "what controller/commands carries",
                   choices=CONTROLLER_COMMANDS),
     # The mass model (README "Inverse dynamics"); all masses zero = the static efforts of Eq. 12b.
@@ -184,6 +189,7 @@ class Settings:
     plan_rate: float
     online_filter: str
     motion_rate: float
+    description_prefix: str = ""
 
 
 @dataclass(frozen=True)
@@ -270,6 +276,8 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
         if spec.low is not None and isinstance(x, (int, float)) and not isinstance(x, bool):
             if not spec.low <= x <= spec.high:
                 raise GeometryError(f"{spec.name} = {x} outside its range [{spec.low}, {spec.high}]")
+        if spec.choices and isinstance(spec.default, str) and x not in spec.choices:
+            raise GeometryError(f"{spec.name} must be one of {spec.choices}, got {x!r}")
     geometry = Geometry(float(v["geometry.base_side"]), float(v["geometry.platform_side"]))
     limits = Limits(leg_min=float(v["limits.leg_min"]), leg_max=float(v["limits.leg_max"]),
                     alpha=_pair(v, "limits.alpha"), beta=_pair(v, "limits.beta"),
@@ -289,6 +297,12 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
     if not fields or len(set(fields)) != len(fields) or not set(fields) <= set(CONTROLLER_FIELDS):
         raise GeometryError(f"controller.fields must be distinct names among {list(CONTROLLER_FIELDS)}, got "
                             f"{list(fields)}")
+    if not {"positions", "velocities"} & set(fields):
+        raise GeometryError(f"controller.fields {list(fields)} needs positions or velocities: "
+                            "joint_trajectory_controller rejects points with neither")
+    prefix = v["description.prefix"]
+    if not isinstance(prefix, str) or not all(c.isalnum() or c in "_/" for c in prefix):
+        raise GeometryError(f"description.prefix must be letters, digits, '_' or '/', got {prefix!r}")
     if v["controller.commands"] not in CONTROLLER_COMMANDS:
         raise GeometryError(f"controller.commands must be one of {CONTROLLER_COMMANDS}, got "
                             f"{v['controller.commands']!r}")
@@ -297,7 +311,8 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
                     constraint_tolerance=float(v["constraint_tolerance"]), input_timeout=float(v["input_timeout"]),
                     home=home, max_branch_jump=float(v["max_branch_jump"]),
                     marker_rate=float(v["marker_rate"]),
-                    tf_publish=bool(v["tf.publish"]), max_speed=float(v["limits.max_speed"]),
+                    tf_publish=bool(v["tf.publish"]), description_prefix=prefix,
+                    max_speed=float(v["limits.max_speed"]),
                     max_acceleration=float(v["limits.max_acceleration"]), max_wrench=float(v["limits.max_wrench"]),
                     max_trajectory_points=int(v["max_trajectory_points"]),
                     controller_fields=fields,

@@ -9,12 +9,16 @@ URDF cannot close loops, so the mechanism is a tree:
 - each SPS leg i = 1, 3: base_frame -> `sps<i>_x` (about x at A_i) -> `sps<i>_y` (about the new y) -> `r<i>`
   (prismatic along the new z), whose link `sps<i>_rod` ends at the platform ball joint a_i (the loop closure
   that a URDF cannot state; test_description checks it with yourdfpy).
-The actuated joints carry `joint_names`, so joint_state_broadcaster's states match them.
+The actuated joints carry `joint_names`, so joint_state_broadcaster's states match them, and their limits are the
+drives' (position: the stroke and the angle limits; velocity and effort: limits.actuator_velocity, _effort). Links
+carry collision shapes (the visuals' cylinders and plates) and, with a mass model, inertials (the platform's from
+dynamics.platform_*, each leg's cylinder and rod from dynamics.leg.*). description.prefix prefixes the passive joints
+and the inner links; `prefixed` gives the settings of one of several machines (every name prefixed).
 """
 from __future__ import annotations
 
 import math
-from typing import Dict, List, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -26,6 +30,8 @@ from .core.pose import pose_from_q
 PASSIVE_JOINTS = ("upu_tilt", "upu_r3", "sps1_x", "sps1_y", "sps3_x", "sps3_y")
 #: Limits given to the passive revolute joints (rad): URDF requires some.
 PASSIVE_LIMIT = math.pi / 2
+#: Velocity limit of the passive joints (rad/s) in the URDF: unactuated, so only a bound for tools that need one.
+PASSIVE_VELOCITY = 10.0
 
 
 def _sps_angles(d: np.ndarray) -> Tuple[float, float]:
@@ -46,11 +52,11 @@ def joint_values(settings: Settings, q: ArrayLike) -> Dict[str, float]:
     d2 = (a[1] - g.base_joints[1]) / legs[1]
     local = np.array([ca * d2[0] + sa * d2[1], -sa * d2[0] + ca * d2[1], d2[2]])   # Rz(alpha)^T d2 = (0, -s, c)
     tilt = math.atan2(-local[1], local[2])
-    names = settings.joint_names
+    names, p = settings.joint_names, settings.description_prefix
     values = {names[0]: legs[0], names[1]: legs[1], names[2]: legs[2], names[3]: alpha, names[4]: lam,
-              "upu_tilt": tilt, "upu_r3": beta - tilt}
+              f"{p}upu_tilt": tilt, f"{p}upu_r3": beta - tilt}
     for i, leg in ((0, 1), (2, 3)):
-        values[f"sps{leg}_x"], values[f"sps{leg}_y"] = _sps_angles((a[i] - g.base_joints[i]) / legs[i])
+        values[f"{p}sps{leg}_x"], values[f"{p}sps{leg}_y"] = _sps_angles((a[i] - g.base_joints[i]) / legs[i])
     return values
 
 
@@ -59,61 +65,143 @@ def _origin(xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0)) -> str:
     return f'<origin xyz="{f(repr(float(v)) for v in xyz)}" rpy="{f(repr(float(v)) for v in rpy)}"/>'
 
 
-def _link(name: str, visual: str = "") -> str:
-    return f'  <link name="{name}">{visual}</link>'
-
-
 def _cylinder(radius: float, length: float, z: float, rgba: str) -> str:
-    return (f'<visual>{_origin((0, 0, z))}<geometry><cylinder radius="{radius!r}" length="{length!r}"/></geometry>'
-            f'<material name="c{rgba.replace(" ", "_")}"><color rgba="{rgba}"/></material></visual>')
+    """A cylinder along z from z - length/2 to z + length/2, as the visual and the collision shape."""
+    shape = f'{_origin((0, 0, z))}<geometry><cylinder radius="{radius!r}" length="{length!r}"/></geometry>'
+    return (f'<visual>{shape}<material name="c{rgba.replace(" ", "_")}"><color rgba="{rgba}"/></material>'
+            f'</visual><collision>{shape}</collision>')
+
+
+def _inertial(mass: float, com, inertia) -> str:
+    """<inertial>: mass (kg), CoM in the link frame (m), inertia about the CoM (Ixx Iyy Izz Ixy Ixz Iyz, kg m^2);
+    nothing for a massless body."""
+    if mass <= 0.0:
+        return ""
+    xx, yy, zz, xy, xz, yz = (float(v) for v in inertia)
+    return (f'<inertial>{_origin(com)}<mass value="{float(mass)!r}"/><inertia ixx="{xx!r}" ixy="{xy!r}" '
+            f'ixz="{xz!r}" iyy="{yy!r}" iyz="{yz!r}" izz="{zz!r}"/></inertial>')
+
+
+def _link(name: str, *parts: str) -> str:
+    return f'  <link name="{name}">{"".join(parts)}</link>'
 
 
 def _joint(name: str, kind: str, parent: str, child: str, origin: str, axis=None, limits=None) -> str:
+    """limits: (lower, upper, velocity, effort) in SI."""
     body = [f'  <joint name="{name}" type="{kind}">', f"    {origin}", f'    <parent link="{parent}"/>',
             f'    <child link="{child}"/>']
     if axis is not None:
         body.append(f'    <axis xyz="{" ".join(str(float(v)) for v in axis)}"/>')
     if limits is not None:
-        body.append(f'    <limit lower="{limits[0]!r}" upper="{limits[1]!r}" effort="0.0" velocity="0.0"/>')
+        lo, hi, vel, eff = (float(x) for x in limits)
+        body.append(f'    <limit lower="{lo!r}" upper="{hi!r}" effort="{eff!r}" velocity="{vel!r}"/>')
     return "\n".join(body + ["  </joint>"])
 
 
-def urdf(settings: Settings) -> str:
-    """The URDF text of the mechanism for these settings (geometry, limits, frames, joint names)."""
-    g, lim, names = settings.geometry, settings.limits, settings.joint_names
+#: ros2_control hardware of `urdf(..., ros2_control=...)`: the plugin and its parameters.
+ROS2_CONTROL_SYSTEMS = {
+    "mock": ("mock_components/GenericSystem", {"calculate_dynamics": "true"}),
+    "topic": ("topic_based_ros2_control/TopicBasedSystem",
+              {"joint_commands_topic": "/sim/joint_commands", "joint_states_topic": "/sim/joint_states",
+               "sum_wrapped_joint_states": "false"}),
+}
+
+
+def ros2_control_block(settings: Settings, system: str) -> str:
+    """The <ros2_control> block: the five actuated joints with position and velocity command interfaces and
+    position, velocity and effort states; `system` is a key of ROS2_CONTROL_SYSTEMS ('topic': the simulator
+    behind topic_based_ros2_control, see README)."""
+    if system not in ROS2_CONTROL_SYSTEMS:
+        raise ValueError(f"ros2_control system must be one of {sorted(ROS2_CONTROL_SYSTEMS)}, got {system!r}")
+    plugin, params = ROS2_CONTROL_SYSTEMS[system]
+    lines = ['  <ros2_control name="upu5dof" type="system">', "    <hardware>", f"      <plugin>{plugin}</plugin>"]
+    lines += [f'      <param name="{k}">{v}</param>' for k, v in params.items()]
+    lines.append("    </hardware>")
+    lower, upper = _position_limits(settings)
+    for k, name in enumerate(settings.joint_names):
+        lines += [f'    <joint name="{name}">',
+                  f'      <command_interface name="position"><param name="min">{lower[k]!r}</param>'
+                  f'<param name="max">{upper[k]!r}</param></command_interface>',
+                  '      <command_interface name="velocity"/>',
+                  f'      <state_interface name="position"><param name="initial_value">{_home_values(settings)[k]!r}'
+                  '</param></state_interface>',
+                  '      <state_interface name="velocity"/>', '      <state_interface name="effort"/>',
+                  "    </joint>"]
+    return "\n".join(lines + ["  </ros2_control>"])
+
+
+def _position_limits(settings: Settings) -> Tuple[List[float], List[float]]:
+    """Lower and upper positions of the five actuated joints: the stroke, then the alpha and lambda limits."""
+    lim = settings.limits
+    return ([float(lim.leg_min)] * 3 + [float(lim.alpha[0]), float(lim.lambda_[0])],
+            [float(lim.leg_max)] * 3 + [float(lim.alpha[1]), float(lim.lambda_[1])])
+
+
+def _home_values(settings: Settings) -> List[float]:
+    values = joint_values(settings, settings.home)
+    return [float(values[n]) for n in settings.joint_names]
+
+
+def urdf(settings: Settings, ros2_control: Optional[str] = None) -> str:
+    """The URDF text of the mechanism for these settings (geometry, limits, frames, joint names, the mass model's
+    inertials, description.prefix), with a <ros2_control> block when `ros2_control` names a system
+    (ROS2_CONTROL_SYSTEMS)."""
+    g, lim, names, p = settings.geometry, settings.limits, settings.joint_names, settings.description_prefix
+    mass, act = settings.mass, settings.actuator_limits
     base, platform = settings.base_frame, settings.platform_frame
     grey, blue, orange = "0.5 0.5 0.5 1", "0.1 0.4 0.9 1", "0.9 0.6 0.1 1"
     cyl, rod = lim.leg_min, lim.leg_max - lim.leg_min          # cylinder and rod lengths of a leg (visuals)
-    passive = (-PASSIVE_LIMIT, PASSIVE_LIMIT)
-    legs = (float(lim.leg_min), float(lim.leg_max))
+    lower, upper = _position_limits(settings)
+    limit = {k: (lower[k], upper[k], act.velocity[k], act.effort[k]) for k in range(5)}
+    # passive joints: unactuated (effort 0), as fast as anything the drives can make them move
+    passive = (-PASSIVE_LIMIT, PASSIVE_LIMIT, PASSIVE_VELOCITY, 0.0)
+    # the legs' two bodies: the cylinder from A_i (CoM lower_com along the leg), the rod from a_i (CoM upper_com
+    # back towards A_i); inertias about the CoM, transverse then axial (about the leg)
+    lt, la = mass.lower_inertia
+    ut, ua = mass.upper_inertia
+    lower_body = _inertial(mass.lower_mass, (0, 0, mass.lower_com), (lt, lt, la, 0, 0, 0))
+    upper_body = _inertial(mass.upper_mass, (0, 0, -mass.upper_com), (ut, ut, ua, 0, 0, 0))
     parts: List[str] = ['<?xml version="1.0"?>', '<robot name="upu5dof">',
                         _link(base, _cylinder(g.E, 0.01, -0.005, grey))]
     A, am = g.base_joints, g.platform_joints
     # the UPU leg (leg 2)
-    parts += [_joint(names[3], "revolute", base, "upu_r1_link", _origin(A[1]), (0, 0, 1), tuple(lim.alpha)),
-              _link("upu_r1_link"),
-              _joint("upu_tilt", "revolute", "upu_r1_link", "upu_cylinder", _origin(), (1, 0, 0), passive),
-              _link("upu_cylinder", _cylinder(0.03, cyl, cyl / 2, orange)),
-              _joint(names[1], "prismatic", "upu_cylinder", "upu_rod", _origin(), (0, 0, 1), legs),
-              _link("upu_rod", _cylinder(0.02, rod, -rod / 2, orange)),
-              _joint("upu_r3", "revolute", "upu_rod", "upu_r3_link", _origin(), (1, 0, 0), passive),
-              _link("upu_r3_link"),
-              _joint(names[4], "revolute", "upu_r3_link", "upu_r4_link", _origin(), (0, 1, 0), tuple(lim.lambda_)),
-              _link("upu_r4_link"),
-              _joint("platform_fixed", "fixed", "upu_r4_link", platform, _origin(-am[1])),
-              _link(platform, _cylinder(g.e, 0.01, 0.005, blue))]
+    parts += [_joint(names[3], "revolute", base, f"{p}upu_r1_link", _origin(A[1]), (0, 0, 1), limit[3]),
+              _link(f"{p}upu_r1_link"),
+              _joint(f"{p}upu_tilt", "revolute", f"{p}upu_r1_link", f"{p}upu_cylinder", _origin(), (1, 0, 0),
+                     passive),
+              _link(f"{p}upu_cylinder", _cylinder(0.03, cyl, cyl / 2, orange), lower_body),
+              _joint(names[1], "prismatic", f"{p}upu_cylinder", f"{p}upu_rod", _origin(), (0, 0, 1), limit[1]),
+              _link(f"{p}upu_rod", _cylinder(0.02, rod, -rod / 2, orange), upper_body),
+              _joint(f"{p}upu_r3", "revolute", f"{p}upu_rod", f"{p}upu_r3_link", _origin(), (1, 0, 0), passive),
+              _link(f"{p}upu_r3_link"),
+              _joint(names[4], "revolute", f"{p}upu_r3_link", f"{p}upu_r4_link", _origin(), (0, 1, 0), limit[4]),
+              _link(f"{p}upu_r4_link"),
+              _joint(f"{p}platform_fixed", "fixed", f"{p}upu_r4_link", platform, _origin(-am[1])),
+              _link(platform, _cylinder(g.e, 0.01, 0.005, blue),
+                    _inertial(mass.platform_mass, mass.platform_com, mass.platform_inertia))]
     # the SPS legs (1 and 3)
     for i, leg in ((0, 1), (2, 3)):
-        p = f"sps{leg}"
-        parts += [_joint(f"{p}_x", "revolute", base, f"{p}_ux", _origin(A[i]), (1, 0, 0), passive),
-                  _link(f"{p}_ux"),
-                  _joint(f"{p}_y", "revolute", f"{p}_ux", f"{p}_cylinder", _origin(), (0, 1, 0), passive),
-                  _link(f"{p}_cylinder", _cylinder(0.03, cyl, cyl / 2, orange)),
-                  _joint(names[i], "prismatic", f"{p}_cylinder", f"{p}_rod", _origin(), (0, 0, 1), legs),
-                  _link(f"{p}_rod", _cylinder(0.02, rod, -rod / 2, orange))]
+        s = f"{p}sps{leg}"
+        parts += [_joint(f"{s}_x", "revolute", base, f"{s}_ux", _origin(A[i]), (1, 0, 0), passive),
+                  _link(f"{s}_ux"),
+                  _joint(f"{s}_y", "revolute", f"{s}_ux", f"{s}_cylinder", _origin(), (0, 1, 0), passive),
+                  _link(f"{s}_cylinder", _cylinder(0.03, cyl, cyl / 2, orange), lower_body),
+                  _joint(names[i], "prismatic", f"{s}_cylinder", f"{s}_rod", _origin(), (0, 0, 1), limit[i]),
+                  _link(f"{s}_rod", _cylinder(0.02, rod, -rod / 2, orange), upper_body)]
+    if ros2_control is not None:
+        parts.append(ros2_control_block(settings, ros2_control))
     return "\n".join(parts + ["</robot>", ""])
 
 
+def prefixed(settings: Settings, prefix: str) -> Settings:
+    """The settings of machine `prefix` in a shared TF tree: description.prefix, joint_names, base_frame and
+    platform_frame all prefixed (what `upu5dof urdf --prefix` describes; give the nodes the same parameters)."""
+    from dataclasses import replace
+    return replace(settings, description_prefix=prefix + settings.description_prefix,
+                   joint_names=tuple(prefix + n for n in settings.joint_names),
+                   base_frame=prefix + settings.base_frame, platform_frame=prefix + settings.platform_frame)
+
+
 def platform_joint_names(settings: Settings) -> Tuple[str, ...]:
-    """The names of platform/joint_states, in order: joint_names, then PASSIVE_JOINTS."""
-    return tuple(settings.joint_names) + PASSIVE_JOINTS
+    """The names of platform/joint_states, in order: joint_names, then PASSIVE_JOINTS (with description.prefix)."""
+    return tuple(settings.joint_names) + tuple(settings.description_prefix + n for n in PASSIVE_JOINTS)

@@ -21,7 +21,9 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import List, Optional, Sequence
+from typing import List, Optional, Sequence, Tuple
+
+import yaml
 
 from .config import DYNAMICS_EXAMPLE_NAME, default_params_file
 
@@ -52,12 +54,51 @@ def _die_with_parent() -> None:
         pass
 
 
+#: The console script of each node module (launch/upu5dof.launch.py starts these; this launcher runs the modules).
+EXECUTABLES = {"inverse_node": "upu5dof_inverse", "forward_node": "upu5dof_forward", "sim_node": "upu5dof_sim",
+               "demo_node": "upu5dof_demo", "demo_plan": "upu5dof_demo_plan"}
+#: What to start: the two nodes; with the demo targets; the closed loop through the simulator; planned paths.
+MODES = ("nodes", "demo", "sim", "plan")
+
+
+def node_args(mode: str) -> List[Tuple[str, List[str]]]:
+    """(node module, its extra --ros-args) of each child in `mode` (one of MODES)."""
+    if mode == "sim":
+        return [(k, list(v)) for k, v in SIM_ARGS.items()]
+    if mode == "plan":
+        return [(k, list(v)) for k, v in PLAN_ARGS.items()]
+    demo = mode == "demo"
+    out = [("inverse_node", list(SETPOINT_REMAPS)),
+           ("forward_node", ["-r", "joint_states:=actuator/setpoint"] if demo else [])]
+    if demo:
+        out.append(("demo_node", []))                   # the same geometry as the nodes
+    return out
+
+
+def mode_files(mode: str) -> List[str]:
+    """Parameter files that `mode` adds after the user's (the example mass model for the simulator)."""
+    return [str(default_params_file(DYNAMICS_EXAMPLE_NAME))] if mode in ("sim", "plan") else []
+
+
+def split_ros_args(args: Sequence[str]) -> Tuple[dict, List[Tuple[str, str]]]:
+    """The `-p name:=value` (values read as YAML, as ros2 does) and `-r from:=to` pairs of an argument list."""
+    params, remaps = {}, []
+    for flag, value in zip(args[::2], args[1::2]):
+        key, _, text = value.partition(":=")
+        if flag == "-p":
+            params[key] = yaml.safe_load(text)
+        elif flag == "-r":
+            remaps.append((key, text))
+        else:
+            raise ValueError(f"unexpected argument {flag} {value}")
+    return params, remaps
+
+
 def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str], sim: bool = False,
              plan: bool = False) -> List[List[str]]:
     """Command lines of the child processes."""
-    files = [params_file] if params_file else []
-    if sim or plan:
-        files.append(str(default_params_file(DYNAMICS_EXAMPLE_NAME)))
+    mode = "plan" if plan else "sim" if sim else "demo" if demo else "nodes"
+    files = ([params_file] if params_file else []) + mode_files(mode)
     ros = ["--ros-args"] + [a for f in files for a in ("--params-file", f)] + list(ros_args)
     # The children import the same copy of the package as this launcher (`python -m` would put the working
     # directory first on sys.path, so a launcher installed in a venv and started from a source checkout ran the
@@ -65,14 +106,7 @@ def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str], si
     here = str(Path(__file__).resolve().parent.parent)
     py = [sys.executable, "-c", f"import runpy, sys; sys.path.insert(0, {here!r}); del sys.argv[0]; "
                                 f"runpy.run_module(sys.argv[0], run_name='__main__', alter_sys=True)"]
-    if sim or plan:
-        return [py + [f"upu5dof_ros.nodes.{name}"] + ros + extra
-                for name, extra in (PLAN_ARGS if plan else SIM_ARGS).items()]
-    cmds = [py + ["upu5dof_ros.nodes.inverse_node"] + ros + SETPOINT_REMAPS,
-            py + ["upu5dof_ros.nodes.forward_node"] + ros + (["-r", "joint_states:=actuator/setpoint"] if demo else [])]
-    if demo:
-        cmds.append(py + ["upu5dof_ros.nodes.demo_node"] + ros)          # the same geometry as the nodes
-    return cmds
+    return [py + [f"upu5dof_ros.nodes.{name}"] + ros + extra for name, extra in node_args(mode)]
 
 
 def stop(children: List[subprocess.Popen]) -> None:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import os
 import time
 import traceback
 from typing import Callable, Optional
@@ -26,6 +27,17 @@ REJECTION_DIAGNOSTICS_PERIOD = 0.1
 SUBSCRIBER_CHECK_PERIOD = 0.1
 
 
+def kernels_cold() -> bool:
+    """True when the compiled kernels are not cached yet (the next start compiles them: tens of seconds)."""
+    from ..core.kernels.jit import CACHE_DIR, JIT
+    if not JIT or CACHE_DIR is None:
+        return False
+    try:
+        return not any(name.endswith(".nbi") for name in os.listdir(CACHE_DIR))
+    except OSError:
+        return True
+
+
 class Upu5dofNode(Node):
     """Base of both nodes. Subclasses set `diagnostic_name` and may override `on_settings` and `on_reset`."""
 
@@ -34,6 +46,9 @@ class Upu5dofNode(Node):
     def __init__(self, name: str, **kwargs) -> None:
         super().__init__(name, **kwargs)
         self.settings: Settings = ros_params.declare(self)
+        if kernels_cold():
+            self.get_logger().info("compiling the kernels: the first start after an install or an update takes "
+                                   "about 40 s (the compiled code is cached: later starts load it in about 1 s)")
         t0 = time.perf_counter()
         warm_up(self.settings.geometry)                  # load the compiled kernels now, not at the first message
         self.kernel_load_s = time.perf_counter() - t0

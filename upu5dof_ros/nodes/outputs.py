@@ -65,8 +65,11 @@ class StreamOutputs:
         self.configure(settings)
 
     def configure(self, settings: Settings) -> None:
-        for msg in (self.setpoint, self.constraint, self.controller):
+        for msg in (self.setpoint, self.controller):
             msg.header.frame_id = settings.base_frame
+        # the constraint wrench where it acts, for RViz (which draws a WrenchStamped at its frame's origin): in
+        # platform_frame, about o, platform axes
+        self.constraint.header.frame_id = settings.platform_frame
         self.controller.joint_names = list(settings.joint_names)
         self.command_writer = CommandWriter(settings.base_frame, settings.joint_names)
         self.setpoint.name = list(settings.joint_names)
@@ -86,8 +89,11 @@ class StreamOutputs:
         return msg
 
     def fill_constraint(self, stamp: Time, sol: InverseSolution) -> WrenchStamped:
+        """constraint/wrench: the UPU's constraint force Fc c and its moment about o, in platform_frame axes."""
         self.constraint.header.stamp = stamp
-        fill_wrench(self.constraint.wrench, *sol.constraint_wrench)
+        force, torque = sol.constraint_wrench
+        Rt = sol.ik.R.T
+        fill_wrench(self.constraint.wrench, Rt @ force, Rt @ torque)
         return self.constraint
 
     def fill_controller(self, sol: InverseSolution) -> JointTrajectory:

@@ -23,7 +23,9 @@ def declare(node: Node) -> Settings:
     """
     overrides = getattr(node, "_parameter_overrides", {})      # what --params-file / overrides gave
     for spec in PARAMETERS:
-        desc = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+        # read_only specs are fixed at start-up, enforced in on_change rather than by the descriptor, so that the
+        # package's own YAML (which sets them to what they are) still loads through the parameter services
+        desc = ParameterDescriptor(description=spec.description)
         if spec.low is not None and isinstance(spec.default, float):
             desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high),
                                                             step=0.0)]
@@ -62,6 +64,13 @@ def on_change(node: Node, apply: Callable[[Settings], None]) -> None:
 
     def callback(params: List[Parameter]) -> SetParametersResult:
         values = current_values(node)
+        for p in params:
+            spec = SPEC_BY_NAME.get(p.name)
+            if spec is not None and spec.read_only and _plain(p.value) != values[p.name]:
+                reason = (f"{p.name} is fixed at start-up (it is {values[p.name]!r}): restart the node with the "
+                          "new value")
+                node.get_logger().warning(f"parameter change refused: {reason}")
+                return SetParametersResult(successful=False, reason=reason)
         values.update({p.name: _plain(p.value) for p in params if p.name in values})
         try:
             settings = settings_from_values(values)

@@ -1,4 +1,5 @@
-"""The simulator node's inputs as arrays, checked: controller/commands, controller/joint_trajectory, sim/set_state.
+"""The simulator node's inputs as arrays, checked: controller/commands, sim/joint_commands, controller/joint_trajectory,
+sim/set_state.
 Bad input raises InputRejected with the reason (the node counts and reports it); nothing here needs a node."""
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from ..sim.interpolation import TrajectoryPlan
-from .messages import InputRejected, finite, joint_state
+from .messages import InputRejected, finite, joint_state, joint_vector
 
 
 def command_vector(msg: Float64MultiArray, names: Sequence[str]) -> NDArray[np.float64]:
@@ -20,6 +21,22 @@ def command_vector(msg: Float64MultiArray, names: Sequence[str]) -> NDArray[np.f
         raise InputRejected(f"controller/commands has {len(msg.data)} values, {len(names)} expected "
                             f"({', '.join(names)})")
     return np.array(finite(msg.data, "controller/commands"), dtype=float)
+
+
+#: sim/joint_commands: the JointState field that each sim.command_interface reads (topic_based_ros2_control fills
+#: the fields of the command interfaces its URDF block declares).
+JOINT_COMMAND_FIELD = {"position": "position", "velocity": "velocity", "effort": "effort"}
+
+
+def joint_command(msg: JointState, names: Sequence[str], interface: str) -> NDArray[np.float64]:
+    """The 5 values of a sim/joint_commands JointState (topic_based_ros2_control's joint_commands_topic) in
+    joint_names order, from the field of sim.command_interface; the other fields are ignored."""
+    field = JOINT_COMMAND_FIELD[interface]
+    values = getattr(msg, field)
+    if len(values) != len(msg.name):
+        raise InputRejected(f"sim/joint_commands: {len(values)} {field} values for {len(msg.name)} names "
+                            f"(sim.command_interface is '{interface}')")
+    return np.array(joint_vector(msg.name, values, names, f"sim/joint_commands {field}"), dtype=float)
 
 
 def _field(msg: JointTrajectory, order, attr: str, n: int) -> Optional[NDArray[np.float64]]:
@@ -69,4 +86,4 @@ def set_state(msg: JointState, names: Sequence[str]):
     return pos, np.zeros(len(names)) if vel is None else vel
 
 
-__all__ = ["command_vector", "trajectory_plan", "set_state"]
+__all__ = ["command_vector", "joint_command", "trajectory_plan", "set_state"]

@@ -1,5 +1,6 @@
 """upu5dof_sim: a simulated 2SPS+UPU on the topics of a real one. It takes what a drive takes
-(controller/commands, controller/joint_trajectory, in sim.command_interface), integrates the dynamics
+(controller/commands, controller/joint_trajectory, sim/joint_commands as topic_based_ros2_control sends them, in
+sim.command_interface), integrates the dynamics
 (sim/machine.py) and publishes what joint_state_broadcaster would (joint_states), plus platform/joint_states,
 markers and, with sim.publish_clock, /clock. Topics are relative; see README "Simulator".
 
@@ -49,6 +50,8 @@ class SimNode(Upu5dofNode):
         super().__init__(self.node_name, **kwargs)
         self.create_subscription(Float64MultiArray, "controller/commands", lambda msg: self.guarded(
             "controller/commands", lambda: self._on_commands(msg)), qos.STREAM_IN)
+        self.create_subscription(JointState, "sim/joint_commands", lambda msg: self.guarded(
+            "sim/joint_commands", lambda: self._on_joint_commands(msg)), qos.STREAM_IN)
         self.create_subscription(JointTrajectory, "controller/joint_trajectory", lambda msg: self.guarded(
             "controller/joint_trajectory", lambda: self._on_trajectory(msg)), qos.PLAN_IN)
         self.create_subscription(WrenchStamped, "target/wrench", lambda msg: self.guarded(
@@ -147,7 +150,14 @@ class SimNode(Upu5dofNode):
 
     # -- inputs ---------------------------------------------------------------------------------------------
     def _on_commands(self, msg: Float64MultiArray) -> None:
-        value = sim_inputs.command_vector(msg, self.settings.joint_names)
+        self._command(sim_inputs.command_vector(msg, self.settings.joint_names))
+
+    def _on_joint_commands(self, msg: JointState) -> None:
+        """topic_based_ros2_control's commands: by name, the field of sim.command_interface."""
+        self._command(sim_inputs.joint_command(msg, self.settings.joint_names, self.settings.sim.command_interface))
+
+    def _command(self, value: np.ndarray) -> None:
+        """A direct command (position, velocity or effort as sim.command_interface says): it replaces a trajectory."""
         if self.settings.sim.command_interface == "velocity":
             self.reference = self._reference_now()
         self.command, self.command_t, self.plan = value, self.machine.t, None
@@ -251,6 +261,8 @@ class SimNode(Upu5dofNode):
 
     def _publish(self) -> None:
         stamp = self._stamp()
+        if self.settings.sim.publish_clock:               # first: the time goes on whatever happens to the machine
+            self.clock_pub.publish(Clock(clock=stamp))
         effort = np.zeros(5) if self.report is None else self.report.effort
         x, v = self.machine.positions, self.machine.rates
         if not (np.isfinite(x).all() and np.isfinite(v).all() and np.isfinite(effort).all()):
@@ -265,8 +277,6 @@ class SimNode(Upu5dofNode):
             p.header.stamp = stamp
             p.position = m.floats([values[n] for n in p.name])
             self.platform_pub.publish(p)
-        if self.settings.sim.publish_clock:
-            self.clock_pub.publish(Clock(clock=stamp))
         if self.markers_due():
             ik = solve_inverse(self.settings.geometry, self.machine.q).ik
             self.marker_pub.publish(outputs.machine_markers(self.header(stamp), self.settings.geometry.base_joints,

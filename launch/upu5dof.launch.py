@@ -1,0 +1,38 @@
+"""ros2 launch upu5dof_ros upu5dof.launch.py [mode:=nodes|demo|sim|plan] [params_file:=FILE]
+
+For a full ROS install: the same processes, parameters and remaps as `upu5dof_launch` (upu5dof_ros/launch.py is
+the one source: its node_args, mode_files and EXECUTABLES), as launch_ros Nodes. mode: `nodes` (the inverse and
+forward nodes), `demo` (+ the demo targets, the forward node on actuator/setpoint), `sim` (the closed loop through
+upu5dof_sim on simulated time), `plan` (the simulator executing planned paths). params_file: default the package's
+msg_config/upu5dof.yaml.
+"""
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+from upu5dof_ros.config import default_params_file
+from upu5dof_ros.launch import EXECUTABLES, MODES, mode_files, node_args, split_ros_args
+
+
+def _nodes(context, *args, **kwargs):
+    mode = LaunchConfiguration("mode").perform(context)
+    if mode not in MODES:
+        raise RuntimeError(f"mode must be one of {MODES}, got {mode!r}")
+    params = LaunchConfiguration("params_file").perform(context) or str(default_params_file())
+    files = [params] + mode_files(mode)
+    nodes = []
+    for module, extra in node_args(mode):
+        overrides, remaps = split_ros_args(extra)
+        nodes.append(Node(package="upu5dof_ros", executable=EXECUTABLES[module], name=None, output="screen",
+                          parameters=[*files, overrides] if overrides else files, remappings=remaps))
+    return nodes
+
+
+def generate_launch_description():
+    return LaunchDescription([
+        DeclareLaunchArgument("mode", default_value="nodes", choices=list(MODES),
+                              description="nodes | demo | sim | plan (as upu5dof_launch --demo/--sim/--plan)"),
+        DeclareLaunchArgument("params_file", default_value="", description="ROS 2 parameter file"),
+        OpaqueFunction(function=_nodes),
+    ])
