@@ -31,9 +31,21 @@
   <exec_depend>python3-toppra-pip</exec_depend>
   <!-- ruckig: the rosdep pip key (pip install ruckig==0.19.4) -->
   <exec_depend>python3-ruckig-pip</exec_depend>
+  <!-- `upu5dof design` (upu5dof_ros.sweep): the rosdep pip keys (pip install dask==2026.8.0 distributed==2026.8.0
+       pymoo==0.6.2 tqdm==4.70.1): Dask's tasks and scheduler, NSGA-II, the progress bar -->
+  <exec_depend>python3-dask-pip</exec_depend>
+  <exec_depend>python3-distributed-pip</exec_depend>
+  <exec_depend>python3-pymoo-pip</exec_depend>
+  <exec_depend>python3-tqdm-pip</exec_depend>
+  <!-- mcap, mcap-ros2-support: `upu5dof record` and `upu5dof plot` (rosdep pip keys: pip install mcap==1.6.0
+       mcap-ros2-support==0.6.0) -->
+  <exec_depend>python3-mcap-pip</exec_depend>
+  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>pinocchio</test_depend>
+  <!-- rosbags: the independent bag reader of test/test_record.py (pip install rosbags==0.11.9) -->
+  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

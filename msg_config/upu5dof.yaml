@@ -26,6 +26,11 @@
     motion:
       online_filter: none         # none | ruckig: streamed set-points through Ruckig within the drives' limits
       rate: 1000.0                # Hz: the online filter's command rate
+    servo:                        # jogging: target/twist alone moves the platform (docs/jogging.md)
+      enabled: false
+      rate: 100.0                 # Hz: set-points while jogging
+      timeout: 0.2                # s: a twist older than this stops the jog (within the acceleration limits)
+      slowdown_condition: 200.0   # the jog slows down from this condition number to a stop at limits.max_condition
     base_frame: base_link
     platform_frame: platform
     joint_names: [r1, r2, r3, alpha, lambda]

@@ -8,7 +8,9 @@ ROOT = Path(__file__).resolve().parent.parent
 #: Imported top-level modules that are ROS packages (declared by their own name) or rosdep Python keys.
 PYTHON_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
                "scipy": "python3-scipy", "numba": "python3-numba", "toppra": "python3-toppra-pip",
-               "ruckig": "python3-ruckig-pip"}
+               "ruckig": "python3-ruckig-pip", "dask": "python3-dask-pip", "distributed": "python3-distributed-pip",
+               "pymoo": "python3-pymoo-pip", "tqdm": "python3-tqdm-pip", "mcap": "python3-mcap-pip",
+               "mcap_ros2": "python3-mcap-ros2-support-pip"}
 
 
 def imported_modules():
@@ -36,3 +38,19 @@ def test_license_file_matches_package_xml():
     license_tag = ET.parse(ROOT / "package.xml").getroot().find("license").text
     assert license_tag == "Apache-2.0"
     assert "Apache License" in (ROOT / "LICENSE").read_text() and "Version 2.0" in (ROOT / "LICENSE").read_text()
+
+
+def test_a_cold_kernel_cache_is_detected_so_the_first_start_says_it_compiles(tmp_path, monkeypatch):
+    """Regression (issue 18): the first start after an install compiled for ~40 s in silence. kernels_cold() tells
+    the nodes to say so first: true for an empty or missing cache folder, false once numba's index files exist."""
+    from upu5dof_ros.core.kernels import jit
+    from upu5dof_ros.nodes.common import kernels_cold
+    if not jit.JIT:
+        assert kernels_cold() is False                   # interpreted kernels: nothing to compile
+        return
+    monkeypatch.setattr(jit, "CACHE_DIR", str(tmp_path / "missing"))
+    assert kernels_cold() is True
+    monkeypatch.setattr(jit, "CACHE_DIR", str(tmp_path))
+    assert kernels_cold() is True
+    (tmp_path / "chains.inverse_chain-38.py311.nbi").write_bytes(b"")
+    assert kernels_cold() is False

@@ -194,3 +194,22 @@ def test_bad_joint_commands_are_rejected_and_the_drives_hold(sim):
         assert h.spin_until(lambda: any(d.status and "upu5dof_sim" in d.status[0].name and match in
                                         d.status[0].message for d in diags[n:]), 5.0), match
     np.testing.assert_allclose(states[-1].position, x0, atol=1e-4)
+
+
+def test_readme_recipes_are_current():
+    """Regression (issue 18 point 5): the README's JTC velocity recipe lacked ff_velocity_scale, the launcher usage
+    lacked --sim, the console scripts lacked upu5dof_sim, and the Quick start's offline pose was outside the
+    limits."""
+    import re
+    from importlib.metadata import entry_points
+    readme = (ROOT / "README.md").read_text()
+    velocity_row = next(line for line in readme.splitlines() if line.startswith("| velocity |"))
+    assert "ff_velocity_scale: 1.0" in velocity_row
+    usage = re.search(r"`upu5dof_launch \[--params-file FILE\] \[([^\]]*)\]", readme).group(1)
+    assert usage == "--demo | --sim | --plan"
+    scripts = {e.name for e in entry_points(group="console_scripts") if e.value.startswith("upu5dof_ros.nodes.")}
+    listed = re.search(r"also console scripts of their own: (.*?)\. With", readme, re.S).group(1)
+    assert set(re.findall(r"`(upu5dof_\w+)`", listed)) == scripts
+    offline = re.search(r"Offline, without ROS: `\.venv/bin/upu5dof (inverse [^`]*)`", readme).group(1)
+    out = cli(*offline.split())
+    assert out.returncode == 0 and "outside limits" not in out.stdout, out.stdout

@@ -16,7 +16,9 @@ import numpy as np
 
 import yaml
 
+from .cli_design import add_design_parser, design_command, print_design_table
 from .cli_plan import add_plan_parser, plan_command, print_plan_table
+from .cli_record import add_record_parsers, plot_command, print_plot_table, print_record_table, record_command
 from .config import Settings, load_settings
 from .core.errors import Upu5dofError
 from .core.solve import forward_modes, solve_inverse
@@ -187,9 +189,11 @@ def build_parser() -> argparse.ArgumentParser:
     urd.add_argument("--prefix", default="", help="prefix every joint and link (and both frames): one of several "
                                                   "machines in one TF tree; give the nodes the same names")
     pln = add_plan_parser(sub)
-    for s in (inv, fwd, wsp, rep, urd, pln):
+    add_record_parsers(sub)          # record, plot: with their own --config and --json
+    dsg = add_design_parser(sub)
+    for s in (inv, fwd, wsp, rep, urd, pln, dsg):
         s.add_argument("--config", help="ROS 2 parameter file (default: built-in = msg_config/upu5dof.yaml)")
-    for s in (inv, fwd, wsp, rep, pln):
+    for s in (inv, fwd, wsp, rep, pln, dsg):
         s.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
@@ -262,6 +266,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         elif args.command == "plan":
             report = plan_command(args, settings)
             printer = lambda r: print_plan_table(r, settings, args.plot)  # noqa: E731
+        elif args.command == "design":
+            report = design_command(args, settings)
+            printer = lambda r: print_design_table(r, args.out)  # noqa: E731
+        elif args.command == "record":
+            report = record_command(args, settings)
+            printer = print_record_table
+        elif args.command == "plot":
+            report = plot_command(args, settings)
+            printer = print_plot_table
         else:
             from .analysis.report import write_report
             report = write_report(settings, Path(args.out), _progress(sys.stderr.isatty() and not args.json))

@@ -114,6 +114,13 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
                   "it arrives) or 'ruckig' (commands on a timer at motion.rate, each Ruckig's next state towards the "
                   "latest target within limits.actuator_velocity, _acceleration and _jerk)", choices=ONLINE_FILTERS),
     ParameterSpec("motion.rate", 1000.0, "rate (Hz) of the online filter's commands", 1.0, 10000.0),
+    ParameterSpec("servo.enabled", False, "jogging: target/twist alone moves the platform from the current set-point "
+                  "(docs/jogging.md)"),
+    ParameterSpec("servo.rate", 100.0, "rate (Hz) of the jog's set-points", 1.0, 2000.0),
+    ParameterSpec("servo.timeout", 0.2, "age (s) of the latest target/twist after which the jog stops (within the "
+                  "acceleration limits)", 0.001, 60.0),
+    ParameterSpec("servo.slowdown_condition", 200.0, "condition number from which the jog slows down (to a stop at "
+                  "limits.max_condition)", 1.0, 1e12),
     ParameterSpec("max_trajectory_points", 10000, "largest target/trajectory accepted (points)", 1, 1000000),
     ParameterSpec("controller.fields", ["positions"], "fields of controller/joint_trajectory points",
                   choices=CONTROLLER_FIELDS),
@@ -190,6 +197,17 @@ class Settings:
     online_filter: str
     motion_rate: float
     description_prefix: str = ""
+    servo: "ServoSettings" = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True)
+class ServoSettings:
+    """servo.*: jogging by target/twist (nodes.servo)."""
+
+    enabled: bool
+    rate: float
+    timeout: float
+    slowdown_condition: float
 
 
 @dataclass(frozen=True)
@@ -322,7 +340,10 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
                                                    acceleration=v["limits.actuator_acceleration"],
                                                    effort=v["limits.actuator_effort"], jerk=v["limits.actuator_jerk"]),
                     plan_rate=float(v["plan.rate"]), online_filter=v["motion.online_filter"],
-                    motion_rate=float(v["motion.rate"]))
+                    motion_rate=float(v["motion.rate"]),
+                    servo=ServoSettings(enabled=bool(v["servo.enabled"]), rate=float(v["servo.rate"]),
+                                        timeout=float(v["servo.timeout"]),
+                                        slowdown_condition=float(v["servo.slowdown_condition"])))
 
 
 def mass_model(values: Mapping[str, Any]) -> MassModel:

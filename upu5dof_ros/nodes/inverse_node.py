@@ -24,6 +24,7 @@ from .runner import run_node
 from .cdr import CdrError, read_pose_stamped
 from .online import AT_REST, BRAKING, OnlineFilter
 from .paths import PathPlanner, path_waypoints
+from .servo import Jogger
 from .plans import PlanJob
 from .targets import check_magnitude, solve_target, solver_for
 
@@ -83,6 +84,38 @@ class InverseNode(Upu5dofNode):
         self.online: Optional[OnlineFilter] = None         # motion.online_filter: ruckig
         self.online_timer = None
         self._configure_online(self.settings)
+        self.jogger = Jogger()                            # servo.enabled: target/twist alone moves the platform
+        self.servo_timer = None
+        self._configure_servo(self.settings)
+
+    def _configure_servo(self, settings) -> None:
+        """Start, retime or stop the jog's timer at servo.rate."""
+        period_ns = int(round(1e9 / settings.servo.rate))
+        if self.servo_timer is not None and (not settings.servo.enabled or
+                                             self.servo_timer.timer_period_ns != period_ns):
+            self.destroy_timer(self.servo_timer)
+            self.servo_timer = None
+        if settings.servo.enabled and self.servo_timer is None:
+            self.servo_timer = self.create_timer(period_ns * 1e-9, lambda: self.guarded("servo", self._servo_tick))
+
+    def _servo_tick(self) -> None:
+        t0 = time.perf_counter()
+        value, received = self._latest.get("twist", (None, None))
+        fresh = received is not None and 0.0 <= self.now_s() - received <= self.settings.servo.timeout
+        motion, _, _ = self._motion()
+        sol = self.jogger.step(self.settings, self.solver, self._last_q, value if fresh else None, motion["wrench"])
+        if sol is None or not self.enabled:
+            return
+        self._last_q = sol.q
+        if self.online is not None:
+            self.online.set_target(sol, self.now_s())
+        else:
+            sec, nanosec = divmod(self.get_clock().now().nanoseconds, 1_000_000_000)
+            self.command_pub.publish(self.stream.command_bytes((sec, nanosec), sol))
+            self._publish_setpoint(Time(sec=sec, nanosec=nanosec), sol)
+        notes = (f"jog slowed by: {', '.join(self.jogger.limited)}",) if self.jogger.limited else ()
+        self.status.accept(time.perf_counter() - t0, [], lambda: {**self._values(sol), "jog": "moving" if
+                           not self.jogger.at_rest else "at rest"}, notes)
 
     def _configure_online(self, settings) -> None:
         """Start, retune or stop the online filter and its timer at motion.rate (the drives' state is kept)."""
@@ -122,6 +155,7 @@ class InverseNode(Upu5dofNode):
         self.stream.configure(settings)
         self.solver = solver_for(settings)
         self._configure_online(settings)
+        self._configure_servo(settings)
 
     # -- inputs -------------------------------------------------------------------------------------------
     def _store(self, kind: str, header, value: NDArray[np.float64]) -> None:
@@ -304,6 +338,7 @@ class InverseNode(Upu5dofNode):
         self._last_q = None
         if self.online is not None:
             self.online.stop()
+        self.jogger = Jogger()
         return "stored twist/accel/wrench, the plan being solved, the path being planned, the path start"
 
 

@@ -1,0 +1,86 @@
+"""Jogging (the MoveIt Servo way): one servo period of motion of the platform along a commanded twist, from the
+current set-point, within the drives' limits. No ROS.
+
+Each step, at the current pose q (its inverse solution `sol` gives J and the condition number):
+1. the twist is made admissible as the 'project' policy does (core.jacobian.project_twist: omega, v_y, v_z kept);
+2. the actuator rates it asks, w = J V (Eq. 12a), are scaled uniformly (the direction kept) by the smallest of:
+   - the velocity limits: limits.actuator_velocity / |w_j|;
+   - the conditioning: 1 below `slowdown_condition`, falling linearly to 0 at limits.max_condition;
+   - the braking distance to every stroke and angle limit moved towards: |rate| <= braking_speed(d), the discrete
+     sqrt(2 a d) (d: distance to the limit, a: the axis' acceleration limit; beta, which no drive sets, with the
+     smaller angle acceleration), so the motion can always stop at the limit within the acceleration limits;
+3. the commanded rates move from the previous ones towards those by at most limits.actuator_acceleration x dt per
+   axis (one factor for all: a stop, w = 0, is a ramp down);
+4. the pose moves by the twist of those rates, J^-1 [w; 0], over dt.
+A step that would still leave a limit (a safety net for the discrete braking) holds the pose, at rest.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .actuator_limits import ActuatorLimits
+from .geometry import Limits
+from .kernels import jog as kj
+
+#: Distance (m, rad) kept from a stroke or angle limit by the braking curve.
+LIMIT_MARGIN = 1e-4
+#: The share of the acceleration limit that the braking curve plans with (the rest is room for the ramp).
+BRAKING_SLACK = 0.8
+#: What bound a step, by the kernel's bits.
+LIMITED_BY = ((kj.JOG_VELOCITY, "velocity"), (kj.JOG_CONDITION, "condition"), (kj.JOG_LIMIT, "stroke/angle limit"),
+              (kj.JOG_ACCELERATION, "acceleration"))
+
+
+@dataclass(frozen=True)
+class JogStep:
+    """One servo period: the next pose q (5,), its twist V (6,) and actuator rates w (5,), and what bound it
+    (`limited`: velocity, condition, stroke/angle limit, acceleration; hold for the safety net)."""
+
+    q: NDArray[np.float64]
+    twist: NDArray[np.float64]
+    rates: NDArray[np.float64]
+    limited: Tuple[str, ...]
+
+
+def braking_speed(d: float, a: float, dt: float) -> float:
+    """The largest speed from which steps of dt, each slower by BRAKING_SLACK a dt, stop within distance d (the
+    discrete form of sqrt(2 a d))."""
+    return float(kj.braking_speed(float(d), float(a), float(dt), BRAKING_SLACK))
+
+
+_NO_TWIST = np.zeros(6)
+
+
+@functools.lru_cache(maxsize=16)
+def _bounds(limits: Limits, drives: ActuatorLimits):
+    """The kernel's limit arrays for these (frozen, hashable) limits: built once, not every servo period."""
+    return (np.array([limits.leg_min] * 3 + [limits.alpha[0], limits.lambda_[0]]),
+            np.array([limits.leg_max] * 3 + [limits.alpha[1], limits.lambda_[1]]),
+            (float(limits.beta[0]), float(limits.beta[1])), drives.array("velocity"), drives.array("acceleration"))
+
+
+def jog_step(limits: Limits, drives: ActuatorLimits, q: NDArray[np.float64], J: NDArray[np.float64],
+             actuators: NDArray[np.float64], condition: float, previous_rates: NDArray[np.float64],
+             twist: Optional[NDArray[np.float64]], dt: float, slowdown_condition: float) -> JogStep:
+    """The next servo period from pose q (with J, actuator positions and condition number at q) towards `twist`
+    (None: stop), the previous commanded actuator rates given (one kernel call, core.kernels.jog). See the module
+    docstring."""
+    lower, upper, beta, v_lim, a_lim = _bounds(limits, drives)
+    q_out, V_out, rates = np.empty(5), np.empty(6), np.empty(5)
+    flags = kj.jog_kernel(np.asarray(q, dtype=float), np.ascontiguousarray(J, dtype=float),
+                          np.asarray(actuators, dtype=float), float(condition),
+                          np.asarray(previous_rates, dtype=float),
+                          _NO_TWIST if twist is None else np.asarray(twist, dtype=float), twist is not None,
+                          float(dt), float(slowdown_condition), float(limits.max_condition), lower, upper,
+                          beta[0], beta[1], v_lim, a_lim, LIMIT_MARGIN, BRAKING_SLACK, q_out, V_out, rates)
+    return JogStep(q_out, V_out, rates, tuple(name for bit, name in LIMITED_BY if flags & bit))
+
+
+def held(q: NDArray[np.float64]) -> JogStep:
+    """The safety net: stay at q, at rest."""
+    return JogStep(np.array(q, dtype=float), np.zeros(6), np.zeros(5), ("hold",))

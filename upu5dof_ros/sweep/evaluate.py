@@ -1,0 +1,159 @@
+"""One design's evaluation: a pure function of parameter values (and the job) -> objectives, status, reason, seconds.
+
+It runs inside a Dask worker, so it takes values only (the job carries the task's poses as arrays) and never
+raises: an error is a design with status `failed` and the error in `reason`.
+
+* volume          what `upu5dof workspace --resolution ... [--angle-limit] [--min-leg-distance]` reports: the
+                  same call (analysis.report.workspace_summary), the finest grid's cells proved inside (m^3)
+* usable_volume   the finest grid's cells where some feasible orientation has a condition number <=
+                  limits.max_condition: analysis.design.usable's test (61 betas, on each the middle feasible of
+                  17 lambdas), with the constraints, computed with an early exit (kernels.usable_flags)
+* mean_condition  the mean over the workspace of that best condition number (the same search) in the cells where
+                  it found a feasible orientation, on the coarsest grid of the resolution (8x fewer cells than
+                  the next; the report too computes its conditioning on a coarser grid than its volume)
+* peak_effort     the largest |Fa_i| (N, Eq. 12b) over the task's poses under its load (the paper's by default)
+
+A design is `infeasible` when its workspace under the constraints is empty, or when a task pose is outside its
+limits or constraints or has a condition number above limits.max_condition. Without workspace objectives the
+workspace is not computed (a design that reaches every task pose has a non-empty workspace); without any objective
+only the parameters are validated (what the overhead benchmark measures).
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any, Dict, Mapping, Optional, Tuple
+
+import numpy as np
+
+#: Environment variable of a worker process: the numba threads its tasks use (set by the LocalCluster to
+#: cores / workers; unset: numba's own default, NUMBA_NUM_THREADS or every core).
+THREADS_ENV = "UPU5DOF_NUMBA_THREADS"
+WORKSPACE_OBJECTIVES = ("volume", "usable_volume", "mean_condition")
+
+
+@dataclass(frozen=True)
+class EvaluationJob:
+    """What every design of a sweep shares: plain values and arrays (they cross to the workers)."""
+
+    base: Mapping[str, Any]                     # the --config file's parameters (flat names)
+    objectives: Tuple[str, ...]
+    constraints: Mapping[str, float] = field(default_factory=dict)
+    resolution: Tuple[float, ...] = (0.04, 0.02)
+    task_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
+    task_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
+
+    def options(self):
+        from ..analysis.workspace import WorkspaceOptions
+        return WorkspaceOptions(cone_limit=self.constraints.get("angle_limit"),
+                                min_leg_distance=self.constraints.get("min_leg_distance"))
+
+
+def use_threads() -> None:
+    """Set this thread's numba threads from THREADS_ENV (numba's thread count is per calling thread)."""
+    n = os.environ.get(THREADS_ENV)
+    if not n:
+        return
+    from ..core.kernels.jit import JIT, numba
+    if JIT:
+        numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def usable_volume(geom, limits, grid, threshold: float, options) -> float:
+    """Volume (m^3) of the cells of `grid` inside W where design.usable finds a condition number <= threshold."""
+    from .kernels import usable_flags
+    pts = np.ascontiguousarray(grid.points()[grid.inside])
+    flags = np.zeros(len(pts), dtype=np.bool_)
+    if len(pts):
+        usable_flags(geom.packed, limits.packed, options.packed(), pts, options.n_beta, options.n_lambda,
+                     float(threshold), flags)
+    return float(flags.sum()) * grid.h**3
+
+
+def mean_condition(geom, limits, grid, options) -> float:
+    """Mean of design.usable's best condition number over the cells of `grid` where it found a feasible
+    orientation (inf when it found none)."""
+    from ..analysis.design import usable
+    _, cond = usable(geom, limits, grid, np.inf, options)
+    best = cond[grid.inside]
+    best = best[np.isfinite(best)]
+    return float(np.mean(best)) if len(best) else float("inf")
+
+
+def task_effort(settings, options, poses: np.ndarray, wrench: np.ndarray) -> Tuple[Optional[float], str]:
+    """(largest |Fa_i| over the poses, "") or (None, why a pose cannot be reached)."""
+    from ..core.inverse import inverse_displacement
+    from ..core.jacobian import jacobian
+    from ..core.singularity import condition_number
+    from ..core.statics import actuator_efforts
+    from .kernels import N_CONSTRAINTS, pose_margins
+    geom, lim = settings.geometry, settings.limits
+    q = np.ascontiguousarray(poses, dtype=float)
+    g = np.empty((len(q), N_CONSTRAINTS))
+    pose_margins(geom.packed, lim.packed, options.packed(), q, g)
+    legs = inverse_displacement(geom, q, check_legs=False).legs
+    bad = ~lim.inside(q, legs) | np.any(g[:, 3:] < 0.0, axis=1)
+    cond = np.full(len(q), np.inf)
+    if np.any(~bad):
+        J = jacobian(geom, inverse_displacement(geom, q[~bad]))
+        cond[~bad] = condition_number(geom, J)
+    bad |= ~(cond <= lim.max_condition)
+    if np.any(bad):
+        i = int(np.flatnonzero(bad)[0])
+        why = lim.violations(q[i], legs[i])
+        if np.any(g[i, 3:6] < 0.0):
+            why.append("a leg beyond angle_limit from the base normal")
+        if np.any(g[i, 7:] < 0.0):
+            why.append("leg axes closer than min_leg_distance")
+        if not why:
+            why.append(f"condition number {cond[i]:.4g} above limits.max_condition {lim.max_condition:g}")
+        return None, (f"{int(bad.sum())} of {len(q)} task poses unreachable (first: pose {i}, "
+                      f"q = {np.round(q[i], 4).tolist()}: {'; '.join(why)})")
+    efforts = actuator_efforts(J, wrench)
+    return float(np.max(np.abs(efforts[:, :3]))), ""
+
+
+def evaluate_design(values: Mapping[str, float], job: EvaluationJob) -> Dict[str, Any]:
+    """{objective: value or None, ..., "status": ok | infeasible | failed, "reason": str, "seconds": float}."""
+    t0 = time.perf_counter()
+    out: Dict[str, Any] = {name: None for name in job.objectives}
+
+    def done(status: str, reason: str = "") -> Dict[str, Any]:
+        out.update(status=status, reason=_one_line(reason), seconds=time.perf_counter() - t0)
+        return out
+    try:
+        use_threads()
+        from ..config import settings_from_values
+        settings = settings_from_values({**job.base, **{k: float(v) for k, v in values.items()}})
+        if not job.objectives:
+            return done("ok")
+        options = job.options()
+        if "peak_effort" in job.objectives:
+            peak, why = task_effort(settings, options, job.task_poses, job.task_wrench)
+            if peak is None:
+                return done("infeasible", why)
+            out["peak_effort"] = peak
+        if any(name in job.objectives for name in WORKSPACE_OBJECTIVES):
+            from ..analysis.report import workspace_summary
+            study, summary = workspace_summary(settings, options, list(job.resolution))
+            if not summary["volume_m3"] > 0.0:
+                return done("infeasible", "empty workspace under the constraints")
+            geom, lim = settings.geometry, settings.limits
+            values_of = {"volume": lambda: summary["volume_m3"],
+                         "usable_volume": lambda: usable_volume(geom, lim, study.grids[-1], lim.max_condition,
+                                                                options),
+                         "mean_condition": lambda: mean_condition(geom, lim, study.grids[0], options)}
+            for name in WORKSPACE_OBJECTIVES:
+                if name in job.objectives:
+                    out[name] = float(values_of[name]())
+            if out.get("mean_condition") == float("inf"):
+                return done("infeasible", "no workspace cell has a sampled feasible orientation (mean_condition "
+                                          "undefined)")
+        return done("ok")
+    except Exception as exc:                     # noqa: BLE001  (a failed design is a result, the sweep goes on)
+        return done("failed", f"{type(exc).__name__}: {exc}")

@@ -1,0 +1,80 @@
+"""Compiled helpers of the design evaluation (core.kernels.jit: numba, or the interpreter with UPU5DOF_JIT=0).
+
+`usable_at` answers what analysis.design.usable answers for one cell, "best_condition <= threshold", with the very
+same samples (n_beta betas, on each the middle feasible one of n_lambda lambdas) and the same condition number,
+but visits the betas from the middle of their range outwards and stops at the first that shows it: the usable mask
+is identical (an "exists" does not depend on the order) and most cells cost one condition number instead of
+n_beta. `pose_margins` evaluates the workspace's constraint margins (analysis.membership.constraints)
+at given poses.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..analysis.membership import N_CONSTRAINTS, alpha_of_position, constraints
+from ..core.kernels.equations import G_E, G_e, jacobian_rows, pose_terms
+from ..core.kernels.jit import batch_kernel, kernel, prange
+from ..core.kernels.linalg6 import condition_number
+
+
+@kernel
+def usable_at(G, L, O, p, n_beta, n_lambda, threshold):
+    """True when membership.best_condition(G, L, O, p, n_beta, n_lambda) <= threshold (early exit)."""
+    alpha, defined = alpha_of_position(G[G_E], p)
+    if not defined:
+        return False
+    q, g = np.empty(5), np.empty(N_CONSTRAINTS)
+    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    legs, delta, line, J = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty((6, 6))
+    ok = np.empty(n_lambda, dtype=np.bool_)
+    q[0], q[3], q[4] = alpha, p[1], p[2]
+    mid = (n_beta - 1) // 2
+    for k_beta in range(n_beta):                    # the betas from the middle outwards: the same set, any order
+        ib = mid + (k_beta + 1) // 2 if k_beta % 2 else mid - k_beta // 2
+        q[1] = L[4] + (L[5] - L[4]) * ib / max(1, n_beta - 1)
+        count = 0
+        for il in range(n_lambda):
+            q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
+            constraints(G, L, O, q, g, R, o, e, a, legs, delta, line)
+            ok[il] = True
+            for c in range(N_CONSTRAINTS):
+                if g[c] < 0.0:
+                    ok[il] = False
+            if ok[il]:
+                count += 1
+        if count == 0:
+            continue
+        k, pick = 0, count // 2
+        for il in range(n_lambda):
+            if ok[il]:
+                if k == pick:
+                    q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
+                k += 1
+        pose_terms(G, q, R, o, e, a, legs, delta, line)
+        jacobian_rows(q, e, delta, line, J)
+        if condition_number(G[G_e], J) <= threshold:
+            return True
+    return False
+
+
+@batch_kernel
+def usable_flags(G, L, O, points, n_beta, n_lambda, threshold, out):
+    for n in prange(points.shape[0]):
+        out[n] = usable_at(G, L, O, points[n], n_beta, n_lambda, threshold)
+
+
+@kernel
+def margins_at(G, L, O, q, g):
+    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    legs, delta, line = np.empty(3), np.empty((3, 3)), np.empty(9)
+    constraints(G, L, O, q, g, R, o, e, a, legs, delta, line)
+
+
+@batch_kernel
+def pose_margins(G, L, O, qs, out):
+    """out (N, N_CONSTRAINTS): membership.constraints at each pose qs[n] (>= 0 where it holds; 0 where off)."""
+    for n in prange(qs.shape[0]):
+        margins_at(G, L, O, qs[n], out[n])
+
+
+__all__ = ["usable_flags", "pose_margins", "N_CONSTRAINTS"]
