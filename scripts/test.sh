@@ -4,6 +4,9 @@
 # without numba takes. Extra arguments go to both pytest runs.
 source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
 cd "$ROOT"
+# The suite (and the nodes it starts as subprocesses) imports this checkout, whose numba cache is its own: compile it
+# first, so that no node in a timed launch test compiles mid-run.
+python -m upu5dof_ros.warm >&2
 echo "[test] whole suite, compiled kernels" >&2
 python -m pytest -q -p no:cacheprovider --timeout=300 test "$@"
 echo "[test] core tests again, kernels interpreted (UPU5DOF_JIT=0)" >&2

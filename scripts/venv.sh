@@ -23,13 +23,7 @@ PKG_WANT="$(cd "$ROOT" && cat setup.py setup.cfg package.xml requirements.txt $(
 if [ "$(cat "$VENV/.package.sha" 2>/dev/null || true)" != "$PKG_WANT" ]; then
   echo "[setup] installing upu5dof_ros and compiling its kernels (about 20 s)" >&2
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation "$ROOT" >/dev/null
-  (cd "$VENV" && "$VENV/bin/python" -c "
-from upu5dof_ros.config import DYNAMICS_EXAMPLE_NAME, default_params_file, load_settings
-from upu5dof_ros.core.solve import warm_up
-from upu5dof_ros.sim import machine
-s = load_settings(default_params_file(DYNAMICS_EXAMPLE_NAME))
-warm_up(s.geometry)
-machine.warm_up(s.geometry, s.mass, s.limits, s.sim, s.home)")
+  (cd "$VENV" && "$VENV/bin/python" -m upu5dof_ros.warm >/dev/null)
   echo "$PKG_WANT" > "$VENV/.package.sha"
 fi
 export PATH="$VENV/bin:$PATH"

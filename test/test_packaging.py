@@ -52,5 +52,7 @@ def test_a_cold_kernel_cache_is_detected_so_the_first_start_says_it_compiles(tmp
     assert kernels_cold() is True
     monkeypatch.setattr(jit, "CACHE_DIR", str(tmp_path))
     assert kernels_cold() is True
-    (tmp_path / "chains.inverse_chain-38.py311.nbi").write_bytes(b"")
+    (tmp_path / "kernels_0123").mkdir()                   # numba's layout: a sub-folder per source file
+    assert kernels_cold() is True
+    (tmp_path / "kernels_0123" / "chains.inverse_chain-38.py311.nbi").write_bytes(b"")
     assert kernels_cold() is False

@@ -32,10 +32,10 @@ def kernels_cold() -> bool:
     from ..core.kernels.jit import CACHE_DIR, JIT
     if not JIT or CACHE_DIR is None:
         return False
-    try:
-        return not any(name.endswith(".nbi") for name in os.listdir(CACHE_DIR))
-    except OSError:
-        return True
+    for _, _, files in os.walk(CACHE_DIR):             # numba keeps one sub-folder per source file
+        if any(name.endswith(".nbi") for name in files):
+            return False
+    return True
 
 
 class Upu5dofNode(Node):
