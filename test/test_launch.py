@@ -203,14 +203,15 @@ def test_plan_launch_executes_a_planned_path_within_the_drives():
     path under the load; the demo reports the planned duration, the tracking error against the plan (sub-millimetre:
     the plan is within the drives and the feed-forward efforts are the plan's), each drive's peak effort below its
     limit, and no stop."""
-    run = Launch("--plan", "--duration", "60")
+    run = Launch("--plan", "--duration", "90")
     try:
-        assert run.wait_for(r"path 1: planned", 60), run.output()   # ~12 s: start-up, the worker, 2.9 s of motion
+        # ~12 s: start-up, the worker, 2.9 s of motion (a first plan that comes late is reported and not evaluated)
+        assert run.wait_for(r"path \d+: planned [\d.]+ s \(\d+ points, arrived", 80), run.output()
         run.proc.send_signal(signal.SIGINT)
     finally:
         run.finish(timeout=30)
     out = run.output()
-    mt = re.search(r"path 1: planned ([\d.]+) s \((\d+) points, arrived [\d.]+ s before its start\); tracking max "
+    mt = re.search(r"path \d+: planned ([\d.]+) s \((\d+) points, arrived [\d.]+ s before its start\); tracking max "
                    r"\|dr\| \[([\d. ]+)\] mm  \|dalpha\| ([\d.]+) \|dlambda\| ([\d.]+) mrad; peak effort "
                    r"\[[\d ]+\] N, N m = \[([\d% ]+)\] of the limits .*; no drive saturated; no stop hit", out)
     assert mt, out

@@ -150,7 +150,7 @@ def test_a_lost_input_brings_the_drives_to_rest_within_the_limits(h):
     pos, vel, acc = commands(box, n)
     assert_within_limits(pos, vel, acc)
     assert len(box) > moving + 100                          # commands went on after the input stopped ...
-    assert np.abs(vel).max() > 0.05                         # (it was moving)
+    assert np.abs(vel).max() > 0.02                         # (it was moving: ~j t^2 / 2 after 0.1 s)
     assert np.abs(vel[-1]).max() == 0.0 and np.abs(acc[-1]).max() == 0.0    # ... to rest, within the limits
     x_far = independent_actuators(G, far[None])[0]
     assert np.abs(pos[-1] - x_far).max() > 0.01             # braked on the way, not taken to the lost target

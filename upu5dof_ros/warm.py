@@ -13,6 +13,7 @@ def main() -> None:
     t0 = time.perf_counter()
     from .config import DYNAMICS_EXAMPLE_NAME, default_params_file, load_settings
     from .core.jog import jog_step
+    from .core.pose import q_to_position_quaternion
     from .core.planning.plan import plan_path
     from .core.solve import solve_inverse, warm_up
     from .sim import machine
@@ -22,6 +23,20 @@ def main() -> None:
     home = np.array(s.home)
     plan_path(s.geometry, s.limits, s.actuator_limits, s.mass, [home, home + [0.02, 0.0, 0.0, 0.0, 0.01]],
               grid_per_segment=4).sample(100.0)
+    # what the inverse node and its planner worker run for a target/path (numba compiles one specialisation per
+    # argument type: a read-only or differently laid-out array at run time would compile mid-run)
+    from .nodes.paths import PathJob, plan_job
+    from .nodes.targets import solve_targets, solver_for
+    from .trajectories import DEMO_PATH, DEMO_PATH_WRENCH
+    for settings in (s, load_settings()):
+        pos, quat = q_to_position_quaternion(settings.geometry, DEMO_PATH[::-1])
+        nan = np.full((len(DEMO_PATH), 6), np.nan)
+        solve_targets(settings, solver_for(settings), pos, quat, nan, nan, None, 0)
+        plan_job(PathJob(settings.geometry, settings.limits, settings.actuator_limits, settings.mass,
+                         np.array(DEMO_PATH[:3]), np.array(DEMO_PATH_WRENCH), settings.plan_rate, (0, 0),
+                         settings.base_frame, tuple(settings.joint_names), tuple(settings.controller_fields)))
+    q_to_position_quaternion(s.geometry, home)               # the demo nodes, path messages, the jog's tests
+    q_to_position_quaternion(s.geometry, np.vstack([home, home]))
     sol = solve_inverse(s.geometry, home)
     jog_step(s.limits, s.actuator_limits, home, sol.J, sol.actuators, sol.condition, np.zeros(5),
              np.zeros(6), 0.01, s.servo.slowdown_condition)

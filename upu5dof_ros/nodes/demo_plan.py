@@ -136,13 +136,17 @@ class PlanDemoNode(Node):
                 self.sim_flags.add(s.message)
 
     def _report(self, plan: dict) -> None:
+        if plan["late"] > 0.0:
+            # the simulator jumped into a plan that started before it arrived (the planner's first run on a fresh
+            # install compiles its kernels): its figures would say nothing about the plan
+            print(f"path {self.count}: planned {plan['t'][-1] - plan['start']:.3f} s, but the plan arrived "
+                  f"{plan['late']:.2f} s after its start (the planner's first run?): not evaluated", flush=True)
+            return
         names = self.settings.joint_names
         err = plan["error"]
         use = plan["effort"] / self.limit
         saturated = [n for n, u in zip(names, use) if u >= 1.0 - 1e-9]
-        late = plan["late"]
-        when = (f"arrived {-late:.2f} s before its start" if late <= 0.0 else
-                f"arrived {late:.2f} s AFTER its start: the simulator jumped into it, raise FIRST_LEAD_S/LEAD_S")
+        when = f"arrived {-plan['late']:.2f} s before its start"
         print(f"path {self.count}: planned {plan['t'][-1] - plan['start']:.3f} s ({len(plan['t'])} points, "
               f"{when}); tracking max |dr| "
               f"[{' '.join(f'{1e3 * e:.3f}' for e in err[:3])}] mm  |dalpha| {1e3 * err[3]:.3f} |dlambda| "
