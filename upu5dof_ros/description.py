@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .config import Settings
-from .core.pose import pose_from_q
+from .core.solve import solve_inverse
 
 #: The passive joints of the URDF tree, after the five actuated ones (joint_names) in `joint_values`.
 PASSIVE_JOINTS = ("upu_tilt", "upu_r3", "sps1_x", "sps1_y", "sps3_x", "sps3_y")
@@ -44,9 +44,11 @@ def joint_values(settings: Settings, q: ArrayLike) -> Dict[str, float]:
     PASSIVE_JOINTS, all from the vector definitions a_i = R a_i^m + o."""
     g = settings.geometry
     q = np.asarray(q, dtype=float)
-    o, R = pose_from_q(g, q)
-    a = g.platform_joints @ np.asarray(R).T + np.asarray(o)       # rows a_i = R a_i^m + o
-    legs = [float(np.linalg.norm(a[i] - g.base_joints[i])) for i in range(3)]
+    # one single-pose kernel call (a_i = R a_i^m + o and r_i = |a_i - A_i|, Eqs. 2-3): the forward node calls this
+    # for every pose it publishes, and the batch kernels' thread launch per call starved a 2-core machine
+    ik = solve_inverse(g, q).ik
+    a = np.asarray(ik.a)
+    legs = [float(r) for r in ik.legs]
     alpha, beta, lam = float(q[0]), float(q[1]), float(q[2])
     ca, sa = math.cos(alpha), math.sin(alpha)
     d2 = (a[1] - g.base_joints[1]) / legs[1]

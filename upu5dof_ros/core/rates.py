@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .geometry import Geometry
 from .linalg import cross, vector
-from .pose import rotation_matrix, validate_q
+from .pose import validate_q
 from .validation import as_array
 
 
@@ -19,7 +19,10 @@ def _axes(q: NDArray[np.float64]):
     ca, sa = np.cos(q[..., 0]), np.sin(q[..., 0])
     Z = np.broadcast_to(np.array([0.0, 0.0, 1.0]), q.shape[:-1] + (3,))
     X1 = vector(ca, sa, 0.0)
-    y = rotation_matrix(q[..., 0], q[..., 1], q[..., 2])[..., :, 1]
+    # y = R e_y with R = Rz(alpha) Rx(beta) Ry(lambda): Ry leaves e_y alone, so y = Rz(alpha) (0, cos beta, sin beta)
+    # (numpy, no kernel: the demo calls this at 100 Hz for one pose, where a batch kernel's thread launch costs ms)
+    cb, sb = np.cos(q[..., 1]), np.sin(q[..., 1])
+    y = vector(-sa * cb, ca * cb, sb)
     return Z, X1, y
 
 

@@ -16,12 +16,20 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiD
 
 from sensor_msgs.msg import JointState
 
-from ..core.pose import q_to_position_quaternion
+from ..core.solve import solve_inverse
+from ..core.kernels.equations import quaternion_from_q
 from ..core.rates import accel_from_rates, twist_from_rates
 from ..trajectories import PAPER_WRENCH, demo_trajectory
 from . import messages as m
 from . import qos, ros_params
 from .runner import run_node
+
+
+def pose_of(geom, q):
+    """(position of o, quaternion xyzw) of one pose q: the single-pose kernel (a batch kernel's thread launch at
+    100 Hz starves a 2-core machine that also runs the simulator in real time)."""
+    ik = solve_inverse(geom, q).ik
+    return np.array(ik.o), np.array(quaternion_from_q(ik.q))
 
 
 class DemoNode(Node):
@@ -78,7 +86,7 @@ class DemoNode(Node):
             w.header.stamp, w.header.frame_id = stamp, self.frame
             m.fill_wrench(w.wrench, PAPER_WRENCH[:3], PAPER_WRENCH[3:])
             self.wrench_pub.publish(w)
-        pos, quat = q_to_position_quaternion(self.geom, q)
+        pos, quat = pose_of(self.geom, q)
         point = MultiDOFJointTrajectoryPoint(transforms=[m.fill_transform(Transform(), pos, quat)],
                                              velocities=[m.fill_twist(Twist(), twist_from_rates(self.geom, q, qd))],
                                              accelerations=[m.fill_twist(Twist(), accel_from_rates(self.geom, q, qd,
@@ -111,7 +119,7 @@ class DemoNode(Node):
         if self.t0 is None:
             return
         t = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec - self.t0.nanoseconds) * 1e-9
-        pos, quat = q_to_position_quaternion(self.geom, demo_trajectory(t)[0])
+        pos, quat = pose_of(self.geom, demo_trajectory(t)[0])
         p, o = msg.pose.position, msg.pose.orientation
         dp = float(np.linalg.norm(np.array([p.x, p.y, p.z]) - pos))
         dot = min(1.0, abs(float(np.dot([o.x, o.y, o.z, o.w], quat))))
