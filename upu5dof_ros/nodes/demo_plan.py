@@ -27,7 +27,9 @@ from .runner import run_node
 
 #: Simulated seconds between a path's send and its plan's start (its header stamp): time to plan it. The first
 #: path also starts the planner's worker process (imports, compiled kernels).
-FIRST_LEAD_S, LEAD_S = 6.0, 1.5
+FIRST_LEAD_S, LEAD_S = 10.0, 1.5
+#: Simulated seconds to let the machine settle after a plan that arrived late (the simulator jumped into it).
+SETTLE_AFTER_LATE_S = 3.0
 #: Simulated seconds after a plan's end before its report (the servo settles) and the next path.
 SETTLE_S = 0.5
 #: Period (s) of target/wrench: kept fresh for the inverse node's input_timeout.
@@ -77,7 +79,7 @@ class PlanDemoNode(Node):
         plan = self.plan
         if plan is not None and now >= plan["t"][-1] + SETTLE_S:
             self._report(plan)
-            self.plan, self.next_send = None, now
+            self.plan, self.next_send = None, now + (SETTLE_AFTER_LATE_S if plan["late"] > 0.0 else 0.0)
         if self.plan is None and self.waiting_since is None and now >= self.next_send:
             self._send_path(now)
         elif self.waiting_since is not None and now > self.waiting_since + 3 * FIRST_LEAD_S:

@@ -183,10 +183,12 @@ class PathPlanner:
         """Stop the worker process (a plan in progress is abandoned)."""
         if self._pool is not None:
             workers = list(getattr(self._pool, "_processes", {}).values())
-            self._pool.shutdown(wait=False, cancel_futures=True)
             for proc in workers:
                 proc.terminate()
                 proc.join(2.0)
+            # then join the executor's own thread, so that its exit hook finds nothing to wake (it wrote to a
+            # closed pipe at interpreter exit: "Exception ignored ... Bad file descriptor")
+            self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
 
