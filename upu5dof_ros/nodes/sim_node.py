@@ -233,7 +233,8 @@ class SimNode(Upu5dofNode):
             self.report = self.machine.step(n, self._commands(n), self.wrench)
             if not self.report.ok:
                 self.reject(f"simulation stopped at t = {self.machine.t:.3f} s: {STATUS_TEXT[self.report.status]}")
-        self._publish()
+        if n > 0 or self.machine.stopped is not None:    # nothing stepped (the timer ran early): nothing new to say
+            self._publish()
         if n > 0 and self.report is not None and self.report.ok:
             flags = [f"{name} at its {'upper' if c > 0 else 'lower'} stop"
                      for name, c in zip(self.settings.joint_names, self.report.contact) if c != 0.0]
