@@ -150,6 +150,33 @@ def members(G, L, O, points, status, witness):
 
 
 @kernel
+def beta_condition(G, L, O, q, n_lambda, g, R, o, e, a, legs, delta, line, J, ok):
+    """The condition number of J on one beta (q's alpha, beta, Yo, Zo): at the middle one of the feasible samples
+    among n_lambda lambdas (q[2] is left there); inf when none is feasible. The rest are scratch arrays."""
+    count = 0
+    for il in range(n_lambda):
+        q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
+        constraints(G, L, O, q, g, R, o, e, a, legs, delta, line)
+        ok[il] = True
+        for c in range(N_CONSTRAINTS):
+            if g[c] < 0.0:
+                ok[il] = False
+        if ok[il]:
+            count += 1
+    if count == 0:
+        return math.inf
+    k, pick = 0, count // 2
+    for il in range(n_lambda):
+        if ok[il]:
+            if k == pick:
+                q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
+            k += 1
+    pose_terms(G, q, R, o, e, a, legs, delta, line)
+    jacobian_rows(q, e, delta, line, J)
+    return condition_number(G[G_e], J)
+
+
+@kernel
 def best_condition(G, L, O, p, n_beta, n_lambda):
     """Smallest condition number of J over feasible configurations at position p: on each of n_beta betas, the
     middle one of the feasible samples among n_lambda lambdas (inf when none is feasible)."""
@@ -164,27 +191,7 @@ def best_condition(G, L, O, p, n_beta, n_lambda):
     best = math.inf
     for ib in range(n_beta):
         q[1] = L[4] + (L[5] - L[4]) * ib / max(1, n_beta - 1)
-        count = 0
-        for il in range(n_lambda):
-            q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
-            constraints(G, L, O, q, g, R, o, e, a, legs, delta, line)
-            ok[il] = True
-            for c in range(N_CONSTRAINTS):
-                if g[c] < 0.0:
-                    ok[il] = False
-            if ok[il]:
-                count += 1
-        if count == 0:
-            continue
-        k, pick = 0, count // 2
-        for il in range(n_lambda):
-            if ok[il]:
-                if k == pick:
-                    q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
-                k += 1
-        pose_terms(G, q, R, o, e, a, legs, delta, line)
-        jacobian_rows(q, e, delta, line, J)
-        best = min(best, condition_number(G[G_e], J))
+        best = min(best, beta_condition(G, L, O, q, n_lambda, g, R, o, e, a, legs, delta, line, J, ok))
     return best
 
 

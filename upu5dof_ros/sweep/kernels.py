@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.membership import N_CONSTRAINTS, alpha_of_position, constraints
-from ..core.kernels.equations import G_E, G_e, jacobian_rows, pose_terms
+from ..analysis.membership import N_CONSTRAINTS, alpha_of_position, beta_condition, constraints
+from ..core.kernels.equations import G_E
 from ..core.kernels.jit import batch_kernel, kernel, prange
-from ..core.kernels.linalg6 import condition_number
 
 
 @kernel
@@ -32,27 +31,7 @@ def usable_at(G, L, O, p, n_beta, n_lambda, threshold):
     for k_beta in range(n_beta):                    # the betas from the middle outwards: the same set, any order
         ib = mid + (k_beta + 1) // 2 if k_beta % 2 else mid - k_beta // 2
         q[1] = L[4] + (L[5] - L[4]) * ib / max(1, n_beta - 1)
-        count = 0
-        for il in range(n_lambda):
-            q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
-            constraints(G, L, O, q, g, R, o, e, a, legs, delta, line)
-            ok[il] = True
-            for c in range(N_CONSTRAINTS):
-                if g[c] < 0.0:
-                    ok[il] = False
-            if ok[il]:
-                count += 1
-        if count == 0:
-            continue
-        k, pick = 0, count // 2
-        for il in range(n_lambda):
-            if ok[il]:
-                if k == pick:
-                    q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
-                k += 1
-        pose_terms(G, q, R, o, e, a, legs, delta, line)
-        jacobian_rows(q, e, delta, line, J)
-        if condition_number(G[G_e], J) <= threshold:
+        if beta_condition(G, L, O, q, n_lambda, g, R, o, e, a, legs, delta, line, J, ok) <= threshold:
             return True
     return False
 
