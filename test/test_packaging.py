@@ -44,7 +44,7 @@ def test_a_cold_kernel_cache_is_detected_so_the_first_start_says_it_compiles(tmp
     """Regression (issue 18): the first start after an install compiled for ~40 s in silence. kernels_cold() tells
     the nodes to say so first: true for an empty or missing cache folder, false once numba's index files exist."""
     from upu5dof_ros.core.kernels import jit
-    from upu5dof_ros.nodes.common import kernels_cold
+    from upu5dof_ros.core.backend import kernels_cold
     if not jit.JIT:
         assert kernels_cold() is False                   # interpreted kernels: nothing to compile
         return

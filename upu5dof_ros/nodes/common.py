@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import os
 import time
 import traceback
 from typing import Callable, Optional
@@ -15,7 +14,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from ..config import Settings
-from ..core.kernels import backend
+from ..core.backend import backend, kernels_cold
 from ..core.solve import warm_up
 from . import outputs, qos, ros_params, self_test
 from .messages import InputRejected
@@ -25,17 +24,6 @@ from .status import NodeStatus
 REJECTION_DIAGNOSTICS_PERIOD = 0.1
 #: How long (s) a publisher's "anyone subscribed?" answer is reused (a new subscriber waits at most this long).
 SUBSCRIBER_CHECK_PERIOD = 0.1
-
-
-def kernels_cold() -> bool:
-    """True when the compiled kernels are not cached yet (the next start compiles them: tens of seconds)."""
-    from ..core.kernels.jit import CACHE_DIR, JIT
-    if not JIT or CACHE_DIR is None:
-        return False
-    for _, _, files in os.walk(CACHE_DIR):             # numba keeps one sub-folder per source file
-        if any(name.endswith(".nbi") for name in files):
-            return False
-    return True
 
 
 class Upu5dofNode(Node):

@@ -43,9 +43,8 @@ def _worker_init() -> None:
         os.nice(WORKER_NICE)
     except OSError:
         pass
-    from ..core.kernels.jit import JIT, numba
-    if JIT:
-        numba.set_num_threads(1)
+    from ..core.backend import set_kernel_threads
+    set_kernel_threads(1)
 
 
 @dataclass(frozen=True)

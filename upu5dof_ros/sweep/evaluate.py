@@ -55,9 +55,8 @@ def use_threads() -> None:
     n = os.environ.get(THREADS_ENV)
     if not n:
         return
-    from ..core.kernels.jit import JIT, numba
-    if JIT:
-        numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
+    from ..core.backend import set_kernel_threads
+    set_kernel_threads(int(n))
 
 
 def _one_line(text: str) -> str:
