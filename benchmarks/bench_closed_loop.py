@@ -54,7 +54,8 @@ def main() -> None:
     ap.add_argument("--settle", type=float, default=3.0)
     args = ap.parse_args()
     results = [run(args.duration, 0, args.settle), run(args.duration, args.hogs, args.settle)]
-    print_table("closed loop (--sim): tracking after the first seconds", ["busy loops beside", "seconds read", "max |dp| (mm)", "max |dtheta| (mrad)", "stopped"],
+    print_table("closed loop (--sim): tracking after the first seconds",
+                ["busy loops beside", "seconds read", "max |dp| (mm)", "max |dtheta| (mrad)", "stopped"],
                 [[r["hogs"], r["lines"], f"{r['max_dp_mm']:.3f}", f"{r['max_dtheta_mrad']:.3f}", r["stopped"]]
                  for r in results])
     write_json("closed_loop", {"duration": args.duration, "settle": args.settle, "runs": results})

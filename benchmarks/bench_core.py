@@ -18,8 +18,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from benchmarks._common import median_time, print_table, write_json  # noqa: E402
-from upu5dof_ros.core.acceleration import inverse_acceleration, velocity_bias_direct  # noqa: E402
-from upu5dof_ros.core.forward import forward_displacement, track_forward  # noqa: E402
+from upu5dof_ros.core.acceleration import velocity_bias_direct  # noqa: E402
+from upu5dof_ros.core.reference import inverse_acceleration  # noqa: E402
+from upu5dof_ros.core.forward import forward_displacement
+from upu5dof_ros.core.motion import track_motion  # noqa: E402
 from upu5dof_ros.core.geometry import Geometry  # noqa: E402
 from upu5dof_ros.core.inverse import actuator_positions, inverse_displacement  # noqa: E402
 from upu5dof_ros.core.jacobian import constraint_line, jacobian  # noqa: E402
@@ -75,9 +77,11 @@ def compiled_reference(n: int) -> dict:
     assert (np.abs(f - fc) / np.abs(fc).max(1, keepdims=True)).max() < 1e-9
     assert np.abs(bias - velocity_bias_direct(GEOM, ik, constraint_line(GEOM, ik), V)).max() < 1e-12
     t_ref = median_time(lambda: cr.run(GEOM, q, V, W), repeat=3)
-    rows, out = [["numba reference (one fused loop, 1 thread)", t_ref, t_ref / n * 1e6, 1.0]], {"reference_s": t_ref}
+    rows, out = ([["numba reference (one fused loop, 1 thread)", t_ref, t_ref / n * 1e6, 1.0]],
+                 {"reference_s": t_ref})
     fused = solve_inverse_batch(GEOM, q, V, A, WRENCH)
-    assert np.abs(fused.J - Jc).max() < 1e-12 and (np.abs(fused.efforts - fc) / np.abs(fc).max(1, keepdims=True)).max() < 1e-9
+    assert (np.abs(fused.J - Jc).max() < 1e-12
+            and (np.abs(fused.efforts - fc) / np.abs(fc).max(1, keepdims=True)).max() < 1e-9)
     for threads in (1, 2):
         used = set_threads(threads)
         s = "s" if used > 1 else ""
@@ -118,7 +122,8 @@ def main() -> None:
     t_ratio = median_time(lambda: [solve_inverse(GEOM, q[k], Vs[k], None, WRENCH).condition for k in range(m)],
                           repeat=5) / m
     print_table("One pose: solve_inverse (IK + J + policy + statics + accelerations + condition number)",
-                ["call", "us per pose"], [["solve_inverse", t_one * 1e6], ["solve_inverse + .condition", t_ratio * 1e6]])
+                ["call", "us per pose"],
+                [["solve_inverse", t_one * 1e6], ["solve_inverse + .condition", t_ratio * 1e6]])
     out["solve_inverse_us"] = t_one * 1e6
     out["compiled"] = compiled_reference(100_000 if args.quick else 1_000_000)
     fk_rows, fk = [], {}
@@ -130,7 +135,7 @@ def main() -> None:
     act = actuator_positions(GEOM, poses(500, 2))
     t_one = median_time(lambda: [forward_displacement(GEOM, a) for a in act], repeat=5) / len(act)
     q0 = poses(500, 2)
-    t_track = median_time(lambda: [track_forward(GEOM, a, q0[k]) for k, a in enumerate(act)], repeat=5) / len(act)
+    t_track = median_time(lambda: [track_motion(GEOM, a, q0[k]) for k, a in enumerate(act)], repeat=5) / len(act)
     fk_rows += [["one call (forward_displacement on one vector)", t_one * 1e6], ["track_forward", t_track * 1e6]]
     fk.update(one_call_us=t_one * 1e6, track_forward_us=t_track * 1e6)
     print_table("Forward displacement (all assembly modes)", ["call", "us per solve"], fk_rows)

@@ -20,6 +20,7 @@ from benchmarks._common import median_time, print_table, write_json  # noqa: E40
 from upu5dof_ros.config import load_settings  # noqa: E402
 from upu5dof_ros.core.dynamics import actuator_dynamics  # noqa: E402
 from upu5dof_ros.core.kernels import backend  # noqa: E402
+from upu5dof_ros.core.kernels import layout
 from upu5dof_ros.core.kernels import chains as k  # noqa: E402
 from upu5dof_ros.core.pose import q_to_position_quaternion  # noqa: E402
 from upu5dof_ros.core.rates import twist_from_rates  # noqa: E402
@@ -57,9 +58,10 @@ def main() -> None:
 
     def kernel_inputs(solver):
         inp = np.repeat(solver._template[None, :], n_one, axis=0)
-        inp[:, k.IN_POS:k.IN_POS + 3], inp[:, k.IN_QUAT:k.IN_QUAT + 4] = pos, quat
-        inp[:, k.IN_V:k.IN_V + 6], inp[:, k.IN_A:k.IN_A + 6], inp[:, k.IN_W:k.IN_W + 6] = V, A, WRENCH
-        inp[:, k.IN_ACCEL_GIVEN] = 1.0
+        inp[:, layout.CI_POS:layout.CI_POS + 3], inp[:, layout.CI_QUAT:layout.CI_QUAT + 4] = pos, quat
+        (inp[:, layout.CI_V:layout.CI_V + 6], inp[:, layout.CI_A:layout.CI_A + 6],
+         inp[:, layout.CI_W:layout.CI_W + 6]) = V, A, WRENCH
+        inp[:, layout.CI_ACCEL_GIVEN] = 1.0
         return inp
 
     G = geom.packed

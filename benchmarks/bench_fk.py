@@ -18,7 +18,8 @@ from scipy.optimize import fsolve, least_squares  # noqa: E402
 
 from benchmarks._common import median_time, print_table, write_json  # noqa: E402
 from benchmarks.bench_core import poses  # noqa: E402
-from upu5dof_ros.core.forward import forward_displacement, track_forward  # noqa: E402
+from upu5dof_ros.core.forward import forward_displacement
+from upu5dof_ros.core.motion import track_motion  # noqa: E402
 from upu5dof_ros.core.geometry import Geometry  # noqa: E402
 from upu5dof_ros.core.inverse import actuator_positions  # noqa: E402
 
@@ -55,7 +56,7 @@ def main() -> None:
     counts = ref.count
     t_batch = median_time(lambda: forward_displacement(GEOM, act), repeat=3) / args.n
     t_one = median_time(lambda: [forward_displacement(GEOM, a) for a in act], repeat=3) / args.n
-    t_track = median_time(lambda: [track_forward(GEOM, a, qq) for a, qq in zip(act, q)], repeat=3) / args.n
+    t_track = median_time(lambda: [track_motion(GEOM, a, qq) for a, qq in zip(act, q)], repeat=3) / args.n
     rows = [["ours, all modes, batch", t_batch * 1e6, 1.0, 100.0],
             ["ours, all modes, one call", t_one * 1e6, 1.0, 100.0],
             ["ours, tracking (nearest mode)", t_track * 1e6, "1 (the tracked)", "-"]]

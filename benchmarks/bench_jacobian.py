@@ -73,7 +73,8 @@ def main() -> None:
     t_fd_one = median_time(lambda: [fd_jacobian(x) for x in q[:m]], repeat=3) / m
     rows = [["analytic, batch", t_an_batch * 1e6, "-"], ["central FD (h = 1e-6), batch", t_fd_batch * 1e6,
                                                         f"{np.median(err):.1e} median, {err.max():.1e} max"],
-            ["analytic, one pose (batch call on one pose)", t_an_one * 1e6, "-"], ["central FD, one pose", t_fd_one * 1e6, "as above"]]
+            ["analytic, one pose (batch call on one pose)", t_an_one * 1e6, "-"],
+            ["central FD, one pose", t_fd_one * 1e6, "as above"]]
     print_table(f"Jacobian ({n} random poses)", ["method", "us per pose", "max |J_fd - J| per pose"], rows)
     print(f"\nFD / analytic time: batch {t_fd_batch / t_an_batch:.1f}x, one pose {t_fd_one / t_an_one:.1f}x")
     write_json("jacobian", {"n": n, "analytic_batch_us": t_an_batch * 1e6, "fd_batch_us": t_fd_batch * 1e6,

@@ -43,13 +43,14 @@ from upu5dof_ros.core.inverse import actuator_positions  # noqa: E402
 from upu5dof_ros.core.pose import q_to_position_quaternion  # noqa: E402
 from upu5dof_ros.nodes import qos  # noqa: E402
 from upu5dof_ros.nodes.messages import fill_pose, fill_wrench  # noqa: E402
-from upu5dof_ros.trajectories import PAPER_WRENCH, demo_trajectory  # noqa: E402
+from upu5dof_ros.core.trajectories import PAPER_WRENCH, demo_trajectory  # noqa: E402
 
 GEOM = Geometry()
 NAMES = ["r1", "r2", "r3", "alpha", "lambda"]
 TARGETS = {
     "echo_pose": (["benchmarks/echo_node.py"], "echo/pose", PoseStamped, "echo/command", JointTrajectory),
-    "inverse": (["-m", "upu5dof_ros.nodes.inverse_node"], "target/pose", PoseStamped, "actuator/command", JointTrajectory),
+    "inverse": (["-m", "upu5dof_ros.nodes.inverse_node"], "target/pose", PoseStamped, "actuator/command",
+                JointTrajectory),
     "echo_joints": (["benchmarks/echo_node.py"], "echo/joint_states", JointState, "echo/pose_out", PoseStamped),
     "forward": (["-m", "upu5dof_ros.nodes.forward_node"], "joint_states", JointState, "platform/pose", PoseStamped),
 }
@@ -108,7 +109,8 @@ def drive(name: str, rate: float, duration: float) -> dict:
     node.create_subscription(out_type, out_topic, on_out, qos.STREAM_IN)
     try:
         deadline = time.monotonic() + 20
-        while (pub.get_subscription_count() == 0 or node.count_publishers(out_topic) == 0) and time.monotonic() < deadline:
+        while ((pub.get_subscription_count() == 0 or node.count_publishers(out_topic) == 0)
+               and time.monotonic() < deadline):
             ex.spin_once(timeout_sec=0.05)
         if name == "inverse":
             wpub = node.create_publisher(WrenchStamped, "target/wrench", qos.OUT)

@@ -204,7 +204,7 @@ def main() -> None:
     from upu5dof_ros.config import load_settings as _load
     from upu5dof_ros.core.solve import solve_inverse
     from upu5dof_ros.nodes.online import OnlineFilter
-    from upu5dof_ros.trajectories import demo_trajectory
+    from upu5dof_ros.core.trajectories import demo_trajectory
     settings = _load(default_params_file())
     qs = demo_trajectory(np.arange(n) * PERIOD)[0]
     sols = [solve_inverse(settings.geometry, q) for q in qs]

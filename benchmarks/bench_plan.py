@@ -28,7 +28,7 @@ from upu5dof_ros.nodes import qos  # noqa: E402
 from upu5dof_ros.nodes.cdr import MultiDofPlanReader  # noqa: E402
 from upu5dof_ros.nodes.messages import duration as ros_duration, fill_transform  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
-from upu5dof_ros.trajectories import demo_trajectory  # noqa: E402
+from upu5dof_ros.core.trajectories import demo_trajectory  # noqa: E402
 
 
 def make_plan(n: int) -> MultiDOFJointTrajectory:

@@ -25,11 +25,11 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(5 + os.getpid() % 90))
 from benchmarks._common import print_table, write_json  # noqa: E402
 from upu5dof_ros.config import load_settings, read_parameter_file  # noqa: E402
 from upu5dof_ros.core.dynamics import inverse_dynamics  # noqa: E402
-from upu5dof_ros.core.kernels import simulate as ks  # noqa: E402
 from upu5dof_ros.core.rates import accel_from_rates, twist_from_rates  # noqa: E402
+from upu5dof_ros.core.simulation import CommandRows  # noqa: E402
 from upu5dof_ros.core.solve import solve_inverse_batch  # noqa: E402
+from upu5dof_ros.core.trajectories import demo_trajectory  # noqa: E402
 from upu5dof_ros.sim.machine import Simulator  # noqa: E402
-from upu5dof_ros.trajectories import demo_trajectory  # noqa: E402
 
 EXAMPLE = ROOT / "msg_config" / "upu5dof_dynamics_example.yaml"
 
@@ -44,10 +44,10 @@ def core_rate(seconds: float = 10.0) -> float:
         t = k * n * sim.h + 0.5 * sim.h * np.arange(2 * n + 1)
         q, qd, qdd = demo_trajectory(t)
         V, A = twist_from_rates(g, q, qd), accel_from_rates(g, q, qd, qdd)
-        C = np.zeros((2 * n + 1, ks.C_SIZE))
+        C = CommandRows.zeros(n)
         b = solve_inverse_batch(g, q, V, A)
-        C[:, ks.C_POS:ks.C_POS + 5], C[:, ks.C_VEL:ks.C_VEL + 5] = b.actuators, b.velocity
-        C[:, ks.C_EFF:ks.C_EFF + 5] = inverse_dynamics(g, s.mass, q, V, A, policy="project", tolerance=1e-7).total[:, :5]
+        C.positions[:], C.velocities[:] = b.actuators, b.velocity
+        C.efforts[:] = inverse_dynamics(g, s.mass, q, V, A, policy="project", tolerance=1e-7).total[:, :5]
         calls.append(C)
     sim.step(n, calls[0], np.zeros(6))                # compile / load
     sim.reset()

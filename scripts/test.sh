@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Set up .venv/ (if needed) and run the whole test suite, DDS isolated to loopback with a domain id of its own;
+# Set up .venv/ (if needed), lint the code (ruff) and run the whole test suite, DDS isolated to loopback with a
+# domain id of its own;
 # then the core tests (marker `core`) once more with the kernels interpreted (UPU5DOF_JIT=0), the path a machine
 # without numba takes. Extra arguments go to both pytest runs.
 source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
@@ -7,6 +8,8 @@ cd "$ROOT"
 # The suite (and the nodes it starts as subprocesses) imports this checkout, whose numba cache is its own: compile it
 # first, so that no node in a timed launch test compiles mid-run.
 python -m upu5dof_ros.warm >&2
+echo "[test] lint (ruff.toml)" >&2
+python -m ruff check .
 echo "[test] whole suite, compiled kernels" >&2
 python -m pytest -q -p no:cacheprovider --timeout=300 test "$@"
 echo "[test] core tests again, kernels interpreted (UPU5DOF_JIT=0)" >&2

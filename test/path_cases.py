@@ -12,14 +12,17 @@ import sys
 
 import numpy as np
 
-from upu5dof_ros.core.acceleration import inverse_acceleration, project_acceleration, velocity_bias_direct
+from upu5dof_ros.core.acceleration import velocity_bias_direct
+from upu5dof_ros.core.reference import inverse_acceleration, project_acceleration
 from upu5dof_ros.core.dynamics import MassModel, actuator_dynamics, inverse_dynamics
-from upu5dof_ros.core.forward import forward_displacement, track_forward
+from upu5dof_ros.core.forward import forward_displacement
+from upu5dof_ros.core.motion import track_motion
 from upu5dof_ros.core.geometry import Geometry
 from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import constraint_line, jacobian, project_twist
 from upu5dof_ros.core.singularity import condition_number
-from upu5dof_ros.core.solve import forward_modes, mode_motion, solve_inverse, solve_inverse_batch
+from upu5dof_ros.core.solve import solve_inverse, solve_inverse_batch
+from upu5dof_ros.core.motion import forward_modes, mode_motion
 from upu5dof_ros.core.statics import actuator_efforts
 
 #: (L, l): the prototype, a large base with a small platform, and a small machine (metres).
@@ -80,7 +83,7 @@ def evaluate(geom: Geometry, seed: int = 7) -> dict:
     one = [forward_displacement(geom, a) for a in act]
     out.update(f1_q=np.array([s.q for s in one]), f1_real=np.array([s.real for s in one]),
                f1_upright=np.array([s.upright for s in one]), f1_status=np.array([str(s.status) for s in one]))
-    tracked = [track_forward(geom, a, q[k]) if k < N else None for k, a in enumerate(act[:N])]
+    tracked = [track_motion(geom, a, q[k]) if k < N else None for k, a in enumerate(act[:N])]
     out["t_q"] = np.array([t.q if t.q is not None else np.full(5, np.nan) for t in tracked])
     rates = np.einsum("nij,nj->ni", J, Vp)[:, :5]
     accs = out["b_ain"][:, :5]
@@ -102,11 +105,12 @@ def evaluate(geom: Geometry, seed: int = 7) -> dict:
 
 
 def simulated(geom: Geometry, mass: MassModel) -> dict:
-    """60 simulator steps (effort mode) from a moving state, the longest leg run into its stop (kernels.simulate)."""
+    """60 simulator steps (effort mode) from a moving state, the longest leg run into its stop (compiled or
+    interpreted: the simulate kernel, through sim.machine and core.simulation)."""
     from dataclasses import replace
 
     from upu5dof_ros.config import load_settings
-    from upu5dof_ros.core.kernels import simulate as ks
+    from upu5dof_ros.core.simulation import CommandRows
     from upu5dof_ros.sim.machine import Simulator
     s = load_settings(None)
     home = [0.15, 0.05, 0.2, 0.1 * geom.E, 1.9 * geom.E]
@@ -115,8 +119,8 @@ def simulated(geom: Geometry, mass: MassModel) -> dict:
     sim = Simulator(geom, mass, limits, replace(s.sim, command_interface="effort"), home)
     sim.set_state(sim.positions, np.where(np.arange(5) == np.argmax(sim.positions[:3]), 0.03 * geom.E, 0.0)
                   + [-0.01 * geom.E, 0.01 * geom.E, -0.01 * geom.E, 0.05, -0.04])
-    C = np.zeros((121, ks.C_SIZE))
-    C[:, ks.C_EFF:ks.C_EFF + 5] = inverse_dynamics(geom, mass, np.array(home), np.zeros(6), np.zeros(6)).gravity[:5]
+    C = CommandRows.zeros(60)
+    C.efforts[:] = inverse_dynamics(geom, mass, np.array(home), np.zeros(6), np.zeros(6)).gravity[:5]
     report = sim.step(60, C, np.array([5.0, -3.0, 2.0, 0.5, 0.2, -0.1]) * geom.E ** 3)
     return {"sim_y": sim.y.copy(), "sim_q": sim.q.copy(), "sim_effort": report.effort,
             "sim_contact": report.contact, "sim_steps": np.array([report.steps, report.status])}
@@ -125,8 +129,10 @@ def simulated(geom: Geometry, mass: MassModel) -> dict:
 def mass_model(geom: Geometry) -> MassModel:
     """A mass model scaled to the machine (steel-like; full platform inertia, off-centre CoM)."""
     s = geom.E
-    return MassModel(gravity=(0.3, -0.2, -9.81), platform_mass=40 * s ** 3, platform_com=(0.01 * s, -0.02 * s, 0.03 * s),
-                     platform_inertia=(2.0 * s ** 5, 2.5 * s ** 5, 4.0 * s ** 5, 0.1 * s ** 5, -0.2 * s ** 5, 0.05 * s ** 5),
+    return MassModel(gravity=(0.3, -0.2, -9.81), platform_mass=40 * s ** 3,
+                     platform_com=(0.01 * s, -0.02 * s, 0.03 * s),
+                     platform_inertia=(2.0 * s ** 5, 2.5 * s ** 5, 4.0 * s ** 5, 0.1 * s ** 5, -0.2 * s ** 5,
+                                       0.05 * s ** 5),
                      lower_mass=20 * s ** 3, lower_com=0.6 * s, lower_inertia=(3.0 * s ** 5, 0.1 * s ** 5),
                      upper_mass=10 * s ** 3, upper_com=0.5 * s, upper_inertia=(1.0 * s ** 5, 0.02 * s ** 5))
 

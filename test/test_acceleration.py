@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 from helpers import GEOM, QD_STAR, QDD_STAR, Q_STAR, Trajectory, random_poses
 
-from upu5dof_ros.core.acceleration import (acceleration_residual, constraint_hessian, forward_acceleration, hessian,
-                                           inverse_acceleration, project_acceleration, velocity_bias,
-                                           velocity_bias_direct)
+from upu5dof_ros.core.acceleration import forward_acceleration, velocity_bias_direct
+from upu5dof_ros.core.reference import (acceleration_residual, constraint_hessian, hessian, inverse_acceleration,
+                                        project_acceleration, velocity_bias)
 from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import constraint_line, jacobian
 from upu5dof_ros.core.linalg import hat

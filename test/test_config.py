@@ -4,7 +4,7 @@ from pathlib import Path
 import pytest
 
 from upu5dof_ros.config import PARAMETERS, defaults, load_settings, read_parameter_file, settings_from_values
-from upu5dof_ros.core.errors import GeometryError
+from upu5dof_ros.core.errors import ConfigError, GeometryError, MassModelError
 
 SHIPPED = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof.yaml"
 
@@ -18,21 +18,23 @@ def test_every_parameter_has_a_description():
     assert all(p.description for p in PARAMETERS)
 
 
-@pytest.mark.parametrize("name, value, match", [
-    ("geometry.base_side", -1.0, "outside its range"),
-    ("limits.leg_min", 1.5, "leg_min < leg_max"),
-    ("limits.alpha", [0.5, -0.5], "min < max"),
-    ("limits.beta", [0.1], r"\[min, max\]"),
-    ("joint_names", ["a", "a", "b", "c", "d"], "5 distinct"),
-    ("constraint_policy", "ignore", "must be one of"),
-    ("home", [0, 0, 0], "home must be"),
-    ("base_frame", "", "non-empty"),
-    ("dynamics.platform.mass", -2.0, "outside its range"),
-    ("dynamics.legs.lower_inertia", [0.1, -0.1], r"dynamics\.legs\.lower_inertia must be >= 0"),
-    ("dynamics.platform.inertia", [1.0, 1.0, 5.0, 0.0, 0.0, 0.0], "triangle inequality"),
+@pytest.mark.parametrize("error, name, value, match", [
+    (ConfigError, "geometry.base_side", -1.0, "outside its range"),
+    (GeometryError, "limits.leg_min", 1.5, "leg_min < leg_max"),
+    (GeometryError, "limits.alpha", [0.5, -0.5], "min < max"),
+    (ConfigError, "limits.beta", [0.1], r"\[min, max\]"),
+    (ConfigError, "joint_names", ["a", "a", "b", "c", "d"], "5 distinct"),
+    (ConfigError, "constraint_policy", "ignore", "must be one of"),
+    (ConfigError, "home", [0, 0, 0], "home must be"),
+    (ConfigError, "base_frame", "", "non-empty"),
+    (ConfigError, "dynamics.platform.mass", -2.0, "outside its range"),
+    (MassModelError, "dynamics.legs.lower_inertia", [0.1, -0.1], r"dynamics\.legs\.lower_inertia must be >= 0"),
+    (MassModelError, "dynamics.platform.inertia", [1.0, 1.0, 5.0, 0.0, 0.0, 0.0], "triangle inequality"),
 ])
-def test_invalid_values_refused(name, value, match):
-    with pytest.raises(GeometryError, match=match):
+def test_invalid_values_refused(error, name, value, match):
+    """A parameter's format or range: ConfigError; geometry or limits that no machine has: GeometryError; a mass
+    model no body has: MassModelError (a ConfigError)."""
+    with pytest.raises(error, match=match):
         settings_from_values({name: value})
 
 
@@ -43,7 +45,7 @@ def test_node_sections_override_and_unknown_names_refused(tmp_path):
     assert load_settings(f).geometry.base_side == 2.0
     assert load_settings(f, ["upu5dof_inverse"]).geometry.base_side == 3.0
     f.write_text("/**:\n  ros__parameters:\n    geometry: {base_sid: 2.0}\n")
-    with pytest.raises(GeometryError, match="unknown parameter"):
+    with pytest.raises(ConfigError, match="unknown parameter"):
         load_settings(f)
 
 

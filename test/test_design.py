@@ -27,7 +27,7 @@ from upu5dof_ros.analysis.report import workspace_summary
 from upu5dof_ros.cli import main
 from upu5dof_ros.config import settings_from_values
 from upu5dof_ros.sweep.evaluate import EvaluationJob, evaluate_design, usable_volume
-from upu5dof_ros.trajectories import DEMO_PATH, PAPER_WRENCH
+from upu5dof_ros.core.trajectories import DEMO_PATH, PAPER_WRENCH
 
 ROOT = Path(__file__).resolve().parent.parent
 OBJECTIVES = {"volume": "max", "usable_volume": "max", "mean_condition": "min", "peak_effort": "min"}

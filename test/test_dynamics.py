@@ -6,8 +6,9 @@ from energy_oracle import energies, energy, joints
 from helpers import Trajectory, derivative, independent_actuators
 
 from upu5dof_ros.core.dynamics import STATICS, MassModel, actuator_dynamics, inverse_dynamics
-from upu5dof_ros.core.errors import GeometryError
+from upu5dof_ros.core.errors import MassModelError
 from upu5dof_ros.core.geometry import Geometry
+from upu5dof_ros.core.kernels import layout
 from upu5dof_ros.core.kernels import dynamics as kd
 from upu5dof_ros.core.solve import solve_inverse
 
@@ -83,7 +84,7 @@ def test_zero_masses_give_the_statics(geom):
     np.testing.assert_array_equal(dyn.gravity, 0.0)
     # the dynamics kernel itself, switched on with all masses zero, adds nothing
     D = np.array(MassModel(platform_mass=1.0).packed)
-    D[kd.D_P_MASS] = 0.0
+    D[layout.D_P_MASS] = 0.0
     sol = solve_inverse(geom, q, V, A, wrench, policy="project", twist_tolerance=1e-7, accel_tolerance=1e-7)
     fi, fg = np.empty(6), np.empty(6)
     J = sol.J.copy()
@@ -185,5 +186,5 @@ def test_batch_equals_single_poses():
     ({"platform_com": (0.0, float("inf"), 0.0)}, r"dynamics\.platform\.com must be 3 finite number"),
 ])
 def test_unphysical_mass_models_are_refused(kwargs, match):
-    with pytest.raises(GeometryError, match=match):
+    with pytest.raises(MassModelError, match=match):
         MassModel(**kwargs)

@@ -27,7 +27,8 @@ class ClosedChain:
     """The mechanism in Pinocchio: the URDF tree with the mass model's inertias and the two loop closures."""
 
     def __init__(self, geom: Geometry, mass):
-        self.settings = settings_from_values({"geometry.base_side": geom.base_side, "geometry.platform_side": geom.platform_side})
+        self.settings = settings_from_values({"geometry.base_side": geom.base_side,
+                                              "geometry.platform_side": geom.platform_side})
         model = pin.buildModelFromXML(urdf(self.settings))
         jid = model.getJointId
         Ilow = (mass.lower_inertia[0], mass.lower_inertia[0])
@@ -197,7 +198,7 @@ def test_pinocchio_free_motion_horizon_agrees_with_the_simulator():
     in actuator space and an RK4 of Pinocchio's closed-chain dynamics in tree coordinates end at the same actuator
     positions and rates."""
     from upu5dof_ros.config import load_settings
-    from upu5dof_ros.core.kernels import simulate as ks
+    from upu5dof_ros.core.simulation import CommandRows
     from upu5dof_ros.sim.machine import Simulator
     settings = load_settings(Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml")
     geom, mass = settings.geometry, settings.mass
@@ -222,7 +223,7 @@ def test_pinocchio_free_motion_horizon_agrees_with_the_simulator():
         k4 = f(x + h * k3)
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         q, v = x[:chain.model.nv], x[chain.model.nv:]
-    report = sim.step(n, np.zeros((2 * n + 1, ks.C_SIZE)), np.zeros(6))
+    report = sim.step(n, CommandRows.zeros(n), np.zeros(6))
     assert report.ok and report.steps == n
     moved = np.abs(actuated(chain, q) - actuated(chain, chain.configuration(np.array(settings.home)))).max()
     assert moved > 1e-3                                      # it really moved

@@ -4,7 +4,8 @@ import pytest
 from helpers import GEOM, Q_STAR, independent_actuators, random_poses
 
 from upu5dof_ros.core.errors import LegLengthError, NonFiniteInputError, PoseDomainError
-from upu5dof_ros.core.forward import MAX_SOLUTIONS, eliminant_values, forward_displacement, track_forward
+from upu5dof_ros.core.forward import MAX_SOLUTIONS, eliminant_values, forward_displacement
+from upu5dof_ros.core.motion import track_motion
 from upu5dof_ros.core.inverse import actuator_positions
 
 pytestmark = pytest.mark.core
@@ -114,7 +115,7 @@ def test_tracking_follows_the_branch_along_a_trajectory():
     act = actuator_positions(GEOM, q)
     prev = q[0]
     for k in range(len(t)):
-        tr = track_forward(GEOM, act[k], prev)
+        tr = track_motion(GEOM, act[k], prev)
         assert tr.status == "ok"
         np.testing.assert_allclose(tr.q, q[k], atol=1e-9)
         prev = tr.q

@@ -30,9 +30,11 @@ def corrected_5c(q):
     D = Yo * (sa * cl + ca * sb * sl) - Zo * cb * sl
     common = K**2 * ta**2 + Yo**2 + Zo**2 + E**2 + e**2 + E * Yo
     t1 = b * K * ta * (e * ca * cl - e * sa * sb * sl - E)
-    r1 = common + t1 + b * e * D - e * G + (e * E / 2) * (b * sa * (cl - cb) + (b * ca + 3 * sa) * sb * sl - ca * (3 * cl + cb))
+    r1 = common + t1 + b * e * D - e * G + (e * E / 2) * (b * sa * (cl - cb) + (b * ca + 3 * sa) * sb * sl
+                                                          - ca * (3 * cl + cb))
     r2 = K**2 / ca**2 + Zo**2 + e**2 - 2 * e * K * cb / ca + 2 * e * Zo * sb
-    r3 = common - t1 - b * e * D - e * G - (e * E / 2) * (b * sa * (cl - cb) + (b * ca - 3 * sa) * sb * sl + ca * (3 * cl + cb))
+    r3 = common - t1 - b * e * D - e * G - (e * E / 2) * (b * sa * (cl - cb) + (b * ca - 3 * sa) * sb * sl
+                                                          + ca * (3 * cl + cb))
     return np.array([r1, r2, r3])
 
 

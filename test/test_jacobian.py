@@ -5,8 +5,9 @@ from helpers import GEOM, QD_STAR, QDD_STAR, Q_STAR, Trajectory, pose_elementary
 
 from upu5dof_ros.core.errors import InadmissibleMotionError, SingularPoseError
 from upu5dof_ros.core.inverse import inverse_displacement
-from upu5dof_ros.core.jacobian import (constraint_line, euler_rate_rows, forward_velocity, inverse_velocity,
-                                       jacobian, project_twist, require_admissible, twist_residual)
+from upu5dof_ros.core.jacobian import (constraint_line, euler_rate_rows, forward_velocity, jacobian, project_twist,
+                                       require_admissible, twist_residual)
+from upu5dof_ros.core.reference import inverse_velocity
 
 pytestmark = pytest.mark.core
 

@@ -13,7 +13,8 @@ from helpers import GEOM, independent_actuators
 from path_cases import GEOMETRIES, N, evaluate, evaluate_all, inputs, poses
 
 from upu5dof_ros.core.errors import InputShapeError, LegLengthError, NonFiniteInputError, PoseDomainError
-from upu5dof_ros.core.forward import forward_displacement, track_forward
+from upu5dof_ros.core.forward import forward_displacement
+from upu5dof_ros.core.motion import track_motion
 from upu5dof_ros.core.geometry import Geometry
 from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import jacobian
@@ -21,7 +22,8 @@ from upu5dof_ros.core.kernels import JIT
 from upu5dof_ros.core.linalg import solve_batch
 from upu5dof_ros.core.pose import position_quaternion_to_q, q_to_position_quaternion
 from upu5dof_ros.core.singularity import condition_number, normalized_jacobian
-from upu5dof_ros.core.solve import forward_modes, solve_inverse
+from upu5dof_ros.core.solve import solve_inverse
+from upu5dof_ros.core.motion import forward_modes
 
 pytestmark = pytest.mark.core
 
@@ -104,7 +106,8 @@ def test_compiled_kernels_equal_the_interpreted_source(tmp_path):
     """The same inputs through numba and through the interpreter (a subprocess with UPU5DOF_JIT=0)."""
     out = tmp_path / "interpreted.npz"
     here = Path(__file__).resolve().parent
-    env = {**os.environ, "UPU5DOF_JIT": "0", "PYTHONPATH": os.pathsep.join([str(here), os.environ.get("PYTHONPATH", "")])}
+    env = {**os.environ, "UPU5DOF_JIT": "0",
+           "PYTHONPATH": os.pathsep.join([str(here), os.environ.get("PYTHONPATH", "")])}
     subprocess.run([sys.executable, str(here / "path_cases.py"), str(out)], check=True, env=env, timeout=600)
     interpreted = dict(np.load(out))
     compiled = evaluate_all()
@@ -161,7 +164,7 @@ def test_flipped_assembly_modes_are_reported_not_tracked():
     assert np.min(np.abs(flipped - q).max(-1)) < 1e-9
     status, modes, n_flipped = forward_modes(GEOM, act)
     assert n_flipped == len(flipped) and sum(not m.upright for m in modes) == n_flipped
-    tr = track_forward(GEOM, act, q * [1, 0, 1, 1, 1])
+    tr = track_motion(GEOM, act, q * [1, 0, 1, 1, 1])
     assert tr.q is None or abs(tr.q[1]) < np.pi / 2
 
 
@@ -191,7 +194,7 @@ BAD_ACT = [([np.nan, 1, 1, 0, 0], NonFiniteInputError, "NaN or Inf"),
 @pytest.mark.parametrize("act, err, match", BAD_ACT)
 def test_bad_actuators_same_error_on_every_path(act, err, match):
     messages = []
-    for call in (lambda: forward_displacement(GEOM, act), lambda: track_forward(GEOM, act, np.zeros(5)),
+    for call in (lambda: forward_displacement(GEOM, act), lambda: track_motion(GEOM, act, np.zeros(5)),
                  lambda: forward_modes(GEOM, act), lambda: forward_displacement(GEOM, [act, act])):
         with pytest.raises(err, match=match) as info:
             call()

@@ -15,12 +15,12 @@ from upu5dof_ros.cli import main
 from upu5dof_ros.config import read_parameter_file, settings_from_values
 from upu5dof_ros.core.actuator_limits import ActuatorLimits
 from upu5dof_ros.core.dynamics import inverse_dynamics
-from upu5dof_ros.core.errors import GeometryError, NonFiniteInputError, PathRefusedError
+from upu5dof_ros.core.errors import ConfigError, NonFiniteInputError, PathRefusedError
 from upu5dof_ros.core.planning.coefficients import path_coefficients
 from upu5dof_ros.core.planning.path import spline_path
 from upu5dof_ros.core.planning.plan import plan_path
 from upu5dof_ros.core.rates import accel_from_rates, twist_from_rates
-from upu5dof_ros.trajectories import PAPER_WRENCH
+from upu5dof_ros.core.trajectories import PAPER_WRENCH
 
 #: The pure-core tests, run again with the kernels interpreted (UPU5DOF_JIT=0); the 4x-grid and CLI tests are not
 #: marked (each takes seconds there).
@@ -211,7 +211,7 @@ def test_a_load_beyond_the_effort_limits_is_refused_with_the_drive():
                                          ("limits.actuator_acceleration", [1.0] * 4),
                                          ("limits.actuator_jerk", "fast")])
 def test_non_positive_or_malformed_limits_are_refused(name, value):
-    with pytest.raises(GeometryError, match=f"{name} must be 5 positive finite values"):
+    with pytest.raises(ConfigError, match=f"{name} must be 5 positive finite values"):
         settings_from_values({name: value})
     assert settings_from_values({name: [1e6] * 5}).actuator_limits      # "no limit in practice" is admitted
 

@@ -203,7 +203,8 @@ def test_readme_recipes_are_current():
     import re
     from importlib.metadata import entry_points
     readme = (ROOT / "README.md").read_text()
-    velocity_row = next(line for line in readme.splitlines() if line.startswith("| velocity |"))
+    manual = (ROOT / "docs" / "nodes.md").read_text()                  # the recipes moved there (issue 17)
+    velocity_row = next(line for line in manual.splitlines() if line.startswith("| velocity |"))
     assert "ff_velocity_scale: 1.0" in velocity_row
     usage = re.search(r"`upu5dof_launch \[--params-file FILE\] \[([^\]]*)\]", readme).group(1)
     assert usage == "--demo | --sim | --plan"

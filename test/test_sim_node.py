@@ -24,7 +24,7 @@ from upu5dof_ros.nodes import messages as m
 from upu5dof_ros.nodes.forward_node import ForwardNode
 from upu5dof_ros.nodes.inverse_node import InverseNode
 from upu5dof_ros.nodes.sim_node import SimNode
-from upu5dof_ros.trajectories import demo_trajectory
+from upu5dof_ros.core.trajectories import demo_trajectory
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml"
 SETTINGS = load_settings(EXAMPLE)
@@ -200,7 +200,7 @@ def test_external_wrench_loads_the_servos(h):
     from geometry_msgs.msg import WrenchStamped
 
     from upu5dof_ros.core.dynamics import inverse_dynamics
-    from upu5dof_ros.core.solve import track_motion
+    from upu5dof_ros.core.motion import track_motion
     states = h.collect(JointState, "/solo/joint_states")
     assert h.spin_until(lambda: len(states) > 30, 5.0)
     wrench = np.array([300.0, -200.0, -800.0, 20.0, -30.0, 10.0])

@@ -10,10 +10,10 @@ from helpers import derivative, independent_actuators
 
 from upu5dof_ros.config import load_settings
 from upu5dof_ros.core.dynamics import inverse_dynamics
-from upu5dof_ros.core.errors import GeometryError, NonFiniteInputError
-from upu5dof_ros.core.kernels import simulate as ks
+from upu5dof_ros.core.errors import NonFiniteInputError, SimulationError
 from upu5dof_ros.core.mass import MassModel
 from upu5dof_ros.core.rates import accel_from_rates, twist_from_rates
+from upu5dof_ros.core.simulation import SIM_ILL_CONDITIONED, SIM_NO_POSE, CommandRows
 from upu5dof_ros.sim.interpolation import TrajectoryPlan
 from upu5dof_ros.sim.machine import Simulator
 
@@ -48,7 +48,7 @@ def test_free_motion_without_gravity_keeps_the_bodies_energy():
     sim.set_state(sim.positions, [0.004, -0.003, 0.005, 0.01, -0.012])
     e0 = sum(body_energy(mass, sim))
     n = 5000
-    report = sim.step(n, np.zeros((2 * n + 1, ks.C_SIZE)), np.zeros(6))
+    report = sim.step(n, CommandRows.zeros(n), np.zeros(6))
     assert report.ok and report.steps == n and not report.contact.any()
     assert np.abs(sim.positions - simulator().positions).max() > 5e-3      # it moved
     assert abs(sum(body_energy(mass, sim)) - e0) <= 1e-6 * e0
@@ -58,7 +58,7 @@ def test_falling_under_gravity_trades_potential_for_kinetic_energy():
     sim = simulator(command_interface="effort")
     k0, u0 = body_energy(MASS, sim)
     n = 80
-    assert sim.step(n, np.zeros((2 * n + 1, ks.C_SIZE)), np.zeros(6)).ok
+    assert sim.step(n, CommandRows.zeros(n), np.zeros(6)).ok
     k1, u1 = body_energy(MASS, sim)
     assert k0 == pytest.approx(0.0, abs=1e-12) and u0 - u1 > 1.0
     assert abs((k1 - k0) + (u1 - u0)) <= 1e-6 * (u0 - u1)
@@ -81,11 +81,11 @@ def test_inverse_dynamics_efforts_replayed_reproduce_the_trajectory():
     tau = inverse_dynamics(GEOM, MASS, q, twist_from_rates(GEOM, q, qd), accel_from_rates(GEOM, q, qd, qdd),
                            wrench, policy="project", tolerance=1e-7).total[:, :5]
     sim.set_state(independent_actuators(GEOM, q[0]), derivative(lambda s: independent_actuators(GEOM, q_of(s)), 0.0))
-    C = np.zeros((2 * n + 1, ks.C_SIZE))
-    C[:, ks.C_EFF:ks.C_EFF + 5] = tau
+    C = CommandRows.zeros(n)
+    C.efforts[:] = tau
     worst = 0.0
     for k in range(10):                                     # 10 calls of 100 steps, as the node does
-        report = sim.step(100, C[200 * k:200 * k + 201], wrench)
+        report = sim.step(100, C.window(100 * k, 100), wrench)
         assert report.ok
         worst = max(worst, np.abs(sim.positions - independent_actuators(GEOM, q[200 * (k + 1)])).max())
     assert worst <= 1e-6
@@ -104,7 +104,7 @@ def test_position_servo_equilibrium_carries_the_weight():
     gravity = inverse_dynamics(GEOM, MASS, sim.q, np.zeros(6), np.zeros(6)).gravity[:5]
     n = 500
     C = sim.hold(n)
-    C[:, ks.C_POS:ks.C_POS + 5] = x_ref
+    C.positions[:] = x_ref
     report = sim.step(n, C, np.zeros(6))
     assert report.ok
     np.testing.assert_allclose(report.effort, gravity, rtol=1e-6, atol=1e-6)
@@ -116,10 +116,10 @@ def test_a_small_step_command_is_tracked_by_the_servo():
     sim = simulator()
     n = 4000
     C = sim.hold(n)
-    C[:, ks.C_POS + 1] += 0.01                           # r2 one centimetre longer
+    C.positions[:, 1] += 0.01                               # r2 one centimetre longer
     ff = inverse_dynamics(GEOM, MASS, sim.q, np.zeros(6), np.zeros(6)).gravity[:5]
-    C[:, ks.C_EFF:ks.C_EFF + 5] = ff                      # gravity feed-forward, as the inverse node gives it
-    target = C[0, ks.C_POS:ks.C_POS + 5]
+    C.efforts[:] = ff                                       # gravity feed-forward, as the inverse node gives it
+    target = C.positions[0]
     assert sim.step(n, C, np.zeros(6)).ok
     assert np.abs(sim.positions - target).max() < 2e-4     # within the weight's change over the move, / kp
 
@@ -131,13 +131,13 @@ def test_stroke_end_is_a_hard_stop():
     sim.set_state(sim.positions + [0.2, 0.0, 0.0, 0.0, 0.0], np.zeros(5))    # r1 near the end of its stroke
     n = 2000
     C = sim.hold(n)
-    C[:, ks.C_POS] = LIMITS.leg_max + 0.005               # beyond it
-    C[:, ks.C_EFF:ks.C_EFF + 5] = inverse_dynamics(GEOM, MASS, sim.q, np.zeros(6), np.zeros(6)).gravity[:5]
+    C.positions[:, 0] = LIMITS.leg_max + 0.005               # beyond it
+    C.efforts[:] = inverse_dynamics(GEOM, MASS, sim.q, np.zeros(6), np.zeros(6)).gravity[:5]
     report = sim.step(n, C, np.zeros(6))
     assert report.ok
     assert report.contact[0] == 1.0 and not report.contact[1:].any()
     assert sim.positions[0] == LIMITS.leg_max and abs(sim.rates[0]) < 1e-12
-    np.testing.assert_allclose(sim.positions[1:], C[0, 1:5], atol=5e-3)    # the servos hold the rest (reaction)
+    np.testing.assert_allclose(sim.positions[1:], C.positions[0, 1:], atol=5e-3)   # the servos hold the rest (reaction)
 
 
 def test_the_simulation_stops_before_leaving_the_regular_workspace():
@@ -148,10 +148,10 @@ def test_the_simulation_stops_before_leaving_the_regular_workspace():
     n = 4000
     C = sim.hold(n)
     ramp = np.clip(np.linspace(0.0, 1.6, 2 * n + 1), 0.0, 1.0)[:, None]       # 2.5 s to the slice, then held
-    C[:, ks.C_POS + 3:ks.C_POS + 5] = C[0, ks.C_POS + 3:ks.C_POS + 5] * (1.0 - ramp)
-    C[:, ks.C_EFF:ks.C_EFF + 5] = inverse_dynamics(GEOM, MASS, sim.q, np.zeros(6), np.zeros(6)).gravity[:5]
+    C.positions[:, 3:5] = C.positions[0, 3:5] * (1.0 - ramp)
+    C.efforts[:] = inverse_dynamics(GEOM, MASS, sim.q, np.zeros(6), np.zeros(6)).gravity[:5]
     report = sim.step(n, C, np.zeros(6))
-    assert report.status == ks.SIM_ILL_CONDITIONED and report.steps < n and sim.stopped
+    assert report.status == SIM_ILL_CONDITIONED and report.steps < n and sim.stopped
     assert report.condition > LIMITS.max_condition and np.isfinite(sim.y).all()
     assert report.steps > 100                                                   # it got under way first
     assert sim.step(1, sim.hold(1), np.zeros(6)).steps == 0
@@ -165,9 +165,9 @@ def test_a_violent_command_stops_the_simulation_cleanly():
     sim = simulator()
     n = 3000
     C = sim.hold(n)
-    C[:, ks.C_POS + 3] = C[:, ks.C_POS + 4] = 0.0
+    C.positions[:, 3] = C.positions[:, 4] = 0.0
     report = sim.step(n, C, np.zeros(6))
-    assert report.status in (ks.SIM_ILL_CONDITIONED, ks.SIM_NO_POSE) and report.steps < n and sim.stopped
+    assert report.status in (SIM_ILL_CONDITIONED, SIM_NO_POSE) and report.steps < n and sim.stopped
     assert np.isfinite(sim.y).all() and np.isfinite(sim.q).all()
 
 
@@ -176,13 +176,13 @@ def test_bad_state_and_commands_are_refused():
     sim = simulator()
     with pytest.raises(NonFiniteInputError, match="5 finite positions"):
         sim.set_state([np.nan, 1, 1, 0, 0], np.zeros(5))
-    with pytest.raises(GeometryError, match="outside the limits"):
+    with pytest.raises(SimulationError, match="outside the limits"):
         sim.set_state(sim.positions + [0.0, 0, 0, 0.5, 0], np.zeros(5))        # alpha = 0.65 > 0.6
     with pytest.raises(NonFiniteInputError, match="finite rows"):
         C = sim.hold(2)
-        C[1, 0] = np.inf
+        C.positions[1, 0] = np.inf
         sim.step(2, C, np.zeros(6))
-    with pytest.raises(GeometryError, match="needs a mass model"):
+    with pytest.raises(SimulationError, match="needs a mass model"):
         Simulator(GEOM, MassModel(), LIMITS, EXAMPLE.sim, HOME)
 
 

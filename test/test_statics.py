@@ -77,7 +77,8 @@ def test_rod_torsion_closed_form():
         ik, J, f, line = solve(q, random_wrench(rng))
         d2 = ik.delta[1]
         theta = np.arctan2(d2[2], -np.sin(q[0]) * d2[0] + np.cos(q[0]) * d2[1])
-        closed = ((f[3] + f[5] * ik.legs[1] * np.cos(theta)) * np.sin(theta - q[1]) + f[4] * np.cos(theta)) / np.cos(q[1])
+        closed = (((f[3] + f[5] * ik.legs[1] * np.cos(theta)) * np.sin(theta - q[1]) + f[4] * np.cos(theta))
+                  / np.cos(q[1]))
         rod = rod_loads(J, f, ik, GEOM.base_joints[1])
         assert rod.torsion == pytest.approx(closed, abs=1e-10 * np.max(np.abs(f)))
 

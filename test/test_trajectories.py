@@ -6,7 +6,7 @@ from upu5dof_ros.config import load_settings
 from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import jacobian
 from upu5dof_ros.core.singularity import condition_number
-from upu5dof_ros.trajectories import demo_trajectory
+from upu5dof_ros.core.trajectories import demo_trajectory
 
 
 def test_rates_are_exact():

@@ -21,7 +21,8 @@ from .cli_plan import add_plan_parser, plan_command, print_plan_table
 from .cli_record import add_record_parsers, plot_command, print_plot_table, print_record_table, record_command
 from .config import Settings, load_settings
 from .core.errors import Upu5dofError
-from .core.solve import forward_modes, solve_inverse
+from .core.solve import solve_inverse
+from .core.motion import forward_modes
 from .core.pose import POLICY_PROJECT, POLICY_REJECT
 
 
@@ -41,10 +42,7 @@ def jsonable(x: Any) -> Any:
 
 
 def _limit_warnings(settings: Settings, q: np.ndarray, legs: np.ndarray, cond: float) -> list[str]:
-    out = [f"outside limits: {v}" for v in settings.limits.violations(q, legs)]
-    if not cond <= settings.limits.max_condition:
-        out.append(f"condition number {cond:.4g} above limits.max_condition {settings.limits.max_condition:g}")
-    return out
+    return settings.limits.verdict(q, legs, cond)
 
 
 def inverse_report(settings: Settings, q: Sequence[float], twist=None, accel=None, wrench=None,
@@ -165,7 +163,8 @@ def build_parser() -> argparse.ArgumentParser:
     inv.add_argument("--q", nargs=5, type=float, required=True, metavar=("ALPHA", "BETA", "LAMBDA", "YO", "ZO"))
     inv.add_argument("--twist", nargs=6, type=float, metavar="V", help="vx vy vz wx wy wz (m/s, rad/s)")
     inv.add_argument("--accel", nargs=6, type=float, metavar="A", help="ax ay az ex ey ez (m/s2, rad/s2)")
-    inv.add_argument("--wrench", nargs=6, type=float, metavar="W", help="Fx Fy Fz Tx Ty Tz on the platform at o (N, N m)")
+    inv.add_argument("--wrench", nargs=6, type=float, metavar="W",
+                     help="Fx Fy Fz Tx Ty Tz on the platform at o (N, N m)")
     inv.add_argument("--project", action="store_true", help="project an inadmissible twist/accel instead of refusing")
     fwd = sub.add_parser("forward", help="actuators -> every assembly mode")
     fwd.add_argument("--actuators", nargs=5, type=float, required=True, metavar=("R1", "R2", "R3", "ALPHA", "LAMBDA"))
@@ -174,7 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
     wsp = sub.add_parser("workspace", help="reachable workspace: volume, error, extents, symmetry (+ figures)")
     wsp.add_argument("--leg-min", type=float, help="override limits.leg_min (m)")
     wsp.add_argument("--leg-max", type=float, help="override limits.leg_max (m)")
-    wsp.add_argument("--angle-limit", type=float, help="joint-cone limit: largest angle of a leg from the base normal (rad)")
+    wsp.add_argument("--angle-limit", type=float,
+                     help="joint-cone limit: largest angle of a leg from the base normal (rad)")
     wsp.add_argument("--max-tilt", type=float, help="largest platform tilt from the base normal (deg)")
     wsp.add_argument("--min-leg-distance", type=float, help="smallest distance between the leg axes (m)")
     wsp.add_argument("--resolution", type=float, nargs="+", default=[0.04, 0.02, 0.01],

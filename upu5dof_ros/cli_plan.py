@@ -7,12 +7,11 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
-import yaml
 
-from .config import Settings
+from .config import Settings, read_yaml_file
 from .core.errors import Upu5dofError
 
 
@@ -31,18 +30,7 @@ def add_plan_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def read_path_file(path: str | Path) -> tuple[Any, Any]:
     """(waypoints, wrench or None) of a PATH.yaml (PathFileError when it is not one)."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except yaml.YAMLError as exc:
-        raise PathFileError(f"{path}: not a YAML file ({str(exc).splitlines()[0]})") from None
-    except UnicodeDecodeError:
-        raise PathFileError(f"{path}: not a YAML file (not UTF-8 text)") from None
-    if not isinstance(data, Mapping) or "waypoints" not in data:
-        raise PathFileError(f"{path}: expected a mapping with 'waypoints' (and optionally 'wrench')")
-    unknown = sorted(set(data) - {"waypoints", "wrench"})
-    if unknown:
-        raise PathFileError(f"{path}: unknown key(s) {', '.join(map(str, unknown))}")
+    data = read_yaml_file(path, PathFileError, keys=("waypoints", "wrench"), required=("waypoints",))
     return data["waypoints"], data.get("wrench")
 
 

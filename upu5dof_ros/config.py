@@ -12,7 +12,8 @@ from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
 import yaml
 
 from .core.actuator_limits import ActuatorLimits
-from .core.errors import GeometryError
+from .core.constants import COMMAND_FIELDS
+from .core.errors import ConfigError
 from .core.geometry import Geometry, Limits
 from .core.mass import PARAMETER_OF, MassModel
 from .core.pose import POLICIES
@@ -21,7 +22,7 @@ CONFIG_NAME = "upu5dof.yaml"
 #: The example mass model shipped beside CONFIG_NAME (README "Inverse dynamics").
 DYNAMICS_EXAMPLE_NAME = "upu5dof_dynamics_example.yaml"
 #: JointTrajectoryPoint fields that controller/joint_trajectory may carry, and what controller/commands may carry.
-CONTROLLER_FIELDS = ("positions", "velocities", "accelerations", "effort")
+CONTROLLER_FIELDS = COMMAND_FIELDS
 CONTROLLER_COMMANDS = ("positions", "velocities", "effort")
 #: What the simulator's drives take (sim.command_interface).
 SIM_INTERFACES = ("position", "velocity", "effort")
@@ -77,14 +78,16 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("limits.max_condition", 1000.0, "largest accepted unit-free condition number of J", 1.0, 1e12),
     ParameterSpec("base_frame", "base_link", "frame of the fixed base {B}, origin O"),
     ParameterSpec("platform_frame", "platform", "frame of the moving platform {m}, origin o"),
-    ParameterSpec("joint_names", ["r1", "r2", "r3", "alpha", "lambda"], "actuator names, in the order r1 r2 r3 alpha lambda"),
-    ParameterSpec("description.prefix", "", "prefix of the URDF's passive joints and inner links (platform/joint_states "
-                  "names them so); give joint_names, base_frame and platform_frame the same prefix for several "
-                  "machines in one TF tree (upu5dof urdf --prefix)"),
+    ParameterSpec("joint_names", ["r1", "r2", "r3", "alpha", "lambda"],
+                  "actuator names, in the order r1 r2 r3 alpha lambda"),
+    ParameterSpec("description.prefix", "", "prefix of the URDF's passive joints and inner links "
+                  "(platform/joint_states names them so); give joint_names, base_frame and platform_frame the same "
+                  "prefix for several machines in one TF tree (upu5dof urdf --prefix)"),
     ParameterSpec("constraint_policy", "reject", "off-constraint pose/twist/accel targets: 'reject' or 'project'",
                   choices=POLICIES),
     ParameterSpec("constraint_tolerance", 1e-6, "accepted 5-DoF constraint residual (m, m/s, m/s^2)", 0.0, 1.0),
-    ParameterSpec("input_timeout", 0.5, "age (s) after which the latest twist/accel/wrench counts as zero", 0.0, 3600.0),
+    ParameterSpec("input_timeout", 0.5, "age (s) after which the latest twist/accel/wrench counts as zero",
+                  0.0, 3600.0),
     ParameterSpec("home", [0.15, 0.0, 0.2, 0.0, 1.1], "home pose [alpha, beta, lambda, Yo, Zo] (rad, rad, rad, m, m)"),
     ParameterSpec("max_branch_jump", 0.2, "largest pose change between FK updates before it is a branch jump "
                   "(unit-free: rad, and m divided by the platform radius e)", 0.0, 100.0),
@@ -226,14 +229,14 @@ class SimSettings:
 
 
 def sim_settings(values: Mapping[str, Any]) -> SimSettings:
-    """SimSettings of the sim.* parameters (GeometryError with the reason when invalid)."""
+    """SimSettings of the sim.* parameters (ConfigError with the reason when invalid)."""
     def floats(name: str, n: int) -> Tuple[float, ...]:
         out = tuple(float(x) for x in values[name])
         if len(out) != n:
-            raise GeometryError(f"{name} must have {n} values, got {list(out)}")
+            raise ConfigError(f"{name} must have {n} values, got {list(out)}")
         return out
     if values["sim.command_interface"] not in SIM_INTERFACES:
-        raise GeometryError(f"sim.command_interface must be one of {SIM_INTERFACES}, got "
+        raise ConfigError(f"sim.command_interface must be one of {SIM_INTERFACES}, got "
                             f"{values['sim.command_interface']!r}")
     out = SimSettings(rate=float(values["sim.rate"]), publish_rate=float(values["sim.publish_rate"]),
                       command_interface=values["sim.command_interface"], kp=floats("sim.kp", 5),
@@ -242,7 +245,7 @@ def sim_settings(values: Mapping[str, Any]) -> SimSettings:
                       publish_clock=bool(values["sim.publish_clock"]),
                       real_time_factor=float(values["sim.real_time_factor"]))
     if out.publish_rate > out.rate:
-        raise GeometryError(f"sim.publish_rate {out.publish_rate:g} Hz must not exceed sim.rate {out.rate:g} Hz")
+        raise ConfigError(f"sim.publish_rate {out.publish_rate:g} Hz must not exceed sim.rate {out.rate:g} Hz")
     return out
 
 
@@ -267,7 +270,7 @@ def read_parameter_file(path: str | Path, node_names: Iterable[str] = ()) -> Dic
     with open(path, encoding="utf-8") as fh:
         data = yaml.safe_load(fh) or {}
     if not isinstance(data, Mapping):
-        raise GeometryError(f"{path}: not a ROS 2 parameter file (top level must be a mapping)")
+        raise ConfigError(f"{path}: not a ROS 2 parameter file (top level must be a mapping)")
     values: Dict[str, Any] = {}
     for section in ("/**", *node_names, *(f"/{n}" for n in node_names)):
         body = data.get(section)
@@ -275,54 +278,54 @@ def read_parameter_file(path: str | Path, node_names: Iterable[str] = ()) -> Dic
             values.update(flatten(body["ros__parameters"]))
     unknown = sorted(set(values) - set(SPEC_BY_NAME))
     if unknown:
-        raise GeometryError(f"{path}: unknown parameter(s) {', '.join(unknown)}")
+        raise ConfigError(f"{path}: unknown parameter(s) {', '.join(unknown)}")
     return values
 
 
 def _pair(values: Mapping[str, Any], name: str) -> Tuple[float, float]:
     v = values[name]
     if not isinstance(v, (list, tuple)) or len(v) != 2:
-        raise GeometryError(f"{name} must be [min, max], got {v!r}")
+        raise ConfigError(f"{name} must be [min, max], got {v!r}")
     return float(v[0]), float(v[1])
 
 
 def settings_from_values(values: Mapping[str, Any]) -> Settings:
-    """Validate a flat parameter mapping (missing names take defaults); GeometryError with the reason if invalid."""
+    """Validate a flat parameter mapping (missing names take defaults); ConfigError with the reason if invalid."""
     v = {**defaults(), **values}
     for spec in PARAMETERS:
         x = v[spec.name]
         if spec.low is not None and isinstance(x, (int, float)) and not isinstance(x, bool):
             if not spec.low <= x <= spec.high:
-                raise GeometryError(f"{spec.name} = {x} outside its range [{spec.low}, {spec.high}]")
+                raise ConfigError(f"{spec.name} = {x} outside its range [{spec.low}, {spec.high}]")
         if spec.choices and isinstance(spec.default, str) and x not in spec.choices:
-            raise GeometryError(f"{spec.name} must be one of {spec.choices}, got {x!r}")
+            raise ConfigError(f"{spec.name} must be one of {spec.choices}, got {x!r}")
     geometry = Geometry(float(v["geometry.base_side"]), float(v["geometry.platform_side"]))
     limits = Limits(leg_min=float(v["limits.leg_min"]), leg_max=float(v["limits.leg_max"]),
                     alpha=_pair(v, "limits.alpha"), beta=_pair(v, "limits.beta"),
                     lambda_=_pair(v, "limits.lambda"), max_condition=float(v["limits.max_condition"]))
     names = tuple(str(n) for n in v["joint_names"])
     if len(names) != 5 or len(set(names)) != 5 or not all(names):
-        raise GeometryError(f"joint_names must be 5 distinct non-empty names, got {list(names)}")
+        raise ConfigError(f"joint_names must be 5 distinct non-empty names, got {list(names)}")
     if v["constraint_policy"] not in POLICIES:
-        raise GeometryError(f"constraint_policy must be one of {POLICIES}, got {v['constraint_policy']!r}")
+        raise ConfigError(f"constraint_policy must be one of {POLICIES}, got {v['constraint_policy']!r}")
     home = tuple(float(x) for x in v["home"])
     if len(home) != 5:
-        raise GeometryError(f"home must be [alpha, beta, lambda, Yo, Zo], got {list(home)}")
+        raise ConfigError(f"home must be [alpha, beta, lambda, Yo, Zo], got {list(home)}")
     for frame in ("base_frame", "platform_frame"):
         if not isinstance(v[frame], str) or not v[frame]:
-            raise GeometryError(f"{frame} must be a non-empty frame id")
+            raise ConfigError(f"{frame} must be a non-empty frame id")
     fields = tuple(str(f) for f in v["controller.fields"])
     if not fields or len(set(fields)) != len(fields) or not set(fields) <= set(CONTROLLER_FIELDS):
-        raise GeometryError(f"controller.fields must be distinct names among {list(CONTROLLER_FIELDS)}, got "
+        raise ConfigError(f"controller.fields must be distinct names among {list(CONTROLLER_FIELDS)}, got "
                             f"{list(fields)}")
     if not {"positions", "velocities"} & set(fields):
-        raise GeometryError(f"controller.fields {list(fields)} needs positions or velocities: "
+        raise ConfigError(f"controller.fields {list(fields)} needs positions or velocities: "
                             "joint_trajectory_controller rejects points with neither")
     prefix = v["description.prefix"]
     if not isinstance(prefix, str) or not all(c.isalnum() or c in "_/" for c in prefix):
-        raise GeometryError(f"description.prefix must be letters, digits, '_' or '/', got {prefix!r}")
+        raise ConfigError(f"description.prefix must be letters, digits, '_' or '/', got {prefix!r}")
     if v["controller.commands"] not in CONTROLLER_COMMANDS:
-        raise GeometryError(f"controller.commands must be one of {CONTROLLER_COMMANDS}, got "
+        raise ConfigError(f"controller.commands must be one of {CONTROLLER_COMMANDS}, got "
                             f"{v['controller.commands']!r}")
     return Settings(geometry=geometry, limits=limits, base_frame=v["base_frame"], platform_frame=v["platform_frame"],
                     joint_names=names, constraint_policy=v["constraint_policy"],
@@ -347,7 +350,7 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
 
 
 def mass_model(values: Mapping[str, Any]) -> MassModel:
-    """The MassModel of the `dynamics.*` parameters (GeometryError when unphysical)."""
+    """The MassModel of the `dynamics.*` parameters (ConfigError when unphysical)."""
     return MassModel(**{name: values[param] for name, param in PARAMETER_OF.items()})
 
 
@@ -356,4 +359,29 @@ def load_settings(path: str | Path | None = None, node_names: Iterable[str] = ()
     return settings_from_values({} if path is None else read_parameter_file(path, node_names))
 
 
-__all__ = ["PARAMETERS", "Settings", "load_settings", "settings_from_values", "read_parameter_file"]
+
+def read_yaml_file(path: str | Path, error: type = ConfigError, keys: Optional[Tuple[str, ...]] = None,
+                   required: Tuple[str, ...] = ()) -> Any:
+    """The YAML document of the file `path` (OSError when it cannot be read). `error(message)` (an exception
+    class) is raised when it is not YAML or not UTF-8 text and, given `keys`, when it is not a mapping holding
+    every `required` key and no key outside `keys`; each message starts with the path."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except yaml.YAMLError as exc:
+        raise error(f"{path}: not a YAML file ({str(exc).splitlines()[0]})") from None
+    except UnicodeDecodeError:
+        raise error(f"{path}: not a YAML file (not UTF-8 text)") from None
+    if keys is not None:
+        if not isinstance(data, Mapping) or any(k not in data for k in required):
+            optional = ", ".join(repr(k) for k in keys if k not in required)
+            raise error(f"{path}: expected a mapping" + (f" with {', '.join(map(repr, required))}" if required else "")
+                        + (f" (and optionally {optional})" if optional else ""))
+        unknown = sorted(str(k) for k in set(data) - set(keys))
+        if unknown:
+            raise error(f"{path}: unknown key(s) {', '.join(unknown)}")
+    return data
+
+
+__all__ = ["PARAMETERS", "Settings", "load_settings", "settings_from_values", "read_parameter_file",
+           "read_yaml_file"]

@@ -47,18 +47,17 @@ def joint_values(settings: Settings, q: ArrayLike) -> Dict[str, float]:
     # one single-pose kernel call (a_i = R a_i^m + o and r_i = |a_i - A_i|, Eqs. 2-3): the forward node calls this
     # for every pose it publishes, and the batch kernels' thread launch per call starved a 2-core machine
     ik = solve_inverse(g, q).ik
-    a = np.asarray(ik.a)
-    legs = [float(r) for r in ik.legs]
+    legs, delta = [float(r) for r in ik.legs], np.asarray(ik.delta)      # delta_i = (a_i - A_i) / r_i (Eq. 3)
     alpha, beta, lam = float(q[0]), float(q[1]), float(q[2])
     ca, sa = math.cos(alpha), math.sin(alpha)
-    d2 = (a[1] - g.base_joints[1]) / legs[1]
+    d2 = delta[1]
     local = np.array([ca * d2[0] + sa * d2[1], -sa * d2[0] + ca * d2[1], d2[2]])   # Rz(alpha)^T d2 = (0, -s, c)
     tilt = math.atan2(-local[1], local[2])
     names, p = settings.joint_names, settings.description_prefix
     values = {names[0]: legs[0], names[1]: legs[1], names[2]: legs[2], names[3]: alpha, names[4]: lam,
               f"{p}upu_tilt": tilt, f"{p}upu_r3": beta - tilt}
     for i, leg in ((0, 1), (2, 3)):
-        values[f"{p}sps{leg}_x"], values[f"{p}sps{leg}_y"] = _sps_angles((a[i] - g.base_joints[i]) / legs[i])
+        values[f"{p}sps{leg}_x"], values[f"{p}sps{leg}_y"] = _sps_angles(delta[i])
     return values
 
 

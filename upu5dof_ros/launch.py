@@ -8,9 +8,10 @@ feed-forward, publishing /clock) and the forward node reading the simulator's jo
 driven by the demo target generator, which prints the tracking error and the efforts. --plan is the same loop
 driven by planned paths instead (upu5dof_demo_plan: target/path, time-optimal within the drives' limits).
 
-Each topic has exactly one publishing node (SETPOINT_REMAPS, SIM_REMAPS). Arguments after --ros-args go to every node (remaps, namespaces, log levels). Children run in sessions of their
-own with a parent-death signal, so none outlives the launcher; SIGINT or SIGTERM stops them all cleanly
-(SIGTERM, which each node answers by finishing its callback and exiting; SIGKILL after 5 s).
+Each topic has exactly one publishing node (SETPOINT_REMAPS, SIM_REMAPS). Arguments after --ros-args go to every
+node (remaps, namespaces, log levels). Children run in sessions of their own with a parent-death signal, so none
+outlives the launcher; SIGINT or SIGTERM stops them all cleanly (SIGTERM, which each node answers by finishing its
+callback and exiting; SIGKILL after 5 s).
 """
 from __future__ import annotations
 

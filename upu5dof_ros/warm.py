@@ -15,7 +15,8 @@ def main() -> None:
     from .core.jog import jog_step
     from .core.pose import q_to_position_quaternion
     from .core.planning.plan import plan_path
-    from .core.solve import solve_inverse, warm_up
+    from .core.solve import solve_inverse
+    from .core.warm_up import warm_up
     from .sim import machine
     s = load_settings(default_params_file(DYNAMICS_EXAMPLE_NAME))
     warm_up(s.geometry)
@@ -27,7 +28,7 @@ def main() -> None:
     # argument type: a read-only or differently laid-out array at run time would compile mid-run)
     from .nodes.paths import PathJob, plan_job
     from .nodes.targets import solve_targets, solver_for
-    from .trajectories import DEMO_PATH, DEMO_PATH_WRENCH
+    from .core.trajectories import DEMO_PATH, DEMO_PATH_WRENCH
     for settings in (s, load_settings()):
         pos, quat = q_to_position_quaternion(settings.geometry, DEMO_PATH[::-1])
         nan = np.full((len(DEMO_PATH), 6), np.nan)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.geometry import Geometry, Limits
+from ..core.pose import position_from_q
 
 
 def _leg_sinusoids(geom: Geometry, alpha, beta, o):
@@ -100,6 +101,6 @@ def paper_surfaces(geom: Geometry, limits: Limits, thetas_deg=THETAS_DEG, dr: fl
             for r1 in (limits.leg_min, limits.leg_max):
                 qs = [solve_points(geom, limits, a, r1, r2, r3, np.radians(th)) for a in alphas for r3 in r3s]
                 q = np.vstack(qs) if qs else np.zeros((0, 5))
-                pts = np.column_stack([(geom.E - q[:, 3]) * np.tan(q[:, 0]), q[:, 3], q[:, 4]])
+                pts = position_from_q(geom, q)                     # Eq. 4c
                 surfaces.append(Surface(th, r1, r2, q, pts))
     return surfaces

@@ -11,6 +11,7 @@ from ..core.geometry import Geometry, Limits
 from ..core.inverse import inverse_displacement
 from ..core.jacobian import jacobian
 from ..core.linalg import is_singular
+from ..core.membership import INSIDE, UNDECIDED, alpha_of_position, best_conditions
 from ..core.singularity import condition_number, jacobian_determinant
 from ..core.statics import actuator_efforts
 from . import workspace as ws
@@ -42,7 +43,7 @@ def volume_study(geom: Geometry, limits: Limits, resolutions=(0.04, 0.02, 0.01),
         open_ = g.undecided.copy()
         if np.any(open_):
             status, wit = ws.certify(geom, limits, g.points()[open_], options)
-            g.inside[open_], g.undecided[open_] = status == 1, status == -1
+            g.inside[open_], g.undecided[open_] = status == INSIDE, status == UNDECIDED
             g.witness[open_] = wit
         settled = int(open_.sum() - g.undecided.sum())
         grids.append(g)
@@ -65,12 +66,9 @@ def usable(geom: Geometry, limits: Limits, grid: ws.Grid, threshold: float,
            options: ws.WorkspaceOptions = ws.WorkspaceOptions()):
     """(usable mask, best condition per cell): a cell is usable when some feasible (beta, lambda) found there has a
     condition number <= threshold (on each of options.n_beta betas, the middle feasible one of options.n_lambda
-    lambda samples; kernel membership.best_condition)."""
-    from .membership import best_conditions
+    lambda samples; core.membership.best_conditions)."""
     idx = np.flatnonzero(grid.inside.ravel())
-    pts = np.ascontiguousarray(grid.points().reshape(-1, 3)[idx])
-    best = np.empty(len(idx))
-    best_conditions(geom.packed, limits.packed, options.packed(), pts, options.n_beta, options.n_lambda, best)
+    best = best_conditions(geom, limits, grid.points().reshape(-1, 3)[idx], options)
     cond = np.full(grid.inside.size, np.inf)
     cond[idx] = best
     cond = cond.reshape(grid.inside.shape)
@@ -88,7 +86,7 @@ def slice_maps(geom: Geometry, limits: Limits, q_fixed, axis: str, value: float,
         X, Y, Z = A, B, np.full(A.shape, value)
     else:
         X, Y, Z = A, np.full(A.shape, value), B
-    alpha, ok = ws.alpha_of_position(geom, np.stack([X, Y, Z], -1))
+    alpha, ok = alpha_of_position(geom, np.stack([X, Y, Z], -1))
     q = np.stack([alpha, np.full(A.shape, q_fixed[0]), np.full(A.shape, q_fixed[1]), Y, Z], -1)
     ik = inverse_displacement(geom, q)
     ok &= limits.inside(q, ik.legs)

@@ -11,6 +11,7 @@ import numpy as np  # noqa: E402
 
 from ..core.actuator_limits import UNITS, ActuatorLimits  # noqa: E402
 from ..core.planning.plan import ACTUATOR_NAMES, EFFORT_NAMES, PlanSamples  # noqa: E402
+from .figures import save_figure  # noqa: E402
 
 
 def plan_figure(samples: PlanSamples, limits: ActuatorLimits, path: Path) -> Path:
@@ -36,8 +37,4 @@ def plan_figure(samples: PlanSamples, limits: ActuatorLimits, path: Path) -> Pat
                 ax.set_xlabel("t (s)")
     fig.suptitle(f"time-optimal plan: duration {samples.t[-1]:.4f} s (limits dashed)")
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -11,7 +11,8 @@ import numpy as np
 
 from ..config import DYNAMICS_EXAMPLE_NAME, Settings, default_params_file, load_settings, params_file_candidates
 from ..core.mass import MassModel
-from ..trajectories import PAPER_WRENCH
+from ..core.membership import INSIDE
+from ..core.trajectories import PAPER_WRENCH
 from . import design, plots
 from . import workspace as ws
 from .construction import paper_surfaces
@@ -95,7 +96,7 @@ def _fraction_inside(geom, limits, surfaces) -> float:
     loose = replace(limits, leg_min=limits.leg_min - 1e-9, leg_max=limits.leg_max + 1e-9,
                     alpha=(limits.alpha[0] - 1e-9, limits.alpha[1] + 1e-9))
     status, _ = ws.certify(geom, loose, pts)
-    return float(np.mean(status == 1))
+    return float(np.mean(status == INSIDE))
 
 
 def _fraction(mask, data) -> float:

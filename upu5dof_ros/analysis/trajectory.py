@@ -3,16 +3,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.acceleration import forward_acceleration, inverse_acceleration, velocity_bias_direct
+from ..core.acceleration import forward_acceleration, velocity_bias_direct
 from ..core.constants import POLICY_PROJECT
 from ..core.dynamics import inverse_dynamics
 from ..core.geometry import Geometry
 from ..core.inverse import inverse_displacement
 from ..core.mass import MassModel
-from ..core.jacobian import constraint_line, forward_velocity, inverse_velocity, jacobian
+from ..core.jacobian import constraint_line, forward_velocity
 from ..core.rates import accel_from_rates, twist_from_rates
+from ..core.solve import solve_inverse_batch
 from ..core.statics import actuator_efforts, paper_constraint_torque, rod_loads
-from ..trajectories import PAPER_WRENCH, demo_trajectory
+from ..core.trajectories import PAPER_WRENCH, demo_trajectory
 
 
 def trajectory_study(geom: Geometry, duration: float = 10.0, n: int = 401, wrench=PAPER_WRENCH) -> dict:
@@ -22,9 +23,8 @@ def trajectory_study(geom: Geometry, duration: float = 10.0, n: int = 401, wrenc
     V, A = twist_from_rates(geom, q, qd), accel_from_rates(geom, q, qd, qdd)
     ik = inverse_displacement(geom, q)
     line = constraint_line(geom, ik)
-    J = jacobian(geom, ik)
-    rates = inverse_velocity(J, V)
-    a_in = inverse_acceleration(J, velocity_bias_direct(geom, ik, line, V), A)
+    chain = solve_inverse_batch(geom, q, V, A)          # J, J V and J A + V^T H V (Eqs. 12a, 17): the kernels
+    J, rates, a_in = chain.J, chain.velocity, chain.acceleration
     V_fwd = forward_velocity(J, rates[:, :5])
     A_fwd = forward_acceleration(J, velocity_bias_direct(geom, ik, line, V_fwd), a_in[:, :5])
     f = actuator_efforts(J, wrench)

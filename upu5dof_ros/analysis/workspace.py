@@ -3,52 +3,21 @@
 For a position p the constraint fixes alpha = atan(Xo / (E - Yo)) (Eq. 4c; E - Yo may be negative); p is in W
 when some (beta, lambda) within the limits satisfies every constraint: leg strokes, and optionally the joint-cone
 limit, the platform-tilt limit and a minimum distance between the leg axes (a simple interference model). The
-decision is the compiled branch and bound of `membership`: every "inside" comes with a witness pose, every
-"outside" is proved with Lipschitz bounds, and what neither budget settles is reported as undecided and counted in
+decision is core.membership's compiled branch and bound: every "inside" comes with a witness pose, every "outside"
+is proved with Lipschitz bounds, and what neither budget settles is reported as undecided and counted in
 the volume's error bar. The grid is classified z-slice by z-slice, in parallel over the cores, so memory stays at
 one slice of work plus the grid itself.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..core.geometry import Geometry, Limits
-from . import membership as mb
-
-
-def alpha_of_position(geom: Geometry, p: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """alpha fixed by a position through Eq. 4c, Xo = (E - Yo) tan(alpha), |alpha| < pi/2: arctan(Xo / (E - Yo)).
-    E - Yo may be negative (o beyond the R1 axis, leg 2 leaning outward). Returns (alpha, defined)."""
-    K = geom.E - p[..., 1]
-    defined = np.abs(K) > 1e-12
-    return np.arctan(p[..., 0] / np.where(defined, K, 1.0)), defined
-
-
-@dataclass(frozen=True)
-class WorkspaceOptions:
-    """Extra limits beyond Limits, None = not applied: joint-cone limit (rad, angle of each leg from the base
-    normal), largest platform tilt (rad, platform normal from Z), smallest distance between the leg axes (m).
-    max_depth and max_evals bound the branch and bound per position (beyond them: undecided); n_beta and n_lambda
-    are the samples of the usable-workspace search (design.usable)."""
-
-    cone_limit: Optional[float] = None
-    max_tilt: Optional[float] = None
-    n_beta: int = 61
-    n_lambda: int = 17
-    min_leg_distance: Optional[float] = None
-    max_depth: int = 40
-    max_evals: int = 5000
-
-    def packed(self) -> NDArray[np.float64]:
-        """The kernels' form (membership.O_*)."""
-        return np.array([2.0 if self.cone_limit is None else np.cos(self.cone_limit),
-                         -2.0 if self.max_tilt is None else np.cos(self.max_tilt),
-                         -1.0 if self.min_leg_distance is None else self.min_leg_distance,
-                         float(self.max_depth), float(self.max_evals)])
+from ..core.membership import INSIDE, UNDECIDED, WorkspaceOptions, membership, segment_distance  # noqa: F401
 
 
 #: The budget of `certify`: deeper and longer than a grid pass, for the positions that pass left undecided
@@ -57,37 +26,17 @@ class WorkspaceOptions:
 CERTIFY = dict(max_depth=60, max_evals=200_000)
 
 
-def membership(geom: Geometry, limits: Limits, points: NDArray[np.float64],
-               options: WorkspaceOptions = WorkspaceOptions()) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """(status (N,): 1 inside, 0 outside (proved), -1 undecided; witness q (N, 5), valid where inside)."""
-    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
-    status, witness = np.empty(len(pts), np.int64), np.zeros((len(pts), 5))
-    mb.members(geom.packed, limits.packed, options.packed(), pts, status, witness)
-    return status, witness
-
-
 def classify(geom: Geometry, limits: Limits, points: NDArray[np.float64],
              options: WorkspaceOptions = WorkspaceOptions()):
     """(inside (N,), witness q (N, 5)) for positions (N, 3); witnesses are valid where inside."""
     status, witness = membership(geom, limits, points, options)
-    return status == mb.INSIDE, witness
+    return status == INSIDE, witness
 
 
 def certify(geom: Geometry, limits: Limits, points: NDArray[np.float64],
             options: WorkspaceOptions = WorkspaceOptions()):
     """membership() with the deeper budget CERTIFY: (status, witness)."""
-    from dataclasses import replace
     return membership(geom, limits, points, replace(options, **CERTIFY))
-
-
-def segment_distance(p0, p1, q0, q1) -> NDArray[np.float64]:
-    """Smallest distance between segments [p0, p1] and [q0, q1] (..., 3) (kernel membership.segment_distance)."""
-    arrays = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in (p0, p1, q0, q1)))
-    lead = arrays[0].shape[:-1]
-    flat = [np.ascontiguousarray(a).reshape(-1, 3) for a in arrays]
-    out = np.empty(len(flat[0]))
-    mb.segment_distances(*flat, out)
-    return out.reshape(lead)
 
 
 @dataclass
@@ -168,12 +117,12 @@ def compute_grid(geom: Geometry, limits: Limits, box, h, options: WorkspaceOptio
         witness[:, :, k] = w.reshape(X.shape + (5,))
         if progress:
             progress(k + 1, len(z))
-    open_ = status == mb.UNDECIDED
+    open_ = status == UNDECIDED
     if settle and np.any(open_):
         P = np.stack(np.meshgrid(x, y, z, indexing="ij"), -1)[open_]
         st, w = certify(geom, limits, P, options)
         status[open_], witness[open_] = st, w
-    return Grid(x, y, z, status == mb.INSIDE, witness, status == mb.UNDECIDED)
+    return Grid(x, y, z, status == INSIDE, witness, status == UNDECIDED)
 
 
 def bounding_box(geom: Geometry, limits: Limits):

@@ -5,12 +5,14 @@
 from .errors import (GeometryError, InadmissibleMotionError, InputShapeError, LegLengthError,  # noqa: F401
                      NonFiniteInputError, PoseDomainError, SingularPoseError, Upu5dofError)
 from .dynamics import actuator_dynamics, inverse_dynamics  # noqa: F401
-from .forward import forward_displacement, track_forward  # noqa: F401
+from .forward import forward_displacement  # noqa: F401
 from .geometry import Geometry, Limits  # noqa: F401
 from .inverse import actuator_positions, inverse_displacement  # noqa: F401
 from .mass import MassModel  # noqa: F401
-from .solve import forward_modes, solve_inverse  # noqa: F401
+from .solve import solve_inverse  # noqa: F401
+from .motion import forward_modes, track_motion  # noqa: F401
 
-__all__ = ["Geometry", "Limits", "solve_inverse", "forward_modes", "forward_displacement", "track_forward",
-           "inverse_displacement", "actuator_positions", "MassModel", "inverse_dynamics", "actuator_dynamics", "Upu5dofError", "GeometryError", "InadmissibleMotionError",
+__all__ = ["Geometry", "Limits", "solve_inverse", "forward_modes", "forward_displacement", "track_motion",
+           "inverse_displacement", "actuator_positions", "MassModel", "inverse_dynamics", "actuator_dynamics",
+           "Upu5dofError", "GeometryError", "InadmissibleMotionError",
            "InputShapeError", "LegLengthError", "NonFiniteInputError", "PoseDomainError", "SingularPoseError"]

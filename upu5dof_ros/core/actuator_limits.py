@@ -9,7 +9,7 @@ from typing import Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import GeometryError
+from .errors import ConfigError
 
 #: The units of each limit, legs first (r1 r2 r3), then the two motor angles (alpha lambda).
 UNITS = {"velocity": ("m/s", "rad/s"), "acceleration": ("m/s^2", "rad/s^2"), "effort": ("N", "N m"),
@@ -37,7 +37,7 @@ class ActuatorLimits:
                 values = ()
             if len(values) != 5 or not all(np.isfinite(x) and x > 0.0 for x in values):
                 linear, angular = UNITS[name]
-                raise GeometryError(f"limits.actuator_{name} must be 5 positive finite values (r1 r2 r3 in "
+                raise ConfigError(f"limits.actuator_{name} must be 5 positive finite values (r1 r2 r3 in "
                                     f"{linear}, alpha lambda in {angular}), got {given!r}")
             object.__setattr__(self, name, values)
 

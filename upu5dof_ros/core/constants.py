@@ -28,9 +28,9 @@ ROUND_TRIP_TOL = 1e-9
 #: |g| below this fraction of its scale at every sample means g == 0: a continuum of solutions (self-motion).
 CONTINUUM_TOL = 1e-11
 #: Newton on the two leg equations: residual accepted (relative to the largest coefficient) and its stop.
-NEWTON_ACCEPT = 1e-9
-NEWTON_STOP = 1e-14
-NEWTON_ITERATIONS = 8
+FK_NEWTON_ACCEPT = 1e-9
+FK_NEWTON_STOP = 1e-14
+FK_NEWTON_ITERATIONS = 8
 #: Two polished solutions closer than this (max |dq|) are the same mode.
 SAME_MODE = 1e-7
 
@@ -42,3 +42,31 @@ FK_OK, FK_NONE, FK_CONTINUUM = 0, 1, 2
 #: Policies for a target that is off the 5-DoF constraint (pose Xo residual, twist or acceleration row 6).
 POLICY_REJECT, POLICY_PROJECT = "reject", "project"
 POLICIES = (POLICY_REJECT, POLICY_PROJECT)
+
+# The simulator (core.kernels.simulate).
+#: Newton tracking of the pose from the actuators: leg-length residual accepted (m, relative to 1 + r1) and the
+#: most iterations per right-hand-side evaluation.
+SIM_NEWTON_TOL = 1e-13
+SIM_NEWTON_ITERATIONS = 12
+#: Steps between condition-number checks (10 ms at 1 kHz; each costs about 3.5 us).
+SIM_CONDITION_EVERY = 10
+
+# Mass models (core.mass).
+#: Relative tolerance of the physical-inertia checks (positive semi-definite, triangle inequality).
+INERTIA_TOLERANCE = 1e-12
+
+# Jogging (core.jog, nodes.servo).
+#: Distance (m, rad) kept from a stroke or angle limit by the braking curve.
+JOG_LIMIT_MARGIN = 1e-4
+#: The share of the acceleration limit that the braking curve plans with (the rest is room for the ramp).
+JOG_BRAKING_SLACK = 0.8
+#: How close (unit-free, rad and m) the jog's own pose must be to the latest set-point to go on from it; farther,
+#: another input (a pose, a plan) moved the set-point and the jog starts again from there, at rest.
+JOG_SAME_SET_POINT = 1e-9
+
+# Messages (nodes.messages, nodes.plans).
+#: A quaternion whose norm is within this of 1 is normalised; anything further off is rejected.
+QUATERNION_NORM_TOLERANCE = 1e-6
+
+#: The fields of an actuator command, in the order of a complete one (a JointTrajectoryPoint's, actuator/command's).
+COMMAND_FIELDS = ("positions", "velocities", "accelerations", "effort")

@@ -13,11 +13,12 @@ from numpy.typing import ArrayLike, NDArray
 from .constants import POLICY_PROJECT, POLICY_REJECT, SINGULAR_RATIO
 from .errors import InputShapeError, SingularPoseError
 from .geometry import Geometry
-from .kernels import chains as k
+from .kernels import layout
 from .kernels import dynamics as kd
 from .mass import STATICS, DynamicEfforts, MassModel
 from .pose import validate_q
-from .solve import PoseSolver, check_policy, solve_inverse, with_mass
+from .solve import PoseSolver, solve_inverse, with_mass
+from .policy import check_policy
 from .validation import as_array
 
 __all__ = ["MassModel", "STATICS", "DynamicEfforts", "ActuatorDynamics", "inverse_dynamics", "actuator_dynamics",
@@ -38,14 +39,15 @@ def inverse_dynamics(geom: Geometry, mass: MassModel, q: ArrayLike, twist: Array
         return sol.dynamics.copy()
     check_policy(policy)
     n = len(q)
-    inp = np.zeros((n, k.IN_SIZE))
-    inp[:, k.IN_Q:k.IN_Q + 5] = q
-    for x, at, name in ((twist, k.IN_V, "twist"), (accel, k.IN_A, "acceleration"), (wrench, k.IN_W, "wrench")):
+    inp = np.zeros((n, layout.CI_SIZE))
+    inp[:, layout.CI_Q:layout.CI_Q + 5] = q
+    for x, at, name in ((twist, layout.CI_V, "twist"), (accel, layout.CI_A, "acceleration"),
+                        (wrench, layout.CI_W, "wrench")):
         if x is not None:
             inp[:, at:at + 6] = np.broadcast_to(as_array(x, 6, name), (n, 6))
-    inp[:, k.IN_ACCEL_GIVEN] = accel is not None
-    inp[:, k.IN_PROJECT] = policy == POLICY_PROJECT
-    inp[:, k.IN_TWIST_TOL] = inp[:, k.IN_ACCEL_TOL] = tolerance
+    inp[:, layout.CI_ACCEL_GIVEN] = accel is not None
+    inp[:, layout.CI_PROJECT] = policy == POLICY_PROJECT
+    inp[:, layout.CI_TWIST_TOL] = inp[:, layout.CI_ACCEL_TOL] = tolerance
     batch = PoseSolver(geom, policy, tolerance, mass=mass).solve_rows(with_mass(inp, mass))
     if not batch.regular.all():
         raise SingularPoseError(f"point {int(np.flatnonzero(~batch.regular)[0])}: J is singular at this pose: "
@@ -78,9 +80,10 @@ def actuator_dynamics(geom: Geometry, mass: MassModel, q: ArrayLike, twist: Arra
     if not sol.regular:
         raise SingularPoseError("J is singular at this pose: the actuator-space mass matrix is undefined")
     out = kd.actuator_chain(geom.packed, mass.packed, np.ascontiguousarray(sol.q), np.ascontiguousarray(sol.twist))
-    return ActuatorDynamics(M=out[kd.T_M:kd.T_M + 25].reshape(5, 5), h=out[kd.T_H:kd.T_H + 5],
-                            gravity=out[kd.T_G:kd.T_G + 5], M_c=out[kd.T_MC:kd.T_MC + 5], h_c=float(out[kd.T_H + 5]),
-                            gravity_c=float(out[kd.T_G + 5]))
+    return ActuatorDynamics(M=out[layout.DS_M:layout.DS_M + 25].reshape(5, 5), h=out[layout.DS_H:layout.DS_H + 5],
+                            gravity=out[layout.DS_G:layout.DS_G + 5], M_c=out[layout.DS_MC:layout.DS_MC + 5],
+                            h_c=float(out[layout.DS_H + 5]),
+                            gravity_c=float(out[layout.DS_G + 5]))
 
 
 def forward_dynamics(geom: Geometry, mass: MassModel, q: ArrayLike, twist: ArrayLike, efforts: ArrayLike,

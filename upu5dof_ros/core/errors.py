@@ -17,8 +17,26 @@ class GeometryError(Upu5dofError):
     """Geometry or limits are not physically meaningful (non-positive sides, min > max, ...)."""
 
 
+class ConfigError(Upu5dofError):
+    """A configuration value (a parameter, a parameter file, a limit of the drives or of a filter) is invalid."""
+
+
+class MassModelError(ConfigError):
+    """A mass model (the dynamics.* parameters) is not a physical one: negative masses, an inertia no rigid body has."""
+
+
+class SimulationError(Upu5dofError):
+    """The simulator cannot do what was asked (no mass model, a state with no pose or outside the limits)."""
+
+
+class InputRejected(ValueError):
+    """A message that cannot be used as given; str() is the reason published in diagnostics (the ROS shell's
+    rejection, raised by the message checks in nodes/ and counted by the nodes' guarded callbacks)."""
+
+
 class PoseDomainError(Upu5dofError):
-    """A pose is outside the domain of the (alpha, beta, lambda, Yo, Zo) parametrisation (|alpha| or |beta| at 90 deg)."""
+    """A pose is outside the domain of the (alpha, beta, lambda, Yo, Zo) parametrisation (|alpha| or |beta| at
+    90 deg)."""
 
 
 class LegLengthError(Upu5dofError):

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from .batching import broadcast_lead, flat, unflat
 from .constants import (DEGREE, FK_OK, HALF_PI_DOMAIN, MAX_SOLUTIONS, ROUND_TRIP_TOL,  # noqa: F401
                         STATUS_CONTINUUM, STATUS_NONE, STATUS_OK, STATUSES)
-from .errors import InputShapeError, LegLengthError, PoseDomainError
+from .errors import LegLengthError, PoseDomainError
 from .geometry import Geometry
 from .kernels import batch
 from .kernels import forward as kernel
@@ -108,33 +108,3 @@ def pose_distance(geom: Geometry, qa: ArrayLike, qb: ArrayLike) -> NDArray[np.fl
     out = np.empty(int(np.prod(lead, dtype=np.int64)))
     batch.distances(geom.e, flat(qa)[0], flat(qb)[0], out)
     return out.reshape(lead)
-
-
-@dataclass(frozen=True)
-class TrackedSolution:
-    """The assembly mode nearest a previous pose, with the jump size and the competing modes."""
-
-    status: str
-    q: NDArray[np.float64] | None     # (5,) chosen solution, None unless status == 'ok'
-    jump: float                       # pose_distance(previous, chosen); inf without a solution
-    all_solutions: NDArray[np.float64]  # (k, 5) the upright modes
-    flipped: int = 0                  # real modes with |beta| >= 90 deg (never chosen)
-
-
-def track_forward(geom: Geometry, actuators: ArrayLike, previous_q: ArrayLike) -> TrackedSolution:
-    """The upright FK solution continuous with previous_q: nearest in pose_distance among the upright modes."""
-    act = np.asarray(actuators, dtype=np.float64)
-    prev = np.asarray(previous_q, dtype=np.float64)
-    if act.shape != (5,) or prev.shape != (5,):
-        validate_actuators(act)
-        as_array(prev, 5, "previous pose q")
-        raise InputShapeError("track_forward takes one actuator vector and one previous pose")
-    q, upright = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, bool)
-    valid, code, count, best, dist = kernel.track_modes(geom.packed, act, prev, q, upright)
-    if not valid:
-        validate_actuators(act)                      # raises the error with its message
-    modes = q[:count][upright[:count]]
-    flipped = int(count) - len(modes)
-    if best < 0:
-        return TrackedSolution(STATUS_NONE if code == FK_OK else STATUSES[code], None, float("inf"), modes, flipped)
-    return TrackedSolution(STATUS_OK, q[best].copy(), float(dist), modes, flipped)

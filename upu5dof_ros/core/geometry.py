@@ -91,6 +91,17 @@ class Limits:
                 out.append(f"{name} = {q[idx]:.6f} rad outside [{lo}, {hi}] rad")
         return out
 
+    def condition_violation(self, condition: float) -> list[str]:
+        """[the reason] when a condition number is above max_condition (or not a number), else []."""
+        if condition <= self.max_condition:
+            return []
+        return [f"condition number {condition:.4g} above limits.max_condition {self.max_condition:g}"]
+
+    def verdict(self, q: NDArray[np.float64], legs: NDArray[np.float64], condition: float) -> list[str]:
+        """Every reason why a pose q (5,) with legs (3,) and this condition number is not a usable one: outside the
+        limits (violations) or too close to a singularity; [] when it is usable."""
+        return [f"outside limits: {v}" for v in self.violations(q, legs)] + self.condition_violation(condition)
+
     def inside(self, q: NDArray[np.float64], legs: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Batch membership test: q (..., 5), legs (..., 3) -> bool (...)."""
         ok = np.all((legs >= self.leg_min) & (legs <= self.leg_max), axis=-1)

@@ -30,7 +30,7 @@ class InverseDisplacement:
     e: NDArray[np.float64]        # (..., 3, 3) e_i = a_i - o = R a_i^m
     legs: NDArray[np.float64]     # (..., 3) r_i
     delta: NDArray[np.float64]    # (..., 3, 3) unit leg vectors delta_i
-    line: NDArray[np.float64]     # (..., 9) the UPU constraint line: c, Q, d (Eqs. 11b-11e; see jacobian.ConstraintLine)
+    line: NDArray[np.float64]     # (..., 9) the UPU constraint line: c, Q, d (Eqs. 11b-11e; jacobian.ConstraintLine)
 
     @property
     def actuators(self) -> NDArray[np.float64]:

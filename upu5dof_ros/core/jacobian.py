@@ -50,12 +50,6 @@ def jacobian(geom: Geometry, ik: InverseDisplacement) -> NDArray[np.float64]:
     return unflat(J, lead)
 
 
-def inverse_velocity(J: NDArray[np.float64], V: ArrayLike) -> NDArray[np.float64]:
-    """[v_r1, v_r2, v_r3, alpha_dot, lambda_dot, residual] = J V (Eq. 12a); residual is 0 for admissible V."""
-    V = as_array(V, 6, "twist")
-    return np.einsum("...ij,...j->...i", J, V)
-
-
 def forward_velocity(J: NDArray[np.float64], actuator_rates: ArrayLike) -> NDArray[np.float64]:
     """V = J^-1 [v_r1, v_r2, v_r3, alpha_dot, lambda_dot, 0] (Eq. 12a); SingularPoseError at singular J."""
     rates = as_array(actuator_rates, 5, "actuator rates")

@@ -25,15 +25,14 @@ from numpy.typing import NDArray
 
 from .actuator_limits import ActuatorLimits
 from .geometry import Limits
+from .constants import JOG_BRAKING_SLACK as BRAKING_SLACK
+from .constants import JOG_LIMIT_MARGIN as LIMIT_MARGIN
 from .kernels import jog as kj
+from .kernels import layout
 
-#: Distance (m, rad) kept from a stroke or angle limit by the braking curve.
-LIMIT_MARGIN = 1e-4
-#: The share of the acceleration limit that the braking curve plans with (the rest is room for the ramp).
-BRAKING_SLACK = 0.8
 #: What bound a step, by the kernel's bits.
-LIMITED_BY = ((kj.JOG_VELOCITY, "velocity"), (kj.JOG_CONDITION, "condition"), (kj.JOG_LIMIT, "stroke/angle limit"),
-              (kj.JOG_ACCELERATION, "acceleration"))
+LIMITED_BY = ((layout.JOG_VELOCITY, "velocity"), (layout.JOG_CONDITION, "condition"),
+              (layout.JOG_LIMIT, "stroke/angle limit"), (layout.JOG_ACCELERATION, "acceleration"))
 
 
 @dataclass(frozen=True)

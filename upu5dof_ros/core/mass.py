@@ -12,11 +12,9 @@ from typing import Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import GeometryError
-from .kernels import dynamics as kd
-
-#: Relative tolerance of the physical-inertia checks (positive semi-definite, triangle inequality).
-INERTIA_TOLERANCE = 1e-12
+from .constants import INERTIA_TOLERANCE
+from .errors import MassModelError
+from .kernels import layout
 
 
 #: The parameter (msg_config, ROS) of each MassModel field: the names in error messages and in config.mass_model.
@@ -30,16 +28,16 @@ _NONNEGATIVE = ("platform_mass", "lower_mass", "upper_mass", "lower_inertia", "u
 
 
 def _checked(field: str, value):
-    """The field's value as floats (a tuple for vectors); GeometryError naming the parameter when invalid."""
+    """The field's value as floats (a tuple for vectors); MassModelError naming the parameter when invalid."""
     name, n = PARAMETER_OF[field], _SIZES.get(field)
     try:
         out = tuple(float(v) for v in value) if n else (float(value),)
     except (TypeError, ValueError):
-        raise GeometryError(f"{name} must be {n or 1} number(s), got {value!r}") from None
+        raise MassModelError(f"{name} must be {n or 1} number(s), got {value!r}") from None
     if n and len(out) != n or not all(np.isfinite(out)):
-        raise GeometryError(f"{name} must be {n or 1} finite number(s), got {value!r}")
+        raise MassModelError(f"{name} must be {n or 1} finite number(s), got {value!r}")
     if field in _NONNEGATIVE and min(out) < 0.0:
-        raise GeometryError(f"{name} must be >= 0, got {value!r}")
+        raise MassModelError(f"{name} must be >= 0, got {value!r}")
     return out if n else out[0]
 
 
@@ -67,8 +65,8 @@ class MassModel:
         eig = np.linalg.eigvalsh(I)
         if eig[0] < -INERTIA_TOLERANCE * scale or any(
                 eig[k] > eig[(k + 1) % 3] + eig[(k + 2) % 3] + INERTIA_TOLERANCE * scale for k in range(3)):
-            raise GeometryError(f"{PARAMETER_OF['platform_inertia']} {list(self.platform_inertia)} is not a rigid body's "
-                                f"inertia (principal moments {eig.tolist()} must be >= 0 and obey the triangle "
+            raise MassModelError(f"{PARAMETER_OF['platform_inertia']} {list(self.platform_inertia)} is not a rigid "
+                                f"body's inertia (principal moments {eig.tolist()} must be >= 0 and obey the triangle "
                                 f"inequality)")
 
     @property
@@ -92,14 +90,16 @@ class MassModel:
     @cached_property
     def packed(self) -> NDArray[np.float64]:
         """The flat layout of core.kernels.dynamics (D_*)."""
-        D = np.zeros(kd.D_SIZE)
-        D[kd.D_GRAVITY:kd.D_GRAVITY + 3] = self.gravity
-        D[kd.D_P_MASS] = self.platform_mass
-        D[kd.D_P_COM:kd.D_P_COM + 3] = self.platform_com
-        D[kd.D_P_INERTIA:kd.D_P_INERTIA + 6] = self.platform_inertia
-        D[kd.D_L_MASS], D[kd.D_L_COM], (D[kd.D_L_IT], D[kd.D_L_IA]) = self.lower_mass, self.lower_com, self.lower_inertia
-        D[kd.D_U_MASS], D[kd.D_U_COM], (D[kd.D_U_IT], D[kd.D_U_IA]) = self.upper_mass, self.upper_com, self.upper_inertia
-        D[kd.D_ON] = 0.0 if self.is_static else 1.0
+        D = np.zeros(layout.D_SIZE)
+        D[layout.D_GRAVITY:layout.D_GRAVITY + 3] = self.gravity
+        D[layout.D_P_MASS] = self.platform_mass
+        D[layout.D_P_COM:layout.D_P_COM + 3] = self.platform_com
+        D[layout.D_P_INERTIA:layout.D_P_INERTIA + 6] = self.platform_inertia
+        D[layout.D_L_MASS], D[layout.D_L_COM], (D[layout.D_L_IT], D[layout.D_L_IA]) = (self.lower_mass, self.lower_com,
+                                                                                        self.lower_inertia)
+        D[layout.D_U_MASS], D[layout.D_U_COM], (D[layout.D_U_IT], D[layout.D_U_IA]) = (self.upper_mass, self.upper_com,
+                                                                                        self.upper_inertia)
+        D[layout.D_ON] = 0.0 if self.is_static else 1.0
         D.setflags(write=False)
         return D
 

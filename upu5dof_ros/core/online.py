@@ -30,7 +30,7 @@ import ruckig
 from numpy.typing import ArrayLike, NDArray
 
 from .actuator_limits import UNITS, ActuatorLimits
-from .errors import GeometryError, InputShapeError, NonFiniteInputError, Upu5dofError
+from .errors import ConfigError, InputShapeError, NonFiniteInputError, Upu5dofError
 
 #: The drives, in the order of every (5,) array here.
 ACTUATOR_NAMES = ("r1", "r2", "r3", "alpha", "lambda")
@@ -67,14 +67,14 @@ def _not_reset() -> NotResetError:
 
 
 def _limit(values: ArrayLike, name: str) -> List[float]:
-    """A (5,) limit as a list of positive finite floats, or GeometryError naming it and its units."""
+    """A (5,) limit as a list of positive finite floats, or ConfigError naming it and its units."""
     try:
         a = np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError):
         a = np.empty(0)
     if a.shape != (NDOF,) or not (np.all(np.isfinite(a)) and np.all(a > 0.0)):
         linear, angular = UNITS[name]
-        raise GeometryError(f"OnlineLimiter {name} limit must be 5 positive finite values (r1 r2 r3 in {linear}, "
+        raise ConfigError(f"OnlineLimiter {name} limit must be 5 positive finite values (r1 r2 r3 in {linear}, "
                             f"alpha lambda in {angular}; 1e6 and up for 'no limit in practice'), got {values!r}")
     return a.tolist()
 
@@ -95,7 +95,7 @@ class OnlineLimiter:
     """Time-optimal, jerk-limited motion of the 5 drives towards a streamed target, one period per step (Ruckig).
 
     velocity, acceleration, jerk: (5,) symmetric limits |v| <= velocity etc. (SI, > 0 and finite; 1e6 and up means
-    "no limit in practice"); period: the control period (s, > 0). Bad values raise GeometryError (a ValueError).
+    "no limit in practice"); period: the control period (s, > 0). Bad values raise ConfigError (a ValueError).
     Call reset with the drives' state before the first step (NotResetError, a ValueError, otherwise)."""
 
     def __init__(self, velocity: ArrayLike, acceleration: ArrayLike, jerk: ArrayLike, period: float) -> None:
@@ -105,7 +105,7 @@ class OnlineLimiter:
         except (TypeError, ValueError):
             dt = math.nan
         if not (math.isfinite(dt) and dt > 0.0):
-            raise GeometryError(f"OnlineLimiter period must be a positive finite time in s, got {period!r}")
+            raise ConfigError(f"OnlineLimiter period must be a positive finite time in s, got {period!r}")
         self._period = dt
         self._limits = tuple(np.array(x) for x in (vmax, amax, jmax))
         # Built once: every step only writes the target (when it changed) and reads the new state.

@@ -30,23 +30,26 @@ def validate_q(q: ArrayLike) -> NDArray[np.float64]:
 
 def rotation_matrix(alpha: ArrayLike, beta: ArrayLike, lam: ArrayLike) -> NDArray[np.float64]:
     """R = Rz(alpha) Rx(beta) Ry(lambda) (Eq. 4a), shape (..., 3, 3) (kernel: equations.rotation_into)."""
-    angles = np.stack(np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float), np.asarray(lam, float)), -1)
+    angles = np.stack(np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float),
+                                          np.asarray(lam, float)), -1)
     a, lead = flat(angles)
     R = np.empty((len(a), 3, 3))
     batch.rotations(a, R)
     return unflat(R, lead)
 
 
-def position_from_q(geom: Geometry, q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """o = ((E - Yo) tan alpha, Yo, Zo) (Eq. 4c), shape (..., 3)."""
-    return pose_from_q(geom, q)[0]
+def position_from_q(geom: Geometry, q: ArrayLike) -> NDArray[np.float64]:
+    """o = ((E - Yo) tan alpha, Yo, Zo) (Eq. 4c), shape (..., 3) (kernel: equations.origin_into)."""
+    qf, lead = flat(validate_q(q))
+    o = np.empty((len(qf), 3))
+    batch.origins(geom.E, np.ascontiguousarray(qf), o)
+    return unflat(o, lead)
 
 
 def pose_from_q(geom: Geometry, q: ArrayLike) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(o, R) of the platform for pose parameters q (Eqs. 4a, 4c), from the inverse-displacement kernel."""
-    from .inverse import inverse_displacement      # inverse imports this module
-    ik = inverse_displacement(geom, q, check_legs=False)
-    return ik.o, ik.R
+    """(o, R) of the platform for pose parameters q (Eqs. 4a, 4c)."""
+    q = validate_q(q)
+    return position_from_q(geom, q), rotation_matrix(q[..., 0], q[..., 1], q[..., 2])
 
 
 def euler_zxy_from_matrix(R: NDArray[np.float64]) -> NDArray[np.float64]:

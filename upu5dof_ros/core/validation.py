@@ -28,3 +28,13 @@ def _where(bad: NDArray[np.bool_]) -> str:
 def first_bad(bad: NDArray[np.bool_]) -> str:
     """Public form of the index suffix used in error messages."""
     return _where(bad)
+
+
+def one_vector(x: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
+    """One vector of n floats (finiteness is the kernel's check; shape errors are those of as_array)."""
+    a = np.asarray(x, dtype=np.float64)
+    if a.shape != (n,):
+        a = as_array(a, n, name)                      # raises the batch path's error for a wrong last axis
+        raise InputShapeError(f"{name}: one vector of {n} values expected here, got shape {a.shape}; use the core "
+                              f"functions for batches")
+    return a

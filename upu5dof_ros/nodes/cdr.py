@@ -1,5 +1,7 @@
-"""Plain-CDR (XCDR1, little endian: the encoding of ROS 2's DDS middlewares) for the two large messages of a plan:
-reading a MultiDOFJointTrajectory a chunk of points at a time, and writing a JointTrajectory point by point.
+"""Plain-CDR (XCDR1, little endian: the encoding of ROS 2's DDS middlewares) for the messages on the hot paths:
+reading a MultiDOFJointTrajectory a chunk of points at a time and writing a JointTrajectory point by point (plans),
+reading PoseStamped and JointState (the nodes' streamed inputs) and writing actuator/command and platform/pose
+(their streamed outputs).
 
 Why: rclpy converts a 10 000-point message to Python objects (or back) in one call that holds the interpreter for
 0.25 s (and 0.04 s per output), so a streamed set-point would wait behind it. A raw subscription (`raw=True`)

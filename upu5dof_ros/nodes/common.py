@@ -15,9 +15,9 @@ from visualization_msgs.msg import MarkerArray
 
 from ..config import Settings
 from ..core.backend import backend, kernels_cold
-from ..core.solve import warm_up
+from ..core.warm_up import warm_up
 from . import outputs, qos, ros_params, self_test
-from .messages import InputRejected
+from ..core.errors import InputRejected
 from .status import NodeStatus
 
 #: Immediate diagnostics after a rejection are published at most this often (s); the 1 Hz timer covers the rest.
@@ -75,8 +75,23 @@ class Upu5dofNode(Node):
         except InputRejected as exc:
             self.reject(f"{what}: {exc}")
         except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
-            self.get_logger().error(f"{what}: internal error {type(exc).__name__}: {exc}\n{traceback.format_exc()}")
-            self.reject(f"{what}: internal error {type(exc).__name__}: {exc}")
+            self._internal_error(what, exc)
+
+    def subscribe(self, msg_type, topic: str, handler: Callable[[object], None], qos_profile, raw: bool = False):
+        """A subscription whose messages go to handler(msg) under `guarded(topic, ...)`: a rejected or failing
+        message is reported with the topic's name, never raised. raw: handler gets the serialised bytes."""
+        def callback(msg) -> None:
+            try:
+                handler(msg)
+            except InputRejected as exc:
+                self.reject(f"{topic}: {exc}")
+            except Exception as exc:  # noqa: BLE001 - a callback must never take the node down
+                self._internal_error(topic, exc)
+        return self.create_subscription(msg_type, topic, callback, qos_profile, raw=raw)
+
+    def _internal_error(self, what: str, exc: Exception) -> None:
+        self.get_logger().error(f"{what}: internal error {type(exc).__name__}: {exc}\n{traceback.format_exc()}")
+        self.reject(f"{what}: internal error {type(exc).__name__}: {exc}")
 
     def reject(self, reason: str) -> None:
         self.status.reject(reason)

@@ -17,9 +17,8 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiD
 from sensor_msgs.msg import JointState
 
 from ..core.solve import solve_inverse
-from ..core.kernels.equations import quaternion_from_q
 from ..core.rates import accel_from_rates, twist_from_rates
-from ..trajectories import PAPER_WRENCH, demo_trajectory
+from ..core.trajectories import PAPER_WRENCH, demo_trajectory
 from . import messages as m
 from . import qos, ros_params
 from .runner import run_node
@@ -28,8 +27,8 @@ from .runner import run_node
 def pose_of(geom, q):
     """(position of o, quaternion xyzw) of one pose q: the single-pose kernel (a batch kernel's thread launch at
     100 Hz starves a 2-core machine that also runs the simulator in real time)."""
-    ik = solve_inverse(geom, q).ik
-    return np.array(ik.o), np.array(quaternion_from_q(ik.q))
+    sol = solve_inverse(geom, q)
+    return np.array(sol.ik.o), sol.quaternion
 
 
 class DemoNode(Node):
@@ -151,7 +150,8 @@ class DemoNode(Node):
         if self.last_cmd is not None:
             legs = " ".join(f"{x:.4f}" for x in self.last_cmd.positions[:3])
             fa = " ".join(f"{x / 1e3:7.1f}" for x in self.last_cmd.effort[:3])
-            line += f"  legs [{legs}] m  Fa [{fa}] kN  T [{self.last_cmd.effort[3]:.0f} {self.last_cmd.effort[4]:.0f}] N m"
+            line += (f"  legs [{legs}] m  Fa [{fa}] kN  "
+                     f"T [{self.last_cmd.effort[3]:.0f} {self.last_cmd.effort[4]:.0f}] N m")
         line += f"  max |FK - target| {self.fk_error:.1e} m"
         if self.rejected:
             line += "  rejected " + " ".join(f"{k}={v}" for k, v in sorted(self.rejected.items()))

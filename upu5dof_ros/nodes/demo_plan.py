@@ -20,7 +20,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..core.pose import q_to_position_quaternion
 from ..core.solve import solve_inverse
-from ..trajectories import DEMO_PATH, DEMO_PATH_WRENCH
+from ..core.trajectories import DEMO_PATH, DEMO_PATH_WRENCH
 from . import messages as m
 from . import qos, ros_params
 from .runner import run_node

@@ -8,7 +8,7 @@ from typing import List, Optional
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import AccelStamped, Pose, PoseArray, PoseStamped, Transform, Twist, TwistStamped
+from geometry_msgs.msg import AccelStamped, Pose, PoseArray, Transform, Twist, TwistStamped
 from numpy.typing import NDArray
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
@@ -21,9 +21,11 @@ from . import outputs, qos
 from .cdr import CdrError, PoseStampedWriter, read_joint_state
 from ..description import joint_values, platform_joint_names
 from .common import Upu5dofNode
+from .publishers import create_publishers
 from .tf_output import TfOutput
 from .runner import run_node
-from .tracking import BranchTracker, TrackedPose
+from ..core.motion import TrackedMotion
+from .tracking import BranchTracker
 
 
 class ForwardNode(Upu5dofNode):
@@ -34,18 +36,11 @@ class ForwardNode(Upu5dofNode):
         super().__init__(self.node_name, **kwargs)
         self.tracker = BranchTracker(self.settings)        # joint_states stream
         self.plan_tracker = BranchTracker(self.settings)   # actuator/trajectory stream
-        self.create_subscription(JointState, "joint_states", lambda data: self.guarded(
-            "joint_states", lambda: self._on_joint_state(data)), qos.STREAM_IN, raw=True)   # cdr.read_joint_state
-        self.create_subscription(JointTrajectory, "actuator/trajectory", lambda msg: self.guarded(
-            "actuator/trajectory", lambda: self._on_trajectory(msg)), qos.PLAN_IN)
-        self.pose_pub = self.create_publisher(PoseStamped, "platform/pose", qos.OUT)
-        self.twist_pub = self.create_publisher(TwistStamped, "platform/twist", qos.OUT)
-        self.accel_pub = self.create_publisher(AccelStamped, "platform/accel", qos.OUT)
-        self.traj_pub = self.create_publisher(MultiDOFJointTrajectory, "platform/trajectory", qos.OUT)
-        self.modes_pub = self.create_publisher(PoseArray, "platform/assembly_modes", qos.OUT)
-        self.joints_pub = self.create_publisher(JointState, "platform/joint_states", qos.OUT)
+        self.subscribe(JointState, "joint_states", self._on_joint_state, qos.STREAM_IN, raw=True)  # cdr bytes
+        self.subscribe(JointTrajectory, "actuator/trajectory", self._on_trajectory, qos.PLAN_IN)
+        create_publishers(self, self.node_name)          # nodes.publishers: the topics and QoS
         self.tf = TfOutput(self)
-        # preallocated streamed outputs (platform/pose is written as bytes): per message only the stamp and numbers change
+        # preallocated streamed outputs (platform/pose is written as bytes): per message only stamp and numbers change
         self._state_msgs = (TwistStamped(), AccelStamped())
         self._joints_msg = JointState(name=list(platform_joint_names(self.settings)))
         self._pose_writer = PoseStampedWriter(self.settings.base_frame)       # platform/pose as bytes
@@ -74,7 +69,7 @@ class ForwardNode(Upu5dofNode):
         self.status.accept(time.perf_counter() - t0, notes + self._flags(tracked, positions),
                            lambda: self._values(tracked))
 
-    def _publish_state(self, stamp, tracked: TrackedPose) -> None:
+    def _publish_state(self, stamp, tracked: TrackedMotion) -> None:
         mode = tracked.mode
         twist_msg, accel_msg = self._state_msgs
         self.pose_pub.publish(self._pose_writer.write((stamp.sec, stamp.nanosec), mode.position.tolist(),
@@ -88,7 +83,7 @@ class ForwardNode(Upu5dofNode):
             m.fill_twist(accel_msg.accel, mode.accel)
             self.accel_pub.publish(accel_msg)
         if self.wanted(self.modes_pub):
-            positions, quats = q_to_position_quaternion(self.settings.geometry, tracked.all_modes)
+            positions, quats = q_to_position_quaternion(self.settings.geometry, tracked.upright_modes)
             self.modes_pub.publish(PoseArray(header=self.header(stamp), poses=[
                 m.fill_pose(Pose(), p, u) for p, u in zip(positions, quats)]))
         if self.wanted(self.joints_pub):              # every URDF joint, for robot_state_publisher
@@ -116,7 +111,7 @@ class ForwardNode(Upu5dofNode):
         names = self.settings.joint_names
         saved = self.plan_tracker.previous
         out: List[MultiDOFJointTrajectoryPoint] = []
-        tracked: Optional[TrackedPose] = None
+        tracked: Optional[TrackedMotion] = None
         try:
             for k, p in enumerate(msg.points):
                 try:
@@ -140,7 +135,7 @@ class ForwardNode(Upu5dofNode):
                            lambda: {**self._values(tracked), "trajectory_points": len(out)})
 
     @staticmethod
-    def _plan_point(tracked: TrackedPose, time_from_start) -> MultiDOFJointTrajectoryPoint:
+    def _plan_point(tracked: TrackedMotion, time_from_start) -> MultiDOFJointTrajectoryPoint:
         mode = tracked.mode
         point = MultiDOFJointTrajectoryPoint(transforms=[m.fill_transform(Transform(), mode.position, mode.quaternion)],
                                              time_from_start=time_from_start)
@@ -151,21 +146,19 @@ class ForwardNode(Upu5dofNode):
         return point
 
     # -- diagnostics --------------------------------------------------------------------------------------
-    def _flags(self, tracked: TrackedPose, actuators: NDArray[np.float64]) -> list[str]:
+    def _flags(self, tracked: TrackedMotion, actuators: NDArray[np.float64]) -> list[str]:
         s = self.settings
         flags = list(tracked.mode.notes)
-        if not tracked.inside_limits:
-            flags += [f"outside limits: {v}" for v in s.limits.violations(tracked.mode.q, actuators[:3])]
-        if tracked.mode.condition > s.limits.max_condition:
-            flags.append(f"condition number {tracked.mode.condition:.4g} above limits.max_condition")
+        if not tracked.inside_limits or tracked.mode.condition > s.limits.max_condition:
+            flags += s.limits.verdict(tracked.mode.q, actuators[:3], tracked.mode.condition)
         if tracked.initialised:
             flags.append("assembly mode (re)initialised: the solution nearest `home` was chosen")
         return flags
 
     @staticmethod
-    def _values(tracked: TrackedPose) -> dict:
+    def _values(tracked: TrackedMotion) -> dict:
         q = tracked.mode.q
-        return {"condition_number": tracked.mode.condition, "assembly_modes": len(tracked.all_modes),
+        return {"condition_number": tracked.mode.condition, "assembly_modes": len(tracked.upright_modes),
                 "branch_jump": tracked.jump, "alpha": q[0], "beta": q[1], "lambda": q[2], "Yo": q[3], "Zo": q[4]}
 
 

@@ -11,15 +11,14 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Path
 from numpy.typing import NDArray
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
-from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from ..core.solve import InverseSolution
+from ..core.solution import InverseSolution
 from . import messages as m
 from . import outputs, qos
 from .common import Upu5dofNode
+from .publishers import create_publishers
 from .runner import run_node
 from .cdr import CdrError, read_pose_stamped
 from .online import AT_REST, BRAKING, OnlineFilter
@@ -51,26 +50,14 @@ class InverseNode(Upu5dofNode):
         super().__init__(self.node_name, **kwargs)
         self.enabled = True
         self._latest: Dict[str, Tuple[NDArray[np.float64], float]] = {}
-        self.create_subscription(PoseStamped, "target/pose", lambda data: self.guarded(
-            "target/pose", lambda: self._on_pose(data)), qos.STREAM_IN, raw=True)     # bytes: cdr.read_pose_stamped
-        self.create_subscription(TwistStamped, "target/twist", lambda msg: self.guarded(
-            "target/twist", lambda: self._store("twist", msg.header, m.twist(msg.twist, "target/twist"))), qos.STREAM_IN)
-        self.create_subscription(AccelStamped, "target/accel", lambda msg: self.guarded(
-            "target/accel", lambda: self._store("accel", msg.header, m.twist(msg.accel, "target/accel"))), qos.STREAM_IN)
-        self.create_subscription(WrenchStamped, "target/wrench", lambda msg: self.guarded(
-            "target/wrench", lambda: self._store("wrench", msg.header, m.wrench(msg.wrench, "target/wrench"))),
-            qos.STREAM_IN)
-        self.create_subscription(MultiDOFJointTrajectory, "target/trajectory", lambda data: self.guarded(
-            "target/trajectory", lambda: self._on_trajectory(data)), qos.PLAN_IN, raw=True)   # bytes: see plans
-        self.create_subscription(Path, "target/path", lambda msg: self.guarded(
-            "target/path", lambda: self._on_path(msg)), qos.PLAN_IN)
-        self.command_pub = self.create_publisher(JointTrajectory, "actuator/command", qos.OUT)
-        self.setpoint_pub = self.create_publisher(JointState, "actuator/setpoint", qos.OUT)
-        self.constraint_pub = self.create_publisher(WrenchStamped, "constraint/wrench", qos.OUT)
-        self.controller_pub = self.create_publisher(JointTrajectory, "controller/joint_trajectory", qos.OUT)
-        self.commands_pub = self.create_publisher(Float64MultiArray, "controller/commands", qos.OUT)
-        self.plan_command_pub = self.create_publisher(JointTrajectory, "actuator/command", qos.PLAN_OUT)
-        self.plan_controller_pub = self.create_publisher(JointTrajectory, "controller/joint_trajectory", qos.PLAN_OUT)
+        self.subscribe(PoseStamped, "target/pose", self._on_pose, qos.STREAM_IN, raw=True)  # cdr.read_pose_stamped
+        for msg_type, kind, read in ((TwistStamped, "twist", lambda msg: m.twist(msg.twist, "target/twist")),
+                                     (AccelStamped, "accel", lambda msg: m.twist(msg.accel, "target/accel")),
+                                     (WrenchStamped, "wrench", lambda msg: m.wrench(msg.wrench, "target/wrench"))):
+            self.subscribe(msg_type, f"target/{kind}", self._storing(kind, read), qos.STREAM_IN)
+        self.subscribe(MultiDOFJointTrajectory, "target/trajectory", self._on_trajectory, qos.PLAN_IN, raw=True)
+        self.subscribe(Path, "target/path", self._on_path, qos.PLAN_IN)
+        create_publishers(self, self.node_name)          # nodes.publishers: the topics and QoS
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.stream = outputs.StreamOutputs(self.settings)
         self.solver = solver_for(self.settings)
@@ -158,6 +145,10 @@ class InverseNode(Upu5dofNode):
         self._configure_servo(settings)
 
     # -- inputs -------------------------------------------------------------------------------------------
+    def _storing(self, kind: str, read):
+        """The handler of target/<kind>: the message's vector (read, checked), stored with its time."""
+        return lambda msg: self._store(kind, msg.header, read(msg))
+
     def _store(self, kind: str, header, value: NDArray[np.float64]) -> None:
         m.check_frame(header.frame_id, self.settings.base_frame, f"target/{kind}")
         check_magnitude(self.settings, kind, value, f"target/{kind}")

@@ -15,12 +15,9 @@ from geometry_msgs.msg import Accel, Point, Pose, Quaternion, Transform, Twist, 
 from numpy.typing import NDArray
 from sensor_msgs.msg import JointState
 
-#: A quaternion whose norm is within this of 1 is normalised; anything further off is rejected.
-QUATERNION_NORM_TOLERANCE = 1e-6
+from ..core.constants import QUATERNION_NORM_TOLERANCE
+from ..core.errors import InputRejected
 
-
-class InputRejected(ValueError):
-    """A message that cannot be used as given; str() is the reason published in diagnostics."""
 
 
 def finite(values: Sequence[float], what: str) -> Sequence[float]:

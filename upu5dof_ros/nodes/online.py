@@ -13,7 +13,7 @@ from typing import Optional
 
 from ..config import Settings
 from ..core.online import OnlineLimiter
-from ..core.solve import InverseSolution
+from ..core.solution import InverseSolution
 
 #: OnlineFilter.mode values (shown on /diagnostics as online_filter).
 TRACKING, BRAKING, AT_REST, IDLE = "tracking", "braking to rest", "at rest", "no target yet"

@@ -1,7 +1,6 @@
 """Output messages built from core results: actuator commands, RViz markers, diagnostics. No kinematics here."""
 from __future__ import annotations
 
-import array
 from typing import Mapping, Optional, Sequence, Tuple
 
 import numpy as np
@@ -19,37 +18,19 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ..config import CONTROLLER_FIELDS, Settings
 from ..core.inverse import InverseDisplacement
-from ..core.kernels import chains as chain
-from ..core.solve import InverseSolution
+from ..core.solution import InverseSolution
 from .cdr import CommandWriter
 from .messages import duration, fill_vector3, fill_wrench, floats
 
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR}
 
 
-#: Where each JointTrajectoryPoint field (and each controller/commands choice) starts in an inverse-chain buffer
-#: (5 values each): positions [m, m, m, rad, rad], velocities, accelerations, effort [Fa1 Fa2 Fa3 T_alpha T_lambda].
-SOLUTION_FIELDS = {"positions": chain.X_ACT, "velocities": chain.X_RATES, "accelerations": chain.X_AIN,
-                   "effort": chain.X_EFF}
-
-
-#: The indices of actuator/command's 20 numbers (CONTROLLER_FIELDS order) in a chain buffer.
-COMMAND_INDEX = np.concatenate([np.arange(SOLUTION_FIELDS[f], SOLUTION_FIELDS[f] + 5) for f in CONTROLLER_FIELDS])
-
-
-def solution_field(raw: bytes, name: str) -> array.array:
-    """One field (5 float64) of a chain buffer's bytes, as a message field (array('d'): no per-element checks)."""
-    at = 8 * SOLUTION_FIELDS[name]
-    return array.array("d", raw[at:at + 40])
-
-
 def fill_command_point(point: JointTrajectoryPoint, sol: InverseSolution,
                        fields: Sequence[str] = CONTROLLER_FIELDS) -> JointTrajectoryPoint:
-    """The point's `fields` (all four by default: actuator/command's complete record) from sol (one copy of its
-    buffer's bytes; callers have checked sol with targets.check_solution, so the efforts exist)."""
-    raw = sol.buffer.tobytes()
-    for name in fields:
-        setattr(point, name, solution_field(raw, name))
+    """The point's `fields` (all four by default: actuator/command's complete record) from sol (callers have
+    checked sol with targets.check_solution, so the efforts exist)."""
+    for name, values in zip(fields, sol.command_arrays(fields)):
+        setattr(point, name, values)
     return point
 
 
@@ -80,7 +61,7 @@ class StreamOutputs:
 
     def command_bytes(self, stamp: Tuple[int, int], sol: InverseSolution) -> bytes:
         """actuator/command (all four fields) serialised: see cdr.CommandWriter."""
-        return self.command_writer.write(stamp, sol.buffer[COMMAND_INDEX].tolist())
+        return self.command_writer.write(stamp, sol.command_values())
 
     def fill_setpoint(self, stamp: Time, sol: InverseSolution) -> JointState:
         msg = self.setpoint
@@ -103,7 +84,7 @@ class StreamOutputs:
 
     def fill_commands(self, sol: InverseSolution) -> Float64MultiArray:
         """controller/commands (forward_command_controller): controller.commands of sol, in joint_names order."""
-        self.commands.data = solution_field(sol.buffer.tobytes(), self.commands_field)
+        self.commands.data = sol.command_arrays((self.commands_field,))[0]
         return self.commands
 
 

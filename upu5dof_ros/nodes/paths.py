@@ -153,7 +153,7 @@ class PathPlanner:
                       settings.plan_rate, stamp, settings.base_frame, tuple(settings.joint_names),
                       tuple(settings.controller_fields) if controller else None)
         self.future = self._pool.submit(plan_job, job)
-        if fresh:                      # lower the worker's priority now, before its imports (the initializer runs after)
+        if fresh:                      # lower the worker's priority now, before its imports (the initializer: after)
             for proc in getattr(self._pool, "_processes", {}).values():
                 try:
                     os.setpriority(os.PRIO_PROCESS, proc.pid, WORKER_NICE)

@@ -9,7 +9,9 @@ from typing import List, Optional, Sequence
 import numpy as np
 
 from ..config import CONTROLLER_FIELDS, Settings
-from ..core.solve import InverseSolution, PoseSolver
+from ..core.constants import QUATERNION_NORM_TOLERANCE
+from ..core.solve import PoseSolver
+from ..core.solution import InverseSolution
 from . import messages as m
 from .cdr import CdrError, JointTrajectoryWriter, MultiDofPlanReader, PlanChunk
 from .targets import MAGNITUDE_BOUNDS, check_magnitude, magnitude, solve_targets
@@ -88,7 +90,7 @@ class PlanJob:
         if not c.has_transform.all():
             fail(int(np.argmin(c.has_transform)), "no transform")
         norms = np.hypot.reduce(quat, axis=1)
-        bad = ~(np.isfinite(pos).all(axis=1) & (np.abs(norms - 1.0) <= m.QUATERNION_NORM_TOLERANCE))
+        bad = ~(np.isfinite(pos).all(axis=1) & (np.abs(norms - 1.0) <= QUATERNION_NORM_TOLERANCE))
         if bad.any():
             i = int(np.argmax(bad))
             try:

@@ -9,7 +9,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..config import PARAMETERS, SPEC_BY_NAME, ParameterSpec, Settings, settings_from_values
-from ..core.errors import GeometryError
+from ..core.errors import Upu5dofError
 
 
 def _plain(value: Any) -> Any:
@@ -19,7 +19,7 @@ def _plain(value: Any) -> Any:
 def declare(node: Node) -> Settings:
     """Declare every parameter with a descriptor (description, range); return the validated Settings.
 
-    Raises GeometryError when the values given (for example by --params-file) are invalid as a whole.
+    Raises Upu5dofError when the values given (for example by --params-file) are invalid as a whole.
     """
     overrides = getattr(node, "_parameter_overrides", {})      # what --params-file / overrides gave
     for spec in PARAMETERS:
@@ -74,7 +74,7 @@ def on_change(node: Node, apply: Callable[[Settings], None]) -> None:
         values.update({p.name: _plain(p.value) for p in params if p.name in values})
         try:
             settings = settings_from_values(values)
-        except (GeometryError, TypeError, ValueError) as exc:
+        except (Upu5dofError, TypeError, ValueError) as exc:
             node.get_logger().warning(f"parameter change refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
         apply(settings)

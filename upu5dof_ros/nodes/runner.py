@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import gc
 import signal
-import sys
 import threading
 from typing import Callable, Optional, Sequence
 
@@ -19,7 +18,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from ..core.errors import GeometryError
+from ..core.errors import Upu5dofError
 
 
 def make_executor():
@@ -72,7 +71,7 @@ def run_node(factory: Callable[[], Node], argv: Optional[Sequence[str]] = None) 
         spin(node, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (GeometryError, ParameterException) as exc:
+    except (Upu5dofError, ParameterException) as exc:
         code = _startup_error(name, str(exc))
     finally:
         if node is not None:

@@ -11,12 +11,10 @@ from numpy.typing import NDArray
 
 from ..config import Settings
 from ..core.jog import JogStep, held, jog_step
-from ..core.solve import InverseSolution, PoseSolver, solve_inverse
-from .messages import InputRejected
-
-#: How close (unit-free, rad and m) the jog's own pose must be to the latest set-point to go on from it; farther,
-#: another input (a pose, a plan) moved the set-point and the jog starts again from there, at rest.
-SAME_SET_POINT = 1e-9
+from ..core.solve import PoseSolver, solve_inverse
+from ..core.solution import InverseSolution
+from ..core.constants import JOG_SAME_SET_POINT as SAME_SET_POINT
+from ..core.errors import InputRejected
 
 
 def solve_pose_parameters(settings: Settings, q: NDArray[np.float64], twist: NDArray[np.float64],

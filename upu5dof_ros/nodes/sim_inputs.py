@@ -11,8 +11,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
+from ..core.errors import InputRejected
 from ..sim.interpolation import TrajectoryPlan
-from .messages import InputRejected, finite, joint_state, joint_vector
+from .messages import finite, joint_state, joint_vector
 
 
 def command_vector(msg: Float64MultiArray, names: Sequence[str]) -> NDArray[np.float64]:
@@ -86,4 +87,4 @@ def set_state(msg: JointState, names: Sequence[str]):
     return pos, np.zeros(len(names)) if vel is None else vel
 
 
-__all__ = ["command_vector", "joint_command", "trajectory_plan", "set_state"]
+__all__ = ["command_vector", "joint_command", "set_state", "trajectory_plan"]

@@ -1,6 +1,6 @@
 """upu5dof_sim: a simulated 2SPS+UPU on the topics of a real one. It takes what a drive takes
 (controller/commands, controller/joint_trajectory, sim/joint_commands as topic_based_ros2_control sends them, in
-sim.command_interface), integrates the dynamics
+sim.command_interface), turns them into the drives' commands (sim/drive.py), integrates the dynamics
 (sim/machine.py) and publishes what joint_state_broadcaster would (joint_states), plus platform/joint_states,
 markers and, with sim.publish_clock, /clock. Topics are relative; see README "Simulator".
 
@@ -26,15 +26,17 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from ..config import DYNAMICS_EXAMPLE_NAME, Settings, default_params_file, load_settings
-from ..core.errors import Upu5dofError
-from ..core.kernels import simulate as ks
-from ..description import joint_values, platform_joint_names
+from ..core.errors import InputRejected, Upu5dofError
+from ..core.simulation import StepOutput
 from ..core.solve import solve_inverse
-from ..sim.machine import STATUS_TEXT, Simulator, warm_up
+from ..description import joint_values, platform_joint_names
+from ..sim.drive import Drives
+from ..sim.interpolation import TrajectoryPlan
+from ..sim.machine import Simulator, warm_up
 from . import messages as m
 from . import outputs, qos, sim_inputs
 from .common import Upu5dofNode
-from .messages import InputRejected
+from .publishers import create_publishers
 from .runner import run_node
 from .targets import check_magnitude
 
@@ -43,29 +45,27 @@ CATCH_UP_PERIODS = 4
 
 
 class SimNode(Upu5dofNode):
+    """The ROS shell of the simulator: messages in (to sim.drive.Drives and the machine), a stepping timer on the
+    steady clock, joint states, markers, /clock and diagnostics out."""
+
     node_name = "upu5dof_sim"
     diagnostic_name = "simulator"
 
     def __init__(self, **kwargs) -> None:
         super().__init__(self.node_name, **kwargs)
-        self.create_subscription(Float64MultiArray, "controller/commands", lambda msg: self.guarded(
-            "controller/commands", lambda: self._on_commands(msg)), qos.STREAM_IN)
-        self.create_subscription(JointState, "sim/joint_commands", lambda msg: self.guarded(
-            "sim/joint_commands", lambda: self._on_joint_commands(msg)), qos.STREAM_IN)
-        self.create_subscription(JointTrajectory, "controller/joint_trajectory", lambda msg: self.guarded(
-            "controller/joint_trajectory", lambda: self._on_trajectory(msg)), qos.PLAN_IN)
-        self.create_subscription(WrenchStamped, "target/wrench", lambda msg: self.guarded(
-            "target/wrench", lambda: self._on_wrench(msg)), qos.STREAM_IN)
-        self.create_subscription(JointState, "sim/set_state", lambda msg: self.guarded(
-            "sim/set_state", lambda: self._on_set_state(msg)), qos.PLAN_IN)
-        self.joints_pub = self.create_publisher(JointState, "joint_states", qos.OUT)
-        self.platform_pub = self.create_publisher(JointState, "platform/joint_states", qos.OUT)
-        self.clock_pub = self.create_publisher(Clock, "/clock", qos.OUT)
+        self.subscribe(Float64MultiArray, "controller/commands", self._on_commands, qos.STREAM_IN)
+        self.subscribe(JointState, "sim/joint_commands", self._on_joint_commands, qos.STREAM_IN)
+        self.subscribe(JointTrajectory, "controller/joint_trajectory", self._on_trajectory, qos.PLAN_IN)
+        self.subscribe(WrenchStamped, "target/wrench", self._on_wrench, qos.STREAM_IN)
+        self.subscribe(JointState, "sim/set_state", self._on_set_state, qos.PLAN_IN)
+        create_publishers(self, self.node_name)          # nodes.publishers: joint_states, platform/, /clock
         self.late_steps = 0
         self._timer = None
         self._steady = SteadyClock(clock_type=ClockType.STEADY_TIME)
         self._last_stamp_ns = 0
         self.machine: Optional[Simulator] = None
+        self.drives: Optional[Drives] = None
+        self.report: Optional[StepOutput] = None
         self._applied = self.settings
         self._build(self.settings, warm=True)
         if self.get_parameter("use_sim_time").value and not self.settings.sim.publish_clock:
@@ -103,11 +103,29 @@ class SimNode(Upu5dofNode):
     def _clear_inputs(self, settings: Settings) -> None:
         """No command, no trajectory, the configured load; hold where the machine is."""
         self.wrench = np.array(settings.sim.external_wrench, dtype=float)
-        self.command: Optional[np.ndarray] = None        # controller/commands, as received
-        self.command_t = 0.0
-        self.reference = self.machine.positions.copy()    # velocity mode: the integrated position reference
-        self.plan = None
+        self.drives = Drives(settings.sim.command_interface, self.machine.positions)
         self.report = None
+
+    # the drives' state, as the tests (and a debugger) look at it
+    @property
+    def plan(self) -> Optional[TrajectoryPlan]:
+        return self.drives.plan
+
+    @property
+    def command(self) -> Optional[np.ndarray]:
+        return self.drives.direct
+
+    @property
+    def command_t(self) -> float:
+        return self.drives.command_t
+
+    @property
+    def reference(self) -> np.ndarray:
+        return self.drives.reference
+
+    @reference.setter
+    def reference(self, positions: np.ndarray) -> None:
+        self.drives.reference = np.array(positions, dtype=float)
 
     def _configure(self, settings: Settings) -> None:
         """Apply gains, effort limits, stops, rates and names to the running machine (state and time kept), and
@@ -135,10 +153,9 @@ class SimNode(Upu5dofNode):
                                       "home, at rest (commands and trajectory dropped; the time goes on)")
             self._build(settings)
             return
-        if settings.sim.command_interface != old.sim.command_interface:
+        if self.drives.set_interface(settings.sim.command_interface, self.machine.positions):
             self.get_logger().info(f"sim.command_interface is now {settings.sim.command_interface!r}: the current "
                                    f"command is dropped and the drives hold where they are")
-            self.command, self.plan, self.reference = None, None, self.machine.positions.copy()
         if settings.sim.external_wrench != old.sim.external_wrench:
             self.wrench = np.array(settings.sim.external_wrench, dtype=float)
         self._configure(settings)
@@ -150,30 +167,21 @@ class SimNode(Upu5dofNode):
 
     # -- inputs ---------------------------------------------------------------------------------------------
     def _on_commands(self, msg: Float64MultiArray) -> None:
-        self._command(sim_inputs.command_vector(msg, self.settings.joint_names))
+        """A direct command (position, velocity or effort as sim.command_interface says): it replaces a trajectory."""
+        self.drives.command(sim_inputs.command_vector(msg, self.settings.joint_names), self.machine.t)
 
     def _on_joint_commands(self, msg: JointState) -> None:
         """topic_based_ros2_control's commands: by name, the field of sim.command_interface."""
-        self._command(sim_inputs.joint_command(msg, self.settings.joint_names, self.settings.sim.command_interface))
-
-    def _command(self, value: np.ndarray) -> None:
-        """A direct command (position, velocity or effort as sim.command_interface says): it replaces a trajectory."""
-        if self.settings.sim.command_interface == "velocity":
-            self.reference = self._reference_now()
-        self.command, self.command_t, self.plan = value, self.machine.t, None
+        value = sim_inputs.joint_command(msg, self.settings.joint_names, self.settings.sim.command_interface)
+        self.drives.command(value, self.machine.t)
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         """A new trajectory replaces the current one. It starts from the reference of the one it replaces (JTC's
         open_loop_control: streamed set-points keep a continuous reference, so the servo's error is not reset with
-        every message), or from the measured state when none is active."""
-        if self.plan is not None:
-            x0, v0, _ = self.plan.sample(np.array([self.machine.t]))
-            x0, v0 = x0[0], v0[0]
-        else:
-            x0, v0 = self.machine.positions.copy(), self.machine.rates.copy()
-        self.plan = sim_inputs.trajectory_plan(msg, self.settings.joint_names, self._machine_time(msg.header.stamp),
-                                               x0, v0)
-        self.command = None
+        every message), or from the measured state when none is active (sim/drive.py)."""
+        x0, v0 = self.drives.start_state(self.machine.t, self.machine.positions, self.machine.rates)
+        self.drives.follow(sim_inputs.trajectory_plan(msg, self.settings.joint_names,
+                                                      self._machine_time(msg.header.stamp), x0, v0))
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
         m.check_frame(msg.header.frame_id, self.settings.base_frame, "target/wrench")
@@ -187,35 +195,9 @@ class SimNode(Upu5dofNode):
             self.machine.set_state(pos, vel)
         except Upu5dofError as exc:
             raise InputRejected(f"sim/set_state: {exc}") from None
-        self.reference = self.machine.positions.copy()
-        self.plan = self.command = None
+        self.drives.hold(self.machine.positions)
 
     # -- stepping -------------------------------------------------------------------------------------------
-    def _reference_now(self) -> np.ndarray:
-        """The velocity-mode position reference at the current time (integrated from the last command)."""
-        if self.command is None:
-            return self.reference
-        return self.reference + self.command * (self.machine.t - self.command_t)
-
-    def _commands(self, n: int) -> np.ndarray:
-        """The command rows at the 2 n + 1 half steps from now (kernels.simulate layout)."""
-        C = np.zeros((2 * n + 1, ks.C_SIZE))
-        t = self.machine.t + 0.5 * self.machine.h * np.arange(2 * n + 1)
-        mode = self.settings.sim.command_interface
-        P, Vc, E = slice(ks.C_POS, ks.C_POS + 5), slice(ks.C_VEL, ks.C_VEL + 5), slice(ks.C_EFF, ks.C_EFF + 5)
-        if self.plan is not None:
-            C[:, P], C[:, Vc], C[:, E] = self.plan.sample(t)
-        elif self.command is None:
-            C[:, P] = self.reference                     # hold where the machine was put (home)
-        elif mode == "position":
-            C[:, P] = self.command
-        elif mode == "velocity":
-            C[:, P] = self.reference + np.multiply.outer(t - self.command_t, self.command)
-            C[:, Vc] = self.command
-        else:
-            C[:, E] = self.command
-        return C
-
     def _steps_due(self) -> int:
         """Steps to run now: one publish period's worth, or what real time asks (late ones counted)."""
         rtf = self.settings.sim.real_time_factor
@@ -230,9 +212,9 @@ class SimNode(Upu5dofNode):
         n = self._steps_due() if self.machine.stopped is None else 0
         t0 = time.perf_counter()
         if n > 0:
-            self.report = self.machine.step(n, self._commands(n), self.wrench)
+            self.report = self.machine.step(n, self.drives.rows(self.machine.t, self.machine.h, n), self.wrench)
             if not self.report.ok:
-                self.reject(f"simulation stopped at t = {self.machine.t:.3f} s: {STATUS_TEXT[self.report.status]}")
+                self.reject(f"simulation stopped at t = {self.machine.t:.3f} s: {self.report.text}")
         if n > 0 or self.machine.stopped is not None:    # nothing stepped (the timer ran early): nothing new to say
             self._publish()
         if n > 0 and self.report is not None and self.report.ok:
@@ -297,7 +279,6 @@ class SimNode(Upu5dofNode):
         if not lim.beta[0] <= self.machine.q[1] <= lim.beta[1]:
             values["beta_outside_limits"] = True
         return values
-
 
 
 def main(args=None) -> int:

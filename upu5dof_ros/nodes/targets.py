@@ -10,8 +10,9 @@ from numpy.typing import NDArray
 
 from ..config import Settings
 from ..core.errors import Upu5dofError
-from ..core.solve import InverseSolution, PoseBatch, PoseSolver
-from .messages import InputRejected
+from ..core.solve import PoseSolver
+from ..core.solution import InverseSolution, PoseBatch
+from ..core.errors import InputRejected
 
 
 #: (settings attribute, parameter name, unit) of the magnitude bound of each motion input: |linear| + e |angular|
@@ -83,11 +84,12 @@ def check_solution(settings: Settings, sol: InverseSolution) -> InverseSolution:
     limits = settings.limits
     if not sol.inside_limits:
         raise InputRejected("unreachable: " + "; ".join(limits.violations(sol.q.tolist(), sol.actuators[:3].tolist())))
-    if not sol.condition <= limits.max_condition:
+    near_singular = limits.condition_violation(sol.condition)
+    if near_singular:
         q = sol.q
-        raise InputRejected(f"near-singular pose: condition number {sol.condition:.4g} > limits.max_condition "
-                            f"{limits.max_condition:g}" + (" (on the singular slice alpha = lambda = 0)"
-                                                           if abs(q[0]) < 1e-9 and abs(q[2]) < 1e-9 else ""))
+        raise InputRejected(f"near-singular pose: {near_singular[0]}" + (" (on the singular slice alpha = lambda = 0)"
+                                                                         if abs(q[0]) < 1e-9 and abs(q[2]) < 1e-9
+                                                                         else ""))
     if sol.efforts is None:
         raise InputRejected("J is singular at this pose")
     return sol

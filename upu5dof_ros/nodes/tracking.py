@@ -2,7 +2,6 @@
 Pure Python + core; no rclpy."""
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
@@ -11,27 +10,13 @@ from numpy.typing import NDArray
 from ..config import Settings
 from ..core.errors import Upu5dofError
 from ..core.constants import STATUS_CONTINUUM, STATUS_NONE
-from ..core.solve import ForwardMode, TrackedMotion, track_motion
-from .messages import InputRejected
+from ..core.motion import TrackedMotion, track_motion
+from ..core.errors import InputRejected
 
 
 #: A measured leg longer than this many times limits.leg_max is refused as implausible (a broken sensor or a unit
 #: mistake), before any kinematics.
 PLAUSIBLE_LEG_FACTOR = 10.0
-
-
-@dataclass(slots=True)
-class TrackedPose:
-    mode: ForwardMode                       # pose (+ twist, accel) of the chosen assembly mode
-    motion: TrackedMotion                   # the core's result (all_modes comes from it, on first use)
-    jump: float                             # distance from the previous pose (0 on (re)initialisation)
-    initialised: bool                       # True when chosen by nearness to `home`, not by continuity
-    inside_limits: bool = True              # legs and angles within the configured limits
-
-    @property
-    def all_modes(self) -> NDArray[np.float64]:
-        """(k, 5) every upright solution, the chosen one included."""
-        return self.motion.upright_modes
 
 
 class BranchTracker:
@@ -45,7 +30,7 @@ class BranchTracker:
         self.previous = None
 
     def update(self, actuators: NDArray[np.float64], rates: Optional[NDArray[np.float64]] = None,
-               accels: Optional[NDArray[np.float64]] = None) -> TrackedPose:
+               accels: Optional[NDArray[np.float64]] = None) -> TrackedMotion:
         """Solve and track one measurement; InputRejected (state unchanged) on no solution or a branch jump."""
         s = self.settings
         plausible = PLAUSIBLE_LEG_FACTOR * s.limits.leg_max
@@ -70,7 +55,7 @@ class BranchTracker:
         mode = tr.mode
         if (rates is not None and mode.twist is None) or (accels is not None and mode.accel is None):
             raise InputRejected("; ".join(mode.notes) or "forward velocity/acceleration undefined at this pose")
-        initialised = self.previous is None
+        if self.previous is None:                       # chosen by nearness to `home`, not by continuity
+            tr.initialised, tr.jump = True, 0.0
         self.previous = mode.q
-        return TrackedPose(mode=mode, motion=tr, jump=0.0 if initialised else tr.jump,
-                           initialised=initialised, inside_limits=tr.inside_limits)
+        return tr

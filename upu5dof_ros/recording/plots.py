@@ -88,6 +88,16 @@ def _reorder(names: Sequence[str], values: Sequence[float], wanted: Sequence[str
     return [float(x) for x in values[:5]] if len(values) >= 5 else None
 
 
+def _add_joints(run: Run, t: int, joint_names: Sequence[str], positions, efforts, wanted: Sequence[str]) -> None:
+    """One sample of joint positions and efforts (each kept when it has the wanted joints) at stamp t."""
+    pos = _reorder(joint_names, positions, wanted)
+    if pos is not None:
+        run.positions.add(t, pos)
+    eff = _reorder(joint_names, efforts, wanted)
+    if eff is not None:
+        run.efforts.add(t, eff)
+
+
 def read_run(path: str | Path, settings: Settings) -> Run:
     run = Run()
     names = settings.joint_names
@@ -108,20 +118,9 @@ def read_run(path: str | Path, settings: Settings) -> Run:
             t = stamp or m.log_time
             if m.topic == COMMAND:                     # trajectory_msgs/JointTrajectory: each point at its time
                 for p in msg.points:
-                    tp = t + _ns(p.time_from_start)
-                    pos = _reorder(msg.joint_names, p.positions, names)
-                    if pos is not None:
-                        run.positions.add(tp, pos)
-                    eff = _reorder(msg.joint_names, p.effort, names)
-                    if eff is not None:
-                        run.efforts.add(tp, eff)
+                    _add_joints(run, t + _ns(p.time_from_start), msg.joint_names, p.positions, p.effort, names)
             elif m.topic == SETPOINT:                  # sensor_msgs/JointState
-                pos = _reorder(msg.name, msg.position, names)
-                if pos is not None:
-                    run.positions.add(t, pos)
-                eff = _reorder(msg.name, msg.effort, names)
-                if eff is not None:
-                    run.efforts.add(t, eff)
+                _add_joints(run, t, msg.name, msg.position, msg.effort, names)
             elif m.topic in (FK_POSE, TARGET_POSE):
                 p, o = msg.pose.position, msg.pose.orientation
                 (run.fk if m.topic == FK_POSE else run.target).add(t, (p.x, p.y, p.z, o.x, o.y, o.z, o.w))

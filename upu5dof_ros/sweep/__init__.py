@@ -2,7 +2,6 @@
 
 One file per purpose:
   spec.py      SPEC.yaml: reading and validation (DesignSpec), the task poses read in the client
-  kernels.py   compiled helpers of the evaluation: usable-cell test with early exit, constraint margins at poses
   evaluate.py  one design: a pure function of parameter values -> objectives, status, reason, seconds
   search.py    the designs to evaluate: the grid, or NSGA-II (pymoo) asked and told one generation at a time
   runner.py    Dask: a LocalCluster (default) or a scheduler by address; tasks streamed back as they finish

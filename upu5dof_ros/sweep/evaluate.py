@@ -7,7 +7,7 @@ raises: an error is a design with status `failed` and the error in `reason`.
                   same call (analysis.report.workspace_summary), the finest grid's cells proved inside (m^3)
 * usable_volume   the finest grid's cells where some feasible orientation has a condition number <=
                   limits.max_condition: analysis.design.usable's test (61 betas, on each the middle feasible of
-                  17 lambdas), with the constraints, computed with an early exit (kernels.usable_flags)
+                  17 lambdas), with the constraints, computed with an early exit (core.membership.usable_flags)
 * mean_condition  the mean over the workspace of that best condition number (the same search) in the cells where
                   it found a feasible orientation, on the coarsest grid of the resolution (8x fewer cells than
                   the next; the report too computes its conditioning on a coarser grid than its volume)
@@ -45,7 +45,7 @@ class EvaluationJob:
     task_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     def options(self):
-        from ..analysis.workspace import WorkspaceOptions
+        from ..core.membership import WorkspaceOptions
         return WorkspaceOptions(cone_limit=self.constraints.get("angle_limit"),
                                 min_leg_distance=self.constraints.get("min_leg_distance"))
 
@@ -65,12 +65,8 @@ def _one_line(text: str) -> str:
 
 def usable_volume(geom, limits, grid, threshold: float, options) -> float:
     """Volume (m^3) of the cells of `grid` inside W where design.usable finds a condition number <= threshold."""
-    from .kernels import usable_flags
-    pts = np.ascontiguousarray(grid.points()[grid.inside])
-    flags = np.zeros(len(pts), dtype=np.bool_)
-    if len(pts):
-        usable_flags(geom.packed, limits.packed, options.packed(), pts, options.n_beta, options.n_lambda,
-                     float(threshold), flags)
+    from ..core.membership import usable_flags
+    flags = usable_flags(geom, limits, grid.points()[grid.inside], threshold, options)
     return float(flags.sum()) * grid.h**3
 
 
@@ -90,13 +86,12 @@ def task_effort(settings, options, poses: np.ndarray, wrench: np.ndarray) -> Tup
     from ..core.jacobian import jacobian
     from ..core.singularity import condition_number
     from ..core.statics import actuator_efforts
-    from .kernels import N_CONSTRAINTS, pose_margins
+    from ..core.membership import CONE_MARGINS, DISTANCE_MARGINS, OPTION_MARGINS, pose_margins
     geom, lim = settings.geometry, settings.limits
     q = np.ascontiguousarray(poses, dtype=float)
-    g = np.empty((len(q), N_CONSTRAINTS))
-    pose_margins(geom.packed, lim.packed, options.packed(), q, g)
+    g = pose_margins(geom, lim, q, options)
     legs = inverse_displacement(geom, q, check_legs=False).legs
-    bad = ~lim.inside(q, legs) | np.any(g[:, 3:] < 0.0, axis=1)
+    bad = ~lim.inside(q, legs) | np.any(g[:, OPTION_MARGINS] < 0.0, axis=1)
     cond = np.full(len(q), np.inf)
     if np.any(~bad):
         J = jacobian(geom, inverse_displacement(geom, q[~bad]))
@@ -105,9 +100,9 @@ def task_effort(settings, options, poses: np.ndarray, wrench: np.ndarray) -> Tup
     if np.any(bad):
         i = int(np.flatnonzero(bad)[0])
         why = lim.violations(q[i], legs[i])
-        if np.any(g[i, 3:6] < 0.0):
+        if np.any(g[i, CONE_MARGINS] < 0.0):
             why.append("a leg beyond angle_limit from the base normal")
-        if np.any(g[i, 7:] < 0.0):
+        if np.any(g[i, DISTANCE_MARGINS] < 0.0):
             why.append("leg axes closer than min_leg_distance")
         if not why:
             why.append(f"condition number {cond[i]:.4g} above limits.max_condition {lim.max_condition:g}")

@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..analysis.figures import save_figure  # noqa: E402
 from .spec import DesignSpec  # noqa: E402
 
 UNITS = {"volume": "m$^3$", "usable_volume": "m$^3$", "mean_condition": "unit-free", "peak_effort": "N"}
@@ -64,8 +65,4 @@ def pareto_figure(spec: DesignSpec, feasible: Sequence[Dict], front: Sequence[Di
     fig.suptitle(f"design sweep ({spec.method}): {len(feasible)} feasible designs, {len(front)} non-dominated"
                  + note, fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -23,14 +23,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, Mapping, Optional, Tuple
+from typing import Any, Dict, Iterator, Mapping, Optional, Tuple
 
 import numpy as np
-import yaml
 
-from ..config import SPEC_BY_NAME
+from ..config import SPEC_BY_NAME, read_yaml_file
 from ..core.errors import Upu5dofError
-from ..trajectories import PAPER_WRENCH, demo_trajectory
+from ..core.trajectories import PAPER_WRENCH, demo_trajectory
 
 #: Objectives a spec may name (docs/design.md defines each).
 OBJECTIVES = ("volume", "usable_volume", "mean_condition", "peak_effort")
@@ -139,11 +138,17 @@ def _variables(value: Any) -> Tuple[Tuple[str, float, float], ...]:
     return tuple(out)
 
 
+def _known_items(value: Any, what: str, known) -> Iterator[Tuple[Any, Any]]:
+    """The (name, value) pairs of the mapping `value` (the spec's `what`s), each name checked to be in `known`."""
+    for name, item in _mapping(value, what + "s").items():
+        if name not in known:
+            raise SpecError(f"unknown {what} {name!r}: one of {', '.join(known)}")
+        yield name, item
+
+
 def _objectives(value: Any) -> Tuple[Tuple[str, str], ...]:
     out = []
-    for name, sense in _mapping(value, "objectives").items():
-        if name not in OBJECTIVES:
-            raise SpecError(f"unknown objective {name!r}: one of {', '.join(OBJECTIVES)}")
+    for name, sense in _known_items(value, "objective", OBJECTIVES):
         if sense not in ("max", "min"):
             raise SpecError(f"objective {name} must be max or min, got {sense!r}")
         out.append((str(name), str(sense)))
@@ -152,9 +157,7 @@ def _objectives(value: Any) -> Tuple[Tuple[str, str], ...]:
 
 def _constraints(value: Any) -> Tuple[Tuple[str, float], ...]:
     out = []
-    for name, threshold in _mapping(value, "constraints").items():
-        if name not in CONSTRAINTS:
-            raise SpecError(f"unknown constraint {name!r}: one of {', '.join(CONSTRAINTS)}")
+    for name, threshold in _known_items(value, "constraint", CONSTRAINTS):
         x = _number(threshold, f"constraint {name}")
         if name == "min_leg_distance" and not x > 0.0:
             raise SpecError(f"constraint min_leg_distance must be > 0 m, got {x:g}")
@@ -178,10 +181,10 @@ def _task(value: Any, folder: Path) -> Tuple[Optional[str], np.ndarray, np.ndarr
         return None, np.ascontiguousarray(q), PAPER_WRENCH.copy()
     if not isinstance(value, str) or not value:
         raise SpecError(f"task must be the path of a waypoints file, got {value!r}")
-    from ..cli_plan import read_path_file
     path = Path(value) if Path(value).is_absolute() else folder / value
     try:
-        waypoints, wrench = read_path_file(path)
+        data = read_yaml_file(path, SpecError, keys=("waypoints", "wrench"), required=("waypoints",))
+        waypoints, wrench = data["waypoints"], data.get("wrench")      # the `upu5dof plan` format
     except OSError as exc:
         raise SpecError(f"task: cannot read {path}: {exc.strerror or exc}") from None
     except Upu5dofError as exc:
@@ -230,13 +233,7 @@ def parse_spec(data: Any, folder: Path = Path(".")) -> DesignSpec:
 def read_spec(path: str | Path) -> DesignSpec:
     """The DesignSpec of a SPEC.yaml (SpecError when it is not YAML or not valid; OSError when unreadable)."""
     path = Path(path)
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except yaml.YAMLError as exc:
-        raise SpecError(f"{path}: not a YAML file ({str(exc).splitlines()[0]})") from None
-    except UnicodeDecodeError:
-        raise SpecError(f"{path}: not a YAML file (not UTF-8 text)") from None
+    data = read_yaml_file(path, SpecError)
     try:
         return parse_spec(data, path.parent)
     except SpecError as exc:

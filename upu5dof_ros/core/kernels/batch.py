@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .equations import (jacobian_rows, pose_distance, pose_terms, q_from_position_quaternion, quaternion_from_q,
-                        rotation_into, velocity_bias)
+from .equations import (pose_scratch, jacobian_rows, origin_into, pose_distance, pose_terms, q_from_position_quaternion,
+                        quaternion_from_q, rotation_into, velocity_bias)
 from .chains import inverse_chain as one_inverse_chain
 from .forward import eliminant, forward_modes, leg_coefficients
 from .jit import batch_kernel, prange
-from .linalg6 import condition_number, solve_square
+from .linalg6 import affine_into, condition_number, mat_vec_into, solve_square
 
 
 @batch_kernel
@@ -66,6 +66,12 @@ def decompose(E, position, quat, q, residual):
 
 
 @batch_kernel
+def origins(E, q, o):
+    for n in prange(q.shape[0]):
+        origin_into(E, q[n], o[n])
+
+
+@batch_kernel
 def rotations(angles, R):
     for n in prange(angles.shape[0]):
         rotation_into(angles[n], R[n])
@@ -95,20 +101,15 @@ def inverse_chain(G, q, V, A, W, act, J, rates, ain, f, ratio):
     pass: the per-pose kernels of `equations` and `linalg6`, fused (no intermediate arrays for the caller)."""
     n_tasks = (q.shape[0] + CHUNK - 1) // CHUNK
     for t in prange(n_tasks):
-        R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
-        legs, delta, line, bias, rhs = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty(6), np.empty(6)
+        R, o, e, a, legs, delta, line = pose_scratch()
+        bias, rhs = np.empty(6), np.empty(6)
         for n in range(t * CHUNK, min(q.shape[0], (t + 1) * CHUNK)):
             pose_terms(G, q[n], R, o, e, a, legs, delta, line)
             jacobian_rows(q[n], e, delta, line, J[n])
             velocity_bias(G, q[n], e, delta, legs, line, V[n], bias)
+            affine_into(J[n], A[n], bias, 6, ain[n])
+            mat_vec_into(J[n], V[n], 5, rates[n])
             for i in range(6):
-                s, r = bias[i], 0.0
-                for j in range(6):
-                    s += J[n, i, j] * A[n, j]
-                    r += J[n, i, j] * V[n, j]
-                ain[n, i] = s
-                if i < 5:
-                    rates[n, i] = r
                 rhs[i] = -W[n, i]
             det, ratio[n] = solve_square(J[n], rhs, f[n], True)
             act[n, 0], act[n, 1], act[n, 2], act[n, 3], act[n, 4] = legs[0], legs[1], legs[2], q[n, 0], q[n, 2]
@@ -117,6 +118,6 @@ def inverse_chain(G, q, V, A, W, act, J, rates, ain, f, ratio):
 @batch_kernel
 def inverse_chains(G, inp, out):
     """chains.inverse_chain (the whole per-pose chain, from-pose mode, limits and checks included) for every row of
-    inp (n, IN_SIZE) into out (n, X_SIZE): a trajectory's points in one call."""
+    inp (n, CI_SIZE) into out (n, CX_SIZE): a trajectory's points in one call."""
     for n in prange(inp.shape[0]):
         out[n] = one_inverse_chain(G, inp[n])

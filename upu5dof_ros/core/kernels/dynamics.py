@@ -17,14 +17,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..constants import SINGULAR_RATIO
-from .equations import jacobian_rows, pose_terms, velocity_bias
+from .equations import pose_scratch, jacobian_rows, pose_terms, velocity_bias
 from .jit import kernel
-from .linalg6 import solve_square
+from .layout import (DS_G, DS_H, DS_M, DS_MC, DS_SIZE, D_GRAVITY, D_L_MASS, D_P_COM, D_P_INERTIA, D_P_MASS, D_U_MASS,
+                     UPU_LEG)
+from .linalg6 import affine_into, mat_vec_into, solve_square
 
-D_GRAVITY, D_P_MASS, D_P_COM, D_P_INERTIA = 0, 3, 4, 7           # platform: Ixx Iyy Izz Ixy Ixz Iyz
-D_L_MASS, D_L_COM, D_L_IT, D_L_IA, D_U_MASS, D_U_COM, D_U_IT, D_U_IA = 13, 14, 15, 16, 17, 18, 19, 20
-D_ON, D_SIZE = 21, 22                                              # D_ON: 1.0 when any mass is non-zero
-UPU_LEG = 1
 
 
 @kernel
@@ -129,7 +127,8 @@ def _leg(D, i, e, delta, legs, J, V, A, alpha_rate, alpha_accel, Qi, Qg):
             ac2 = rdd * u[2] + 2.0 * rd * ud2 + (r - c) * udd2
         wu = om0 * u[0] + om1 * u[1] + om2 * u[2]
         au = al0 * u[0] + al1 * u[1] + al2 * u[2]
-        Iw0, Iw1, Iw2 = It * om0 + (Ia - It) * wu * u[0], It * om1 + (Ia - It) * wu * u[1], It * om2 + (Ia - It) * wu * u[2]
+        Iw0, Iw1, Iw2 = (It * om0 + (Ia - It) * wu * u[0], It * om1 + (Ia - It) * wu * u[1],
+                         It * om2 + (Ia - It) * wu * u[2])
         g0, g1, g2 = _cross(om0, om1, om2, Iw0, Iw1, Iw2)
         t0 = It * al0 + (Ia - It) * au * u[0] + g0
         t1 = It * al1 + (Ia - It) * au * u[1] + g1
@@ -176,7 +175,6 @@ def dynamic_efforts(D, R, e, delta, legs, J, V, A, alpha_rate, alpha_accel, iner
 
 # Layout of actuator_terms' output: M (5x5 actuator-space mass matrix), Mc (the Fc row of the same map),
 # h (6: velocity products, Fc last) and gravity (6).
-T_M, T_MC, T_H, T_G, T_SIZE = 0, 25, 30, 36, 42
 
 
 @kernel
@@ -191,34 +189,30 @@ def actuator_terms(D, R, e, delta, legs, J, bias, V, out):
         for j in range(6):
             rhs[j] = 1.0 if j == k else 0.0
         solve_square(J, rhs, A, False)
-        for i in range(6):
-            s = 0.0
-            for j in range(6):
-                s += MV[i, j] * A[j]
-            Qi[i] = s
+        mat_vec_into(MV, A, 6, Qi)
         solve_square(J, Qi, inertial, True)
         for j in range(5):
-            out[T_M + 5 * j + k] = inertial[j]
-        out[T_MC + k] = inertial[5]
+            out[DS_M + 5 * j + k] = inertial[j]
+        out[DS_MC + k] = inertial[5]
     for j in range(6):
         rhs[j] = -bias[j]
     solve_square(J, rhs, A, False)                    # the acceleration with a_act = 0
     alpha_rate = J[3, 3] * V[3] + J[3, 4] * V[4] + J[3, 5] * V[5]
     dynamic_efforts(D, R, e, delta, legs, J, V, A, alpha_rate, 0.0, inertial, gravity)
     for j in range(6):
-        out[T_H + j] = inertial[j]
-        out[T_G + j] = gravity[j]
+        out[DS_H + j] = inertial[j]
+        out[DS_G + j] = gravity[j]
 
 
 @kernel
 def actuator_chain(G, D, q, V):
     """actuator_terms at pose q with admissible twist V, from the pose up (pose_terms, J, V^T H V): one call."""
-    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
-    legs, delta, line, J, bias = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty((6, 6)), np.empty(6)
+    R, o, e, a, legs, delta, line = pose_scratch()
+    J, bias = np.empty((6, 6)), np.empty(6)
     pose_terms(G, q, R, o, e, a, legs, delta, line)
     jacobian_rows(q, e, delta, line, J)
     velocity_bias(G, q, e, delta, legs, line, V, bias)
-    out = np.empty(T_SIZE)
+    out = np.empty(DS_SIZE)
     actuator_terms(D, R, e, delta, legs, J, bias, V, out)
     return out
 
@@ -260,19 +254,18 @@ def forward_dynamics(D, R, e, delta, legs, J, bias, V, tau, W, acc):
     K[6, 6] = 0.0
     rhs[6] = -bias[5]
     det, ratio = solve_square(K, rhs, x, False)
-    for k in range(5):
-        s = bias[k]
-        for j in range(6):
-            s += J[k, j] * x[j]
-        acc[k] = s if ratio >= SINGULAR_RATIO else 0.0
+    affine_into(J, x, bias, 5, acc)
+    if not ratio >= SINGULAR_RATIO:
+        for k in range(5):
+            acc[k] = 0.0
     return ratio, x[6]
 
 
 @kernel
 def forward_dynamics_chain(G, D, q, V, tau, W):
     """forward_dynamics at pose q with admissible twist V, from the pose up: [acc (5), Fc, Hadamard ratio]."""
-    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
-    legs, delta, line, J, bias = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty((6, 6)), np.empty(6)
+    R, o, e, a, legs, delta, line = pose_scratch()
+    J, bias = np.empty((6, 6)), np.empty(6)
     pose_terms(G, q, R, o, e, a, legs, delta, line)
     jacobian_rows(q, e, delta, line, J)
     velocity_bias(G, q, e, delta, legs, line, V, bias)

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..constants import MIN_LEG
 from .jit import kernel
+from .layout import G_A, G_E, G_M
 
-G_E, G_e, G_L, G_l, G_A, G_M = 0, 1, 2, 3, 4, 13
 
 
 @kernel
@@ -32,6 +34,22 @@ def rotation_into(q, R):
 
 
 @kernel
+def pose_scratch():
+    """The arrays pose_terms fills, for one pose: R (3, 3), o (3), e (3, 3), a (3, 3), legs (3), delta (3, 3) and
+    line (9: c, Q, d). The one allocator of every kernel's pose scratch."""
+    return (np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty((3, 3)),
+            np.empty(9))
+
+
+@kernel
+def origin_into(E, q, o):
+    """o = ((E - Yo) tan(alpha), Yo, Zo) (Eq. 4c: the UPU leg's plane fixes Xo)."""
+    o[0] = (E - q[3]) * math.sin(q[0]) / math.cos(q[0])
+    o[1] = q[3]
+    o[2] = q[4]
+
+
+@kernel
 def pose_terms(G, q, R, o, e, a, legs, delta, line):
     """Eqs. 2-6 (a_i = R a_i^m + o, r_i = |a_i - A_i|, delta_i, e_i), 4c (o) and 11b-11e (line = c, Q, d).
 
@@ -40,9 +58,7 @@ def pose_terms(G, q, R, o, e, a, legs, delta, line):
     rotation_into(q, R)
     ca, sa, cb = math.cos(q[0]), math.sin(q[0]), math.cos(q[1])
     K = G[G_E] - q[3]
-    o[0] = K * sa / ca                                       # Eq. 4c: Xo = (E - Yo) tan(alpha)
-    o[1] = q[3]
-    o[2] = q[4]
+    origin_into(G[G_E], q, o)
     code = 0
     for i in range(3):
         mx, my, mz = G[G_M + 3 * i], G[G_M + 3 * i + 1], G[G_M + 3 * i + 2]
@@ -67,7 +83,8 @@ def pose_terms(G, q, R, o, e, a, legs, delta, line):
 
 @kernel
 def jacobian_rows(q, e, delta, line, J):
-    """J (Eq. 12a): legs [delta_i; e_i x delta_i], Euler-rate rows (Eq. 10d), constraint [c; d x c] (not 11a's c x d)."""
+    """J (Eq. 12a): legs [delta_i; e_i x delta_i], Euler-rate rows (Eq. 10d), constraint [c; d x c]
+    (not 11a's c x d)."""
     for i in range(3):
         ex, ey, ez = e[i, 0], e[i, 1], e[i, 2]
         dx, dy, dz = delta[i, 0], delta[i, 1], delta[i, 2]

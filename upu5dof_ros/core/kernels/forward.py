@@ -13,9 +13,11 @@ import math
 
 import numpy as np
 
-from ..constants import (CIRCLE_TOL, CONTINUUM_TOL, FK_CONTINUUM, FK_NONE, FK_OK, FK_SAMPLES, HALF_PI_DOMAIN,
-                         MAX_SOLUTIONS, NEWTON_ACCEPT, NEWTON_ITERATIONS, NEWTON_STOP, ROUND_TRIP_TOL, SAME_MODE)
-from .equations import G_A, G_E, G_L, G_M, G_e, G_l, pose_distance, pose_terms
+from ..constants import (CIRCLE_TOL, CONTINUUM_TOL, FK_CONTINUUM, FK_NEWTON_ACCEPT, FK_NEWTON_ITERATIONS,
+                         FK_NEWTON_STOP, FK_NONE, FK_OK, FK_SAMPLES, HALF_PI_DOMAIN, MAX_SOLUTIONS, ROUND_TRIP_TOL,
+                         SAME_MODE)
+from .equations import pose_scratch, pose_distance, pose_terms
+from .layout import G_A, G_E, G_L, G_M, G_e, G_l
 from .jit import kernel
 
 
@@ -148,13 +150,13 @@ def polynomial_roots(c, lo, n, roots):
 def _newton(C, beta, theta, tol):
     """Newton on the two leg equations from (beta, theta); stops once max |f_i| <= tol. Returns beta, theta, res."""
     res = math.inf
-    for it in range(NEWTON_ITERATIONS + 1):
+    for it in range(FK_NEWTON_ITERATIONS + 1):
         cb, sb, ct, st = math.cos(beta), math.sin(beta), math.cos(theta), math.sin(theta)
         a1, b1, d1 = _abd(C, 0, cb, sb)
         a3, b3, d3 = _abd(C, 1, cb, sb)
         f1, f3 = a1 + b1 * ct + d1 * st, a3 + b3 * ct + d3 * st
         res = max(abs(f1), abs(f3))
-        if res <= tol or it == NEWTON_ITERATIONS:
+        if res <= tol or it == FK_NEWTON_ITERATIONS:
             break
         da1, db1, dd1 = _dabd(C, 0, cb, sb)
         da3, db3, dd3 = _dabd(C, 1, cb, sb)
@@ -206,8 +208,8 @@ def forward_modes(G, act, out_q, out_upright):
     for n in range(2):
         for j in range(8):
             kscale = max(kscale, abs(C[n, j]))
-    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
-    legs, delta, line, q = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty(5)
+    R, o, e, a, legs, delta, line = pose_scratch()
+    q = np.empty(5)
     leg_scale = max(1.0, act[0], act[1], act[2])
     count = 0
     for k in range(nroots):
@@ -218,8 +220,8 @@ def forward_modes(G, act, out_q, out_upright):
         nc, ns, det = _cramer(C, math.cos(beta), math.sin(beta))
         sign = 1.0 if det >= 0.0 else -1.0
         theta = math.atan2(sign * ns, sign * nc)                   # cos = nc/det, sin = ns/det
-        beta, theta, res = _newton(C, beta, theta, NEWTON_STOP * kscale)
-        if not res <= NEWTON_ACCEPT * kscale:
+        beta, theta, res = _newton(C, beta, theta, FK_NEWTON_STOP * kscale)
+        if not res <= FK_NEWTON_ACCEPT * kscale:
             continue
         beta = math.atan2(math.sin(beta), math.cos(beta))
         theta = math.atan2(math.sin(theta), math.cos(theta))

@@ -31,9 +31,7 @@ except ImportError:            # numba missing or turned off: the interpreted pa
 #: Every file whose kernels are compiled: numba's cache checks only the decorated function's own file, so a change
 #: in a kernel it calls (in another file) would leave a stale compiled caller. The cache folder is therefore named
 #: after a digest of all of them: any change starts a fresh cache.
-KERNEL_SOURCES = sorted(Path(__file__).resolve().parent.glob("*.py")) + [
-    Path(__file__).resolve().parent.parent.parent / "analysis" / "membership.py",
-    Path(__file__).resolve().parent.parent.parent / "sweep" / "kernels.py"]
+KERNEL_SOURCES = sorted(Path(__file__).resolve().parent.glob("*.py"))
 
 
 def _cache_dir() -> str:

@@ -8,10 +8,10 @@ import math
 import numpy as np
 
 from .jit import kernel
-from .linalg6 import solve_square
+from .layout import JOG_ACCELERATION, JOG_CONDITION, JOG_LIMIT, JOG_VELOCITY
+from .linalg6 import mat_vec_into, solve_square
 
 #: Bits of the kernel's return value: what bound the step.
-JOG_VELOCITY, JOG_CONDITION, JOG_LIMIT, JOG_ACCELERATION = 1, 2, 4, 8
 
 
 @kernel
@@ -38,11 +38,7 @@ def jog_kernel(q, J, act, condition, prev, twist, has_twist, dt, slowdown, c_max
         for j in range(6):
             residual += J[5, j] * V[j]
         V[0] -= residual / J[5, 0]                      # admissible: omega, v_y, v_z kept (the 'project' rule)
-        for i in range(5):
-            s = 0.0
-            for j in range(6):
-                s += J[i, j] * V[j]
-            desired[i] = s
+        mat_vec_into(J, V, 5, desired)
         factor = 1.0
         for i in range(5):
             if abs(desired[i]) > v_lim[i]:

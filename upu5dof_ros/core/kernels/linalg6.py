@@ -15,6 +15,26 @@ from .jit import kernel
 
 
 @kernel
+def mat_vec_into(M, x, rows, out):
+    """out[i] = sum_j M[i, j] x[j] for i < rows (J V: the actuator rates of a twist, Eq. 12a)."""
+    for i in range(rows):
+        s = 0.0
+        for j in range(M.shape[1]):
+            s += M[i, j] * x[j]
+        out[i] = s
+
+
+@kernel
+def affine_into(M, x, b, rows, out):
+    """out[i] = b[i] + sum_j M[i, j] x[j] for i < rows (J A + V^T H V: the actuator accelerations, Eq. 17)."""
+    for i in range(rows):
+        s = b[i]
+        for j in range(M.shape[1]):
+            s += M[i, j] * x[j]
+        out[i] = s
+
+
+@kernel
 def solve_square(M, b, x, transpose):
     """x with M x = b (M^T x = b if transpose) by Gaussian elimination with partial pivoting on a copy.
 

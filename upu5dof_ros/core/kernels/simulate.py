@@ -1,12 +1,16 @@
 """The simulated machine, compiled: pose from actuators by Newton tracking, forward dynamics, drive servo, hard
-stops and a fixed-step RK4 integrator, n steps per call (core.simulation wraps it).
+stops and a fixed-step RK4 integrator, n steps per call. core.simulation wraps it (pack_parameters, CommandRows,
+run_steps -> StepOutput); nothing else calls it.
 
 State: actuator positions x = (r1, r2, r3, alpha, lambda) and rates v. Each right-hand-side evaluation finds the pose
 q with alpha = x[3], lambda = x[4] and (beta, Yo, Zo) by Newton from the previous pose (the tracking FK's polish
 step, so the assembly mode is kept), then the accelerations from kernels.dynamics.forward_dynamics.
 
-S, the packed parameters, is laid out by the S_* offsets; commands come sampled at half steps (t, t + h/2, ...):
-C (2 n + 1, 15) = [position reference (5), velocity reference (5), feed-forward effort (5)].
+Buffers (kernels.layout): S, the packed parameters, by the SP_* offsets; commands come sampled at half steps
+(t, t + h/2, ...), C (2 n + 1, SC_SIZE) with rows [position reference (5), velocity reference (5), feed-forward
+effort (5)] at SC_POS, SC_VEL, SC_EFF; the output by SO_*, its status one of SIM_*. Hard stops (limits of r1..r3,
+alpha, lambda) are inelastic: a state past a limit is put back on it, and a rate into it is removed by an impulse
+through the mass matrix (the other actuators feel it).
 """
 from __future__ import annotations
 
@@ -14,23 +18,15 @@ import math
 
 import numpy as np
 
-from ..constants import HALF_PI_DOMAIN, SINGULAR_RATIO
+from ..constants import HALF_PI_DOMAIN, SIM_CONDITION_EVERY, SIM_NEWTON_ITERATIONS, SIM_NEWTON_TOL, SINGULAR_RATIO
 from .dynamics import forward_dynamics
-from .equations import jacobian_rows, pose_terms, velocity_bias
+from .equations import pose_scratch, jacobian_rows, pose_terms, velocity_bias
 from .jit import kernel
+from .layout import (SC_EFF, SC_POS, SC_VEL, SIM_ILL_CONDITIONED, SIM_NONFINITE, SIM_NO_POSE, SIM_OK, SIM_SINGULAR,
+                     SO_COND, SO_CONTACT, SO_EFFORT, SO_STATUS, SO_STEPS, SP_H, SP_HI, SP_KD, SP_KP, SP_LO, SP_MAX,
+                     SP_MAX_COND)
 from .linalg6 import condition_number, solve_square
 
-S_KP, S_KD, S_MAX, S_LO, S_HI, S_H, S_MAX_COND, S_SIZE = 0, 5, 10, 15, 20, 25, 26, 27
-C_POS, C_VEL, C_EFF, C_SIZE = 0, 5, 10, 15
-# Outputs of simulate_steps (buffer O): status, steps done, applied efforts at the last step (servo, saturated),
-# contact per actuator during the call (-1 low stop, 1 high stop, 0 free) and the condition number at the last
-# step start. Hard stops (limits of r1..r3, alpha, lambda) are inelastic: a state past a limit is put back on it,
-# and a rate into it is removed by an impulse through the mass matrix (the other actuators feel it).
-O_STATUS, O_STEPS, O_EFFORT, O_CONTACT, O_COND, O_SIZE = 0, 1, 2, 7, 12, 13
-SIM_OK, SIM_SINGULAR, SIM_NO_POSE, SIM_NONFINITE, SIM_ILL_CONDITIONED = 0, 1, 2, 3, 4
-NEWTON_TOL = 1e-13          # m: leg-length residual of the pose (relative to the leg length, below 1e-12)
-NEWTON_ITERATIONS = 12
-CONDITION_EVERY = 10        # steps between condition-number checks (10 ms at 1 kHz; each costs about 3.5 us)
 
 
 @kernel
@@ -41,7 +37,7 @@ def pose_from_actuators(G, x, q, R, o, e, a, legs, delta, line):
     P, F, dy = np.empty((3, 3)), np.empty(3), np.empty(3)
     ca, sa = math.cos(q[0]), math.sin(q[0])
     ta = sa / ca
-    for _ in range(NEWTON_ITERATIONS):
+    for _ in range(SIM_NEWTON_ITERATIONS):
         if not (abs(q[1]) < HALF_PI_DOMAIN and pose_terms(G, q, R, o, e, a, legs, delta, line) == 0):
             return False
         worst = 0.0
@@ -52,7 +48,7 @@ def pose_from_actuators(G, x, q, R, o, e, a, legs, delta, line):
             P[i, 0] = delta[i, 0] * sa * ez - delta[i, 1] * ca * ez + delta[i, 2] * (ca * ey - sa * ex)  # c x e_i
             P[i, 1] = -delta[i, 0] * ta + delta[i, 1]                                                  # d o / d Yo
             P[i, 2] = delta[i, 2]
-        if worst <= NEWTON_TOL * (1.0 + abs(x[0])):
+        if worst <= SIM_NEWTON_TOL * (1.0 + abs(x[0])):
             return True
         solve_square(P, F, dy, False)
         q[1] -= dy[0]
@@ -65,8 +61,8 @@ def pose_from_actuators(G, x, q, R, o, e, a, legs, delta, line):
 def _accelerations(G, D, S, W, x, v, q, cmd, tau, acc):
     """acc (5,) at state (x, v) with command row cmd: the servo's efforts (saturated, into tau). Returns a SIM_*
     status."""
-    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
-    legs, delta, line, J, bias = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty((6, 6)), np.empty(6)
+    R, o, e, a, legs, delta, line = pose_scratch()
+    J, bias = np.empty((6, 6)), np.empty(6)
     if not pose_from_actuators(G, x, q, R, o, e, a, legs, delta, line):
         return SIM_NO_POSE
     jacobian_rows(q, e, delta, line, J)
@@ -78,8 +74,8 @@ def _accelerations(G, D, S, W, x, v, q, cmd, tau, acc):
         return SIM_SINGULAR
     velocity_bias(G, q, e, delta, legs, line, V, bias)
     for k in range(5):
-        u = S[S_KP + k] * (cmd[C_POS + k] - x[k]) + S[S_KD + k] * (cmd[C_VEL + k] - v[k]) + cmd[C_EFF + k]
-        limit = S[S_MAX + k]
+        u = S[SP_KP + k] * (cmd[SC_POS + k] - x[k]) + S[SP_KD + k] * (cmd[SC_VEL + k] - v[k]) + cmd[SC_EFF + k]
+        limit = S[SP_MAX + k]
         tau[k] = min(limit, max(-limit, u))
     ratio, fc = forward_dynamics(D, R, e, delta, legs, J, bias, V, tau, W, acc)
     if not ratio >= SINGULAR_RATIO:
@@ -112,8 +108,8 @@ def _stop_impact(D, R, e, delta, legs, line, q, ys, j):
 @kernel
 def condition_at(G, q):
     """The unit-free condition number of J at pose q (inf when not computable)."""
-    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
-    legs, delta, line, J = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty((6, 6))
+    R, o, e, a, legs, delta, line = pose_scratch()
+    J = np.empty((6, 6))
     if pose_terms(G, q, R, o, e, a, legs, delta, line) != 0:
         return math.inf
     jacobian_rows(q, e, delta, line, J)
@@ -122,22 +118,24 @@ def condition_at(G, q):
 
 @kernel
 def simulate_steps(G, D, S, W, y, q, C, n, out):
-    """Up to n RK4 steps of h = S[S_H] from state y = [x (5), v (5)] (in place) and pose guess q (in place), with
-    commands C sampled at half steps. Stops when the condition number (checked every CONDITION_EVERY steps and at
-    the first) is above S[S_MAX_COND], or at any failure (J singular in a stage, pose tracking lost, non-finite
-    accelerations), leaving y and q at the last good state; out is laid out by O_*."""
-    h = S[S_H]
+    """Up to n RK4 steps of h = S[SP_H] from state y = [x (5), v (5)] (in place) and pose guess q (in place), with
+    commands C sampled at half steps. Stops when the condition number (checked every SIM_CONDITION_EVERY steps and at
+    the first) is above S[SP_MAX_COND], or at any failure (J singular in a stage, pose tracking lost, non-finite
+    accelerations), leaving y and q at the last good state; out is laid out by SO_* (status, steps done, the efforts
+    applied at the last step, the contact per actuator during the call, the condition number at the last step's
+    start). Returns the status (SIM_*)."""
+    h = S[SP_H]
     k1, k2, k3, k4 = np.empty(10), np.empty(10), np.empty(10), np.empty(10)
     ys, tau, scratch, contact, c_any = np.empty(10), np.empty(5), np.empty(5), np.empty(5), np.zeros(5)
     qs = q.copy()
-    out[O_STATUS] = SIM_OK
+    out[SO_STATUS] = SIM_OK
     done = 0
     for s in range(n):
-        if s % CONDITION_EVERY == 0:
+        if s % SIM_CONDITION_EVERY == 0:
             cond = condition_at(G, q)
-            out[O_COND] = cond
-            if not cond <= S[S_MAX_COND]:
-                out[O_STATUS] = SIM_ILL_CONDITIONED
+            out[SO_COND] = cond
+            if not cond <= S[SP_MAX_COND]:
+                out[SO_STATUS] = SIM_ILL_CONDITIONED
                 break
         status = SIM_OK
         for stage in range(4):
@@ -159,20 +157,19 @@ def simulate_steps(G, D, S, W, y, q, C, n, out):
             if status != SIM_OK:
                 break
         if status != SIM_OK:
-            out[O_STATUS] = status
+            out[SO_STATUS] = status
             break
         for j in range(10):
             ys[j] = y[j] + h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         for j in range(5):                            # hard stops: back onto the limit ...
-            contact[j] = 1.0 if ys[j] > S[S_HI + j] else (-1.0 if ys[j] < S[S_LO + j] else 0.0)
+            contact[j] = 1.0 if ys[j] > S[SP_HI + j] else (-1.0 if ys[j] < S[SP_LO + j] else 0.0)
             if contact[j] != 0.0:
-                ys[j] = S[S_HI + j] if contact[j] > 0.0 else S[S_LO + j]
+                ys[j] = S[SP_HI + j] if contact[j] > 0.0 else S[SP_LO + j]
                 c_any[j] = contact[j]
         # the pose of the new state, tracked from the last stage's
-        R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
-        legs, delta, line = np.empty(3), np.empty((3, 3)), np.empty(9)
+        R, o, e, a, legs, delta, line = pose_scratch()
         if not pose_from_actuators(G, ys[0:5], qs, R, o, e, a, legs, delta, line):
-            out[O_STATUS] = SIM_NO_POSE
+            out[SO_STATUS] = SIM_NO_POSE
             break
         for j in range(5):                            # ... and an inelastic impact if still moving into it
             if contact[j] * ys[5 + j] > 0.0:
@@ -183,8 +180,8 @@ def simulate_steps(G, D, S, W, y, q, C, n, out):
             q[j] = qs[j]
         done += 1
         for j in range(5):
-            out[O_EFFORT + j] = tau[j]
-    out[O_STEPS] = done
+            out[SO_EFFORT + j] = tau[j]
+    out[SO_STEPS] = done
     for j in range(5):
-        out[O_CONTACT + j] = c_any[j]
-    return out[O_STATUS]
+        out[SO_CONTACT + j] = c_any[j]
+    return out[SO_STATUS]

@@ -1,4 +1,5 @@
-"""Certified workspace membership of a position, compiled (kernels of core.kernels.jit; UPU5DOF_JIT=0 interprets).
+"""Certified workspace membership of a position, compiled (kernels of jit.py; UPU5DOF_JIT=0 interprets).
+core/membership.py is the typed face of these kernels; nothing outside core/ calls them directly.
 
 For a position p the constraint fixes alpha = atan(Xo / (E - Yo)) (Eq. 4c); what is left is whether some
 (beta, lambda) in the limits box satisfies every constraint g_c(beta, lambda) >= 0:
@@ -7,7 +8,7 @@ For a position p the constraint fixes alpha = atan(Xo / (E - Yo)) (Eq. 4c); what
   tilt      cos(beta) cos(lambda) - cos(max_tilt)  (platform normal vs Z)        Lipschitz 1
   distance  d(A_i a_i, A_j a_j) - d_min  (between the leg axes)                  Lipschitz 2 e
 (a_i moves at most e per radian of beta or lambda, which gives every constant). A branch and bound over the
-(beta, lambda) box evaluates the constraints (from core.kernels.equations.pose_terms) at box centres: a centre
+(beta, lambda) box evaluates the constraints (from equations.pose_terms) at box centres: a centre
 where all hold is a witness (inside, constructive); a box where some g_c(centre) + L_c (h_beta + h_lambda) < 0
 holds no feasible point (dropped). When every box is dropped, p is proved outside; boxes still open at the depth
 or evaluation budget leave p undecided. Nothing is sampled: the cone, tilt and distance options are certified
@@ -19,15 +20,18 @@ import math
 
 import numpy as np
 
-from ..core.kernels.equations import G_A, G_E, G_e, jacobian_rows, pose_terms
-from ..core.kernels.jit import batch_kernel, kernel, prange
-from ..core.kernels.linalg6 import condition_number
+from .equations import pose_scratch, jacobian_rows, pose_terms
+from .jit import batch_kernel, kernel, prange
+from .layout import G_A, G_E, G_e
+from .linalg6 import condition_number
 
-INSIDE, OUTSIDE, UNDECIDED = 1, 0, -1
-# Packed options: cone cos (or 2 = off), tilt cos (or -2 = off), min leg distance (or -1 = off), max depth,
-# evaluation budget per point.
-O_CONE, O_TILT, O_DIST, O_DEPTH, O_EVALS, O_SIZE = 0, 1, 2, 3, 4, 5
-N_CONSTRAINTS = 10
+#: Status of a position: inside (with a witness pose), outside (proved), undecided (the budget ran out).
+MB_INSIDE, MB_OUTSIDE, MB_UNDECIDED = 1, 0, -1
+#: Packed options O: cone cos (or 2 = off), tilt cos (or -2 = off), min leg distance (or -1 = off), max depth,
+#: evaluation budget per point.
+MB_CONE, MB_TILT, MB_DIST, MB_DEPTH, MB_EVALS, MB_SIZE = 0, 1, 2, 3, 4, 5
+#: Margins g: leg strokes 0-2, leg cones 3-5, platform tilt 6, leg-axis distances 7-9 (pairs 1-2, 1-3, 2-3).
+MB_N_CONSTRAINTS = 10
 
 
 @kernel
@@ -53,23 +57,23 @@ def segment_distance(p0, p1, q0, q1):
 
 @kernel
 def constraints(G, L, O, q, g, R, o, e, a, legs, delta, line):
-    """g (N_CONSTRAINTS,) at pose q: the margins listed in the module docstring (0 where an option is off)."""
+    """g (MB_N_CONSTRAINTS,) at pose q: the margins listed in the module docstring (0 where an option is off)."""
     pose_terms(G, q, R, o, e, a, legs, delta, line)
     r2min, r2max = L[0] * L[0], L[1] * L[1]
     for i in range(3):
         r2 = legs[i] * legs[i]
         g[i] = min(r2 - r2min, r2max - r2)
-        if O[O_CONE] <= 1.0:
-            g[3 + i] = (a[i, 2] - G[G_A + 3 * i + 2]) - O[O_CONE] * legs[i]
+        if O[MB_CONE] <= 1.0:
+            g[3 + i] = (a[i, 2] - G[G_A + 3 * i + 2]) - O[MB_CONE] * legs[i]
         else:
             g[3 + i] = 0.0
-    g[6] = math.cos(q[1]) * math.cos(q[2]) - O[O_TILT] if O[O_TILT] >= -1.0 else 0.0
+    g[6] = math.cos(q[1]) * math.cos(q[2]) - O[MB_TILT] if O[MB_TILT] >= -1.0 else 0.0
     n = 7
     for i in range(3):
         for j in range(i + 1, 3):
-            if O[O_DIST] >= 0.0:
+            if O[MB_DIST] >= 0.0:
                 g[n] = segment_distance(G[G_A + 3 * i:G_A + 3 * i + 3], a[i], G[G_A + 3 * j:G_A + 3 * j + 3],
-                                        a[j]) - O[O_DIST]
+                                        a[j]) - O[MB_DIST]
             else:
                 g[n] = 0.0
             n += 1
@@ -84,28 +88,33 @@ def alpha_of_position(E, p):
     return math.atan(p[0] / K), True
 
 
+@batch_kernel
+def alphas_of_positions(E, points, alpha, defined):
+    for n in prange(points.shape[0]):
+        alpha[n], defined[n] = alpha_of_position(E, points[n])
+
+
 @kernel
 def member(G, L, O, p, w):
-    """INSIDE (w = a witness pose q), OUTSIDE (proved) or UNDECIDED for position p; L = Limits.packed."""
+    """MB_INSIDE (w = a witness pose q), MB_OUTSIDE (proved) or MB_UNDECIDED for position p; L = Limits.packed."""
     alpha, defined = alpha_of_position(G[G_E], p)
     if not defined or not (L[2] <= alpha <= L[3]):
-        return OUTSIDE
+        return MB_OUTSIDE
     e = G[G_e]
-    lip = np.empty(N_CONSTRAINTS)
+    lip = np.empty(MB_N_CONSTRAINTS)
     for i in range(3):
         dx, dy, dz = p[0] - G[G_A + 3 * i], p[1] - G[G_A + 3 * i + 1], p[2] - G[G_A + 3 * i + 2]
         lip[i] = 2.0 * e * (math.sqrt(dx * dx + dy * dy + dz * dz) + e)
-        lip[3 + i] = e * (1.0 + abs(O[O_CONE]))
+        lip[3 + i] = e * (1.0 + abs(O[MB_CONE]))
     lip[6] = 1.0
-    for n in range(7, N_CONSTRAINTS):
+    for n in range(7, MB_N_CONSTRAINTS):
         lip[n] = 2.0 * e
-    depth_max, budget = int(O[O_DEPTH]), int(O[O_EVALS])
+    depth_max, budget = int(O[MB_DEPTH]), int(O[MB_EVALS])
     stack = np.empty((depth_max + 2, 5))
     stack[0, 0], stack[0, 1], stack[0, 2], stack[0, 3], stack[0, 4] = L[4], L[5], L[6], L[7], 0.0
     sp = 1
-    q, g = np.empty(5), np.empty(N_CONSTRAINTS)
-    R, o, ei, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
-    legs, delta, line = np.empty(3), np.empty((3, 3)), np.empty(9)
+    q, g = np.empty(5), np.empty(MB_N_CONSTRAINTS)
+    R, o, ei, a, legs, delta, line = pose_scratch()
     q[0], q[3], q[4] = alpha, p[1], p[2]
     evals, undecided = 0, False
     while sp > 0:
@@ -116,7 +125,7 @@ def member(G, L, O, p, w):
         evals += 1
         slack = 0.5 * ((b1 - b0) + (l1 - l0))
         feasible, excluded = True, False
-        for c in range(N_CONSTRAINTS):
+        for c in range(MB_N_CONSTRAINTS):
             if g[c] < 0.0:
                 feasible = False
                 if g[c] + lip[c] * slack < 0.0:
@@ -124,7 +133,7 @@ def member(G, L, O, p, w):
         if feasible:
             for k in range(5):
                 w[k] = q[k]
-            return INSIDE
+            return MB_INSIDE
         if excluded:
             continue
         if depth >= depth_max or evals >= budget:
@@ -140,7 +149,7 @@ def member(G, L, O, p, w):
             stack[sp + 1, 0], stack[sp + 1, 1], stack[sp + 1, 2], stack[sp + 1, 3] = b0, b1, m, l1
         stack[sp, 4] = stack[sp + 1, 4] = depth + 1.0
         sp += 2
-    return UNDECIDED if undecided else OUTSIDE
+    return MB_UNDECIDED if undecided else MB_OUTSIDE
 
 
 @batch_kernel
@@ -158,7 +167,7 @@ def beta_condition(G, L, O, q, n_lambda, g, R, o, e, a, legs, delta, line, J, ok
         q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
         constraints(G, L, O, q, g, R, o, e, a, legs, delta, line)
         ok[il] = True
-        for c in range(N_CONSTRAINTS):
+        for c in range(MB_N_CONSTRAINTS):
             if g[c] < 0.0:
                 ok[il] = False
         if ok[il]:
@@ -183,9 +192,9 @@ def best_condition(G, L, O, p, n_beta, n_lambda):
     alpha, defined = alpha_of_position(G[G_E], p)
     if not defined:
         return math.inf
-    q, g = np.empty(5), np.empty(N_CONSTRAINTS)
-    R, o, e, a = np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
-    legs, delta, line, J = np.empty(3), np.empty((3, 3)), np.empty(9), np.empty((6, 6))
+    q, g = np.empty(5), np.empty(MB_N_CONSTRAINTS)
+    R, o, e, a, legs, delta, line = pose_scratch()
+    J = np.empty((6, 6))
     ok = np.empty(n_lambda, dtype=np.bool_)
     q[0], q[3], q[4] = alpha, p[1], p[2]
     best = math.inf

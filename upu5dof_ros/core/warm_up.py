@@ -1,0 +1,23 @@
+"""Every single-pose chain run once, and the batch chain behind plans, so that a node's first message does not pay
+for loading (or, on a cold cache, compiling) the kernels."""
+from __future__ import annotations
+
+import numpy as np
+
+from .forward import forward_displacement
+from .geometry import Geometry
+from .kernels.equations import quaternion_from_q
+from .motion import NO_LIMITS, mode_motion, track_motion
+from .solve import PoseSolver, solve_inverse, solve_pose
+
+
+def warm_up(geom: Geometry) -> None:
+    """Run every single-pose chain once, and the batch chain behind plans (PoseSolver.solve_batch), so that a
+    node's first message does not pay for loading (or, on a cold cache, compiling) the kernels."""
+    q = np.array([0.15, 0.0, 0.2, 0.0, 1.1]) * [1, 1, 1, geom.E, geom.E]
+    sol = solve_inverse(geom, q, np.zeros(6), np.zeros(6), np.zeros(6))
+    solve_pose(geom, sol.ik.o, quaternion_from_q(q), limits=NO_LIMITS)
+    PoseSolver(geom, limits=NO_LIMITS).solve_batch(sol.ik.o[None, :], np.array(quaternion_from_q(q))[None, :])
+    track_motion(geom, sol.actuators, q, np.zeros(5), np.zeros(5), NO_LIMITS)
+    mode_motion(geom, q, np.zeros(5), np.zeros(5))
+    forward_displacement(geom, sol.actuators)
