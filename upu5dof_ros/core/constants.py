@@ -70,3 +70,8 @@ QUATERNION_NORM_TOLERANCE = 1e-6
 
 #: The fields of an actuator command, in the order of a complete one (a JointTrajectoryPoint's, actuator/command's).
 COMMAND_FIELDS = ("positions", "velocities", "accelerations", "effort")
+
+#: Batch functions given at most this many poses loop the single-pose kernel in the calling thread instead of
+#: launching the parallel one: waking numba's worker threads costs more than it saves for a few poses (milliseconds
+#: on a 2-core machine whose other core runs a real-time simulator).
+SERIAL_MAX = 8

@@ -10,10 +10,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .batching import flat, unflat
-from .constants import ANGLE_MARGIN, HALF_PI_DOMAIN, POLICIES, POLICY_PROJECT, POLICY_REJECT  # noqa: F401
+from .constants import (ANGLE_MARGIN, HALF_PI_DOMAIN, POLICIES, POLICY_PROJECT, POLICY_REJECT,  # noqa: F401
+                        SERIAL_MAX)
 from .errors import PoseDomainError
 from .geometry import Geometry
-from .kernels import batch
+from .kernels import batch, equations
 from .validation import as_array, first_bad
 
 
@@ -34,7 +35,11 @@ def rotation_matrix(alpha: ArrayLike, beta: ArrayLike, lam: ArrayLike) -> NDArra
                                           np.asarray(lam, float)), -1)
     a, lead = flat(angles)
     R = np.empty((len(a), 3, 3))
-    batch.rotations(a, R)
+    if len(a) <= SERIAL_MAX:                          # a few poses: no parallel launch (constants.SERIAL_MAX)
+        for n in range(len(a)):
+            equations.rotation_into(a[n], R[n])
+    else:
+        batch.rotations(a, R)
     return unflat(R, lead)
 
 
@@ -42,7 +47,11 @@ def position_from_q(geom: Geometry, q: ArrayLike) -> NDArray[np.float64]:
     """o = ((E - Yo) tan alpha, Yo, Zo) (Eq. 4c), shape (..., 3) (kernel: equations.origin_into)."""
     qf, lead = flat(validate_q(q))
     o = np.empty((len(qf), 3))
-    batch.origins(geom.E, np.ascontiguousarray(qf), o)
+    if len(qf) <= SERIAL_MAX:
+        for n in range(len(qf)):
+            equations.origin_into(geom.E, qf[n], o[n])
+    else:
+        batch.origins(geom.E, qf, o)
     return unflat(o, lead)
 
 
@@ -124,7 +133,11 @@ def q_to_position_quaternion(geom: Geometry, q: ArrayLike) -> Tuple[NDArray[np.f
     q = validate_q(q)
     qf, lead = flat(q)
     quat = np.empty((len(qf), 4))
-    batch.quaternions(qf, quat)
+    if len(qf) <= SERIAL_MAX:
+        for n in range(len(qf)):
+            quat[n] = equations.quaternion_from_q(qf[n])
+    else:
+        batch.quaternions(qf, quat)
     return position_from_q(geom, q), unflat(quat, lead)
 
 

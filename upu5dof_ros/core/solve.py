@@ -11,7 +11,7 @@ from typing import Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .constants import MIN_LEG, POLICIES, POLICY_PROJECT, POLICY_REJECT, SINGULAR_RATIO
+from .constants import MIN_LEG, POLICIES, POLICY_PROJECT, POLICY_REJECT, SERIAL_MAX, SINGULAR_RATIO
 from .errors import InputShapeError, LegLengthError, NonFiniteInputError, NonFiniteResultError, Upu5dofError
 from .geometry import Geometry, Limits
 from .kernels import batch as kb
@@ -161,7 +161,11 @@ class PoseSolver:
         """Chain inputs (n, CI_SIZE), built from this solver's template, solved in one parallel kernel call: the
         errors and notes of solve_batch."""
         out = np.empty((len(inp), layout.CX_SIZE))
-        kb.inverse_chains(self.geom.packed, inp, out)
+        if len(inp) <= SERIAL_MAX:                     # a one-point plan: no parallel launch (constants.SERIAL_MAX)
+            for i in range(len(inp)):
+                out[i] = k.inverse_chain(self.geom.packed, inp[i])
+        else:
+            kb.inverse_chains(self.geom.packed, inp, out)
         flagged = np.flatnonzero(out[:, layout.CX_STATUS] + out[:, layout.CX_POSE_PROJECTED]
                                  + out[:, layout.CX_TWIST_PROJECTED] + out[:, layout.CX_ACCEL_PROJECTED])
         notes: list[str] = []
