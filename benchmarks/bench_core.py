@@ -136,8 +136,9 @@ def main() -> None:
     t_one = median_time(lambda: [forward_displacement(GEOM, a) for a in act], repeat=5) / len(act)
     q0 = poses(500, 2)
     t_track = median_time(lambda: [track_motion(GEOM, a, q0[k]) for k, a in enumerate(act)], repeat=5) / len(act)
-    fk_rows += [["one call (forward_displacement on one vector)", t_one * 1e6], ["track_forward", t_track * 1e6]]
-    fk.update(one_call_us=t_one * 1e6, track_forward_us=t_track * 1e6)
+    fk_rows += [["one call (forward_displacement on one vector)", t_one * 1e6],
+                ["track_motion (the tracking node's call)", t_track * 1e6]]
+    fk.update(one_call_us=t_one * 1e6, track_motion_us=t_track * 1e6)
     print_table("Forward displacement (all assembly modes)", ["call", "us per solve"], fk_rows)
     write_json("core", {"chain": out, "forward": fk})
 

@@ -1,6 +1,6 @@
 """Seeded inputs for the path-equivalence tests, and every public path evaluated on them (no assertions here).
 
-`evaluate(geom)` runs the single-pose calls (solve_inverse, mode_motion, forward_modes, track_forward) and the batch
+`evaluate(geom)` runs the single-pose calls (solve_inverse, mode_motion, forward_modes, track_motion) and the batch
 calls (inverse_displacement, jacobian, velocity_bias_direct, actuator_efforts, condition_number,
 forward_displacement) on the same inputs and returns plain arrays, so the tests can compare single against batch in
 one process and the compiled kernels against the interpreted ones across two processes (UPU5DOF_JIT=0).

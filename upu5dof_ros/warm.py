@@ -29,10 +29,12 @@ def main() -> None:
     from .nodes.paths import PathJob, plan_job
     from .nodes.targets import solve_targets, solver_for
     from .core.trajectories import DEMO_PATH, DEMO_PATH_WRENCH
+    many = np.tile(DEMO_PATH[::-1], (2, 1))              # more than constants.SERIAL_MAX: the parallel kernels
     for settings in (s, load_settings()):
-        pos, quat = q_to_position_quaternion(settings.geometry, DEMO_PATH[::-1])
-        nan = np.full((len(DEMO_PATH), 6), np.nan)
-        solve_targets(settings, solver_for(settings), pos, quat, nan, nan, None, 0)
+        for path in (many, many[:1]):                     # ... and the serial loop a one-point target takes
+            pos, quat = q_to_position_quaternion(settings.geometry, path)
+            nan = np.full((len(path), 6), np.nan)
+            solve_targets(settings, solver_for(settings), pos, quat, nan, nan, None, 0)
         plan_job(PathJob(settings.geometry, settings.limits, settings.actuator_limits, settings.mass,
                          np.array(DEMO_PATH[:3]), np.array(DEMO_PATH_WRENCH), settings.plan_rate, (0, 0),
                          settings.base_frame, tuple(settings.joint_names), tuple(settings.controller_fields)))

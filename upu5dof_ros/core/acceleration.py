@@ -1,12 +1,10 @@
 """Inverse and forward acceleration (Eq. 17) with V^T H V from the vector forms (the Hessian layers h1..h6 of Eqs.
 14b, 15b, 15c, 16b-16g as arrays are the oracles of core.reference).
 
-a_in = J A + V^T H V = [a_r1, a_r2, a_r3, alpha_ddot, lambda_ddot, 0]. h6 uses the corrected J_d of Eq. 16d
-(entry (2,3) of the 3x3 is -c_a, not -1); J_d is built as the product (d d / d(alpha, beta, Yo)) S of Eq. 16c.
-
-The acceleration functions take the bias b = V^T H V, from `velocity_bias(H, V)` (Eq. 17) or from
-`velocity_bias_direct` (the same six numbers from the vector forms, without building H: the kernel every fast path
-uses). The H layers here are the second, matrix-form derivation: the tests hold the kernel to it.
+a_in = J A + V^T H V = [a_r1, a_r2, a_r3, alpha_ddot, lambda_ddot, 0]. The acceleration functions take the bias
+b = V^T H V from `velocity_bias_direct` (the six numbers from the vector forms, without building H: the kernel every
+fast path uses). The matrix-form derivation (the H layers, with the corrected J_d of Eq. 16d: entry (2,3) of the
+3x3 is -c_a, not -1) is core.reference's, and the tests hold the kernel to it.
 """
 from __future__ import annotations
 

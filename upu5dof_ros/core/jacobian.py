@@ -3,7 +3,7 @@
 J V = [v_r1, v_r2, v_r3, alpha_dot, lambda_dot, 0] for V = [v of o; omega] in the base frame.
 Row 6 is [c; d x c] (the Eq. 12a sign; Eq. 11a's printed c x d is wrong) with Q from the corrected Eq. 11d.
 The rows are computed by core.kernels.equations.jacobian_rows; `euler_rate_rows` is the matrix form that the
-Hessian layers of core.acceleration (the second derivation of V^T H V) are built from.
+Hessian layers of core.reference (the second derivation of V^T H V) are built from.
 """
 from __future__ import annotations
 

@@ -89,7 +89,7 @@ class MassModel:
 
     @cached_property
     def packed(self) -> NDArray[np.float64]:
-        """The flat layout of core.kernels.dynamics (D_*)."""
+        """The flat layout D_* of core.kernels.layout."""
         D = np.zeros(layout.D_SIZE)
         D[layout.D_GRAVITY:layout.D_GRAVITY + 3] = self.gravity
         D[layout.D_P_MASS] = self.platform_mass

@@ -136,7 +136,7 @@ NO_LIMITS = Limits(leg_min=1e-300, leg_max=1e300, alpha=(-1.5707, 1.5707), beta=
 
 def _mode_from(motion: NDArray[np.float64], q: NDArray[np.float64], quaternion: NDArray[np.float64],
                has_rates: bool, has_accels: bool, upright: bool = True) -> ForwardMode:
-    """A ForwardMode from a forward_motion buffer (layout M_* in core.kernels.chains)."""
+    """A ForwardMode from a forward_motion buffer (layout FM_* in core.kernels.layout)."""
     notes: list[str] = []
     twist = accel = None
     if motion[layout.FM_STATUS] == layout.MOTION_SINGULAR_VELOCITY:

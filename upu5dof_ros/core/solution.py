@@ -87,12 +87,6 @@ class InverseSolution:
         return bool(self.buffer[layout.CX_INSIDE]) if self._inp[layout.CI_CHECK_LIMITS] else None
 
 
-
-
-
-
-
-
     @property
     def efforts(self) -> Optional[NDArray[np.float64]]:
         """(6,) [Fa1, Fa2, Fa3, T_alpha, T_lambda, Fc] on the platform, or None when J is singular. With a mass
@@ -174,8 +168,8 @@ def dynamic_efforts(out: NDArray[np.float64]) -> DynamicEfforts:
 
 
 class PoseBatch:
-    """PoseSolver.solve_batch's result: row i of `buffer` is what solve() gives for target i (the layout in
-    core.kernels.chains); the columns below are views, `solution(i)` is one row as an InverseSolution."""
+    """PoseSolver.solve_batch's result: row i of `buffer` is what solve() gives for target i (the layout CX_* in
+    core.kernels.layout); the columns below are views, `solution(i)` is one row as an InverseSolution."""
 
     def __init__(self, geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.float64], notes: list[str]):
         self.geom, self.buffer, self._inp, self.notes = geom, out, inp, notes

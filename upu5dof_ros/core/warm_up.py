@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .constants import SERIAL_MAX
 from .forward import forward_displacement
 from .geometry import Geometry
 from .kernels.equations import quaternion_from_q
@@ -17,7 +18,9 @@ def warm_up(geom: Geometry) -> None:
     q = np.array([0.15, 0.0, 0.2, 0.0, 1.1]) * [1, 1, 1, geom.E, geom.E]
     sol = solve_inverse(geom, q, np.zeros(6), np.zeros(6), np.zeros(6))
     solve_pose(geom, sol.ik.o, quaternion_from_q(q), limits=NO_LIMITS)
-    PoseSolver(geom, limits=NO_LIMITS).solve_batch(sol.ik.o[None, :], np.array(quaternion_from_q(q))[None, :])
+    n = SERIAL_MAX + 1                                 # the parallel batch chain, not its serial twin
+    PoseSolver(geom, limits=NO_LIMITS).solve_batch(np.repeat(sol.ik.o[None, :], n, 0),
+                                                   np.repeat(np.array(quaternion_from_q(q))[None, :], n, 0))
     track_motion(geom, sol.actuators, q, np.zeros(5), np.zeros(5), NO_LIMITS)
     mode_motion(geom, q, np.zeros(5), np.zeros(5))
     forward_displacement(geom, sol.actuators)

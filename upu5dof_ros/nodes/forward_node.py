@@ -149,7 +149,7 @@ class ForwardNode(Upu5dofNode):
     def _flags(self, tracked: TrackedMotion, actuators: NDArray[np.float64]) -> list[str]:
         s = self.settings
         flags = list(tracked.mode.notes)
-        if not tracked.inside_limits or tracked.mode.condition > s.limits.max_condition:
+        if not (tracked.inside_limits and tracked.mode.condition <= s.limits.max_condition):
             flags += s.limits.verdict(tracked.mode.q, actuators[:3], tracked.mode.condition)
         if tracked.initialised:
             flags.append("assembly mode (re)initialised: the solution nearest `home` was chosen")

@@ -28,8 +28,8 @@ def solve_pose_parameters(settings: Settings, q: NDArray[np.float64], twist: NDA
     problems = lim.violations(sol.q.tolist(), sol.actuators[:3].tolist())
     if not sol.regular:
         problems.append("singular")
-    elif not sol.condition <= lim.max_condition:
-        problems.append(f"condition number {sol.condition:.4g} above limits.max_condition")
+    else:
+        problems += lim.condition_violation(sol.condition)
     if problems:
         raise InputRejected("jog: " + "; ".join(problems))
     return sol

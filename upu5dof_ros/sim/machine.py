@@ -78,8 +78,9 @@ class Simulator:
             raise SimulationError(f"no upright assembly mode for actuators {x.tolist()} ({tracked.status})")
         if not tracked.inside_limits:
             raise SimulationError(f"actuators {x.tolist()} put the platform outside the limits")
-        if not tracked.mode.condition <= self.limits.max_condition:
-            raise SimulationError(f"condition number {tracked.mode.condition:.4g} above limits.max_condition")
+        near_singular = self.limits.condition_violation(tracked.mode.condition)
+        if near_singular:
+            raise SimulationError(near_singular[0])
         self.y[:5], self.y[5:], self.q = x, v, np.array(tracked.mode.q)
         self.stopped = None
 

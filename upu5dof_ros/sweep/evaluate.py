@@ -105,7 +105,7 @@ def task_effort(settings, options, poses: np.ndarray, wrench: np.ndarray) -> Tup
         if np.any(g[i, DISTANCE_MARGINS] < 0.0):
             why.append("leg axes closer than min_leg_distance")
         if not why:
-            why.append(f"condition number {cond[i]:.4g} above limits.max_condition {lim.max_condition:g}")
+            why += lim.condition_violation(float(cond[i]))
         return None, (f"{int(bad.sum())} of {len(q)} task poses unreachable (first: pose {i}, "
                       f"q = {np.round(q[i], 4).tolist()}: {'; '.join(why)})")
     efforts = actuator_efforts(J, wrench)

@@ -29,11 +29,7 @@ from .layout import (CHAIN_ACCEL, CHAIN_DOMAIN, CHAIN_LEG, CHAIN_NONFINITE_A, CH
                      MOTION_SINGULAR_VELOCITY)
 from .linalg6 import affine_into, condition_number, mat_vec_into, solve_square
 
-# Layout of the inverse-chain input: q 0:5 (or a position and a quaternion with CI_FROM_POSE), V, A, W, flags,
-# tolerances, the limits (leg_min, leg_max, alpha, beta, lambda [min, max]: Limits.packed) and the mass model
-# (MassModel.packed, laid out by kernels.dynamics; all zero = statics).
-# Outputs. STATUS: CHAIN_* below; the input checks come first, in the order of the inputs.
-# CX_EFF is the total; its parts: static (Eq. 12b, the external wrench), gravity and inertial (kernels.dynamics).
+# The buffers below (CI_, CX_, FM_, FIN_, FX_) are laid out in kernels.layout.
 
 
 @kernel
@@ -57,7 +53,7 @@ def _finite(x, lo, hi):
 def inverse_chain(G, inp):
     """IK, J, constraint policy on the twist and acceleration, actuator rates and accelerations (Eqs. 12a, 17),
     efforts (Eq. 12b; with a mass model, plus gravity and inertia) and the condition number for one pose: the flat
-    buffer laid out above."""
+    buffer CX_* of kernels.layout."""
     out = np.zeros(CX_SIZE)
     project = inp[CI_PROJECT] != 0.0
     q = out[CX_Q:CX_Q + 5]
@@ -164,9 +160,6 @@ def inverse_chain(G, inp):
     return out
 
 
-# Layout of the forward-motion buffer (one known assembly mode q, optional actuator rates and accelerations).
-
-
 @kernel
 def forward_motion(G, q, rates, accels, has_rates, has_accels):
     """Position, condition number, forward velocity and acceleration (Eqs. 12a, 17) of one assembly mode q."""
@@ -201,9 +194,6 @@ def forward_motion(G, q, rates, accels, has_rates, has_accels):
         for k in range(6):
             out[FM_ACCEL + k] = acc[k]
     return out
-
-
-# Layout of the forward-chain input (one measurement of a tracking node) and output.
 
 
 @kernel

@@ -24,7 +24,6 @@ from .layout import (DS_G, DS_H, DS_M, DS_MC, DS_SIZE, D_GRAVITY, D_L_MASS, D_P_
 from .linalg6 import affine_into, mat_vec_into, solve_square
 
 
-
 @kernel
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
@@ -173,8 +172,7 @@ def dynamic_efforts(D, R, e, delta, legs, J, V, A, alpha_rate, alpha_accel, iner
     solve_square(J, Qg, gravity, True)
 
 
-# Layout of actuator_terms' output: M (5x5 actuator-space mass matrix), Mc (the Fc row of the same map),
-# h (6: velocity products, Fc last) and gravity (6).
+# actuator_terms' output is laid out by DS_* in kernels.layout.
 
 
 @kernel

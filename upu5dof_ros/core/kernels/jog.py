@@ -11,7 +11,7 @@ from .jit import kernel
 from .layout import JOG_ACCELERATION, JOG_CONDITION, JOG_LIMIT, JOG_VELOCITY
 from .linalg6 import mat_vec_into, solve_square
 
-#: Bits of the kernel's return value: what bound the step.
+# The kernel's return value: the JOG_* bits of kernels.layout (what bound the step).
 
 
 @kernel

@@ -11,6 +11,8 @@ only readers above the kernels, so no module outside core/ needs an offset.
     DS_   actuator-space dynamics terms (output)       SP_    simulator parameters
     SC_   simulator command row                        SO_    simulator output; SIM_ its status codes
     JOG_  bits of what bound a jogging step
+The workspace-membership kernel's own options and status codes (MB_*) stay beside it in kernels/membership.py:
+core.membership is their only reader.
 """
 
 # -- Packed geometry: G[G_E] = E, G[G_e] = e, G[G_L] = L, G[G_l] = l, G[G_A:G_A + 9] = A_1..A_3 (rows),

@@ -42,5 +42,5 @@ def check_path(geom: Geometry, limits: Limits, path: SplinePath, s: NDArray[np.f
         if on_symmetric_slice(q[n]) or not np.isfinite(c):
             reasons = ["J is singular there (on the slice alpha = lambda = 0, or det J = 0)"]
         else:
-            reasons = [f"condition number {c:.4g} above limits.max_condition {limits.max_condition:g}"]
+            reasons = limits.condition_violation(c)
     raise PathRefusedError(f"{'; '.join(reasons)} (q = {np.round(q[n], 6).tolist()})", float(s[n]))
