@@ -3,6 +3,7 @@
 # core throughput (with a numba reference), forward kinematics vs scipy, Jacobian vs finite differences, node
 # start-up, the nodes at 1 kHz for 60 s beside echo nodes, and both nodes chained at 500 Hz for 90 s. Tables go to
 # stdout, JSON to benchmarks/results/. Check `ps aux --sort=-%cpu` first: a busy neighbour skews every figure.
+set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
 cd "$ROOT"
 python -m pip install -q --disable-pip-version-check -r requirements-bench.txt

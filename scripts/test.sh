@@ -3,6 +3,7 @@
 # domain id of its own;
 # then the core tests (marker `core`) once more with the kernels interpreted (UPU5DOF_JIT=0), the path a machine
 # without numba takes. Extra arguments go to both pytest runs.
+set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
 cd "$ROOT"
 # The suite (and the nodes it starts as subprocesses) imports this checkout, whose numba cache is its own: compile it

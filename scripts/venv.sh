@@ -1,5 +1,8 @@
 # Sourced by the other scripts: create or reuse .venv/ at the repository root, install what the project needs,
 # and set the DDS isolation every run here must have. Python 3.10+ and git are all a fresh machine needs.
+# Strict while it sets up; the caller's shell options are restored at the end (sourced from an interactive shell,
+# a later failing command must not end that shell). The scripts that source it set -euo pipefail themselves.
+_UPU5DOF_SHELL_OPTS="$(set +o)"
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
@@ -31,3 +34,5 @@ export PATH="$VENV/bin:$PATH"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 90) + 5 ))}"
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$(mktemp -d -t upu5dof-roslog-XXXXXX)}"
+eval "$_UPU5DOF_SHELL_OPTS"
+unset _UPU5DOF_SHELL_OPTS
