@@ -74,3 +74,34 @@ class Harness:
     def wait_new(self, box: List[Any], before: int, timeout: float = 5.0, count: int = 1) -> List[Any]:
         assert self.spin_until(lambda: len(box) >= before + count, timeout), "no message arrived in time"
         return box[before:]
+
+
+class Sent(list):
+    """Everything a publisher publishes, as published (for actuator/command: CDR bytes), in order: read in-process,
+    so that a busy harness (whose executor also runs the nodes' timers) cannot lose one; subscribers still get
+    every message through DDS."""
+
+    def __init__(self, publisher):
+        super().__init__()
+        self._publish = publisher.publish
+        publisher.publish = self._record
+
+    def _record(self, msg):
+        self.append(msg)
+        self._publish(msg)
+
+
+def inverse_with_simulator(inverse_parameters, sim_parameters):
+    """A module fixture's body: rclpy, an InverseNode and a SimNode in one Harness, the inverse node's
+    actuator/command recorded in-process as `harness.sent`; ended (and rclpy shut down) after the module."""
+    from upu5dof_ros.nodes.inverse_node import InverseNode
+    from upu5dof_ros.nodes.sim_node import SimNode
+    rclpy.init()
+    inverse = InverseNode(parameter_overrides=inverse_parameters)
+    harness = Harness(inverse, SimNode(parameter_overrides=sim_parameters))
+    harness.sent = Sent(inverse.command_pub)
+    try:
+        yield harness
+    finally:
+        harness.close()
+        rclpy.shutdown()

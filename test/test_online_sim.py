@@ -8,22 +8,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from helpers import independent_actuators
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
-from ros_harness import Harness
+from ros_harness import inverse_with_simulator
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from upu5dof_ros.config import load_settings, read_parameter_file
 from upu5dof_ros.core.pose import q_to_position_quaternion
-from upu5dof_ros.nodes.inverse_node import InverseNode
 from upu5dof_ros.nodes.messages import fill_pose
-from upu5dof_ros.nodes.sim_node import SimNode
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml"
 SETTINGS = load_settings(EXAMPLE)
@@ -39,30 +36,9 @@ STEP = START + np.array([0.0, 0.0, 0.0, 0.0, 0.04])          # Zo 4 cm up: every
 G = SETTINGS.geometry
 
 
-class Sent(list):
-    """Every actuator/command the inverse node publishes, as published (CDR bytes), in order: read in-process, so
-    that a busy harness (whose executor also runs both nodes' timers) cannot lose one from the finite-difference
-    checks; the simulator still gets them through DDS."""
-
-    def __init__(self, publisher):
-        super().__init__()
-        self._publish = publisher.publish
-        publisher.publish = self._record
-
-    def _record(self, msg):
-        self.append(msg)
-        self._publish(msg)
-
-
 @pytest.fixture(scope="module")
 def h():
-    rclpy.init()
-    inverse = InverseNode(parameter_overrides=PARAMS + FILTER)
-    harness = Harness(inverse, SimNode(parameter_overrides=PARAMS))
-    harness.sent = Sent(inverse.command_pub)
-    yield harness
-    harness.close()
-    rclpy.shutdown()
+    yield from inverse_with_simulator(PARAMS + FILTER, PARAMS)
 
 
 def pose(q, k):

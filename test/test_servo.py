@@ -7,13 +7,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
 from helpers import independent_actuators
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
-from ros_harness import Harness
+from ros_harness import inverse_with_simulator
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -21,9 +20,7 @@ from upu5dof_ros.config import load_settings, read_parameter_file
 from upu5dof_ros.core.jacobian import project_twist
 from upu5dof_ros.core.jog import jog_step
 from upu5dof_ros.core.solve import solve_inverse
-from upu5dof_ros.nodes.inverse_node import InverseNode
 from upu5dof_ros.nodes.messages import fill_twist
-from upu5dof_ros.nodes.sim_node import SimNode
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml"
 SETTINGS = load_settings(EXAMPLE)
@@ -37,24 +34,9 @@ G = SETTINGS.geometry
 TOL = 1e-3                  # the published rates are the IK's at the new pose (J moves by O(w dt) per step)
 
 
-class Sent(list):
-    """Every actuator/command as published, in order (in-process)."""
-
-    def __init__(self, publisher):
-        super().__init__()
-        self._publish = publisher.publish
-        publisher.publish = lambda msg: (self.append(msg), self._publish(msg))
-
-
 @pytest.fixture(scope="module")
 def h():
-    rclpy.init()
-    inverse = InverseNode(parameter_overrides=PARAMS + SERVO)
-    harness = Harness(inverse, SimNode(parameter_overrides=PARAMS))
-    harness.sent = Sent(inverse.command_pub)
-    yield harness
-    harness.close()
-    rclpy.shutdown()
+    yield from inverse_with_simulator(PARAMS + SERVO, PARAMS)
 
 
 def twist_msg(v):

@@ -38,8 +38,6 @@ def main() -> None:
         plan_job(PathJob(settings.geometry, settings.limits, settings.actuator_limits, settings.mass,
                          np.array(DEMO_PATH[:3]), np.array(DEMO_PATH_WRENCH), settings.plan_rate, (0, 0),
                          settings.base_frame, tuple(settings.joint_names), tuple(settings.controller_fields)))
-    q_to_position_quaternion(s.geometry, home)               # the demo nodes, path messages, the jog's tests
-    q_to_position_quaternion(s.geometry, np.vstack([home, home]))
     sol = solve_inverse(s.geometry, home)
     jog_step(s.limits, s.actuator_limits, home, sol.J, sol.actuators, sol.condition, np.zeros(5),
              np.zeros(6), 0.01, s.servo.slowdown_condition)
