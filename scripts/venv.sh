@@ -2,7 +2,13 @@
 # and set the DDS isolation every run here must have. Python 3.10+ and git are all a fresh machine needs.
 # Strict while it sets up; the caller's shell options are restored at the end (sourced from an interactive shell,
 # a later failing command must not end that shell). The scripts that source it set -euo pipefail themselves.
-_UPU5DOF_SHELL_OPTS="$(set +o)"
+# errexit is read from $- in this shell: a command substitution runs without it, so restoring what one reports would
+# turn -e off in the scripts that set it (and let a failing test step pass).
+_UPU5DOF_SHELL_OPTS="$(shopt -po nounset pipefail || true)"
+case $- in
+  *e*) _UPU5DOF_SHELL_OPTS+=$'\nset -o errexit' ;;
+  *) _UPU5DOF_SHELL_OPTS+=$'\nset +o errexit' ;;
+esac
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
