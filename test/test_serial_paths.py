@@ -59,3 +59,14 @@ def test_a_one_point_plan_uses_no_parallel_kernel_and_matches_the_batch(monkeypa
         assert got.notes == [note for note in want.notes if int(note.split()[1].rstrip(":")) < n]
     with pytest.raises(AssertionError, match="parallel kernel"):
         solver.solve_batch(pos, quat)
+
+
+@pytest.mark.parametrize("value", [GEOM, LIMITS, Limits()])
+def test_a_pickled_copy_has_read_only_packed_arrays_like_the_original(value):
+    """Regression (CI, 2026-12-20): the planner's worker process receives Geometry and Limits pickled; the copies had
+    writable packed arrays, a numba type of their own, so the worker compiled the planner's kernels again (30 s on 2
+    cores: 'no plan within 30 s' in test_launch). A copy is now built by its constructor: equal, read-only."""
+    import pickle
+    copy = pickle.loads(pickle.dumps(value))
+    assert copy == value and copy is not value
+    assert not copy.packed.flags.writeable and np.array_equal(copy.packed, value.packed)

@@ -1,7 +1,7 @@
 """Geometry (L, l -> E, e, A_i, a_i^m; Eq. 3) and joint limits of the 2SPS+UPU manipulator, in SI units."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Tuple
 
 import numpy as np
@@ -12,13 +12,26 @@ from .errors import GeometryError
 SQRT3 = float(np.sqrt(3.0))
 
 
+def _rebuild(cls, values: dict):
+    return cls(**values)
+
+
+class Rebuilt:
+    """Pickles as its constructor's arguments, so that an unpickled copy is built again by __post_init__: its packed
+    arrays are read-only as in the original (numba compiles one specialisation per array type, and a writable copy
+    in a planner's worker process compiled every kernel again mid-run: a regression of CI)."""
+
+    def __reduce__(self):
+        return _rebuild, (type(self), {f.name: getattr(self, f.name) for f in fields(self) if f.init})
+
+
 def _triangle(radius: float) -> NDArray[np.float64]:
     """Vertices 1, 2, 3 (rows) of an equilateral triangle of circumradius `radius` (Eq. 3 layout)."""
     return radius * np.array([[SQRT3 / 2.0, -0.5, 0.0], [0.0, 1.0, 0.0], [-SQRT3 / 2.0, -0.5, 0.0]])
 
 
 @dataclass(frozen=True)
-class Geometry:
+class Geometry(Rebuilt):
     """Base side L and platform side l in metres; E = L/sqrt3, e = l/sqrt3 are the circumradii."""
 
     base_side: float = 1.0
@@ -52,7 +65,7 @@ class Geometry:
 
 
 @dataclass(frozen=True)
-class Limits:
+class Limits(Rebuilt):
     """Actuator stroke, pose-angle ranges [min, max] (rad) and the largest acceptable condition number."""
 
     leg_min: float = 1.0

@@ -51,6 +51,7 @@ class PlanDemoNode(Node):
         self.limit = np.array(self.settings.actuator_limits.effort)
         self.started = False
         self.count = 0                      # paths sent
+        self.executed = 0                   # plans received (the machine is at the end of the last one)
         self.plan: Optional[dict] = None    # the plan being executed: start, t, positions, errors, efforts
         self.waiting_since: Optional[float] = None
         self.sim_flags: set = set()
@@ -88,8 +89,10 @@ class PlanDemoNode(Node):
             self.waiting_since, self.next_send = None, now
 
     def _send_path(self, now: float) -> None:
-        waypoints = DEMO_PATH if self.count % 2 == 0 else DEMO_PATH[::-1]
-        start = now + (FIRST_LEAD_S if self.count == 0 else LEAD_S)
+        # forth from the path's start, back after a plan that went forth: a path that was never planned left the
+        # machine where it was (sending the other direction then made the simulator jump to its start)
+        waypoints = DEMO_PATH if self.executed % 2 == 0 else DEMO_PATH[::-1]
+        start = now + (FIRST_LEAD_S if self.executed == 0 else LEAD_S)
         msg = Path()
         msg.header.frame_id = self.settings.base_frame
         sec, nsec = divmod(int(round(start * 1e9)), 1_000_000_000)
@@ -114,6 +117,7 @@ class PlanDemoNode(Node):
                      "planned_effort": np.abs(np.array([p.effort for p in msg.points])).max(axis=0),
                      "error": np.zeros(5), "effort": np.zeros(5), "late": late, "x0": None}
         self.waiting_since = None
+        self.executed += 1
 
     def _on_joint_states(self, msg: JointState) -> None:
         plan = self.plan
