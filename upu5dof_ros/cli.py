@@ -16,12 +16,14 @@ import numpy as np
 
 import yaml
 
+from .cli_calibrate import (add_calibrate_parser, calibrate_command, calibrated_forward_report,
+                            calibrated_inverse_report, print_calibrate_table, print_calibrated_table)
 from .cli_design import add_design_parser, design_command, print_design_table
 from .cli_plan import add_plan_parser, plan_command, print_plan_table
 from .cli_record import add_record_parsers, plot_command, print_plot_table, print_record_table, record_command
 from .config import Settings, load_settings
 from .core.errors import Upu5dofError
-from .core.solve import solve_inverse
+from .core.solve import solve_inverse, solve_pose
 from .core.motion import forward_modes
 from .core.pose import POLICY_PROJECT, POLICY_REJECT
 
@@ -45,14 +47,19 @@ def _limit_warnings(settings: Settings, q: np.ndarray, legs: np.ndarray, cond: f
     return settings.limits.verdict(q, legs, cond)
 
 
-def inverse_report(settings: Settings, q: Sequence[float], twist=None, accel=None, wrench=None,
-                   project: bool = False) -> dict:
-    """The JSON-able result of `upu5dof inverse`."""
+def inverse_report(settings: Settings, q: Optional[Sequence[float]], twist=None, accel=None, wrench=None,
+                   project: bool = False, pose: Optional[Sequence[float]] = None) -> dict:
+    """The JSON-able result of `upu5dof inverse` (pose parameters q, or a 6-D pose: position + quaternion xyzw)."""
     dynamic = not settings.mass.is_static
-    s = solve_inverse(settings.geometry, q, twist, accel, wrench,
-                      policy=POLICY_PROJECT if project else POLICY_REJECT,
-                      twist_tolerance=settings.constraint_tolerance, accel_tolerance=settings.constraint_tolerance,
-                      mass=settings.mass if dynamic else None)
+    policy = POLICY_PROJECT if project else POLICY_REJECT
+    mass = settings.mass if dynamic else None
+    if pose is not None:
+        s = solve_pose(settings.geometry, pose[:3], pose[3:], twist, accel, wrench, policy=policy,
+                       tolerance=settings.constraint_tolerance, mass=mass)
+    else:
+        s = solve_inverse(settings.geometry, q, twist, accel, wrench, policy=policy,
+                          twist_tolerance=settings.constraint_tolerance,
+                          accel_tolerance=settings.constraint_tolerance, mass=mass)
     warnings = list(s.notes) + _limit_warnings(settings, s.ik.q, s.ik.legs, s.condition)
     if dynamic:
         warnings.append(MASSLESS_ROD_LOADS)
@@ -160,7 +167,11 @@ def build_parser() -> argparse.ArgumentParser:
                                 "(Lu et al., Robotica 2012), SI units, base frame.")
     sub = p.add_subparsers(dest="command", required=True)
     inv = sub.add_parser("inverse", help="pose -> actuators, efforts, constraint loads")
-    inv.add_argument("--q", nargs=5, type=float, required=True, metavar=("ALPHA", "BETA", "LAMBDA", "YO", "ZO"))
+    target = inv.add_mutually_exclusive_group(required=True)
+    target.add_argument("--q", nargs=5, type=float, metavar=("ALPHA", "BETA", "LAMBDA", "YO", "ZO"))
+    target.add_argument("--pose", nargs=7, type=float, metavar=("X", "Y", "Z", "QX", "QY", "QZ", "QW"),
+                        help="a 6-D pose instead: position (m) and quaternion xyzw of the platform frame (of the "
+                             "measured frame with calibration.*)")
     inv.add_argument("--twist", nargs=6, type=float, metavar="V", help="vx vy vz wx wy wz (m/s, rad/s)")
     inv.add_argument("--accel", nargs=6, type=float, metavar="A", help="ax ay az ex ey ez (m/s2, rad/s2)")
     inv.add_argument("--wrench", nargs=6, type=float, metavar="W",
@@ -191,9 +202,10 @@ def build_parser() -> argparse.ArgumentParser:
     pln = add_plan_parser(sub)
     add_record_parsers(sub)          # record, plot: with their own --config and --json
     dsg = add_design_parser(sub)
-    for s in (inv, fwd, wsp, rep, urd, pln, dsg):
+    cal = add_calibrate_parser(sub)
+    for s in (inv, fwd, wsp, rep, urd, pln, dsg, cal):
         s.add_argument("--config", help="ROS 2 parameter file (default: built-in = msg_config/upu5dof.yaml)")
-    for s in (inv, fwd, wsp, rep, pln, dsg):
+    for s in (inv, fwd, wsp, rep, pln, dsg, cal):
         s.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
@@ -254,12 +266,25 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 raise ValueError(f"--prefix must be letters, digits, '_' or '/', got {args.prefix!r}")
             sys.stdout.write(urdf(prefixed(settings, args.prefix) if args.prefix else settings, args.ros2_control))
             return 0
-        if args.command == "inverse":
-            report = inverse_report(settings, args.q, args.twist, args.accel, args.wrench, args.project)
+        if args.command == "inverse" and args.pose is not None and settings.calibration is not None:
+            if args.accel is not None:
+                raise ValueError("--accel is not modelled on the calibrated machine (twist and wrench are)")
+            report = calibrated_inverse_report(settings, args.pose, args.twist, args.wrench, args.project)
+            printer = print_calibrated_table
+        elif args.command == "inverse":
+            report = inverse_report(settings, args.q, args.twist, args.accel, args.wrench, args.project, args.pose)
             printer = print_inverse_table
+        elif args.command == "forward" and settings.calibration is not None:
+            if args.accels is not None:
+                raise ValueError("--accels is not modelled on the calibrated machine (--rates is)")
+            report = calibrated_forward_report(settings, args.actuators, args.rates)
+            printer = print_calibrated_table
         elif args.command == "forward":
             report = forward_report(settings, args.actuators, args.rates, args.accels)
             printer = print_forward_table
+        elif args.command == "calibrate":
+            report = calibrate_command(args, settings)
+            printer = print_calibrate_table
         elif args.command == "workspace":
             report = workspace_command(args, settings)
             printer = print_workspace_table

@@ -9,11 +9,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
 
+import numpy as np
 import yaml
 
 from .core.actuator_limits import ActuatorLimits
+from .core.calibration import parameters as calibration_table
+from .core.calibration.model import CalibratedModel
 from .core.constants import COMMAND_FIELDS
 from .core.errors import ConfigError
+from .core.files import NumberLoader, read_yaml_file
 from .core.geometry import Geometry, Limits
 from .core.mass import PARAMETER_OF, MassModel
 from .core.pose import POLICIES
@@ -166,6 +170,10 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
                   read_only=True),
     ParameterSpec("sim.real_time_factor", 1.0, "simulated seconds per wall second; 0 = as fast as possible",
                   0.0, 1000.0),
+    # The built machine's geometric errors (docs/calibration.md; `upu5dof calibrate` writes them): all zero is the
+    # nominal machine, and then every result is the nominal one, bit for bit.
+    *(ParameterSpec(f"calibration.{g.name}", [0.0] * g.size, f"{g.description} ({g.unit})", -1.0, 1.0)
+      for g in calibration_table.GROUPS),
 )
 SPEC_BY_NAME: Dict[str, ParameterSpec] = {p.name: p for p in PARAMETERS}
 
@@ -201,6 +209,8 @@ class Settings:
     motion_rate: float
     description_prefix: str = ""
     servo: "ServoSettings" = None  # type: ignore[assignment]
+    #: The calibrated machine (calibration.* parameters), None when they are all zero (the nominal kinematics).
+    calibration: Optional[CalibratedModel] = None
 
 
 @dataclass(frozen=True)
@@ -268,7 +278,7 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> Dict[str, Any]:
 def read_parameter_file(path: str | Path, node_names: Iterable[str] = ()) -> Dict[str, Any]:
     """Flat parameters of a ROS 2 parameter file: the `/**` section, then each named node's section over it."""
     with open(path, encoding="utf-8") as fh:
-        data = yaml.safe_load(fh) or {}
+        data = yaml.load(fh, Loader=NumberLoader) or {}
     if not isinstance(data, Mapping):
         raise ConfigError(f"{path}: not a ROS 2 parameter file (top level must be a mapping)")
     values: Dict[str, Any] = {}
@@ -346,7 +356,15 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
                     motion_rate=float(v["motion.rate"]),
                     servo=ServoSettings(enabled=bool(v["servo.enabled"]), rate=float(v["servo.rate"]),
                                         timeout=float(v["servo.timeout"]),
-                                        slowdown_condition=float(v["servo.slowdown_condition"])))
+                                        slowdown_condition=float(v["servo.slowdown_condition"])),
+                    calibration=calibration_model(geometry, v))
+
+
+def calibration_model(geometry: Geometry, values: Mapping[str, Any]) -> Optional[CalibratedModel]:
+    """The CalibratedModel of the calibration.* parameters, or None when every one is zero."""
+    p = calibration_table.vector_from_values({g.name: values[f"calibration.{g.name}"]
+                                              for g in calibration_table.GROUPS})
+    return CalibratedModel(geometry, p) if np.any(p) else None
 
 
 def mass_model(values: Mapping[str, Any]) -> MassModel:
@@ -358,29 +376,6 @@ def load_settings(path: str | Path | None = None, node_names: Iterable[str] = ()
     """Settings from a parameter file; the built-in defaults (equal to msg_config/upu5dof.yaml) when path is None."""
     return settings_from_values({} if path is None else read_parameter_file(path, node_names))
 
-
-
-def read_yaml_file(path: str | Path, error: type = ConfigError, keys: Optional[Tuple[str, ...]] = None,
-                   required: Tuple[str, ...] = ()) -> Any:
-    """The YAML document of the file `path` (OSError when it cannot be read). `error(message)` (an exception
-    class) is raised when it is not YAML or not UTF-8 text and, given `keys`, when it is not a mapping holding
-    every `required` key and no key outside `keys`; each message starts with the path."""
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except yaml.YAMLError as exc:
-        raise error(f"{path}: not a YAML file ({str(exc).splitlines()[0]})") from None
-    except UnicodeDecodeError:
-        raise error(f"{path}: not a YAML file (not UTF-8 text)") from None
-    if keys is not None:
-        if not isinstance(data, Mapping) or any(k not in data for k in required):
-            optional = ", ".join(repr(k) for k in keys if k not in required)
-            raise error(f"{path}: expected a mapping" + (f" with {', '.join(map(repr, required))}" if required else "")
-                        + (f" (and optionally {optional})" if optional else ""))
-        unknown = sorted(str(k) for k in set(data) - set(keys))
-        if unknown:
-            raise error(f"{path}: unknown key(s) {', '.join(unknown)}")
-    return data
 
 
 __all__ = ["PARAMETERS", "Settings", "load_settings", "settings_from_values", "read_parameter_file",

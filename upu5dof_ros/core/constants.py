@@ -48,6 +48,14 @@ POLICIES = (POLICY_REJECT, POLICY_PROJECT)
 #: most iterations per right-hand-side evaluation.
 SIM_NEWTON_TOL = 1e-13
 SIM_NEWTON_ITERATIONS = 12
+#: The calibrated machine (kernels.calibrated): Newton / Gauss-Newton stop when the step's 1-norm (rad, m) is below
+#: CAL_NEWTON_STEP, give up after CAL_NEWTON_MAX iterations, and a passive-angle step is capped at CAL_STEP_LIMIT
+#: rad (a start far from a mode must not jump to another).
+CAL_NEWTON_STEP = 1e-12
+CAL_NEWTON_MAX = 40
+CAL_STEP_LIMIT = 0.3
+#: Starts per passive angle of the grid FK falls back to when no nominal mode leads to a calibrated one.
+CAL_GRID = 7
 #: Steps between condition-number checks (10 ms at 1 kHz; each costs about 3.5 us).
 SIM_CONDITION_EVERY = 10
 

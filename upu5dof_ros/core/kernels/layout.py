@@ -74,3 +74,16 @@ SIM_OK, SIM_SINGULAR, SIM_NO_POSE, SIM_NONFINITE, SIM_ILL_CONDITIONED = 0, 1, 2,
 
 # -- Jogging (kernels.jog): bits of the kernel's return value, what bound the step.
 JOG_VELOCITY, JOG_CONDITION, JOG_LIMIT, JOG_ACCELERATION = 1, 2, 4, 8
+
+# -- Calibrated machine (kernels.calibrated; core.calibration builds it): the UPU chain's five joint screws in the
+#    base frame at zero joint values (R1, R2, P, R3, R4: unit axes, then a point on each axis; the prismatic's point
+#    is unused), the measured frame at zero joint values (rotation 3x3 row-major, then its origin), the SPS balls
+#    (A_1, A_3 in the base frame, then a_1, a_3 at zero joint values) and the encoder zero offsets (r1 r2 r3 alpha
+#    lambda: joint value = reading + offset).
+CAL_AXES, CAL_POINTS, CAL_HOME_R, CAL_HOME_T, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_OFFSETS, CAL_SIZE = \
+    0, 15, 30, 39, 42, 48, 54, 59
+#: The chain's joint order: which actuator reading drives joints 0, 2 and 4 (joints 1 and 3 are passive).
+CAL_ALPHA, CAL_THETA2, CAL_R2, CAL_THETA3, CAL_LAMBDA = range(5)
+# -- Calibrated forward modes (kernels.calibrated.forward_modes), a row each: passive angles theta2, theta3, the
+#    measured frame's position (3) and quaternion xyzw (4), the nominal mode's upright flag.
+CF_THETA, CF_POS, CF_QUAT, CF_UPRIGHT, CF_SIZE = 0, 2, 5, 9, 10

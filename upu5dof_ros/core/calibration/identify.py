@@ -1,0 +1,277 @@
+"""Identification of a built machine's calibration parameters from measured poses (issue 19; docs/calibration.md).
+
+Weighted nonlinear least squares (scipy.optimize.least_squares, behind `fit`): the residual of a measurement is the
+calibrated FK's measured-frame pose, in the assembly mode nearest the measurement, minus the measurement, in units
+of its noise (position per coordinate; orientation as the rotation vector of R_pred R_meas^T). The Jacobian is
+exact (core.calibration.jacobian). The parameters are first reduced to the identifiable subspace of the weighted,
+column-scaled Jacobian at the nominal machine (SVD): directions with a singular value below IDENTIFIABLE_RATIO of
+the largest are reported and held at zero. A plain fit is followed by a robust one (Cauchy loss), so that a few
+gross outliers do not pull the result; measurements left over OUTLIER_SIGMA noise sigmas are reported.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Dict, List, Optional
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import Upu5dofError
+from ..geometry import Geometry
+from . import parameters as table
+from .jacobian import joint_values, pose_jacobian
+from .model import CalibratedModel, CalibrationError
+
+#: A singular value of the scaled identification Jacobian below this fraction of the largest: unidentifiable.
+IDENTIFIABLE_RATIO = 1e-7
+#: Robust loss scale (noise sigmas): residual components beyond it weigh less and less (Cauchy).
+ROBUST_SCALE = 3.0
+#: A measurement whose 3-D position residual after the fit is above this many sigma_p is reported as an outlier.
+OUTLIER_SIGMA = 8.0
+#: Default noise when the file gives none: position (m per coordinate) and orientation (rad per component).
+DEFAULT_NOISE = (1.0e-5, 2.0e-5)
+
+
+class IdentificationError(Upu5dofError):
+    """The measurements cannot identify the model (too few, all alike)."""
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """Measured poses: readings (N, 5), positions (N, 3), orientations (N, 4) xyzw or None (a position-only
+    tracker), and the noise standard deviations."""
+
+    readings: NDArray[np.float64]
+    position: NDArray[np.float64]
+    orientation: Optional[NDArray[np.float64]]
+    sigma_position: float = DEFAULT_NOISE[0]
+    sigma_orientation: float = DEFAULT_NOISE[1]
+
+    @property
+    def count(self) -> int:
+        return len(self.readings)
+
+    @property
+    def rows_per_pose(self) -> int:
+        return 3 if self.orientation is None else 6
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """The calibrated FK at every measurement: the mode nearest it."""
+
+    position: NDArray[np.float64]       # (N, 3)
+    rotation: NDArray[np.float64]       # (N, 3, 3)
+    passive: NDArray[np.float64]        # (N, 2)
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The result of `identify`."""
+
+    model: CalibratedModel
+    std: NDArray[np.float64]                 # (SIZE,) standard deviations (Cramer-Rao, stated noise); 0 if held
+    covariance: NDArray[np.float64]          # (SIZE, SIZE)
+    rank: int
+    unidentifiable: List[str]                # the held combinations, as readable sums
+    null_space: NDArray[np.float64]          # (SIZE, SIZE - rank) their directions (unit vectors, parameter units)
+    rms_before: Dict[str, float]
+    rms_after: Dict[str, float]
+    outliers: List[int]
+    evaluations: int
+
+    def report(self) -> dict:
+        """The JSON form of `upu5dof calibrate --json`."""
+        return {"rms_before": self.rms_before, "rms_after": self.rms_after, "rank": self.rank,
+                "unidentifiable": self.unidentifiable, "parameters": self.model.values(),
+                "std": table.values_from_vector(self.std), "outliers": self.outliers,
+                "evaluations": self.evaluations, "parameter_count": table.SIZE}
+
+
+def _rotation(quat: NDArray[np.float64]) -> NDArray[np.float64]:
+    x, y, z, w = np.moveaxis(quat / np.linalg.norm(quat, axis=-1, keepdims=True), -1, 0)
+    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+                     np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+                     np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
+def rotation_vectors(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3) (angles below pi)."""
+    v = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
+    s = np.linalg.norm(v, axis=-1)
+    angle = np.arctan2(s, 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0))
+    f = np.where(s > 1e-300, angle / np.where(s > 1e-300, s, 1.0), 1.0)
+    return v * f[..., None]
+
+
+def _inverse_left_jacobian(phi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """J_l^-1(phi) (..., 3, 3): d log(R) per base-frame turn of R, at R = exp(phi)."""
+    theta = np.linalg.norm(phi, axis=-1)[..., None, None]
+    K = np.zeros(phi.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -phi[..., 2], phi[..., 1], -phi[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = phi[..., 2], -phi[..., 1], phi[..., 0]
+    small = theta < 1e-6
+    t = np.where(small, 1.0, theta)
+    c = np.where(small, 1.0 / 12.0, (1.0 / t ** 2) - (1.0 + np.cos(t)) / (2.0 * t * np.sin(t)))
+    return np.eye(3) - 0.5 * K + c * K @ K
+
+
+def predict(model: CalibratedModel, data: Measurements, passive: Optional[NDArray[np.float64]] = None
+            ) -> Prediction:
+    """The calibrated FK at each measurement: Newton from `passive` (N, 2) where given (the same mode as before),
+    else every mode, keeping the one nearest the measured position (and orientation, when measured)."""
+    n = data.count
+    pos, rot, th = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 2))
+    Rm = None if data.orientation is None else _rotation(data.orientation)
+    for i in range(n):
+        modes = model.track(data.readings[i], passive[i]) if passive is not None else None
+        if modes is None:
+            modes = model.forward(data.readings[i])
+            if modes.count == 0:
+                raise CalibrationError(f"measurements[{i}]: the calibrated machine has no assembly mode for "
+                                       f"these readings")
+            cost = np.linalg.norm(modes.position - data.position[i], axis=1) / data.sigma_position
+            if Rm is not None:
+                turn = rotation_vectors(_rotation(modes.quaternion) @ Rm[i].T)
+                cost = cost + np.linalg.norm(turn, axis=1) / data.sigma_orientation
+            k = int(np.argmin(cost))
+        else:
+            k = 0
+        pos[i], rot[i], th[i] = modes.position[k], _rotation(modes.quaternion[k]), modes.passive[k]
+    return Prediction(pos, rot, th)
+
+
+def residuals(data: Measurements, pred: Prediction) -> NDArray[np.float64]:
+    """(N, 3 or 6): (predicted - measured position) / sigma_p and the turn R_pred R_meas^T / sigma_o."""
+    r = (pred.position - data.position) / data.sigma_position
+    if data.orientation is None:
+        return r
+    turn = rotation_vectors(pred.rotation @ np.swapaxes(_rotation(data.orientation), -1, -2))
+    return np.concatenate([r, turn / data.sigma_orientation], axis=1)
+
+
+def residual_jacobian(model: CalibratedModel, data: Measurements, pred: Prediction) -> NDArray[np.float64]:
+    """(N * rows, SIZE): d residuals / d parameters, exact."""
+    J = pose_jacobian(model.geometry, model.errors, model.packed,
+                      joint_values(model.packed, data.readings, pred.passive))
+    J[:, :3] /= data.sigma_position
+    if data.orientation is None:
+        return J[:, :3].reshape(-1, table.SIZE)
+    turn = rotation_vectors(pred.rotation @ np.swapaxes(_rotation(data.orientation), -1, -2))
+    J[:, 3:] = np.einsum("nij,njc->nic", _inverse_left_jacobian(turn), J[:, 3:]) / data.sigma_orientation
+    return J.reshape(-1, table.SIZE)
+
+
+def rms(data: Measurements, pred: Prediction, keep: Optional[NDArray[np.bool_]] = None) -> Dict[str, float]:
+    """RMS over poses of the 3-D position error (m) and of the orientation error angle (rad, if measured)."""
+    keep = np.ones(data.count, bool) if keep is None else keep
+    out = {"position": float(np.sqrt(np.mean(np.sum((pred.position - data.position)[keep] ** 2, axis=1))))}
+    if data.orientation is not None:
+        turn = rotation_vectors(pred.rotation @ np.swapaxes(_rotation(data.orientation), -1, -2))
+        out["orientation"] = float(np.sqrt(np.mean(np.sum(turn[keep] ** 2, axis=1))))
+    return out
+
+
+def combination(v: NDArray[np.float64], threshold: float = 0.05) -> str:
+    """A null-space direction as a readable sum, e.g. '0.71 offsets.lambda - 0.71 frame.rotation.y'."""
+    v = v / np.max(np.abs(v))
+    v = v * np.sign(v[np.argmax(np.abs(v))])
+    terms = [(c, table.NAMES[k]) for k, c in enumerate(v) if abs(c) >= threshold]
+    terms.sort(key=lambda t: -abs(t[0]))
+    text = " ".join(f"{'-' if c < 0 else '+'} {abs(c):.3g} {name}" for c, name in terms)
+    return text[2:] if text.startswith("+ ") else text
+
+
+def identifiable_subspace(J: NDArray[np.float64]):
+    """(basis (SIZE, rank), null directions (SIZE, SIZE - rank), rank) of a residual Jacobian, both in parameter
+    units: the SVD of its column-scaled form (a parameter that moves nothing is a null direction of its own)."""
+    scale = np.linalg.norm(J, axis=0)
+    live = scale > 1e-12 * max(scale.max(), 1e-300)
+    D = np.where(live, 1.0 / np.where(live, scale, 1.0), 0.0)
+    _, s, Vt = np.linalg.svd(J * D, full_matrices=True)
+    rank = int(np.sum(s > IDENTIFIABLE_RATIO * s[0]))
+    basis = D[:, None] * Vt[:rank].T
+    null = np.where(live, D, 1.0)[:, None] * Vt[rank:].T
+    if null.shape[1]:
+        null, _ = np.linalg.qr(null)
+    return basis, null, rank
+
+
+def fit(residual: Callable, jacobian: Callable, z0: NDArray[np.float64], robust: bool):
+    """Our wrapper over the solver (scipy's trust-region least squares): the minimiser z of sum rho(residual(z)^2),
+    rho the Cauchy loss at ROBUST_SCALE when robust, else plain squares."""
+    from scipy.optimize import least_squares
+    sol = least_squares(residual, z0, jac=jacobian, method="trf", x_scale="jac", loss="cauchy" if robust else "linear",
+                        f_scale=ROBUST_SCALE, xtol=1e-12, ftol=1e-12, gtol=1e-10, max_nfev=100)
+    return sol.x, sol.nfev
+
+
+def identify(geom: Geometry, data: Measurements, robust: bool = True,
+             progress: Optional[Callable[[str], None]] = None) -> Identification:
+    """The calibration parameters that best explain `data` (see the module's docstring)."""
+    say = progress or (lambda _msg: None)
+    nominal = CalibratedModel(geom, np.zeros(table.SIZE))
+    pred0 = predict(nominal, data)
+    J0 = residual_jacobian(nominal, data, pred0)
+    basis, null, rank = identifiable_subspace(J0)
+    if J0.shape[0] <= rank:
+        raise IdentificationError(f"too few poses: {data.count} poses give {J0.shape[0]} residuals for {rank} "
+                                  "identifiable parameters; measure more poses")
+    say(f"{data.count} poses, {J0.shape[0]} residuals; {rank} of {table.SIZE} parameters identifiable, "
+        f"{table.SIZE - rank} held at zero")
+    state = {"passive": pred0.passive, "evaluations": 0, "cache": None}
+
+    def model_of(z):
+        return CalibratedModel(geom, basis @ z)
+
+    def evaluate(z):
+        key = z.tobytes()
+        if state["cache"] is not None and state["cache"][0] == key:
+            return state["cache"][1:]
+        m = model_of(z)
+        pred = predict(m, data, state["passive"])
+        state["passive"] = pred.passive
+        state["evaluations"] += 1
+        state["cache"] = (key, m, pred)
+        return m, pred
+
+    def residual(z):
+        try:
+            _, pred = evaluate(z)
+        except CalibrationError:
+            # a trial step where some measured pose has no assembly mode (the step crossed a fold of the
+            # closures): an enormous cost, so that the trust region rejects it and shrinks
+            state["cache"] = None
+            return np.full(J0.shape[0], 1e12)
+        r = residuals(data, pred).ravel()
+        if state["evaluations"] % 5 == 1:
+            say(f"  evaluation {state['evaluations']}: RMS residual {np.sqrt(np.mean(r * r)):.3g} sigma")
+        return r
+
+    def jacobian(z):
+        m, pred = evaluate(z)
+        return residual_jacobian(m, data, pred) @ basis
+
+    z = np.zeros(rank)
+    say("plain least squares")
+    z, n1 = fit(residual, jacobian, z, robust=False)
+    n2 = 0
+    if robust:
+        say("robust least squares (Cauchy loss)")
+        z, n2 = fit(residual, jacobian, z, robust=True)
+    m, pred = evaluate(z)
+    pred = predict(m, data)               # the nearest modes again, from scratch (the mode may have changed)
+    Jz = residual_jacobian(m, data, pred) @ basis
+    cov_z = np.linalg.pinv(Jz.T @ Jz)
+    cov = basis @ cov_z @ basis.T
+    distance = np.linalg.norm(pred.position - data.position, axis=1)
+    outliers = np.flatnonzero(distance > OUTLIER_SIGMA * data.sigma_position)
+    keep = np.ones(data.count, bool)
+    keep[outliers] = False
+    after = rms(data, pred, keep)
+    after_all = rms(data, pred)
+    rms_after = dict(after, **{f"{k}_all_poses": v for k, v in after_all.items()})
+    return Identification(model=m, std=np.sqrt(np.clip(np.diag(cov), 0.0, None)), covariance=cov, rank=rank,
+                          unidentifiable=[combination(null[:, k]) for k in range(null.shape[1])],
+                          null_space=null, rms_before=rms(data, pred0), rms_after=rms_after,
+                          outliers=[int(i) for i in outliers], evaluations=n1 + n2)

@@ -1,0 +1,146 @@
+"""The calibrated machine (issue 19): a constant model (the nominal geometry, the error vector, the packed form the
+kernels read) and its kinematics, FK of the measured frame in every assembly mode, IK of a 6-D pose onto the
+calibrated 5-D pose set, and the actuator Jacobian (velocities and statics), all in kernels.calibrated.
+
+    model = CalibratedModel.from_values(geom, {"offsets": [1e-3, 0, 0, 0, 0]})
+    modes = model.forward(readings)                       # CalibratedModes: position, quaternion per mode
+    sol = model.inverse(position, quaternion)             # CalibratedInverse: readings, residuals, projection
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping, Optional
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..constants import MAX_SOLUTIONS, STATUSES
+from ..errors import InputShapeError, NonFiniteInputError, Upu5dofError
+from ..geometry import Geometry
+from ..kernels import calibrated as kernel
+from ..kernels.layout import CF_POS, CF_QUAT, CF_SIZE, CF_THETA, CF_UPRIGHT
+from ..validation import as_array
+from . import parameters as table
+
+
+class CalibrationError(Upu5dofError):
+    """A calibrated-kinematics request that cannot be answered (no assembly mode, IK did not converge, ...)."""
+
+
+@dataclass(frozen=True)
+class CalibratedModes:
+    """Every assembly mode of the calibrated machine for one reading vector (k modes, k <= 6)."""
+
+    position: NDArray[np.float64]       # (k, 3) the measured frame's origin, base frame (m)
+    quaternion: NDArray[np.float64]     # (k, 4) its orientation, xyzw
+    passive: NDArray[np.float64]        # (k, 2) the UPU's passive angles theta2 (R2), theta3 (R3) (rad)
+    upright: NDArray[np.bool_]          # (k,) the nominal mode it started from is upright (|beta| < 90 deg)
+    status: str                         # the nominal FK's status ('ok', 'no_solution', 'continuum')
+
+    @property
+    def count(self) -> int:
+        return len(self.position)
+
+    def nearest(self, position: ArrayLike) -> int:
+        """Index of the mode whose measured-frame origin is nearest `position` (3,)."""
+        if self.count == 0:
+            raise CalibrationError("no assembly mode of the calibrated machine for these readings")
+        return int(np.argmin(np.linalg.norm(self.position - np.asarray(position, float), axis=1)))
+
+
+@dataclass(frozen=True)
+class CalibratedInverse:
+    """IK of one 6-D pose of the measured frame on the calibrated machine."""
+
+    actuators: NDArray[np.float64]      # (5,) readings r1 r2 r3 alpha lambda (m, m, m, rad, rad)
+    position_residual: float            # m: distance from the target's origin to the reached one
+    orientation_residual: float         # rad: the turn between them
+    position: NDArray[np.float64]       # (3,) the pose reached: the target projected onto the 5-D pose set
+    quaternion: NDArray[np.float64]     # (4,) xyzw
+    iterations: int
+
+
+@dataclass(frozen=True)
+class CalibratedModel:
+    """A built machine: the nominal geometry and its error vector (parameters.NAMES), packed for the kernels."""
+
+    geometry: Geometry
+    errors: NDArray[np.float64]
+    packed: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        p = np.array(self.errors, dtype=np.float64).reshape(-1)
+        if p.shape != (table.SIZE,):
+            raise InputShapeError(f"a calibration error vector has {table.SIZE} values, got {p.shape}")
+        if not np.all(np.isfinite(p)):
+            raise NonFiniteInputError("calibration error vector contains NaN or Inf")
+        p.flags.writeable = False
+        object.__setattr__(self, "errors", p)
+        object.__setattr__(self, "packed", table.pack(self.geometry, p))
+
+    @classmethod
+    def from_values(cls, geom: Geometry, values: Mapping[str, object]) -> "CalibratedModel":
+        return cls(geom, table.vector_from_values(values))
+
+    @property
+    def is_nominal(self) -> bool:
+        """Every calibration parameter zero: the package's nominal kinematics apply, bit for bit."""
+        return not np.any(self.errors)
+
+    def values(self) -> dict:
+        return table.values_from_vector(self.errors)
+
+    # -- kinematics --------------------------------------------------------------------------------------------
+    def forward(self, readings: ArrayLike) -> CalibratedModes:
+        """Every assembly mode for readings (5,) = (r1, r2, r3, alpha, lambda)."""
+        act = _readings(readings)
+        out = np.empty((MAX_SOLUTIONS, CF_SIZE))
+        code, n = kernel.forward_modes(self.geometry.packed, self.packed, act, out)
+        return _modes(out[:n], STATUSES[code])
+
+    def track(self, readings: ArrayLike, passive: ArrayLike) -> Optional[CalibratedModes]:
+        """The one mode reached by Newton from the previous passive angles (2,), or None when it did not converge."""
+        act = _readings(readings)
+        theta = np.array(passive, dtype=np.float64)
+        row = np.empty((1, CF_SIZE))
+        if not kernel.track_mode(self.packed, act, theta, row[0]):
+            return None
+        return _modes(row, STATUSES[0])
+
+    def inverse(self, position: ArrayLike, quaternion: ArrayLike) -> CalibratedInverse:
+        """Readings that put the measured frame at (position, quaternion xyzw), or nearest it on the calibrated 5-D
+        pose set (the residuals say how far: the caller's constraint policy decides)."""
+        pos = as_array(position, 3, "position")
+        quat = as_array(quaternion, 4, "quaternion (x, y, z, w)")
+        n = float(np.linalg.norm(quat))
+        if not 0.5 < n < 2.0:
+            raise InputShapeError(f"quaternion must be a unit quaternion, got norm {n:.6g}")
+        quat = quat / n
+        act, p_out, q_out = np.empty(5), np.empty(3), np.empty(4)
+        dp, dr, iterations = kernel.inverse_pose(self.geometry.packed, self.packed, pos, quat, act, p_out, q_out)
+        if iterations < 0 or not np.all(np.isfinite(act)):
+            raise CalibrationError("calibrated IK did not converge for this pose (far outside the workspace?)")
+        return CalibratedInverse(act, float(dp), float(dr), p_out, q_out, int(iterations))
+
+    def actuator_jacobian(self, readings: ArrayLike, passive: ArrayLike) -> NDArray[np.float64]:
+        """J (6, 5): the measured frame's twist (origin velocity, angular velocity; base frame) per unit reading
+        rate, at the mode with these passive angles. Efforts balancing a wrench W (force, moment about the measured
+        frame's origin) on the platform are -J^T W; the wrench the drives exert is J^T f (virtual work)."""
+        act = _readings(readings)
+        J = np.empty((6, 5))
+        if kernel.actuator_jacobian(self.packed, act, np.asarray(passive, np.float64), J) == 0.0:
+            raise CalibrationError("the closure of the SPS legs is singular here (a singular pose)")
+        return J
+
+
+def _readings(readings: ArrayLike) -> NDArray[np.float64]:
+    act = as_array(readings, 5, "actuator readings (r1, r2, r3, alpha, lambda)")
+    if act.shape != (5,):
+        raise InputShapeError(f"one reading vector (5,) at a time, got shape {act.shape}")
+    return np.ascontiguousarray(act)
+
+
+def _modes(rows: NDArray[np.float64], status: str) -> CalibratedModes:
+    return CalibratedModes(position=rows[:, CF_POS:CF_POS + 3].copy(), quaternion=rows[:, CF_QUAT:CF_QUAT + 4].copy(),
+                           passive=rows[:, CF_THETA:CF_THETA + 2].copy(), upright=rows[:, CF_UPRIGHT] > 0.5,
+                           status=status)

@@ -1,0 +1,445 @@
+"""The calibrated machine's kinematics (issue 19), per pose: the UPU leg as the serial chain it is, a product of
+exponentials of five joint screws in the base frame,
+
+    G(j) = exp(xi_0 j_0) exp(xi_1 j_1) exp(xi_2 j_2) exp(xi_3 j_3) exp(xi_4 j_4),   T = G(j) H,
+
+j = (alpha, theta2, r2, theta3, lambda) (R1 motor, R2 passive, P, R3 passive, R4 motor; joint value = reading +
+encoder offset), H the measured frame at zero joint values; and the two SPS legs as distances between ball
+centres, |G(j) a_k^0 - A_k| = r_k + offset_k (k = 1, 3). Nominally (every calibration parameter zero) the screws
+are R1 = Z, R2 = X, P = Z, R3 = X, R4 = Y through A_2 and theta2 + theta3 = beta, the paper's Eqs. 3-4.
+
+FK: a 2-D Newton solve of the closures in (theta2, theta3) per assembly mode, started from the nominal modes
+(kernels.forward) or from the previous solution (tracking). IK of a 6-D pose: Gauss-Newton on the chain's five
+joints (six equations; what is left is the distance to the calibrated 5-D pose set), then the SPS distances.
+The model is one packed float64 array (layout.CAL_*), built by core.calibration.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..constants import CAL_GRID, CAL_NEWTON_MAX, CAL_NEWTON_STEP, CAL_STEP_LIMIT, MAX_SOLUTIONS
+from . import equations
+from . import forward as nominal
+from .jit import kernel
+from .layout import (CAL_ALPHA, CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_LAMBDA,
+                     CAL_OFFSETS, CAL_POINTS, CAL_R2, CAL_THETA2, CAL_THETA3, CF_POS, CF_QUAT, CF_THETA, CF_UPRIGHT,
+                     G_A, G_E, G_M, G_e)
+from .linalg6 import solve_square
+
+
+@kernel
+def joint_motion(cal, i, value, R, t):
+    """(R, t) of joint i moved by `value`: a rotation about axis i through point i (Rodrigues), or for the
+    prismatic joint (i == CAL_R2) a translation along its direction."""
+    wx, wy, wz = cal[CAL_AXES + 3 * i], cal[CAL_AXES + 3 * i + 1], cal[CAL_AXES + 3 * i + 2]
+    if i == CAL_R2:
+        for a in range(3):
+            for b in range(3):
+                R[a, b] = 1.0 if a == b else 0.0
+        t[0], t[1], t[2] = value * wx, value * wy, value * wz
+        return
+    c, s = math.cos(value), math.sin(value)
+    v = 1.0 - c
+    R[0, 0], R[0, 1], R[0, 2] = c + wx * wx * v, wx * wy * v - wz * s, wx * wz * v + wy * s
+    R[1, 0], R[1, 1], R[1, 2] = wy * wx * v + wz * s, c + wy * wy * v, wy * wz * v - wx * s
+    R[2, 0], R[2, 1], R[2, 2] = wz * wx * v - wy * s, wz * wy * v + wx * s, c + wz * wz * v
+    for a in range(3):
+        p = cal[CAL_POINTS + 3 * i + a]
+        for b in range(3):
+            p -= R[a, b] * cal[CAL_POINTS + 3 * i + b]
+        t[a] = p
+
+
+@kernel
+def chain(cal, j, RG, tG, W, P):
+    """G(j) as RG (3x3), tG (3), and every joint's axis W[i] and point P[i] in the base frame at j (each screw moved
+    by the joints before it: the columns of the chain's spatial Jacobian)."""
+    Ri, ti, Rn = np.empty((3, 3)), np.empty(3), np.empty((3, 3))
+    for a in range(3):
+        tG[a] = 0.0
+        for b in range(3):
+            RG[a, b] = 1.0 if a == b else 0.0
+    for i in range(5):
+        for a in range(3):
+            w, p = 0.0, tG[a]
+            for b in range(3):
+                w += RG[a, b] * cal[CAL_AXES + 3 * i + b]
+                p += RG[a, b] * cal[CAL_POINTS + 3 * i + b]
+            W[i, a], P[i, a] = w, p
+        joint_motion(cal, i, j[i], Ri, ti)
+        for a in range(3):
+            tt = tG[a]
+            for b in range(3):
+                tt += RG[a, b] * ti[b]
+                s = 0.0
+                for k in range(3):
+                    s += RG[a, k] * Ri[k, b]
+                Rn[a, b] = s
+            tG[a] = tt
+        for a in range(3):
+            for b in range(3):
+                RG[a, b] = Rn[a, b]
+
+
+@kernel
+def prefixes(cal, j, out):
+    """out[i] (3x4: rotation, then translation) = g_0 ... g_{i-1}, the motion of the joints before joint i at j
+    (out[0] = identity, out[5] = G(j)): what the identification's Jacobian moves each screw's error by."""
+    Ri, ti = np.empty((3, 3)), np.empty(3)
+    for a in range(3):
+        for b in range(4):
+            out[0, a, b] = 1.0 if a == b else 0.0
+    for i in range(5):
+        joint_motion(cal, i, j[i], Ri, ti)
+        for a in range(3):
+            t = out[i, a, 3]
+            for b in range(3):
+                t += out[i, a, b] * ti[b]
+                s = 0.0
+                for k in range(3):
+                    s += out[i, a, k] * Ri[k, b]
+                out[i + 1, a, b] = s
+            out[i + 1, a, 3] = t
+
+
+@kernel
+def moved(RG, tG, cal, start, x):
+    """x = G cal[start:start + 3] (a point given at zero joint values, moved by the chain)."""
+    for a in range(3):
+        s = tG[a]
+        for b in range(3):
+            s += RG[a, b] * cal[start + b]
+        x[a] = s
+
+
+@kernel
+def joints_from(cal, act, theta2, theta3, j):
+    """The chain's joint values j (5,) from the readings act = (r1, r2, r3, alpha, lambda) and the passive angles."""
+    j[CAL_ALPHA] = act[3] + cal[CAL_OFFSETS + 3]
+    j[CAL_THETA2] = theta2
+    j[CAL_R2] = act[1] + cal[CAL_OFFSETS + 1]
+    j[CAL_THETA3] = theta3
+    j[CAL_LAMBDA] = act[4] + cal[CAL_OFFSETS + 4]
+
+
+@kernel
+def leg_rate_row(cal, RG, tG, W, P, k, x, u, row):
+    """For SPS leg k (0: leg 1, 1: leg 3) at the chain state: x its platform ball, u the unit vector from its base
+    ball, and row[i] = d|x - A| / dj_i for the five chain joints."""
+    moved(RG, tG, cal, CAL_HOME_BALLS + 3 * k, x)
+    n = 0.0
+    for a in range(3):
+        u[a] = x[a] - cal[CAL_BASE_BALLS + 3 * k + a]
+        n += u[a] * u[a]
+    n = math.sqrt(n)
+    for a in range(3):
+        u[a] /= n
+    for i in range(5):
+        if i == CAL_R2:
+            row[i] = u[0] * W[i, 0] + u[1] * W[i, 1] + u[2] * W[i, 2]
+        else:
+            d0, d1, d2 = x[0] - P[i, 0], x[1] - P[i, 1], x[2] - P[i, 2]
+            v0, v1, v2 = W[i, 1] * d2 - W[i, 2] * d1, W[i, 2] * d0 - W[i, 0] * d2, W[i, 0] * d1 - W[i, 1] * d0
+            row[i] = u[0] * v0 + u[1] * v1 + u[2] * v2
+    return n
+
+
+@kernel
+def solve_passive(cal, act, theta, j, RG, tG, W, P):
+    """Newton on the two SPS closures in (theta2, theta3) from theta (2,), in place; on return j, RG, tG, W, P are
+    the chain at the solution. Returns the iterations used, or -1 when it did not converge (no such mode, or a
+    singular closure)."""
+    x, u, row0, row1 = np.empty(3), np.empty(3), np.empty(5), np.empty(5)
+    for it in range(CAL_NEWTON_MAX):
+        joints_from(cal, act, theta[0], theta[1], j)
+        chain(cal, j, RG, tG, W, P)
+        f0 = leg_rate_row(cal, RG, tG, W, P, 0, x, u, row0) - (act[0] + cal[CAL_OFFSETS + 0])
+        f1 = leg_rate_row(cal, RG, tG, W, P, 1, x, u, row1) - (act[2] + cal[CAL_OFFSETS + 2])
+        a, b, c, d = row0[CAL_THETA2], row0[CAL_THETA3], row1[CAL_THETA2], row1[CAL_THETA3]
+        det = a * d - b * c
+        if not abs(det) > 1e-12 * (abs(a * d) + abs(b * c) + 1e-300):
+            return -1
+        d0 = -(d * f0 - b * f1) / det
+        d1 = -(-c * f0 + a * f1) / det
+        size = abs(d0) + abs(d1)
+        if not size < 1e300:
+            return -1
+        if size > CAL_STEP_LIMIT:
+            d0, d1 = d0 * CAL_STEP_LIMIT / size, d1 * CAL_STEP_LIMIT / size
+        theta[0] += d0
+        theta[1] += d1
+        if size < CAL_NEWTON_STEP:
+            joints_from(cal, act, theta[0], theta[1], j)
+            chain(cal, j, RG, tG, W, P)
+            return it + 1
+    return -1
+
+
+@kernel
+def frame_pose(cal, RG, tG, pos, RT):
+    """The measured frame T = G H: its origin pos (3) and rotation RT (3x3)."""
+    for a in range(3):
+        s = tG[a]
+        for b in range(3):
+            s += RG[a, b] * cal[CAL_HOME_T + b]
+            r = 0.0
+            for k in range(3):
+                r += RG[a, k] * cal[CAL_HOME_R + 3 * k + b]
+            RT[a, b] = r
+        pos[a] = s
+
+
+@kernel
+def quaternion_from_matrix(R, out):
+    """Unit quaternion xyzw (w >= 0) of the rotation matrix R (Shepperd's method), into out (4,)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        x, y, z, w = (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        x, y, z, w = 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        x, y, z, w = (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        x, y, z, w = (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s, (R[1, 0] - R[0, 1]) / s
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if w < 0.0:
+        n = -n
+    out[0], out[1], out[2], out[3] = x / n, y / n, z / n, w / n
+
+
+@kernel
+def nominal_passive(G, q):
+    """(theta2, theta3) of the nominal machine at pose q: the UPU leg a_2 - A_2 = r2 Rz(alpha) Rx(theta2) Z, and
+    theta3 = beta - theta2."""
+    R, o = np.empty((3, 3)), np.empty(3)
+    equations.rotation_into(q, R)
+    equations.origin_into(G[G_E], q, o)
+    d = np.empty(3)
+    for a in range(3):
+        s = o[a] - G[G_A + 3 + a]
+        for b in range(3):
+            s += R[a, b] * G[G_M + 3 + b]
+        d[a] = s
+    ca, sa = math.cos(q[0]), math.sin(q[0])
+    dy = -sa * d[0] + ca * d[1]                      # Rz(-alpha) d
+    theta2 = math.atan2(-dy, d[2])
+    return theta2, q[1] - theta2
+
+
+@kernel
+def write_mode(cal, RG, tG, theta, upright, row):
+    """One row of forward_modes' output (layout.CF_*) from the chain at a solution."""
+    pos, RT, quat = np.empty(3), np.empty((3, 3)), np.empty(4)
+    frame_pose(cal, RG, tG, pos, RT)
+    quaternion_from_matrix(RT, quat)
+    row[CF_THETA], row[CF_THETA + 1] = theta[0], theta[1]
+    for a in range(3):
+        row[CF_POS + a] = pos[a]
+    for a in range(4):
+        row[CF_QUAT + a] = quat[a]
+    row[CF_UPRIGHT] = 1.0 if upright else 0.0
+
+
+@kernel
+def forward_modes(G, cal, act, out):
+    """Every assembly mode of the calibrated machine for readings act (5,) into out (6, CF_SIZE), in the order of
+    the nominal modes they start from (kernels.forward on the joint values: readings + offsets). Returns (the
+    nominal status code, the number of modes found)."""
+    true_act = np.empty(5)
+    for a in range(5):
+        true_act[a] = act[a] + cal[CAL_OFFSETS + a]
+    qn, up = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, np.bool_)
+    code, count = nominal.forward_modes(G, true_act, qn, up)
+    j, RG, tG, W, P = np.empty(5), np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
+    theta = np.empty(2)
+    n = 0
+    for m in range(count):
+        theta[0], theta[1] = nominal_passive(G, qn[m])
+        if solve_passive(cal, act, theta, j, RG, tG, W, P) < 0:
+            continue
+        twin = False
+        for k in range(n):
+            if abs(out[k, CF_THETA] - theta[0]) + abs(out[k, CF_THETA + 1] - theta[1]) < 1e-9:
+                twin = True
+        if not twin:
+            write_mode(cal, RG, tG, theta, up[m], out[n])
+            n += 1
+    if n == 0:
+        # no nominal mode led to one (readings where the nominal machine does not assemble but the built one
+        # does, near a fold): Newton from a grid of passive angles, the upright modes only
+        for a in range(CAL_GRID):
+            for b in range(CAL_GRID):
+                theta[0] = -1.2 + 2.4 * a / (CAL_GRID - 1)
+                theta[1] = -1.2 + 2.4 * b / (CAL_GRID - 1)
+                if solve_passive(cal, act, theta, j, RG, tG, W, P) < 0 or n == MAX_SOLUTIONS:
+                    continue
+                upright = abs(theta[0] + theta[1]) < 0.5 * math.pi
+                twin = not upright
+                for k in range(n):
+                    if abs(out[k, CF_THETA] - theta[0]) + abs(out[k, CF_THETA + 1] - theta[1]) < 1e-9:
+                        twin = True
+                if not twin:
+                    write_mode(cal, RG, tG, theta, True, out[n])
+                    n += 1
+    return code, n
+
+
+@kernel
+def track_mode(cal, act, theta, row):
+    """The calibrated mode nearest the previous passive angles theta (2,) (Newton from them, in place), into row.
+    Returns False when Newton did not converge (the caller falls back to forward_modes)."""
+    j, RG, tG, W, P = np.empty(5), np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
+    if solve_passive(cal, act, theta, j, RG, tG, W, P) < 0:
+        return False
+    write_mode(cal, RG, tG, theta, abs(theta[0] + theta[1]) < 0.5 * math.pi, row)
+    return True
+
+
+@kernel
+def rotation_error(RA, RB, out):
+    """The rotation vector of RA RB^T (the turn from RB to RA, base frame), into out (3,)."""
+    M = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            s = 0.0
+            for k in range(3):
+                s += RA[a, k] * RB[b, k]
+            M[a, b] = s
+    v0, v1, v2 = 0.5 * (M[2, 1] - M[1, 2]), 0.5 * (M[0, 2] - M[2, 0]), 0.5 * (M[1, 0] - M[0, 1])
+    sn = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    cs = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0)
+    angle = math.atan2(sn, cs)
+    f = angle / sn if sn > 1e-300 else 1.0
+    out[0], out[1], out[2] = v0 * f, v1 * f, v2 * f
+
+
+@kernel
+def frame_jacobian(cal, W, P, pos, e, J):
+    """The chain's Jacobian (6x5) of the measured frame: rows 0:3 the velocity of its origin pos, rows 3:6 its
+    angular velocity times the length e (unit-free Gauss-Newton), per unit rate of each chain joint."""
+    for i in range(5):
+        if i == CAL_R2:
+            for a in range(3):
+                J[a, i], J[3 + a, i] = W[i, a], 0.0
+        else:
+            d0, d1, d2 = pos[0] - P[i, 0], pos[1] - P[i, 1], pos[2] - P[i, 2]
+            J[0, i] = W[i, 1] * d2 - W[i, 2] * d1
+            J[1, i] = W[i, 2] * d0 - W[i, 0] * d2
+            J[2, i] = W[i, 0] * d1 - W[i, 1] * d0
+            for a in range(3):
+                J[3 + a, i] = e * W[i, a]
+
+
+@kernel
+def inverse_pose(G, cal, pos, quat, out_act, out_pos, out_quat):
+    """Readings (r1, r2, r3, alpha, lambda) that put the measured frame nearest (pos, quat xyzw): Gauss-Newton on
+    the chain's five joints from the nominal solution (the Z-X-Y decomposition of the pose), weighting rotation by
+    the platform radius e; out_pos, out_quat get the pose reached (the projection onto the calibrated 5-D pose
+    set). Returns (position residual m, orientation residual rad, iterations; -1 when it did not converge)."""
+    e = G[G_e]
+    x, y, z, w = quat[0], quat[1], quat[2], quat[3]
+    Rt = np.empty((3, 3))
+    Rt[0, 0], Rt[0, 1], Rt[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    Rt[1, 0], Rt[1, 1], Rt[1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    Rt[2, 0], Rt[2, 1], Rt[2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    alpha, beta, lam, yo, zo, _ = equations.q_from_position_quaternion(G[G_E], pos[0], pos[1], pos[2], x, y, z, w)
+    q0 = np.array([alpha, beta, lam, yo, zo])
+    theta2, theta3 = nominal_passive(G, q0)
+    R, o = np.empty((3, 3)), np.empty(3)
+    equations.rotation_into(q0, R)
+    equations.origin_into(G[G_E], q0, o)
+    r2 = 0.0
+    for a in range(3):
+        s = o[a]
+        for b in range(3):
+            s += R[a, b] * G[G_M + 3 + b]
+        r2 += (s - G[G_A + 3 + a]) ** 2
+    j = np.array([alpha, theta2, math.sqrt(r2), theta3, lam])
+    RG, tG, W, P = np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
+    RT, J, res, rot = np.empty((3, 3)), np.empty((6, 5)), np.empty(6), np.empty(3)
+    N, g, dj = np.empty((5, 5)), np.empty(5), np.empty(5)
+    iterations = -1
+    for it in range(CAL_NEWTON_MAX):
+        chain(cal, j, RG, tG, W, P)
+        frame_pose(cal, RG, tG, out_pos, RT)
+        rotation_error(RT, Rt, rot)
+        for a in range(3):
+            res[a], res[3 + a] = out_pos[a] - pos[a], e * rot[a]
+        frame_jacobian(cal, W, P, out_pos, e, J)
+        for a in range(5):
+            s = 0.0
+            for k in range(6):
+                s -= J[k, a] * res[k]
+            g[a] = s
+            for b in range(5):
+                s = 0.0
+                for k in range(6):
+                    s += J[k, a] * J[k, b]
+                N[a, b] = s
+        _, ratio = solve_square(N, g, dj, False)
+        if ratio == 0.0:
+            break
+        size = 0.0
+        for a in range(5):
+            j[a] += dj[a]
+            size += abs(dj[a])
+        if size < CAL_NEWTON_STEP:
+            iterations = it + 1
+            break
+    chain(cal, j, RG, tG, W, P)
+    frame_pose(cal, RG, tG, out_pos, RT)
+    quaternion_from_matrix(RT, out_quat)
+    rotation_error(RT, Rt, rot)
+    xb, u, row = np.empty(3), np.empty(3), np.empty(5)
+    out_act[0] = leg_rate_row(cal, RG, tG, W, P, 0, xb, u, row) - cal[CAL_OFFSETS + 0]
+    out_act[1] = j[CAL_R2] - cal[CAL_OFFSETS + 1]
+    out_act[2] = leg_rate_row(cal, RG, tG, W, P, 1, xb, u, row) - cal[CAL_OFFSETS + 2]
+    out_act[3] = j[CAL_ALPHA] - cal[CAL_OFFSETS + 3]
+    out_act[4] = j[CAL_LAMBDA] - cal[CAL_OFFSETS + 4]
+    dp = math.sqrt((out_pos[0] - pos[0]) ** 2 + (out_pos[1] - pos[1]) ** 2 + (out_pos[2] - pos[2]) ** 2)
+    return dp, math.sqrt(rot[0] ** 2 + rot[1] ** 2 + rot[2] ** 2), iterations
+
+
+@kernel
+def actuator_jacobian(cal, act, theta, J):
+    """J (6x5): the measured frame's twist (velocity of its origin, angular velocity; base frame) per unit rate of
+    each reading (r1, r2, r3, alpha, lambda) at the mode with passive angles theta; the passive rates follow from
+    the two closures (implicit function theorem). Returns the closure's determinant ratio (0: singular)."""
+    j, RG, tG, W, P = np.empty(5), np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
+    joints_from(cal, act, theta[0], theta[1], j)
+    chain(cal, j, RG, tG, W, P)
+    pos, RT, S = np.empty(3), np.empty((3, 3)), np.empty((6, 5))
+    frame_pose(cal, RG, tG, pos, RT)
+    frame_jacobian(cal, W, P, pos, 1.0, S)
+    x, u, row0, row1 = np.empty(3), np.empty(3), np.empty(5), np.empty(5)
+    leg_rate_row(cal, RG, tG, W, P, 0, x, u, row0)
+    leg_rate_row(cal, RG, tG, W, P, 1, x, u, row1)
+    a, b, c, d = row0[CAL_THETA2], row0[CAL_THETA3], row1[CAL_THETA2], row1[CAL_THETA3]
+    det = a * d - b * c
+    scale = abs(a * d) + abs(b * c)
+    if not abs(det) > 1e-12 * (scale + 1e-300):
+        return 0.0
+    # chain joint rates per reading rate: column k of D (5x5), readings r1 r2 r3 alpha lambda
+    D = np.zeros((5, 5))
+    D[CAL_ALPHA, 3], D[CAL_R2, 1], D[CAL_LAMBDA, 4] = 1.0, 1.0, 1.0
+    for k in range(5):
+        # closure rows: row_k . jdot (active part) + Fth thetadot = rdot_k
+        f0 = (1.0 if k == 0 else 0.0) - (row0[CAL_ALPHA] * D[CAL_ALPHA, k] + row0[CAL_R2] * D[CAL_R2, k]
+                                        + row0[CAL_LAMBDA] * D[CAL_LAMBDA, k])
+        f1 = (1.0 if k == 2 else 0.0) - (row1[CAL_ALPHA] * D[CAL_ALPHA, k] + row1[CAL_R2] * D[CAL_R2, k]
+                                        + row1[CAL_LAMBDA] * D[CAL_LAMBDA, k])
+        D[CAL_THETA2, k] = (d * f0 - b * f1) / det
+        D[CAL_THETA3, k] = (-c * f0 + a * f1) / det
+    for r in range(6):
+        for k in range(5):
+            s = 0.0
+            for i in range(5):
+                s += S[r, i] * D[i, k]
+            J[r, k] = s
+    return abs(det) / scale
