@@ -61,6 +61,60 @@ def joint_values(settings: Settings, q: ArrayLike) -> Dict[str, float]:
     return values
 
 
+def calibrated_joint_values(settings: Settings, readings: ArrayLike, passive: ArrayLike) -> Dict[str, float]:
+    """Every URDF joint of the calibrated machine (settings.calibration; `urdf` describes it) at readings (5,) and
+    the UPU's passive angles (2,): the actuated joints carry the readings (the offsets are in the joints' origins)."""
+    model = settings.calibration
+    names, p = settings.joint_names, settings.description_prefix
+    G = model.prefixes(model.joints(readings, passive))[5]
+    base_balls, home_balls = model.balls
+    values = {names[k]: float(readings[k]) for k in range(5)}
+    values[f"{p}upu_tilt"], values[f"{p}upu_r3"] = float(passive[0]), float(passive[1])
+    for k, leg in ((0, 1), (1, 3)):
+        d = G[:, :3] @ home_balls[k] + G[:, 3] - base_balls[k]
+        values[f"{p}sps{leg}_x"], values[f"{p}sps{leg}_y"] = _sps_angles(d / np.linalg.norm(d))
+    return values
+
+
+def _rpy(R: np.ndarray) -> Tuple[float, float, float]:
+    """URDF roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of a rotation matrix."""
+    return (math.atan2(R[2, 1], R[2, 2]), math.asin(max(-1.0, min(1.0, -R[2, 0]))), math.atan2(R[1, 0], R[0, 0]))
+
+
+def _frame(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    return T
+
+
+def calibrated_chain(settings: Settings) -> List[Tuple[np.ndarray, np.ndarray]]:
+    """The UPU chain's URDF joints on the calibrated machine: (origin 4x4 in the parent joint's frame, axis in the
+    joint's frame) for R1, R2, P, R3, R4, then the fixed joint to the measured frame (axis None). Each joint frame
+    is its screw's frame at zero readings, turned (or moved) by its encoder offset, so that a URDF joint value is
+    the reading."""
+    model = settings.calibration
+    axes, points = model.screws
+    off = model.offsets
+    j0 = np.array([off[3], 0.0, off[1], 0.0, off[4]])
+    pre = model.prefixes(j0)
+    frames, previous = [], np.eye(4)
+    for i in range(5):
+        F = _frame(pre[i][:, :3], pre[i][:, :3] @ points[i] + pre[i][:, 3])
+        if i == 2:      # prismatic: its frame at the R2 joint's point, moved along its axis by the offset
+            F = previous @ _frame(np.eye(3), off[1] * axes[2])
+        elif i in (0, 4):
+            w = axes[i]
+            K = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+            turn = np.eye(3) + math.sin(j0[i]) * K + (1 - math.cos(j0[i])) * K @ K
+            F = F @ _frame(turn, np.zeros(3))
+        frames.append((np.linalg.inv(previous) @ F, axes[i]))
+        previous = F
+    H = model.home
+    frames.append((np.linalg.inv(previous) @ _frame(pre[5][:, :3] @ H[:, :3], pre[5][:, :3] @ H[:, 3] + pre[5][:, 3]),
+                   None))
+    return frames
+
+
 def _origin(xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0)) -> str:
     f = " ".join
     return f'<origin xyz="{f(repr(float(v)) for v in xyz)}" rpy="{f(repr(float(v)) for v in rpy)}"/>'
@@ -165,29 +219,39 @@ def urdf(settings: Settings, ros2_control: Optional[str] = None) -> str:
     parts: List[str] = ['<?xml version="1.0"?>', '<robot name="upu5dof">',
                         _link(base, _cylinder(g.E, 0.01, -0.005, grey))]
     A, am = g.base_joints, g.platform_joints
-    # the UPU leg (leg 2)
-    parts += [_joint(names[3], "revolute", base, f"{p}upu_r1_link", _origin(A[1]), (0, 0, 1), limit[3]),
+    # the UPU leg (leg 2): nominal, or the calibrated machine's identified joints (calibrated_chain)
+    origins = [_origin(A[1]), _origin(), _origin(), _origin(), _origin(), _origin(-am[1])]
+    axes = [(0, 0, 1), (1, 0, 0), (0, 0, 1), (1, 0, 0), (0, 1, 0)]
+    sps_base, sps_offset = [A[0], A[2]], [0.0, 0.0]
+    if settings.calibration is not None:
+        chain = calibrated_chain(settings)
+        origins = [_origin(T[:3, 3], _rpy(T[:3, :3])) for T, _ in chain]
+        axes = [tuple(float(x) for x in w) for _, w in chain[:5]]
+        sps_base = list(settings.calibration.balls[0])
+        sps_offset = [float(settings.calibration.offsets[0]), float(settings.calibration.offsets[2])]
+    parts += [_joint(names[3], "revolute", base, f"{p}upu_r1_link", origins[0], axes[0], limit[3]),
               _link(f"{p}upu_r1_link"),
-              _joint(f"{p}upu_tilt", "revolute", f"{p}upu_r1_link", f"{p}upu_cylinder", _origin(), (1, 0, 0),
+              _joint(f"{p}upu_tilt", "revolute", f"{p}upu_r1_link", f"{p}upu_cylinder", origins[1], axes[1],
                      passive),
               _link(f"{p}upu_cylinder", _cylinder(0.03, cyl, cyl / 2, orange), lower_body),
-              _joint(names[1], "prismatic", f"{p}upu_cylinder", f"{p}upu_rod", _origin(), (0, 0, 1), limit[1]),
+              _joint(names[1], "prismatic", f"{p}upu_cylinder", f"{p}upu_rod", origins[2], axes[2], limit[1]),
               _link(f"{p}upu_rod", _cylinder(0.02, rod, -rod / 2, orange), upper_body),
-              _joint(f"{p}upu_r3", "revolute", f"{p}upu_rod", f"{p}upu_r3_link", _origin(), (1, 0, 0), passive),
+              _joint(f"{p}upu_r3", "revolute", f"{p}upu_rod", f"{p}upu_r3_link", origins[3], axes[3], passive),
               _link(f"{p}upu_r3_link"),
-              _joint(names[4], "revolute", f"{p}upu_r3_link", f"{p}upu_r4_link", _origin(), (0, 1, 0), limit[4]),
+              _joint(names[4], "revolute", f"{p}upu_r3_link", f"{p}upu_r4_link", origins[4], axes[4], limit[4]),
               _link(f"{p}upu_r4_link"),
-              _joint(f"{p}platform_fixed", "fixed", f"{p}upu_r4_link", platform, _origin(-am[1])),
+              _joint(f"{p}platform_fixed", "fixed", f"{p}upu_r4_link", platform, origins[5]),
               _link(platform, _cylinder(g.e, 0.01, 0.005, blue),
                     _inertial(mass.platform_mass, mass.platform_com, mass.platform_inertia))]
     # the SPS legs (1 and 3)
-    for i, leg in ((0, 1), (2, 3)):
+    for k, (i, leg) in enumerate(((0, 1), (2, 3))):
         s = f"{p}sps{leg}"
-        parts += [_joint(f"{s}_x", "revolute", base, f"{s}_ux", _origin(A[i]), (1, 0, 0), passive),
+        parts += [_joint(f"{s}_x", "revolute", base, f"{s}_ux", _origin(sps_base[k]), (1, 0, 0), passive),
                   _link(f"{s}_ux"),
                   _joint(f"{s}_y", "revolute", f"{s}_ux", f"{s}_cylinder", _origin(), (0, 1, 0), passive),
                   _link(f"{s}_cylinder", _cylinder(0.03, cyl, cyl / 2, orange), lower_body),
-                  _joint(names[i], "prismatic", f"{s}_cylinder", f"{s}_rod", _origin(), (0, 0, 1), limit[i]),
+                  _joint(names[i], "prismatic", f"{s}_cylinder", f"{s}_rod", _origin((0, 0, sps_offset[k])),
+                         (0, 0, 1), limit[i]),
                   _link(f"{s}_rod", _cylinder(0.02, rod, -rod / 2, orange), upper_body)]
     if ros2_control is not None:
         parts.append(ros2_control_block(settings, ros2_control))

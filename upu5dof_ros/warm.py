@@ -38,10 +38,42 @@ def main() -> None:
         plan_job(PathJob(settings.geometry, settings.limits, settings.actuator_limits, settings.mass,
                          np.array(DEMO_PATH[:3]), np.array(DEMO_PATH_WRENCH), settings.plan_rate, (0, 0),
                          settings.base_frame, tuple(settings.joint_names), tuple(settings.controller_fields)))
+    warm_calibrated(s)
     sol = solve_inverse(s.geometry, home)
     jog_step(s.limits, s.actuator_limits, home, sol.J, sol.actuators, sol.condition, np.zeros(5),
              np.zeros(6), 0.01, s.servo.slowdown_condition)
     print(f"[setup] kernels ready in {time.perf_counter() - t0:.1f} s")
+
+
+def warm_calibrated(s) -> None:
+    """The calibrated machine's kernels (core.calibration), through what the nodes and `upu5dof calibrate` call."""
+    from dataclasses import replace
+
+    from .core.calibration.identify import Measurements, predict, residual_jacobian
+    from .core.calibration.model import CalibratedModel
+    from .core.calibration.parameters import SIZE
+    from .core.pose import q_to_position_quaternion
+    from .core.solve import solve_inverse
+    from .nodes.targets import solve_targets, solver_for
+    from .nodes.tracking import BranchTracker
+    model = CalibratedModel(s.geometry, np.full(SIZE, 1e-4))
+    settings = replace(s, calibration=model)
+    home = np.array(s.home)
+    act = solve_inverse(s.geometry, home).actuators
+    pos, quat = q_to_position_quaternion(s.geometry, np.array([home, home + 0.01]))
+    modes = model.forward(act)
+    k = modes.nearest(pos[0])
+    model.track(act, modes.passive[k])
+    model.inverse(modes.position[k], modes.quaternion[k])
+    model.actuator_jacobian(act, modes.passive[k])
+    model.prefixes(model.joints(act, modes.passive[k]))
+    data = Measurements(np.array([act, act]), pos, quat)
+    residual_jacobian(model, data, predict(model, data))
+    BranchTracker(settings).update(act, np.zeros(5))
+    for n in (1, 12):
+        nan = np.full((n, 6), np.nan)
+        solve_targets(settings, solver_for(settings), np.repeat(modes.position[k:k + 1], n, 0),
+                      np.repeat(modes.quaternion[k:k + 1], n, 0), nan, nan, None, 0)
 
 
 if __name__ == "__main__":

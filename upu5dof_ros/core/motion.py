@@ -34,6 +34,7 @@ class ForwardMode:
     accel: Optional[NDArray[np.float64]]
     notes: list[str]
     upright: bool = True                    # False: |beta| >= 90 deg, the platform flipped (a real mode all the same)
+    passive: Optional[NDArray[np.float64]] = None   # calibrated machine only: the UPU's theta2, theta3 (rad)
 
 
 def forward_modes(geom: Geometry, actuators: ArrayLike, rates: ArrayLike | None = None,

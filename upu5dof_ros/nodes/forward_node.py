@@ -19,7 +19,7 @@ from ..core.pose import q_to_position_quaternion
 from . import messages as m
 from . import outputs, qos
 from .cdr import CdrError, PoseStampedWriter, read_joint_state
-from ..description import joint_values, platform_joint_names
+from ..description import calibrated_joint_values, joint_values, platform_joint_names
 from .common import Upu5dofNode
 from .publishers import create_publishers
 from .tf_output import TfOutput
@@ -65,11 +65,11 @@ class ForwardNode(Upu5dofNode):
             raise m.InputRejected(f"joint_states: {exc}") from None
         positions, velocities, notes = m.joint_state(msg, self.settings.joint_names)
         tracked = self.tracker.update(positions, velocities)
-        self._publish_state(Time(sec=msg.stamp[0], nanosec=msg.stamp[1]), tracked)
+        self._publish_state(Time(sec=msg.stamp[0], nanosec=msg.stamp[1]), tracked, positions)
         self.status.accept(time.perf_counter() - t0, notes + self._flags(tracked, positions),
                            lambda: self._values(tracked))
 
-    def _publish_state(self, stamp, tracked: TrackedMotion) -> None:
+    def _publish_state(self, stamp, tracked: TrackedMotion, actuators) -> None:
         mode = tracked.mode
         twist_msg, accel_msg = self._state_msgs
         self.pose_pub.publish(self._pose_writer.write((stamp.sec, stamp.nanosec), mode.position.tolist(),
@@ -88,7 +88,9 @@ class ForwardNode(Upu5dofNode):
                 m.fill_pose(Pose(), p, u) for p, u in zip(positions, quats)]))
         if self.wanted(self.joints_pub):              # every URDF joint, for robot_state_publisher
             self._stamp(self._joints_msg, stamp)
-            self._joints_msg.position = m.floats(list(joint_values(self.settings, mode.q).values()))
+            values = (joint_values(self.settings, mode.q) if mode.passive is None else
+                      calibrated_joint_values(self.settings, actuators, mode.passive))
+            self._joints_msg.position = m.floats(list(values.values()))
             self.joints_pub.publish(self._joints_msg)
         self.tf.send(stamp, mode.position, mode.quaternion)
         if self.markers_due():
@@ -130,7 +132,7 @@ class ForwardNode(Upu5dofNode):
         self.traj_pub.publish(MultiDOFJointTrajectory(header=header, joint_names=[self.settings.platform_frame],
                                                       points=out))
         if len(out) == 1:                                # a streamed set-point: also publish it as the state
-            self._publish_state(msg.header.stamp, tracked)
+            self._publish_state(msg.header.stamp, tracked, pos)
         self.status.accept(time.perf_counter() - t0, self._flags(tracked, pos),
                            lambda: {**self._values(tracked), "trajectory_points": len(out)})
 

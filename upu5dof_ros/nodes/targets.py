@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from ..config import Settings
 from ..core.errors import Upu5dofError
+from ..core.calibration.solver import CalibratedPoseSolver
 from ..core.solve import PoseSolver
 from ..core.solution import InverseSolution, PoseBatch
 from ..core.errors import InputRejected
@@ -41,7 +42,12 @@ def check_magnitude(settings: Settings, kind: str, value: Sequence[float], what:
 
 def solver_for(settings: Settings) -> PoseSolver:
     """The core's stream solver for these settings (geometry, constraint policy and tolerance, limits, and the mass
-    model: dynamic efforts unless every mass is zero)."""
+    model: dynamic efforts unless every mass is zero); with calibration.* set, the calibrated machine's
+    (core.calibration.solver: targets are poses of its measured frame)."""
+    mass = None if settings.mass.is_static else settings.mass
+    if settings.calibration is not None:
+        return CalibratedPoseSolver(settings.calibration, settings.constraint_policy, settings.constraint_tolerance,
+                                    settings.limits, mass)
     return PoseSolver(settings.geometry, settings.constraint_policy, settings.constraint_tolerance, settings.limits,
                       None if settings.mass.is_static else settings.mass)
 

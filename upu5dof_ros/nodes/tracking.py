@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import Settings
+from ..core.calibration.solver import measured_mode
 from ..core.errors import Upu5dofError
 from ..core.constants import STATUS_CONTINUUM, STATUS_NONE
 from ..core.motion import TrackedMotion, track_motion
@@ -55,6 +56,11 @@ class BranchTracker:
         mode = tr.mode
         if (rates is not None and mode.twist is None) or (accels is not None and mode.accel is None):
             raise InputRejected("; ".join(mode.notes) or "forward velocity/acceleration undefined at this pose")
+        if s.calibration is not None:                   # the built machine's measured frame (core.calibration)
+            try:
+                tr.mode = measured_mode(s.calibration, mode, actuators, rates)
+            except Upu5dofError as exc:
+                raise InputRejected(str(exc)) from None
         if self.previous is None:                       # chosen by nearness to `home`, not by continuity
             tr.initialised, tr.jump = True, 0.0
         self.previous = mode.q

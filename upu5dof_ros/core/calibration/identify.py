@@ -172,14 +172,30 @@ def rms(data: Measurements, pred: Prediction, keep: Optional[NDArray[np.bool_]] 
     return out
 
 
-def combination(v: NDArray[np.float64], threshold: float = 0.05) -> str:
-    """A null-space direction as a readable sum, e.g. '0.71 offsets.lambda - 0.71 frame.rotation.y'."""
-    v = v / np.max(np.abs(v))
-    v = v * np.sign(v[np.argmax(np.abs(v))])
-    terms = [(c, table.NAMES[k]) for k, c in enumerate(v) if abs(c) >= threshold]
-    terms.sort(key=lambda t: -abs(t[0]))
-    text = " ".join(f"{'-' if c < 0 else '+'} {abs(c):.3g} {name}" for c, name in terms)
-    return text[2:] if text.startswith("+ ") else text
+def combinations(null: NDArray[np.float64], threshold: float = 1e-3) -> List[str]:
+    """The unidentifiable directions (columns of null) as readable sums, one per direction, in reduced row echelon
+    form (each has a pivot parameter of coefficient 1 that no other one contains), e.g.
+    'frame.rotation.x + 1 r4_axis.tilt.x' for a direction along which the predictions do not change."""
+    A = null.T.copy()
+    rows, pivots = A.shape[0], []
+    for r in range(rows):
+        sub = np.abs(A[r:])
+        sub[:, pivots] = 0.0
+        i, c = np.unravel_index(np.argmax(sub), sub.shape)
+        i += r
+        A[[r, i]] = A[[i, r]]
+        A[r] /= A[r, c]
+        for k in range(rows):
+            if k != r:
+                A[k] -= A[k, c] * A[r]
+        pivots.append(c)
+    out = []
+    for r, c in enumerate(pivots):
+        terms = [(A[r, k], table.NAMES[k]) for k in range(table.SIZE) if k != c and abs(A[r, k]) >= threshold]
+        terms.sort(key=lambda t: -abs(t[0]))
+        text = table.NAMES[c] + "".join(f" {'-' if v < 0 else '+'} {abs(v):.3g} {name}" for v, name in terms)
+        out.append(text)
+    return out
 
 
 def identifiable_subspace(J: NDArray[np.float64]):
@@ -272,6 +288,6 @@ def identify(geom: Geometry, data: Measurements, robust: bool = True,
     after_all = rms(data, pred)
     rms_after = dict(after, **{f"{k}_all_poses": v for k, v in after_all.items()})
     return Identification(model=m, std=np.sqrt(np.clip(np.diag(cov), 0.0, None)), covariance=cov, rank=rank,
-                          unidentifiable=[combination(null[:, k]) for k in range(null.shape[1])],
+                          unidentifiable=combinations(null),
                           null_space=null, rms_before=rms(data, pred0), rms_after=rms_after,
                           outliers=[int(i) for i in outliers], evaluations=n1 + n2)

@@ -18,7 +18,8 @@ from ..constants import MAX_SOLUTIONS, STATUSES
 from ..errors import InputShapeError, NonFiniteInputError, Upu5dofError
 from ..geometry import Geometry
 from ..kernels import calibrated as kernel
-from ..kernels.layout import CF_POS, CF_QUAT, CF_SIZE, CF_THETA, CF_UPRIGHT
+from ..kernels.layout import (CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_OFFSETS,
+                              CAL_POINTS, CF_POS, CF_QUAT, CF_SIZE, CF_THETA, CF_UPRIGHT)
 from ..validation import as_array
 from . import parameters as table
 
@@ -121,6 +122,42 @@ class CalibratedModel:
         if iterations < 0 or not np.all(np.isfinite(act)):
             raise CalibrationError("calibrated IK did not converge for this pose (far outside the workspace?)")
         return CalibratedInverse(act, float(dp), float(dr), p_out, q_out, int(iterations))
+
+    # -- the chain, for descriptions (URDF) and tests -------------------------------------------------------------
+    def joints(self, readings: ArrayLike, passive: ArrayLike) -> NDArray[np.float64]:
+        """The chain's joint values (alpha, theta2, r2, theta3, lambda) for readings (5,) and passive angles (2,)."""
+        act, th = np.asarray(readings, np.float64), np.asarray(passive, np.float64)
+        j = np.empty(5)
+        kernel.joints_from(self.packed, act, float(th[0]), float(th[1]), j)
+        return j
+
+    def prefixes(self, joints: ArrayLike) -> NDArray[np.float64]:
+        """(6, 3, 4): the motion of the joints before joint i (rotation | translation); [5] is the whole chain G."""
+        out = np.empty((6, 3, 4))
+        kernel.prefixes(self.packed, np.ascontiguousarray(joints, np.float64), out)
+        return out
+
+    @property
+    def screws(self) -> tuple:
+        """(axes (5, 3), points (5, 3)) of R1, R2, P, R3, R4 at zero joint values, base frame."""
+        c = self.packed
+        return c[CAL_AXES:CAL_AXES + 15].reshape(5, 3), c[CAL_POINTS:CAL_POINTS + 15].reshape(5, 3)
+
+    @property
+    def home(self) -> NDArray[np.float64]:
+        """(3, 4): the measured frame at zero joint values (rotation | origin)."""
+        c = self.packed
+        return np.column_stack([c[CAL_HOME_R:CAL_HOME_R + 9].reshape(3, 3), c[CAL_HOME_T:CAL_HOME_T + 3]])
+
+    @property
+    def balls(self) -> tuple:
+        """(A_1, A_3 (2, 3) in the base frame, a_1, a_3 (2, 3) at zero joint values)."""
+        c = self.packed
+        return c[CAL_BASE_BALLS:CAL_BASE_BALLS + 6].reshape(2, 3), c[CAL_HOME_BALLS:CAL_HOME_BALLS + 6].reshape(2, 3)
+
+    @property
+    def offsets(self) -> NDArray[np.float64]:
+        return self.packed[CAL_OFFSETS:CAL_OFFSETS + 5]
 
     def actuator_jacobian(self, readings: ArrayLike, passive: ArrayLike) -> NDArray[np.float64]:
         """J (6, 5): the measured frame's twist (origin velocity, angular velocity; base frame) per unit reading

@@ -443,3 +443,24 @@ def actuator_jacobian(cal, act, theta, J):
                 s += S[r, i] * D[i, k]
             J[r, k] = s
     return abs(det) / scale
+
+
+@kernel
+def measured_motion(G, cal, act, q, rates, has_rates, row, twist):
+    """What a tracking node publishes on the calibrated machine: the calibrated mode reached by Newton from the
+    nominal mode q of the same readings (its passive angles), into row (CF_*), and with rates its twist J rates
+    into twist (6,). Returns 0 on success, 1 when Newton did not converge, 2 when the closure is singular."""
+    theta = np.empty(2)
+    theta[0], theta[1] = nominal_passive(G, q)
+    if not track_mode(cal, act, theta, row):
+        return 1
+    if has_rates:
+        J = np.empty((6, 5))
+        if actuator_jacobian(cal, act, theta, J) == 0.0:
+            return 2
+        for a in range(6):
+            s = 0.0
+            for k in range(5):
+                s += J[a, k] * rates[k]
+            twist[a] = s
+    return 0
