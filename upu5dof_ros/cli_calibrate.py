@@ -94,8 +94,8 @@ def calibrate_command(args: argparse.Namespace, settings: Settings) -> dict:
 
 def print_calibrate_table(r: dict) -> None:
     if "suggested" in r:
-        print(f"suggested {r['suggested']} poses of {r['candidates']} candidates (D-optimal, {r['rank']} identifiable "
-              f"parameters, log det {r['log_det']:.4g})" + (f"; wrote {r['out']}" if r["out"] else ""))
+        print(f"suggested {r['suggested']} poses of {r['candidates']} candidates (D- then I-optimal, {r['rank']} "
+              f"identifiable parameters, log det {r['log_det']:.4g})" + (f"; wrote {r['out']}" if r["out"] else ""))
         if not r["out"]:
             for act in r["poses"]["actuators"]:
                 print("  actuators:", " ".join(f"{x:.6f}" for x in act))

@@ -51,7 +51,7 @@ SIM_NEWTON_ITERATIONS = 12
 #: The calibrated machine (kernels.calibrated): Newton / Gauss-Newton stop when the step's 1-norm (rad, m) is below
 #: CAL_NEWTON_STEP, give up after CAL_NEWTON_MAX iterations, and a passive-angle step is capped at CAL_STEP_LIMIT
 #: rad (a start far from a mode must not jump to another).
-CAL_NEWTON_STEP = 1e-12
+CAL_NEWTON_STEP = 1e-9
 CAL_NEWTON_MAX = 40
 CAL_STEP_LIMIT = 0.3
 #: Starts per passive angle of the grid FK falls back to when no nominal mode leads to a calibrated one.

@@ -19,15 +19,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..constants import POLICY_PROJECT
-from ..errors import Upu5dofError
-from ..forward import forward_displacement
+from ..errors import InputShapeError, Upu5dofError
 from ..kernels import calibrated as kernel
+from ..kernels import layout
 from ..kernels.layout import CF_POS, CF_QUAT, CF_SIZE, CF_THETA
 from ..motion import ForwardMode
-from ..pose import q_to_position_quaternion
 from ..jacobian import forward_velocity
 from ..solve import PoseSolver, solve_inverse
 from ..solution import PoseBatch
+from ..validation import as_array
 from .model import CalibratedModel, CalibrationError
 
 
@@ -58,29 +58,23 @@ class CalibratedPoseSolver:
         self.geom = model.geometry
 
     def equivalent(self, position: ArrayLike, quaternion: ArrayLike, twist: ArrayLike | None = None):
-        """(nominal position, quaternion, twist or None, notes) with the target's calibrated readings (and rates)."""
-        sol = self.model.inverse(position, quaternion)
-        notes = []
-        off = max(sol.position_residual, sol.orientation_residual * self.geom.e)
-        if off > self.tolerance:
-            if self.policy != POLICY_PROJECT:
-                raise CalibrationError(
-                    f"pose is off the calibrated machine's 5-D pose set by {sol.position_residual:.3g} m, "
-                    f"{sol.orientation_residual:.3g} rad (constraint_tolerance {self.tolerance:g}); policy "
-                    f"'{self.policy}'")
-            notes.append(f"pose projected onto the calibrated 5-D pose set ({sol.position_residual:.3g} m, "
-                         f"{sol.orientation_residual:.3g} rad)")
-        modes = forward_displacement(self.geom, sol.actuators)
-        q_all = modes.solutions()
-        if len(q_all) == 0:
-            raise CalibrationError("the nominal machine has no upright pose for these calibrated readings")
-        pos_all, quat_all = q_to_position_quaternion(self.geom, q_all)
-        k = int(np.argmin(np.linalg.norm(pos_all - sol.position, axis=1)))
+        """(nominal position, quaternion, twist or None, notes) with the target's calibrated readings (and rates):
+        one kernel call (kernels.calibrated.equivalent_pose), and with a twist the calibrated J."""
+        pos = as_array(position, 3, "position")
+        quat = as_array(quaternion, 4, "quaternion (x, y, z, w)")
+        n = float(np.linalg.norm(quat))
+        if not 0.5 < n < 2.0:
+            raise InputShapeError(f"quaternion must be a unit quaternion, got norm {n:.6g}")
+        out = np.empty(27)
+        out[26] = kernel.equivalent_pose(self.geom.packed, self.model.packed, np.ascontiguousarray(pos),
+                                         np.ascontiguousarray(quat / n), out)
+        notes = self._judge(out)
         nominal_twist = None
         if twist is not None:
-            cal = self.model.forward(sol.actuators)
-            J = self.model.actuator_jacobian(sol.actuators, cal.passive[cal.nearest(sol.position)])
-            V = np.asarray(twist, dtype=np.float64)
+            readings = out[:5]
+            cal = self.model.forward(readings)
+            J = self.model.actuator_jacobian(readings, cal.passive[cal.nearest(out[5:8])])
+            V = as_array(twist, 6, "twist")
             rates = np.linalg.lstsq(J, V, rcond=None)[0]
             residual = float(np.linalg.norm(J @ rates - V))
             if residual > self.tolerance:
@@ -88,14 +82,53 @@ class CalibratedPoseSolver:
                     raise CalibrationError(f"twist is off the calibrated machine's velocity space by {residual:.3g} "
                                            f"(constraint_tolerance {self.tolerance:g}); policy '{self.policy}'")
                 notes.append(f"twist projected onto the calibrated velocity space ({residual:.3g})")
-            nominal_twist = forward_velocity(solve_inverse(self.geom, q_all[k]).J, rates)
-        return pos_all[k], quat_all[k], nominal_twist, notes
+            nominal_twist = forward_velocity(solve_inverse(self.geom, out[12:17]).J, rates)
+        return out[17:20], out[20:24], nominal_twist, notes
 
     def solve(self, position, quaternion, twist=None, accel=None, wrench=None):
-        pos, quat, V, notes = self.equivalent(position, quaternion, twist)
-        sol = self.inner.solve(pos, quat, V, accel, wrench)
+        """PoseSolver.solve for a target of the measured frame. Without a twist: one kernel call
+        (kernels.calibrated.calibrated_inverse_chain: the equivalent nominal pose, then the nominal chain)."""
+        if twist is not None:
+            pos, quat, V, notes = self.equivalent(position, quaternion, twist)
+            sol = self.inner.solve(pos, quat, V, accel, wrench)
+            sol.notes.extend(notes)
+            return sol
+        inp = self.inner._template.copy()
+        try:
+            inp[layout.CI_POS:layout.CI_POS + 3] = position
+            inp[layout.CI_QUAT:layout.CI_QUAT + 4] = quaternion
+            if accel is not None:
+                inp[layout.CI_A:layout.CI_A + 6] = accel
+                inp[layout.CI_ACCEL_GIVEN] = 1.0
+            if wrench is not None:
+                inp[layout.CI_W:layout.CI_W + 6] = wrench
+        except (ValueError, TypeError):
+            pos, quat, V, notes = self.equivalent(position, quaternion, None)      # raises the shape error
+        q = inp[layout.CI_QUAT:layout.CI_QUAT + 4]
+        if not (np.all(np.isfinite(inp[layout.CI_POS:layout.CI_QUAT + 4])) and 0.5 < np.linalg.norm(q) < 2.0):
+            self.equivalent(position, quaternion, None)                          # raises the reason
+        q /= np.linalg.norm(q)
+        extra = np.empty(27)
+        out = kernel.calibrated_inverse_chain(self.geom.packed, self.model.packed, inp, extra)
+        notes = self._judge(extra)
+        sol = self.inner._result(out, inp)
         sol.notes.extend(notes)
         return sol
+
+    def _judge(self, extra: NDArray[np.float64]) -> list:
+        """The notes of an equivalent_pose result (CalibrationError when it failed or the policy refuses it)."""
+        code = int(extra[26])
+        if code == 1 or not np.all(np.isfinite(extra[:12])):
+            raise CalibrationError("calibrated IK did not converge for this pose (far outside the workspace?)")
+        if code == 2:
+            raise CalibrationError("the nominal machine has no upright pose for these calibrated readings")
+        dp, dr = float(extra[24]), float(extra[25])
+        if max(dp, dr * self.geom.e) > self.tolerance:
+            if self.policy != POLICY_PROJECT:
+                raise CalibrationError(f"pose is off the calibrated machine's 5-D pose set by {dp:.3g} m, {dr:.3g} "
+                                       f"rad (constraint_tolerance {self.tolerance:g}); policy '{self.policy}'")
+            return [f"pose projected onto the calibrated 5-D pose set ({dp:.3g} m, {dr:.3g} rad)"]
+        return []
 
     def solve_batch(self, positions, quaternions, twists=None, accels=None, wrench=None, first: int = 0) -> PoseBatch:
         pos, quat = np.asarray(positions, float), np.asarray(quaternions, float)

@@ -16,18 +16,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..geometry import Limits
-from ..forward import forward_displacement, pose_distance
+from ..forward import forward_displacement
 from ..pose import q_to_position_quaternion
 from ..solve import solve_inverse
 from .identify import DEFAULT_NOISE, Measurements, identifiable_subspace, predict, residual_jacobian
 from .model import CalibratedModel
 
 #: Candidates are kept below this fraction of limits.max_condition ("away from singularities").
-SUGGEST_CONDITION_FRACTION = 0.25
-#: ... and their assembly mode at least this far (forward.pose_distance, unit-free) from any other: a pose near a
-#: fold of the closures is very sensitive to the errors (so an optimal design would like it), but a small error
-#: can make its mode vanish or swap with its neighbour.
-SUGGEST_MODE_SEPARATION = 0.3
+SUGGEST_CONDITION_FRACTION = 0.1
+#: ... and the pose's assembly mode must survive a change of any one reading by this much (m, rad: several times
+#: the errors of a built machine): near a fold of the closures a pose is very sensitive to the errors (an optimal
+#: design would like it), but the built machine may not assemble there at all.
+SUGGEST_READING_MARGIN = 5e-3
+SUGGEST_BETA_MATCH = 0.05
 #: Ridge of the information matrix the greedy selection starts from (relative to its largest diagonal entry).
 RIDGE = 1e-9
 
@@ -47,12 +48,24 @@ def candidate_poses(model: CalibratedModel, limits: Limits, count: int, rng: np.
         s = solve_inverse(geom, q)
         if limits.verdict(q, s.ik.legs, s.condition * (1.0 / SUGGEST_CONDITION_FRACTION)):
             continue
-        modes = forward_displacement(geom, s.actuators).solutions(upright_only=False)
-        if len(modes) > 1 and np.sort(pose_distance(geom, modes, q))[1] < SUGGEST_MODE_SEPARATION:
-            continue                  # near a fold of the closures: another assembly mode close by
+        if not _robust(geom, s.actuators, q):
+            continue                  # near a fold of the closures: a built machine may not assemble there
         qs.append(q)
         acts.append(s.actuators)
     return np.array(qs).reshape(-1, 5), np.array(acts).reshape(-1, 5)
+
+
+def _robust(geom, readings: NDArray[np.float64], q: NDArray[np.float64]) -> bool:
+    """The nominal machine still has this pose's assembly mode (beta within SUGGEST_BETA_MATCH) when any one reading
+    moves by +-SUGGEST_READING_MARGIN (m or rad): a machine with errors of that size assembles there too."""
+    for k in range(5):
+        for sign in (-1.0, 1.0):
+            act = readings.copy()
+            act[k] += sign * SUGGEST_READING_MARGIN
+            modes = forward_displacement(geom, act).solutions(upright_only=False)
+            if len(modes) == 0 or np.min(np.abs(modes[:, 1] - q[1])) > SUGGEST_BETA_MATCH:
+                return False
+    return True
 
 
 def _information_blocks(model: CalibratedModel, q: NDArray[np.float64], readings: NDArray[np.float64],
@@ -69,8 +82,8 @@ def _information_blocks(model: CalibratedModel, q: NDArray[np.float64], readings
 
 def _logdet_gains(A: NDArray[np.float64], F: NDArray[np.float64]) -> NDArray[np.float64]:
     """log det(F + A_i^T A_i) - log det F for every candidate i (the matrix determinant lemma)."""
-    rows = A.shape[1]
-    return np.linalg.slogdet(np.eye(rows) + np.einsum("mri,ij,msj->mrs", A, np.linalg.inv(F), A))[1]
+    B = A @ np.linalg.inv(F)
+    return np.linalg.slogdet(np.eye(A.shape[1]) + B @ np.swapaxes(A, 1, 2))[1]
 
 
 def _average_variance_after(A: NDArray[np.float64], F: NDArray[np.float64], M: NDArray[np.float64]
@@ -78,10 +91,10 @@ def _average_variance_after(A: NDArray[np.float64], F: NDArray[np.float64], M: N
     """trace((F + A_i^T A_i)^-1 M) for every candidate i (Woodbury): the mean prediction variance over the
     candidates (M their mean position information) after adding candidate i."""
     Finv = np.linalg.inv(F)
-    B = np.einsum("mri,ij->mrj", A, Finv)                           # A F^-1
-    S = np.eye(A.shape[1]) + np.einsum("mrj,msj->mrs", B, A)       # I + A F^-1 A^T
-    BM = np.einsum("mrj,jk,msk->mrs", B, M, B)                     # A F^-1 M F^-1 A^T
-    return np.trace(Finv @ M) - np.einsum("mrs,msr->m", np.linalg.inv(S), BM)
+    B = A @ Finv                                                  # A F^-1
+    S = np.eye(A.shape[1]) + B @ np.swapaxes(A, 1, 2)             # I + A F^-1 A^T
+    BM = (B @ M) @ np.swapaxes(B, 1, 2)                           # A F^-1 M F^-1 A^T
+    return np.trace(Finv @ M) - np.trace(np.linalg.solve(S, BM), axis1=1, axis2=2)
 
 
 def optimal_design(A: NDArray[np.float64], P: NDArray[np.float64], n: int, exchanges: int = 3
@@ -99,7 +112,7 @@ def optimal_design(A: NDArray[np.float64], P: NDArray[np.float64], n: int, excha
         best = int(np.argmax(gain))
         chosen.append(best)
         F = F + A[best].T @ A[best]
-    Mbar = np.einsum("mri,mrj->ij", P, P) / M_
+    Mbar = np.einsum("mri,mrj->ij", P, P, optimize=True) / M_
     if n * rows <= p:
         return np.array(chosen, dtype=np.int64)
     for _ in range(exchanges):

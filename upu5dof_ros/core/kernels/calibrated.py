@@ -22,10 +22,12 @@ import numpy as np
 from ..constants import CAL_GRID, CAL_NEWTON_MAX, CAL_NEWTON_STEP, CAL_STEP_LIMIT, MAX_SOLUTIONS
 from . import equations
 from . import forward as nominal
+from .chains import inverse_chain
+from .simulate import pose_from_actuators
 from .jit import kernel
 from .layout import (CAL_ALPHA, CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_LAMBDA,
                      CAL_OFFSETS, CAL_POINTS, CAL_R2, CAL_THETA2, CAL_THETA3, CF_POS, CF_QUAT, CF_THETA, CF_UPRIGHT,
-                     G_A, G_E, G_M, G_e)
+                     CI_POS, CI_QUAT, G_A, G_E, G_M, G_e)
 from .linalg6 import solve_square
 
 
@@ -372,6 +374,15 @@ def inverse_pose(G, cal, pos, quat, out_act, out_pos, out_quat):
         for a in range(3):
             res[a], res[3 + a] = out_pos[a] - pos[a], e * rot[a]
         frame_jacobian(cal, W, P, out_pos, e, J)
+        # d log(R R_t^T) = J_l^-1(rot) omega = omega - rot x omega / 2 + rot x (rot x omega) / 12 (small turns):
+        # with it Gauss-Newton converges quadratically on the 5-D pose set (the plain omega gives a linear rate
+        # equal to the turn left)
+        for i in range(5):
+            w0, w1, w2 = J[3, i], J[4, i], J[5, i]
+            c0, c1, c2 = rot[1] * w2 - rot[2] * w1, rot[2] * w0 - rot[0] * w2, rot[0] * w1 - rot[1] * w0
+            d0, d1, d2 = rot[1] * c2 - rot[2] * c1, rot[2] * c0 - rot[0] * c2, rot[0] * c1 - rot[1] * c0
+            J[3, i], J[4, i], J[5, i] = (w0 - 0.5 * c0 + d0 / 12.0, w1 - 0.5 * c1 + d1 / 12.0,
+                                         w2 - 0.5 * c2 + d2 / 12.0)
         for a in range(5):
             s = 0.0
             for k in range(6):
@@ -464,3 +475,66 @@ def measured_motion(G, cal, act, q, rates, has_rates, row, twist):
                 s += J[a, k] * rates[k]
             twist[a] = s
     return 0
+
+
+@kernel
+def equivalent_pose(G, cal, pos, quat, out):
+    """A target of the calibrated machine's measured frame (pos, quat xyzw) as the nominal machine's pose with the
+    same readings (what the inverse node's nominal pipeline then solves): out = [readings (5), reached position (3),
+    reached quaternion (4), nominal q (5), nominal position (3), nominal quaternion (4), position residual,
+    orientation residual]. The nominal pose: Newton on the nominal legs from the reached pose's Z-X-Y
+    decomposition (kernels.simulate.pose_from_actuators), or, if that fails, the upright nominal mode nearest it.
+    Returns 0, 1 (calibrated IK did not converge) or 2 (no upright nominal mode)."""
+    act, p_out, q_out = np.empty(5), np.empty(3), np.empty(4)
+    dp, dr, iterations = inverse_pose(G, cal, pos, quat, act, p_out, q_out)
+    if iterations < 0:
+        return 1
+    for a in range(5):
+        out[a] = act[a]
+    for a in range(3):
+        out[5 + a] = p_out[a]
+    for a in range(4):
+        out[8 + a] = q_out[a]
+    out[24], out[25] = dp, dr
+    qn = np.empty(5)
+    qn[0], qn[1], qn[2], qn[3], qn[4], _ = equations.q_from_position_quaternion(
+        G[G_E], p_out[0], p_out[1], p_out[2], q_out[0], q_out[1], q_out[2], q_out[3])
+    R, o, e, a_, legs, delta, line = equations.pose_scratch()
+    if not pose_from_actuators(G, act, qn, R, o, e, a_, legs, delta, line):
+        modes, up = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, np.bool_)
+        _, count = nominal.forward_modes(G, act, modes, up)
+        best, best_d = -1, 1e300
+        for m in range(count):
+            if not up[m]:
+                continue
+            equations.origin_into(G[G_E], modes[m], o)
+            d = (o[0] - p_out[0]) ** 2 + (o[1] - p_out[1]) ** 2 + (o[2] - p_out[2]) ** 2
+            if d < best_d:
+                best, best_d = m, d
+        if best < 0:
+            return 2
+        for a in range(5):
+            qn[a] = modes[best, a]
+    equations.origin_into(G[G_E], qn, o)
+    for a in range(5):
+        out[12 + a] = qn[a]
+    for a in range(3):
+        out[17 + a] = o[a]
+    x, y, z, w = equations.quaternion_from_q(qn)
+    out[20], out[21], out[22], out[23] = x, y, z, w
+    return 0
+
+
+@kernel
+def calibrated_inverse_chain(G, cal, inp, extra):
+    """chains.inverse_chain for a target of the calibrated machine's measured frame (inp's CI_POS, CI_QUAT): the
+    equivalent nominal pose (equivalent_pose, into extra (27): its 26 values, then its code) replaces the target
+    in inp, then the nominal chain; one call per target of the inverse node."""
+    code = equivalent_pose(G, cal, inp[CI_POS:CI_POS + 3], inp[CI_QUAT:CI_QUAT + 4], extra)
+    extra[26] = code
+    if code == 0:
+        for a in range(3):
+            inp[CI_POS + a] = extra[17 + a]
+        for a in range(4):
+            inp[CI_QUAT + a] = extra[20 + a]
+    return inverse_chain(G, inp)
