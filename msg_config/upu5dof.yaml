@@ -72,3 +72,26 @@
       external_wrench: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]        # N, N m at o, until target/wrench arrives
       publish_clock: false        # /clock and stamps in simulated time (read-only); false: the node's clock
       real_time_factor: 1.0       # 0 = as fast as possible
+    calibration:                  # the built machine's geometric errors (docs/calibration.md); all zero = nominal
+      r1_axis:                    # R1 (alpha motor), nominal Z through A_2
+        tilt: [0.0, 0.0]          # rad, rotation vector components about x, y
+        shift: [0.0, 0.0]         # m, along x, y
+      r2_axis:                    # R2 (passive), nominal X
+        tilt: [0.0, 0.0]          # rad, about y, z
+        shift: [0.0, 0.0]         # m, along y, z
+      prismatic:                  # P (r2), nominal Z
+        tilt: [0.0, 0.0]          # rad, about x, y
+      r3_axis:                    # R3 (passive), nominal X
+        tilt: [0.0, 0.0]          # rad, about y, z
+        shift: [0.0, 0.0]         # m, along y, z
+      r4_axis:                    # R4 (lambda motor), nominal Y
+        tilt: [0.0, 0.0]          # rad, about z, x
+        shift: [0.0, 0.0]         # m, along z, x
+      base_ball_1: [0.0, 0.0, 0.0]        # m, A_1 moved, base frame
+      base_ball_3: [0.0, 0.0, 0.0]
+      platform_ball_1: [0.0, 0.0, 0.0]    # m, a_1 moved, platform frame
+      platform_ball_3: [0.0, 0.0, 0.0]
+      offsets: [0.0, 0.0, 0.0, 0.0, 0.0]  # r1 r2 r3 (m), alpha lambda (rad): joint value = reading + offset
+      frame:                      # the measured frame (what a tracker sees) in the platform frame
+        position: [0.0, 0.0, 0.0] # m, from o
+        rotation: [0.0, 0.0, 0.0] # rad, rotation vector

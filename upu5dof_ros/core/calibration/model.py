@@ -18,6 +18,7 @@ from ..constants import MAX_SOLUTIONS, STATUSES
 from ..errors import InputShapeError, NonFiniteInputError, Upu5dofError
 from ..geometry import Geometry
 from ..kernels import calibrated as kernel
+from ..kernels import calibrated_ik as ik_kernel
 from ..kernels.layout import (CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_OFFSETS,
                               CAL_POINTS, CF_POS, CF_QUAT, CF_SIZE, CF_THETA, CF_UPRIGHT)
 from ..validation import as_array
@@ -118,7 +119,7 @@ class CalibratedModel:
             raise InputShapeError(f"quaternion must be a unit quaternion, got norm {n:.6g}")
         quat = quat / n
         act, p_out, q_out = np.empty(5), np.empty(3), np.empty(4)
-        dp, dr, iterations = kernel.inverse_pose(self.geometry.packed, self.packed, pos, quat, act, p_out, q_out)
+        dp, dr, iterations = ik_kernel.inverse_pose(self.geometry.packed, self.packed, pos, quat, act, p_out, q_out)
         if iterations < 0 or not np.all(np.isfinite(act)):
             raise CalibrationError("calibrated IK did not converge for this pose (far outside the workspace?)")
         return CalibratedInverse(act, float(dp), float(dr), p_out, q_out, int(iterations))

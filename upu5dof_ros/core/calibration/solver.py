@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..constants import POLICY_PROJECT
 from ..errors import InputShapeError, Upu5dofError
 from ..kernels import calibrated as kernel
+from ..kernels import calibrated_ik as ik_kernel
 from ..kernels import layout
 from ..kernels.layout import CF_POS, CF_QUAT, CF_SIZE, CF_THETA
 from ..motion import ForwardMode
@@ -66,7 +67,7 @@ class CalibratedPoseSolver:
         if not 0.5 < n < 2.0:
             raise InputShapeError(f"quaternion must be a unit quaternion, got norm {n:.6g}")
         out = np.empty(27)
-        out[26] = kernel.equivalent_pose(self.geom.packed, self.model.packed, np.ascontiguousarray(pos),
+        out[26] = ik_kernel.equivalent_pose(self.geom.packed, self.model.packed, np.ascontiguousarray(pos),
                                          np.ascontiguousarray(quat / n), out)
         notes = self._judge(out)
         nominal_twist = None
@@ -109,7 +110,7 @@ class CalibratedPoseSolver:
             self.equivalent(position, quaternion, None)                          # raises the reason
         q /= np.linalg.norm(q)
         extra = np.empty(27)
-        out = kernel.calibrated_inverse_chain(self.geom.packed, self.model.packed, inp, extra)
+        out = ik_kernel.calibrated_inverse_chain(self.geom.packed, self.model.packed, inp, extra)
         notes = self._judge(extra)
         sol = self.inner._result(out, inp)
         sol.notes.extend(notes)

@@ -1,0 +1,180 @@
+"""The calibrated machine's inverse kinematics (issue 19), per pose: a 6-D pose of the measured frame -> the
+chain's five joint values by Gauss-Newton (six equations; what is left is the distance to the calibrated 5-D pose
+set), then the SPS distances (kernels.calibrated has the model and the forward side); and a target of the inverse
+node as the nominal machine's pose with the same readings (equivalent_pose, calibrated_inverse_chain).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..constants import CAL_NEWTON_MAX, CAL_NEWTON_STEP, MAX_SOLUTIONS
+from . import equations
+from . import forward as nominal
+from .calibrated import chain, frame_jacobian, frame_pose, leg_rate_row, nominal_passive, quaternion_from_matrix
+from .chains import inverse_chain
+from .jit import kernel
+from .layout import CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CI_POS, CI_QUAT, G_A, G_E, G_M, G_e
+from .linalg6 import solve_square
+from .simulate import pose_from_actuators
+
+
+@kernel
+def rotation_error(RA, RB, out):
+    """The rotation vector of RA RB^T (the turn from RB to RA, base frame), into out (3,)."""
+    M = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            s = 0.0
+            for k in range(3):
+                s += RA[a, k] * RB[b, k]
+            M[a, b] = s
+    v0, v1, v2 = 0.5 * (M[2, 1] - M[1, 2]), 0.5 * (M[0, 2] - M[2, 0]), 0.5 * (M[1, 0] - M[0, 1])
+    sn = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    cs = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0)
+    angle = math.atan2(sn, cs)
+    f = angle / sn if sn > 1e-300 else 1.0
+    out[0], out[1], out[2] = v0 * f, v1 * f, v2 * f
+
+
+@kernel
+def inverse_pose(G, cal, pos, quat, out_act, out_pos, out_quat):
+    """Readings (r1, r2, r3, alpha, lambda) that put the measured frame nearest (pos, quat xyzw): Gauss-Newton on
+    the chain's five joints from the nominal solution (the Z-X-Y decomposition of the pose), weighting rotation by
+    the platform radius e; out_pos, out_quat get the pose reached (the projection onto the calibrated 5-D pose
+    set). Returns (position residual m, orientation residual rad, iterations; -1 when it did not converge)."""
+    e = G[G_e]
+    x, y, z, w = quat[0], quat[1], quat[2], quat[3]
+    Rt = np.empty((3, 3))
+    Rt[0, 0], Rt[0, 1], Rt[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    Rt[1, 0], Rt[1, 1], Rt[1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    Rt[2, 0], Rt[2, 1], Rt[2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    alpha, beta, lam, yo, zo, _ = equations.q_from_position_quaternion(G[G_E], pos[0], pos[1], pos[2], x, y, z, w)
+    q0 = np.array([alpha, beta, lam, yo, zo])
+    theta2, theta3 = nominal_passive(G, q0)
+    R, o = np.empty((3, 3)), np.empty(3)
+    equations.rotation_into(q0, R)
+    equations.origin_into(G[G_E], q0, o)
+    r2 = 0.0
+    for a in range(3):
+        s = o[a]
+        for b in range(3):
+            s += R[a, b] * G[G_M + 3 + b]
+        r2 += (s - G[G_A + 3 + a]) ** 2
+    j = np.array([alpha, theta2, math.sqrt(r2), theta3, lam])
+    RG, tG, W, P = np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
+    RT, J, res, rot = np.empty((3, 3)), np.empty((6, 5)), np.empty(6), np.empty(3)
+    N, g, dj = np.empty((5, 5)), np.empty(5), np.empty(5)
+    iterations = -1
+    for it in range(CAL_NEWTON_MAX):
+        chain(cal, j, RG, tG, W, P)
+        frame_pose(cal, RG, tG, out_pos, RT)
+        rotation_error(RT, Rt, rot)
+        for a in range(3):
+            res[a], res[3 + a] = out_pos[a] - pos[a], e * rot[a]
+        frame_jacobian(cal, W, P, out_pos, e, J)
+        # d log(R R_t^T) = J_l^-1(rot) omega = omega - rot x omega / 2 + rot x (rot x omega) / 12 (small turns):
+        # with it Gauss-Newton converges quadratically on the 5-D pose set (the plain omega gives a linear rate
+        # equal to the turn left)
+        for i in range(5):
+            w0, w1, w2 = J[3, i], J[4, i], J[5, i]
+            c0, c1, c2 = rot[1] * w2 - rot[2] * w1, rot[2] * w0 - rot[0] * w2, rot[0] * w1 - rot[1] * w0
+            d0, d1, d2 = rot[1] * c2 - rot[2] * c1, rot[2] * c0 - rot[0] * c2, rot[0] * c1 - rot[1] * c0
+            J[3, i], J[4, i], J[5, i] = (w0 - 0.5 * c0 + d0 / 12.0, w1 - 0.5 * c1 + d1 / 12.0,
+                                         w2 - 0.5 * c2 + d2 / 12.0)
+        for a in range(5):
+            s = 0.0
+            for k in range(6):
+                s -= J[k, a] * res[k]
+            g[a] = s
+            for b in range(5):
+                s = 0.0
+                for k in range(6):
+                    s += J[k, a] * J[k, b]
+                N[a, b] = s
+        _, ratio = solve_square(N, g, dj, False)
+        if ratio == 0.0:
+            break
+        size = 0.0
+        for a in range(5):
+            j[a] += dj[a]
+            size += abs(dj[a])
+        if size < CAL_NEWTON_STEP:
+            iterations = it + 1
+            break
+    chain(cal, j, RG, tG, W, P)
+    frame_pose(cal, RG, tG, out_pos, RT)
+    quaternion_from_matrix(RT, out_quat)
+    rotation_error(RT, Rt, rot)
+    xb, u, row = np.empty(3), np.empty(3), np.empty(5)
+    out_act[0] = leg_rate_row(cal, RG, tG, W, P, 0, xb, u, row) - cal[CAL_OFFSETS + 0]
+    out_act[1] = j[CAL_R2] - cal[CAL_OFFSETS + 1]
+    out_act[2] = leg_rate_row(cal, RG, tG, W, P, 1, xb, u, row) - cal[CAL_OFFSETS + 2]
+    out_act[3] = j[CAL_ALPHA] - cal[CAL_OFFSETS + 3]
+    out_act[4] = j[CAL_LAMBDA] - cal[CAL_OFFSETS + 4]
+    dp = math.sqrt((out_pos[0] - pos[0]) ** 2 + (out_pos[1] - pos[1]) ** 2 + (out_pos[2] - pos[2]) ** 2)
+    return dp, math.sqrt(rot[0] ** 2 + rot[1] ** 2 + rot[2] ** 2), iterations
+
+
+@kernel
+def equivalent_pose(G, cal, pos, quat, out):
+    """A target of the calibrated machine's measured frame (pos, quat xyzw) as the nominal machine's pose with the
+    same readings (what the inverse node's nominal pipeline then solves): out = [readings (5), reached position (3),
+    reached quaternion (4), nominal q (5), nominal position (3), nominal quaternion (4), position residual,
+    orientation residual]. The nominal pose: Newton on the nominal legs from the reached pose's Z-X-Y
+    decomposition (kernels.simulate.pose_from_actuators), or, if that fails, the upright nominal mode nearest it.
+    Returns 0, 1 (calibrated IK did not converge) or 2 (no upright nominal mode)."""
+    act, p_out, q_out = np.empty(5), np.empty(3), np.empty(4)
+    dp, dr, iterations = inverse_pose(G, cal, pos, quat, act, p_out, q_out)
+    if iterations < 0:
+        return 1
+    for a in range(5):
+        out[a] = act[a]
+    for a in range(3):
+        out[5 + a] = p_out[a]
+    for a in range(4):
+        out[8 + a] = q_out[a]
+    out[24], out[25] = dp, dr
+    qn = np.empty(5)
+    qn[0], qn[1], qn[2], qn[3], qn[4], _ = equations.q_from_position_quaternion(
+        G[G_E], p_out[0], p_out[1], p_out[2], q_out[0], q_out[1], q_out[2], q_out[3])
+    R, o, e, a_, legs, delta, line = equations.pose_scratch()
+    if not pose_from_actuators(G, act, qn, R, o, e, a_, legs, delta, line):
+        modes, up = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, np.bool_)
+        _, count = nominal.forward_modes(G, act, modes, up)
+        best, best_d = -1, 1e300
+        for m in range(count):
+            if not up[m]:
+                continue
+            equations.origin_into(G[G_E], modes[m], o)
+            d = (o[0] - p_out[0]) ** 2 + (o[1] - p_out[1]) ** 2 + (o[2] - p_out[2]) ** 2
+            if d < best_d:
+                best, best_d = m, d
+        if best < 0:
+            return 2
+        for a in range(5):
+            qn[a] = modes[best, a]
+    equations.origin_into(G[G_E], qn, o)
+    for a in range(5):
+        out[12 + a] = qn[a]
+    for a in range(3):
+        out[17 + a] = o[a]
+    x, y, z, w = equations.quaternion_from_q(qn)
+    out[20], out[21], out[22], out[23] = x, y, z, w
+    return 0
+
+
+@kernel
+def calibrated_inverse_chain(G, cal, inp, extra):
+    """chains.inverse_chain for a target of the calibrated machine's measured frame (inp's CI_POS, CI_QUAT): the
+    equivalent nominal pose (equivalent_pose, into extra (27): its 26 values, then its code) replaces the target
+    in inp, then the nominal chain; one call per target of the inverse node."""
+    code = equivalent_pose(G, cal, inp[CI_POS:CI_POS + 3], inp[CI_QUAT:CI_QUAT + 4], extra)
+    extra[26] = code
+    if code == 0:
+        for a in range(3):
+            inp[CI_POS + a] = extra[17 + a]
+        for a in range(4):
+            inp[CI_QUAT + a] = extra[20 + a]
+    return inverse_chain(G, inp)
