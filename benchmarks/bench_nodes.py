@@ -10,7 +10,9 @@ With --chain, the inverse and forward nodes run together, the forward node readi
 actuator/setpoint, and the driver counts the poses that get a command and an FK pose.
 Latency = receive time - send stamp (same clock). CPU per message = (process CPU time during the run - its idle
 CPU rate measured for 2 s before, times the run time) / messages answered.
-Run: .venv/bin/python benchmarks/bench_nodes.py [--rates 1000] [--duration 60] [--chain]
+With --calibrated, both nodes run on a calibrated machine (a parameter file with random errors of 1 mm and
+0.1 deg, seed 0: docs/calibration.md), and the inverse node's targets are that machine's measured frame.
+Run: .venv/bin/python benchmarks/bench_nodes.py [--rates 1000] [--duration 60] [--chain] [--calibrated]
 """
 from __future__ import annotations
 
@@ -46,6 +48,8 @@ from upu5dof_ros.nodes.messages import fill_pose, fill_wrench  # noqa: E402
 from upu5dof_ros.core.trajectories import PAPER_WRENCH, demo_trajectory  # noqa: E402
 
 GEOM = Geometry()
+#: (parameter file, CalibratedModel) with --calibrated, else None.
+CALIBRATED = None
 NAMES = ["r1", "r2", "r3", "alpha", "lambda"]
 TARGETS = {
     "echo_pose": (["benchmarks/echo_node.py"], "echo/pose", PoseStamped, "echo/command", JointTrajectory),
@@ -84,6 +88,12 @@ def make_inputs(n: int, rate: float):
     q = demo_trajectory(np.arange(n) / rate)[0]
     pos, quat = q_to_position_quaternion(GEOM, q)
     act = actuator_positions(GEOM, q)
+    if CALIBRATED is not None:                  # the calibrated machine's measured frame at the same readings
+        model = CALIBRATED[1]
+        for k in range(n):
+            modes = model.forward(act[k])
+            j = modes.nearest(pos[k])
+            pos[k], quat[k] = modes.position[j], modes.quaternion[j]
     poses, joints = [], []
     for k in range(n):
         p = PoseStamped()
@@ -96,6 +106,8 @@ def make_inputs(n: int, rate: float):
 
 def drive(name: str, rate: float, duration: float) -> dict:
     args, in_topic, in_type, out_topic, out_type = TARGETS[name]
+    if CALIBRATED is not None and not name.startswith("echo"):
+        args = [*args, "--ros-args", "--params-file", CALIBRATED[0]]
     proc = subprocess.Popen([sys.executable, *args], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     node = rclpy.create_node(f"bench_driver_{name}")
     ex = SingleThreadedExecutor()
@@ -156,10 +168,11 @@ def drive(name: str, rate: float, duration: float) -> dict:
 
 def drive_chain(rate: float, duration: float) -> dict:
     """Both nodes together: target/pose -> inverse -> actuator/setpoint -> forward -> platform/pose."""
-    procs = [subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse_node"], cwd=ROOT,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE),
+    extra = ["--params-file", CALIBRATED[0]] if CALIBRATED is not None else []
+    procs = [subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse_node", "--ros-args", *extra],
+                              cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE),
              subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.forward_node", "--ros-args", "-r",
-                               "joint_states:=actuator/setpoint"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                               "joint_states:=actuator/setpoint", *extra], cwd=ROOT, stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE)]
     node = rclpy.create_node("bench_driver_chain")
     ex = SingleThreadedExecutor()
@@ -218,7 +231,24 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1, help="repetitions; the median of each figure is reported")
     ap.add_argument("--nodes", nargs="+", default=list(TARGETS), choices=list(TARGETS))
     ap.add_argument("--chain", action="store_true", help="both nodes chained (inverse -> setpoint -> forward)")
+    ap.add_argument("--calibrated", action="store_true", help="the nodes on a calibrated machine (see above)")
     args = ap.parse_args()
+    if args.calibrated:
+        global CALIBRATED
+        import tempfile
+
+        import yaml
+
+        from upu5dof_ros.cli_calibrate import calibrated_file
+        from upu5dof_ros.core.calibration import parameters as table
+        from upu5dof_ros.core.calibration.model import CalibratedModel
+        rng = np.random.default_rng(0)
+        p = np.where(np.array([u == "rad" for u in table.UNITS]), np.radians(0.1), 1e-3) * rng.standard_normal(
+            table.SIZE)
+        model = CalibratedModel(GEOM, p)
+        path = Path(tempfile.mkdtemp(prefix="upu5dof-bench-")) / "calibrated.yaml"
+        path.write_text(yaml.safe_dump(calibrated_file(None, model)))
+        CALIBRATED = (str(path), model)
     rclpy.init()
     if args.chain:
         try:
