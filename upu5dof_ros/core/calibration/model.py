@@ -60,6 +60,7 @@ class CalibratedInverse:
     position: NDArray[np.float64]       # (3,) the pose reached: the target projected onto the 5-D pose set
     quaternion: NDArray[np.float64]     # (4,) xyzw
     iterations: int
+    passive: NDArray[np.float64]        # (2,) the UPU's passive angles theta2, theta3 there (rad)
 
 
 @dataclass(frozen=True)
@@ -118,11 +119,12 @@ class CalibratedModel:
         if not 0.5 < n < 2.0:
             raise InputShapeError(f"quaternion must be a unit quaternion, got norm {n:.6g}")
         quat = quat / n
-        act, p_out, q_out = np.empty(5), np.empty(3), np.empty(4)
-        dp, dr, iterations = ik_kernel.inverse_pose(self.geometry.packed, self.packed, pos, quat, act, p_out, q_out)
+        act, p_out, q_out, theta = np.empty(5), np.empty(3), np.empty(4), np.empty(2)
+        dp, dr, iterations = ik_kernel.inverse_pose(self.geometry.packed, self.packed, pos, quat, act, p_out, q_out,
+                                                    theta)
         if iterations < 0 or not np.all(np.isfinite(act)):
             raise CalibrationError("calibrated IK did not converge for this pose (far outside the workspace?)")
-        return CalibratedInverse(act, float(dp), float(dr), p_out, q_out, int(iterations))
+        return CalibratedInverse(act, float(dp), float(dr), p_out, q_out, int(iterations), theta)
 
     # -- the chain, for descriptions (URDF) and tests -------------------------------------------------------------
     def joints(self, readings: ArrayLike, passive: ArrayLike) -> NDArray[np.float64]:

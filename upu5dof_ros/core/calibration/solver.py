@@ -15,6 +15,9 @@ machine and the nominal pose with the same readings (its "equivalent nominal pos
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import List, Optional
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -50,6 +53,19 @@ def measured_mode(model: CalibratedModel, mode: ForwardMode, readings: NDArray[n
                        notes=mode.notes, upright=mode.upright, passive=row[CF_THETA:CF_THETA + 2])
 
 
+@dataclass(frozen=True)
+class Equivalent:
+    """A target of the calibrated machine as the nominal machine's pose with the same readings."""
+
+    readings: NDArray[np.float64]           # (5,) the calibrated IK's readings
+    passive: NDArray[np.float64]            # (2,) the calibrated machine's passive angles there
+    position: NDArray[np.float64]           # (3,) the equivalent nominal pose: origin o ...
+    quaternion: NDArray[np.float64]         # (4,) ... and orientation
+    q: NDArray[np.float64]                  # (5,) ... as pose parameters
+    twist: Optional[NDArray[np.float64]]    # the nominal twist with the calibrated rates (None: no twist given)
+    notes: List[str]
+
+
 class CalibratedPoseSolver:
     """PoseSolver's interface (solve, solve_batch) for targets of the calibrated machine's measured frame."""
 
@@ -58,23 +74,39 @@ class CalibratedPoseSolver:
         self.inner = PoseSolver(model.geometry, policy, tolerance, limits, mass)
         self.geom = model.geometry
 
-    def equivalent(self, position: ArrayLike, quaternion: ArrayLike, twist: ArrayLike | None = None):
-        """(nominal position, quaternion, twist or None, notes) with the target's calibrated readings (and rates):
-        one kernel call (kernels.calibrated.equivalent_pose), and with a twist the calibrated J."""
+    def _judge(self, out: NDArray[np.float64]) -> List[str]:
+        """The notes of an equivalent_pose result (layout.EQ_*; CalibrationError when it failed or the policy
+        refuses it)."""
+        code = int(out[layout.EQ_CODE])
+        if code == layout.EQUIV_NO_IK or not np.all(np.isfinite(out[:layout.EQ_Q])):
+            raise CalibrationError("calibrated IK did not converge for this pose (far outside the workspace?)")
+        if code == layout.EQUIV_NO_NOMINAL:
+            raise CalibrationError("the nominal machine has no upright pose for these calibrated readings")
+        dp, dr = float(out[layout.EQ_RES_POS]), float(out[layout.EQ_RES_ROT])
+        if max(dp, dr * self.geom.e) > self.tolerance:
+            if self.policy != POLICY_PROJECT:
+                raise CalibrationError(f"pose is off the calibrated machine's 5-D pose set by {dp:.3g} m, {dr:.3g} "
+                                       f"rad (constraint_tolerance {self.tolerance:g}); policy '{self.policy}'")
+            return [f"pose projected onto the calibrated 5-D pose set ({dp:.3g} m, {dr:.3g} rad)"]
+        return []
+
+    def equivalent(self, position: ArrayLike, quaternion: ArrayLike, twist: ArrayLike | None = None) -> Equivalent:
+        """The target's equivalent nominal pose (one kernel call: kernels.calibrated_ik.equivalent_pose) and, with
+        a twist, the rates by the calibrated J (least squares: the residual is judged by the policy)."""
         pos = as_array(position, 3, "position")
         quat = as_array(quaternion, 4, "quaternion (x, y, z, w)")
         n = float(np.linalg.norm(quat))
         if not 0.5 < n < 2.0:
             raise InputShapeError(f"quaternion must be a unit quaternion, got norm {n:.6g}")
-        out = np.empty(27)
-        out[26] = ik_kernel.equivalent_pose(self.geom.packed, self.model.packed, np.ascontiguousarray(pos),
-                                         np.ascontiguousarray(quat / n), out)
+        out = np.empty(layout.EQ_SIZE)
+        out[layout.EQ_CODE] = ik_kernel.equivalent_pose(self.geom.packed, self.model.packed, np.ascontiguousarray(pos),
+                                                        np.ascontiguousarray(quat / n), out)
         notes = self._judge(out)
+        readings, passive = out[layout.EQ_ACT:layout.EQ_ACT + 5], out[layout.EQ_THETA:layout.EQ_THETA + 2]
+        q = out[layout.EQ_Q:layout.EQ_Q + 5]
         nominal_twist = None
         if twist is not None:
-            readings = out[:5]
-            cal = self.model.forward(readings)
-            J = self.model.actuator_jacobian(readings, cal.passive[cal.nearest(out[5:8])])
+            J = self.model.actuator_jacobian(readings, passive)
             V = as_array(twist, 6, "twist")
             rates = np.linalg.lstsq(J, V, rcond=None)[0]
             residual = float(np.linalg.norm(J @ rates - V))
@@ -83,16 +115,28 @@ class CalibratedPoseSolver:
                     raise CalibrationError(f"twist is off the calibrated machine's velocity space by {residual:.3g} "
                                            f"(constraint_tolerance {self.tolerance:g}); policy '{self.policy}'")
                 notes.append(f"twist projected onto the calibrated velocity space ({residual:.3g})")
-            nominal_twist = forward_velocity(solve_inverse(self.geom, out[12:17]).J, rates)
-        return out[17:20], out[20:24], nominal_twist, notes
+            nominal_twist = forward_velocity(solve_inverse(self.geom, q).J, rates)
+        return Equivalent(readings, passive, out[layout.EQ_NOM_POS:layout.EQ_NOM_POS + 3],
+                          out[layout.EQ_NOM_QUAT:layout.EQ_NOM_QUAT + 4], q, nominal_twist, notes)
+
+    def _calibrated_statics(self, buffer: NDArray[np.float64], eq: Equivalent, wrench) -> None:
+        """The static efforts of one solved chain buffer (CX_*) made the calibrated machine's, -J^T W, and the
+        total moved by as much (what kernels.calibrated_ik.calibrated_inverse_chain does in the kernel)."""
+        if wrench is None or buffer[layout.CX_STATUS] != 0:
+            return
+        static = -self.model.actuator_jacobian(eq.readings, eq.passive).T @ np.asarray(wrench, dtype=np.float64)
+        buffer[layout.CX_EFF:layout.CX_EFF + 5] += static - buffer[layout.CX_STATIC:layout.CX_STATIC + 5]
+        buffer[layout.CX_STATIC:layout.CX_STATIC + 5] = static
 
     def solve(self, position, quaternion, twist=None, accel=None, wrench=None):
         """PoseSolver.solve for a target of the measured frame. Without a twist: one kernel call
-        (kernels.calibrated.calibrated_inverse_chain: the equivalent nominal pose, then the nominal chain)."""
+        (kernels.calibrated_ik.calibrated_inverse_chain: the equivalent nominal pose, the nominal chain, the
+        calibrated statics)."""
         if twist is not None:
-            pos, quat, V, notes = self.equivalent(position, quaternion, twist)
-            sol = self.inner.solve(pos, quat, V, accel, wrench)
-            sol.notes.extend(notes)
+            eq = self.equivalent(position, quaternion, twist)
+            sol = self.inner.solve(eq.position, eq.quaternion, eq.twist, accel, wrench)
+            self._calibrated_statics(sol.buffer, eq, wrench)
+            sol.notes.extend(eq.notes)
             return sol
         inp = self.inner._template.copy()
         try:
@@ -104,47 +148,39 @@ class CalibratedPoseSolver:
             if wrench is not None:
                 inp[layout.CI_W:layout.CI_W + 6] = wrench
         except (ValueError, TypeError):
-            pos, quat, V, notes = self.equivalent(position, quaternion, None)      # raises the shape error
-        q = inp[layout.CI_QUAT:layout.CI_QUAT + 4]
-        if not (np.all(np.isfinite(inp[layout.CI_POS:layout.CI_QUAT + 4])) and 0.5 < np.linalg.norm(q) < 2.0):
-            self.equivalent(position, quaternion, None)                          # raises the reason
-        q /= np.linalg.norm(q)
-        extra = np.empty(27)
+            self.equivalent(position, quaternion, None)                  # raises the shape error
+            raise
+        quat = inp[layout.CI_QUAT:layout.CI_QUAT + 4]
+        if not (np.all(np.isfinite(inp[layout.CI_POS:layout.CI_QUAT + 4])) and 0.5 < np.linalg.norm(quat) < 2.0):
+            self.equivalent(position, quaternion, None)                  # raises the reason
+        quat /= np.linalg.norm(quat)
+        extra = np.empty(layout.EQ_SIZE)
         out = ik_kernel.calibrated_inverse_chain(self.geom.packed, self.model.packed, inp, extra)
         notes = self._judge(extra)
         sol = self.inner._result(out, inp)
         sol.notes.extend(notes)
         return sol
 
-    def _judge(self, extra: NDArray[np.float64]) -> list:
-        """The notes of an equivalent_pose result (CalibrationError when it failed or the policy refuses it)."""
-        code = int(extra[26])
-        if code == 1 or not np.all(np.isfinite(extra[:12])):
-            raise CalibrationError("calibrated IK did not converge for this pose (far outside the workspace?)")
-        if code == 2:
-            raise CalibrationError("the nominal machine has no upright pose for these calibrated readings")
-        dp, dr = float(extra[24]), float(extra[25])
-        if max(dp, dr * self.geom.e) > self.tolerance:
-            if self.policy != POLICY_PROJECT:
-                raise CalibrationError(f"pose is off the calibrated machine's 5-D pose set by {dp:.3g} m, {dr:.3g} "
-                                       f"rad (constraint_tolerance {self.tolerance:g}); policy '{self.policy}'")
-            return [f"pose projected onto the calibrated 5-D pose set ({dp:.3g} m, {dr:.3g} rad)"]
-        return []
-
     def solve_batch(self, positions, quaternions, twists=None, accels=None, wrench=None, first: int = 0) -> PoseBatch:
+        """PoseSolver.solve_batch for targets of the measured frame: each point's equivalent nominal pose, one
+        batch of the nominal chain, then the calibrated statics per point."""
         pos, quat = np.asarray(positions, float), np.asarray(quaternions, float)
         n = len(pos)
         P, Q, V = np.empty((n, 3)), np.empty((n, 4)), np.full((n, 6), np.nan)
-        notes = []
+        notes, eqs = [], []
         for i in range(n):
             given = twists is not None and not np.isnan(twists[i]).all()
             try:
-                P[i], Q[i], v, extra = self.equivalent(pos[i], quat[i], twists[i] if given else None)
+                eq = self.equivalent(pos[i], quat[i], twists[i] if given else None)
             except Upu5dofError as exc:
                 raise type(exc)(f"point {i + first}: {exc}") from None
-            if v is not None:
-                V[i] = v
-            notes.extend(f"point {i + first}: {x}" for x in extra)
+            P[i], Q[i] = eq.position, eq.quaternion
+            if eq.twist is not None:
+                V[i] = eq.twist
+            notes.extend(f"point {i + first}: {x}" for x in eq.notes)
+            eqs.append(eq)
         batch = self.inner.solve_batch(P, Q, V, accels, wrench, first)
+        for i, eq in enumerate(eqs):
+            self._calibrated_statics(batch.buffer[i], eq, wrench)
         batch.notes.extend(notes)
         return batch

@@ -12,10 +12,13 @@ import numpy as np
 from ..constants import CAL_NEWTON_MAX, CAL_NEWTON_STEP, MAX_SOLUTIONS
 from . import equations
 from . import forward as nominal
-from .calibrated import chain, frame_jacobian, frame_pose, leg_rate_row, nominal_passive, quaternion_from_matrix
+from .calibrated import (actuator_jacobian, chain, frame_jacobian, frame_pose, leg_rate_row, nominal_passive,
+                         quaternion_from_matrix)
 from .chains import inverse_chain
 from .jit import kernel
-from .layout import CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CI_POS, CI_QUAT, G_A, G_E, G_M, G_e
+from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CAL_THETA2, CAL_THETA3, CI_POS, CI_QUAT, CI_W,
+                     CX_EFF, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CODE, EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q, EQ_QUAT,
+                     EQ_RES_POS, EQ_RES_ROT, EQ_THETA, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_OK, G_A, G_E, G_M, G_e)
 from .linalg6 import solve_square
 from .simulate import pose_from_actuators
 
@@ -39,11 +42,12 @@ def rotation_error(RA, RB, out):
 
 
 @kernel
-def inverse_pose(G, cal, pos, quat, out_act, out_pos, out_quat):
+def inverse_pose(G, cal, pos, quat, out_act, out_pos, out_quat, out_theta):
     """Readings (r1, r2, r3, alpha, lambda) that put the measured frame nearest (pos, quat xyzw): Gauss-Newton on
     the chain's five joints from the nominal solution (the Z-X-Y decomposition of the pose), weighting rotation by
     the platform radius e; out_pos, out_quat get the pose reached (the projection onto the calibrated 5-D pose
-    set). Returns (position residual m, orientation residual rad, iterations; -1 when it did not converge)."""
+    set) and out_theta the passive angles there. Returns (position residual m, orientation residual rad, iterations;
+    -1 when it did not converge)."""
     e = G[G_e]
     x, y, z, w = quat[0], quat[1], quat[2], quat[3]
     Rt = np.empty((3, 3))
@@ -113,6 +117,7 @@ def inverse_pose(G, cal, pos, quat, out_act, out_pos, out_quat):
     out_act[2] = leg_rate_row(cal, RG, tG, W, P, 1, xb, u, row) - cal[CAL_OFFSETS + 2]
     out_act[3] = j[CAL_ALPHA] - cal[CAL_OFFSETS + 3]
     out_act[4] = j[CAL_LAMBDA] - cal[CAL_OFFSETS + 4]
+    out_theta[0], out_theta[1] = j[CAL_THETA2], j[CAL_THETA3]
     dp = math.sqrt((out_pos[0] - pos[0]) ** 2 + (out_pos[1] - pos[1]) ** 2 + (out_pos[2] - pos[2]) ** 2)
     return dp, math.sqrt(rot[0] ** 2 + rot[1] ** 2 + rot[2] ** 2), iterations
 
@@ -122,20 +127,22 @@ def equivalent_pose(G, cal, pos, quat, out):
     """A target of the calibrated machine's measured frame (pos, quat xyzw) as the nominal machine's pose with the
     same readings (what the inverse node's nominal pipeline then solves): out = [readings (5), reached position (3),
     reached quaternion (4), nominal q (5), nominal position (3), nominal quaternion (4), position residual,
-    orientation residual]. The nominal pose: Newton on the nominal legs from the reached pose's Z-X-Y
-    decomposition (kernels.simulate.pose_from_actuators), or, if that fails, the upright nominal mode nearest it.
-    Returns 0, 1 (calibrated IK did not converge) or 2 (no upright nominal mode)."""
+    orientation residual, passive angles theta2, theta3 (2)]: layout.EQ_*. The nominal pose: Newton on the nominal
+    legs from the reached pose's Z-X-Y decomposition (kernels.simulate.pose_from_actuators), or, if that fails, the
+    upright nominal mode nearest it.
+    Returns EQUIV_OK, EQUIV_NO_IK (calibrated IK did not converge) or EQUIV_NO_NOMINAL (no upright nominal
+    mode)."""
     act, p_out, q_out = np.empty(5), np.empty(3), np.empty(4)
-    dp, dr, iterations = inverse_pose(G, cal, pos, quat, act, p_out, q_out)
+    dp, dr, iterations = inverse_pose(G, cal, pos, quat, act, p_out, q_out, out[EQ_THETA:EQ_THETA + 2])
     if iterations < 0:
-        return 1
+        return EQUIV_NO_IK
     for a in range(5):
-        out[a] = act[a]
+        out[EQ_ACT + a] = act[a]
     for a in range(3):
-        out[5 + a] = p_out[a]
+        out[EQ_POS + a] = p_out[a]
     for a in range(4):
-        out[8 + a] = q_out[a]
-    out[24], out[25] = dp, dr
+        out[EQ_QUAT + a] = q_out[a]
+    out[EQ_RES_POS], out[EQ_RES_ROT] = dp, dr
     qn = np.empty(5)
     qn[0], qn[1], qn[2], qn[3], qn[4], _ = equations.q_from_position_quaternion(
         G[G_E], p_out[0], p_out[1], p_out[2], q_out[0], q_out[1], q_out[2], q_out[3])
@@ -152,29 +159,44 @@ def equivalent_pose(G, cal, pos, quat, out):
             if d < best_d:
                 best, best_d = m, d
         if best < 0:
-            return 2
+            return EQUIV_NO_NOMINAL
         for a in range(5):
             qn[a] = modes[best, a]
     equations.origin_into(G[G_E], qn, o)
     for a in range(5):
-        out[12 + a] = qn[a]
+        out[EQ_Q + a] = qn[a]
     for a in range(3):
-        out[17 + a] = o[a]
+        out[EQ_NOM_POS + a] = o[a]
     x, y, z, w = equations.quaternion_from_q(qn)
-    out[20], out[21], out[22], out[23] = x, y, z, w
-    return 0
+    out[EQ_NOM_QUAT], out[EQ_NOM_QUAT + 1], out[EQ_NOM_QUAT + 2], out[EQ_NOM_QUAT + 3] = x, y, z, w
+    return EQUIV_OK
 
 
 @kernel
 def calibrated_inverse_chain(G, cal, inp, extra):
     """chains.inverse_chain for a target of the calibrated machine's measured frame (inp's CI_POS, CI_QUAT): the
-    equivalent nominal pose (equivalent_pose, into extra (27): its 26 values, then its code) replaces the target
-    in inp, then the nominal chain; one call per target of the inverse node."""
+    equivalent nominal pose (equivalent_pose, into extra: layout.EQ_*) replaces the target
+    in inp, then the nominal chain; the static efforts (Eq. 12b) are then the calibrated machine's, -J^T W with its
+    actuator Jacobian (W on the platform at the measured frame's origin), and the total changes by as much. One
+    call per target of the inverse node."""
     code = equivalent_pose(G, cal, inp[CI_POS:CI_POS + 3], inp[CI_QUAT:CI_QUAT + 4], extra)
-    extra[26] = code
-    if code == 0:
-        for a in range(3):
-            inp[CI_POS + a] = extra[17 + a]
-        for a in range(4):
-            inp[CI_QUAT + a] = extra[20 + a]
-    return inverse_chain(G, inp)
+    extra[EQ_CODE] = code
+    if code != EQUIV_OK:
+        return inverse_chain(G, inp)
+    for a in range(3):
+        inp[CI_POS + a] = extra[EQ_NOM_POS + a]
+    for a in range(4):
+        inp[CI_QUAT + a] = extra[EQ_NOM_QUAT + a]
+    out = inverse_chain(G, inp)
+    if out[CX_STATUS] != 0:
+        return out
+    J = np.empty((6, 5))
+    if actuator_jacobian(cal, extra[EQ_ACT:EQ_ACT + 5], extra[EQ_THETA:EQ_THETA + 2], J) == 0.0:
+        return out
+    for k in range(5):
+        s = 0.0
+        for a in range(6):
+            s -= J[a, k] * inp[CI_W + a]
+        out[CX_EFF + k] += s - out[CX_STATIC + k]
+        out[CX_STATIC + k] = s
+    return out

@@ -87,3 +87,9 @@ CAL_ALPHA, CAL_THETA2, CAL_R2, CAL_THETA3, CAL_LAMBDA = range(5)
 # -- Calibrated forward modes (kernels.calibrated.forward_modes), a row each: passive angles theta2, theta3, the
 #    measured frame's position (3) and quaternion xyzw (4), the nominal mode's upright flag.
 CF_THETA, CF_POS, CF_QUAT, CF_UPRIGHT, CF_SIZE = 0, 2, 5, 9, 10
+# -- A target of the calibrated machine as its equivalent nominal pose (kernels.calibrated_ik.equivalent_pose):
+#    readings (5), the pose reached (position 3, quaternion 4), the nominal q (5), its position (3) and quaternion
+#    (4), the position and orientation residuals, the passive angles (2), and the status code (EQUIV_*).
+EQ_ACT, EQ_POS, EQ_QUAT, EQ_Q, EQ_NOM_POS, EQ_NOM_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_THETA, EQ_CODE, EQ_SIZE = \
+    0, 5, 8, 12, 17, 20, 24, 25, 26, 28, 29
+EQUIV_OK, EQUIV_NO_IK, EQUIV_NO_NOMINAL = 0, 1, 2
