@@ -114,6 +114,8 @@ def print_calibrate_table(r: dict) -> None:
             print(f"  calibration.{name}: " + ", ".join(f"{v:.4g} +- {s:.2g}" for v, s in zip(values, std[name])))
     for combo in r["unidentifiable"]:
         print(f"  unidentifiable (held at zero): {combo}")
+    for w in r.get("warnings", []):
+        print("warning:", w)
     print(f"wrote {r['out']}")
 
 

@@ -28,6 +28,9 @@ IDENTIFIABLE_RATIO = 1e-7
 ROBUST_SCALE = 3.0
 #: A measurement whose 3-D position residual after the fit is above this many sigma_p is reported as an outlier.
 OUTLIER_SIGMA = 8.0
+#: How many parameters a pose set spread over the workspace identifies (structural: test_calibration checks it):
+#: from full poses, and from positions only (the measured frame's rotation is then unseen).
+STRUCTURAL_RANK = {"full": 35, "position": 32}
 #: Default noise when the file gives none: position (m per coordinate) and orientation (rad per component).
 DEFAULT_NOISE = (1.0e-5, 2.0e-5)
 
@@ -79,13 +82,14 @@ class Identification:
     rms_after: Dict[str, float]
     outliers: List[int]
     evaluations: int
+    warnings: List[str]
 
     def report(self) -> dict:
         """The JSON form of `upu5dof calibrate --json`."""
         return {"rms_before": self.rms_before, "rms_after": self.rms_after, "rank": self.rank,
                 "unidentifiable": self.unidentifiable, "parameters": self.model.values(),
                 "std": table.values_from_vector(self.std), "outliers": self.outliers,
-                "evaluations": self.evaluations, "parameter_count": table.SIZE}
+                "evaluations": self.evaluations, "parameter_count": table.SIZE, "warnings": self.warnings}
 
 
 def _rotation(quat: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -230,9 +234,16 @@ def identify(geom: Geometry, data: Measurements, robust: bool = True,
     pred0 = predict(nominal, data)
     J0 = residual_jacobian(nominal, data, pred0)
     basis, null, rank = identifiable_subspace(J0)
-    if J0.shape[0] <= rank:
-        raise IdentificationError(f"too few poses: {data.count} poses give {J0.shape[0]} residuals for {rank} "
-                                  "identifiable parameters; measure more poses")
+    needed = STRUCTURAL_RANK["full" if data.orientation is not None else "position"]
+    if J0.shape[0] <= needed:
+        raise IdentificationError(
+            f"too few poses: {data.count} poses give {J0.shape[0]} residuals for the {needed} identifiable "
+            f"parameters; measure at least {needed // data.rows_per_pose + 1} poses (30 or more for accuracy)")
+    warnings = [] if rank >= needed else [
+        f"the poses identify only {rank} of the {needed} identifiable parameters (too alike?): the other "
+        f"directions are held at zero; measure poses spread over the workspace (upu5dof calibrate --suggest)"]
+    for w in warnings:
+        say(f"warning: {w}")
     say(f"{data.count} poses, {J0.shape[0]} residuals; {rank} of {table.SIZE} parameters identifiable, "
         f"{table.SIZE - rank} held at zero")
     state = {"passive": pred0.passive, "evaluations": 0, "cache": None}
@@ -290,4 +301,4 @@ def identify(geom: Geometry, data: Measurements, robust: bool = True,
     return Identification(model=m, std=np.sqrt(np.clip(np.diag(cov), 0.0, None)), covariance=cov, rank=rank,
                           unidentifiable=combinations(null),
                           null_space=null, rms_before=rms(data, pred0), rms_after=rms_after,
-                          outliers=[int(i) for i in outliers], evaluations=n1 + n2)
+                          outliers=[int(i) for i in outliers], evaluations=n1 + n2, warnings=warnings)
