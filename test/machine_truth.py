@@ -108,7 +108,8 @@ class TrueMachine:
         found = []
         for start in starts:
             sol = root(closure, np.asarray(start, dtype=float), method="hybr", options={"xtol": 1e-14})
-            if sol.success and np.abs(closure(sol.x)).max() < 1e-11 and np.abs(sol.x).max() < np.pi / 2:
+            # the residual decides: hybr reports no success when it reached rounding before xtol
+            if np.abs(closure(sol.x)).max() < 1e-11 and np.abs(sol.x).max() < np.pi / 2:
                 if not any(np.abs(sol.x - f).max() < 1e-7 for f in found):
                     found.append(sol.x)
         return [self.chain([x[3], t[0], x[1], t[1], x[4]]) for t in found]

@@ -177,28 +177,32 @@ def rms(data: Measurements, pred: Prediction, keep: Optional[NDArray[np.bool_]] 
 
 
 def combinations(null: NDArray[np.float64], threshold: float = 1e-3) -> List[str]:
-    """The unidentifiable directions (columns of null) as readable sums, one per direction, in reduced row echelon
-    form (each has a pivot parameter of coefficient 1 that no other one contains), e.g.
-    'frame.rotation.x + 1 r4_axis.tilt.x' for a direction along which the predictions do not change."""
+    """The unidentifiable directions (columns of null) as readable sums, one per direction: the reduced row echelon
+    form of their span, pivoting on the parameters in reverse table order (the measured frame, the offsets and the
+    balls first), so that the text depends on the span only, not on the basis an SVD happened to return (nor on
+    the rounding of compiled or interpreted kernels). Each sum has a pivot parameter of coefficient 1 that no other
+    contains, e.g. 'frame.rotation.y - 1 offsets.lambda + 0.3 platform_ball_3.z ...'."""
     A = null.T.copy()
-    rows, pivots = A.shape[0], []
-    for r in range(rows):
-        sub = np.abs(A[r:])
-        sub[:, pivots] = 0.0
-        i, c = np.unravel_index(np.argmax(sub), sub.shape)
-        i += r
+    rows, pivots, r = A.shape[0], [], 0
+    tol = 1e-6 * max(float(np.abs(A).max(initial=0.0)), 1e-300)
+    for c in reversed(range(table.SIZE)):
+        if r == rows:
+            break
+        i = r + int(np.argmax(np.abs(A[r:, c])))
+        if abs(A[i, c]) <= tol:
+            continue
         A[[r, i]] = A[[i, r]]
         A[r] /= A[r, c]
         for k in range(rows):
             if k != r:
                 A[k] -= A[k, c] * A[r]
         pivots.append(c)
+        r += 1
     out = []
     for r, c in enumerate(pivots):
         terms = [(A[r, k], table.NAMES[k]) for k in range(table.SIZE) if k != c and abs(A[r, k]) >= threshold]
-        terms.sort(key=lambda t: -abs(t[0]))
-        text = table.NAMES[c] + "".join(f" {'-' if v < 0 else '+'} {abs(v):.3g} {name}" for v, name in terms)
-        out.append(text)
+        terms.sort(key=lambda t: (-round(abs(t[0]), 6), t[1]))
+        out.append(table.NAMES[c] + "".join(f" {'-' if v < 0 else '+'} {abs(v):.3g} {name}" for v, name in terms))
     return out
 
 
@@ -208,7 +212,8 @@ def identifiable_subspace(J: NDArray[np.float64]):
     scale = np.linalg.norm(J, axis=0)
     live = scale > 1e-12 * max(scale.max(), 1e-300)
     D = np.where(live, 1.0 / np.where(live, scale, 1.0), 0.0)
-    _, s, Vt = np.linalg.svd(J * D, full_matrices=True)
+    # thin when there are more rows than parameters (Vt is then whole; U, never used, would be rows x rows)
+    _, s, Vt = np.linalg.svd(J * D, full_matrices=J.shape[0] < J.shape[1])
     rank = int(np.sum(s > IDENTIFIABLE_RATIO * s[0]))
     basis = D[:, None] * Vt[:rank].T
     null = np.where(live, D, 1.0)[:, None] * Vt[rank:].T
