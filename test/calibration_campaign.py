@@ -73,25 +73,26 @@ class Campaign:
 
     def measure(self, q: np.ndarray, orientation: bool = True, outliers: float = 0.0, outlier_size: float = 1e-3):
         """The MEASUREMENTS.yaml document (and the noise-free poses) for poses q: readings, noisy positions and
-        (optionally) orientations; a fraction `outliers` of the poses get a gross error of outlier_size (m)."""
-        readings = self.readings_of(q)
+        (optionally) orientations; a fraction `outliers` of the poses get a gross error of outlier_size (m). Poses
+        where the built machine does not assemble are left out (the indices count the rows written)."""
         rows, truth = [], []
-        bad = set(self.rng.choice(len(q), int(round(outliers * len(q))), replace=False).tolist()) if outliers else set()
-        for k, (act, x) in enumerate(zip(readings, q)):
+        for act, x in zip(self.readings_of(q), q):
             T = self.true_pose(act, x)
             if T is None:                    # the built machine does not assemble there (a pose at an edge)
                 continue
             truth.append(T)
             p = T[:3, 3] + SIGMA_P * self.rng.standard_normal(3)
-            if k in bad:
-                d = self.rng.standard_normal(3)
-                p = p + outlier_size * d / np.linalg.norm(d)
             row = {"actuators": act.tolist(), "position": p.tolist()}
             if orientation:
                 R = Rotation.from_rotvec(SIGMA_O * self.rng.standard_normal(3)) * Rotation.from_matrix(T[:3, :3])
                 row["orientation"] = R.as_quat().tolist()
             rows.append(row)
-        return {"measurements": rows, "noise": {"position": SIGMA_P, "orientation": SIGMA_O}}, truth, sorted(bad)
+        bad = sorted(self.rng.choice(len(rows), int(round(outliers * len(rows))), replace=False).tolist()) \
+            if outliers else []
+        for k in bad:
+            d = self.rng.standard_normal(3)
+            rows[k]["position"] = (np.array(rows[k]["position"]) + outlier_size * d / np.linalg.norm(d)).tolist()
+        return {"measurements": rows, "noise": {"position": SIGMA_P, "orientation": SIGMA_O}}, truth, bad
 
 
 def errors_against(predicted_T: list, true_T: list) -> tuple:

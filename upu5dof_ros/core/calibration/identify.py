@@ -31,6 +31,8 @@ OUTLIER_SIGMA = 8.0
 #: How many parameters a pose set spread over the workspace identifies (structural: test_calibration checks it):
 #: from full poses, and from positions only (the measured frame's rotation is then unseen).
 STRUCTURAL_RANK = {"full": 35, "position": 32}
+#: The first fit uses the poses the nominal model predicts within this many times the median error.
+CALM_FACTOR = 3.0
 #: Default noise when the file gives none: position (m per coordinate) and orientation (rad per component).
 DEFAULT_NOISE = (1.0e-5, 2.0e-5)
 
@@ -57,6 +59,11 @@ class Measurements:
     @property
     def rows_per_pose(self) -> int:
         return 3 if self.orientation is None else 6
+
+    def subset(self, keep: NDArray[np.bool_]) -> "Measurements":
+        return Measurements(self.readings[keep], self.position[keep],
+                            None if self.orientation is None else self.orientation[keep],
+                            self.sigma_position, self.sigma_orientation)
 
 
 @dataclass(frozen=True)
@@ -169,6 +176,8 @@ def residual_jacobian(model: CalibratedModel, data: Measurements, pred: Predicti
 def rms(data: Measurements, pred: Prediction, keep: Optional[NDArray[np.bool_]] = None) -> Dict[str, float]:
     """RMS over poses of the 3-D position error (m) and of the orientation error angle (rad, if measured)."""
     keep = np.ones(data.count, bool) if keep is None else keep
+    if not keep.any():                                 # every pose an outlier: nothing to average (JSON null)
+        return {"position": float("nan"), **({} if data.orientation is None else {"orientation": float("nan")})}
     out = {"position": float(np.sqrt(np.mean(np.sum((pred.position - data.position)[keep] ** 2, axis=1))))}
     if data.orientation is not None:
         turn = rotation_vectors(pred.rotation @ np.swapaxes(_rotation(data.orientation), -1, -2))
@@ -231,6 +240,49 @@ def fit(residual: Callable, jacobian: Callable, z0: NDArray[np.float64], robust:
     return sol.x, sol.nfev
 
 
+class _Problem:
+    """The least-squares problem in the identifiable coordinates z (p = basis z): residuals and their Jacobian
+    for a measurement set, each a function of z alone. Every evaluation takes every mode and keeps the one nearest
+    each measurement (tracking from the previous evaluation's modes made the residual depend on the trial steps
+    before it: a rejected step that reached another mode left the next evaluations there)."""
+
+    def __init__(self, geom: Geometry, basis: NDArray[np.float64], say: Callable[[str], None]) -> None:
+        self.geom, self.basis, self.say = geom, basis, say
+        self.evaluations = 0
+        self._cache: Optional[tuple] = None
+
+    def evaluate(self, data: Measurements, z: NDArray[np.float64]):
+        key = (id(data), z.tobytes())
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1:]
+        m = CalibratedModel(self.geom, self.basis @ z)
+        pred = predict(m, data)
+        self.evaluations += 1
+        self._cache = (key, m, pred)
+        return m, pred
+
+    def residual_of(self, data: Measurements) -> Callable:
+        def residual(z):
+            try:
+                _, pred = self.evaluate(data, z)
+            except CalibrationError:
+                # a trial step where some measured pose has no assembly mode (the step crossed a fold of the
+                # closures): an enormous cost, so that the trust region rejects it and shrinks
+                self._cache = None
+                return np.full(data.count * data.rows_per_pose, 1e12)
+            r = residuals(data, pred).ravel()
+            if self.evaluations % 5 == 1:
+                self.say(f"  evaluation {self.evaluations}: RMS residual {np.sqrt(np.mean(r * r)):.3g} sigma")
+            return r
+        return residual
+
+    def jacobian_of(self, data: Measurements) -> Callable:
+        def jacobian(z):
+            m, pred = self.evaluate(data, z)
+            return residual_jacobian(m, data, pred) @ self.basis
+        return jacobian
+
+
 def identify(geom: Geometry, data: Measurements, robust: bool = True,
              progress: Optional[Callable[[str], None]] = None) -> Identification:
     """The calibration parameters that best explain `data` (see the module's docstring)."""
@@ -251,48 +303,25 @@ def identify(geom: Geometry, data: Measurements, robust: bool = True,
         say(f"warning: {w}")
     say(f"{data.count} poses, {J0.shape[0]} residuals; {rank} of {table.SIZE} parameters identifiable, "
         f"{table.SIZE - rank} held at zero")
-    state = {"passive": pred0.passive, "evaluations": 0, "cache": None}
-
-    def model_of(z):
-        return CalibratedModel(geom, basis @ z)
-
-    def evaluate(z):
-        key = z.tobytes()
-        if state["cache"] is not None and state["cache"][0] == key:
-            return state["cache"][1:]
-        m = model_of(z)
-        pred = predict(m, data, state["passive"])
-        state["passive"] = pred.passive
-        state["evaluations"] += 1
-        state["cache"] = (key, m, pred)
-        return m, pred
-
-    def residual(z):
-        try:
-            _, pred = evaluate(z)
-        except CalibrationError:
-            # a trial step where some measured pose has no assembly mode (the step crossed a fold of the
-            # closures): an enormous cost, so that the trust region rejects it and shrinks
-            state["cache"] = None
-            return np.full(J0.shape[0], 1e12)
-        r = residuals(data, pred).ravel()
-        if state["evaluations"] % 5 == 1:
-            say(f"  evaluation {state['evaluations']}: RMS residual {np.sqrt(np.mean(r * r)):.3g} sigma")
-        return r
-
-    def jacobian(z):
-        m, pred = evaluate(z)
-        return residual_jacobian(m, data, pred) @ basis
-
+    problem = _Problem(geom, basis, say)
     z = np.zeros(rank)
+    # continuation: the poses the nominal model already predicts within a few times the median error first (a pose
+    # near a fold of the closures can be centimetres off at the nominal model, where its linearisation misleads
+    # and its nearest mode may be the wrong one), then every pose from there
+    error0 = np.linalg.norm(pred0.position - data.position, axis=1)
+    calm = error0 <= CALM_FACTOR * np.median(error0)
+    n0 = 0
+    if not calm.all() and calm.sum() * data.rows_per_pose > 2 * needed:
+        say(f"plain least squares on the {int(calm.sum())} poses within {CALM_FACTOR:g} x the median error")
+        z, n0 = fit(problem.residual_of(data.subset(calm)), problem.jacobian_of(data.subset(calm)), z, robust=False)
     say("plain least squares")
-    z, n1 = fit(residual, jacobian, z, robust=False)
+    z, n1 = fit(problem.residual_of(data), problem.jacobian_of(data), z, robust=False)
     n2 = 0
     if robust:
         say("robust least squares (Cauchy loss)")
-        z, n2 = fit(residual, jacobian, z, robust=True)
-    m, pred = evaluate(z)
-    pred = predict(m, data)               # the nearest modes again, from scratch (the mode may have changed)
+        z, n2 = fit(problem.residual_of(data), problem.jacobian_of(data), z, robust=True)
+    m = CalibratedModel(geom, basis @ z)
+    pred = predict(m, data)
     Jz = residual_jacobian(m, data, pred) @ basis
     cov_z = np.linalg.pinv(Jz.T @ Jz)
     cov = basis @ cov_z @ basis.T
@@ -306,4 +335,4 @@ def identify(geom: Geometry, data: Measurements, robust: bool = True,
     return Identification(model=m, std=np.sqrt(np.clip(np.diag(cov), 0.0, None)), covariance=cov, rank=rank,
                           unidentifiable=combinations(null),
                           null_space=null, rms_before=rms(data, pred0), rms_after=rms_after,
-                          outliers=[int(i) for i in outliers], evaluations=n1 + n2, warnings=warnings)
+                          outliers=[int(i) for i in outliers], evaluations=n0 + n1 + n2, warnings=warnings)

@@ -45,7 +45,14 @@ def _numbers(value: Any, n: int, where: str) -> List[float]:
 
 
 def _positive(value: Any, where: str) -> float:
-    f = _numbers([value], 1, where)[0]
+    if isinstance(value, bool):
+        raise MeasurementError(f"{where} is not a number: {value!r}")
+    try:
+        f = float(value)
+    except (TypeError, ValueError):
+        raise MeasurementError(f"{where} is not a number: {value!r}") from None
+    if not math.isfinite(f):
+        raise MeasurementError(f"{where} is not finite ({value!r}: NaN or Inf)")
     if not f > 0.0:
         raise MeasurementError(f"{where} must be a positive standard deviation, got {value!r}")
     return f
