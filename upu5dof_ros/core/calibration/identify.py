@@ -241,46 +241,49 @@ def fit(residual: Callable, jacobian: Callable, z0: NDArray[np.float64], robust:
 
 
 class _Problem:
-    """The least-squares problem in the identifiable coordinates z (p = basis z): residuals and their Jacobian
-    for a measurement set, each a function of z alone. Every evaluation takes every mode and keeps the one nearest
-    each measurement (tracking from the previous evaluation's modes made the residual depend on the trial steps
-    before it: a rejected step that reached another mode left the next evaluations there)."""
+    """The least-squares problem in the identifiable coordinates z (p = basis z) for one measurement set and one
+    fit stage: residuals and their Jacobian, each a function of z alone. Each measurement's mode is the one that
+    Newton reaches from a fixed start, the passive angles of the mode nearest it at the stage's first z (the
+    nearest mode anew where Newton fails). So the residual is continuous in z (the nearest mode at every
+    evaluation jumps where two modes are about as near), and it does not depend on the trial steps before it
+    (tracking from the previous evaluation did: a rejected step that reached another mode left the next
+    evaluations there)."""
 
-    def __init__(self, geom: Geometry, basis: NDArray[np.float64], say: Callable[[str], None]) -> None:
-        self.geom, self.basis, self.say = geom, basis, say
-        self.evaluations = 0
+    def __init__(self, geom: Geometry, basis: NDArray[np.float64], data: Measurements, z0: NDArray[np.float64],
+                 say: Callable[[str], None], counter: list) -> None:
+        self.geom, self.basis, self.data, self.say, self.counter = geom, basis, data, say, counter
+        self.starts = predict(CalibratedModel(geom, basis @ z0), data).passive
         self._cache: Optional[tuple] = None
 
-    def evaluate(self, data: Measurements, z: NDArray[np.float64]):
-        key = (id(data), z.tobytes())
+    def evaluate(self, z: NDArray[np.float64]):
+        key = z.tobytes()
         if self._cache is not None and self._cache[0] == key:
             return self._cache[1:]
         m = CalibratedModel(self.geom, self.basis @ z)
-        pred = predict(m, data)
-        self.evaluations += 1
+        pred = predict(m, self.data, self.starts)
+        self.counter[0] += 1
         self._cache = (key, m, pred)
         return m, pred
 
-    def residual_of(self, data: Measurements) -> Callable:
-        def residual(z):
-            try:
-                _, pred = self.evaluate(data, z)
-            except CalibrationError:
-                # a trial step where some measured pose has no assembly mode (the step crossed a fold of the
-                # closures): an enormous cost, so that the trust region rejects it and shrinks
-                self._cache = None
-                return np.full(data.count * data.rows_per_pose, 1e12)
-            r = residuals(data, pred).ravel()
-            if self.evaluations % 5 == 1:
-                self.say(f"  evaluation {self.evaluations}: RMS residual {np.sqrt(np.mean(r * r)):.3g} sigma")
-            return r
-        return residual
+    def residual(self, z):
+        try:
+            _, pred = self.evaluate(z)
+        except CalibrationError:
+            # a trial step where some measured pose has no assembly mode (the step crossed a fold of the
+            # closures): an enormous cost, so that the trust region rejects it and shrinks
+            self._cache = None
+            return np.full(self.data.count * self.data.rows_per_pose, 1e12)
+        r = residuals(self.data, pred).ravel()
+        if self.counter[0] % 5 == 1:
+            self.say(f"  evaluation {self.counter[0]}: RMS residual {np.sqrt(np.mean(r * r)):.3g} sigma")
+        return r
 
-    def jacobian_of(self, data: Measurements) -> Callable:
-        def jacobian(z):
-            m, pred = self.evaluate(data, z)
-            return residual_jacobian(m, data, pred) @ self.basis
-        return jacobian
+    def jacobian(self, z):
+        m, pred = self.evaluate(z)
+        return residual_jacobian(m, self.data, pred) @ self.basis
+
+    def fit(self, z: NDArray[np.float64], robust: bool):
+        return fit(self.residual, self.jacobian, z, robust)
 
 
 def identify(geom: Geometry, data: Measurements, robust: bool = True,
@@ -303,23 +306,20 @@ def identify(geom: Geometry, data: Measurements, robust: bool = True,
         say(f"warning: {w}")
     say(f"{data.count} poses, {J0.shape[0]} residuals; {rank} of {table.SIZE} parameters identifiable, "
         f"{table.SIZE - rank} held at zero")
-    problem = _Problem(geom, basis, say)
-    z = np.zeros(rank)
+    z, counter = np.zeros(rank), [0]
     # continuation: the poses the nominal model already predicts within a few times the median error first (a pose
     # near a fold of the closures can be centimetres off at the nominal model, where its linearisation misleads
-    # and its nearest mode may be the wrong one), then every pose from there
+    # and its nearest mode may be the wrong one), then every pose from there; each stage's modes start anew
     error0 = np.linalg.norm(pred0.position - data.position, axis=1)
     calm = error0 <= CALM_FACTOR * np.median(error0)
-    n0 = 0
     if not calm.all() and calm.sum() * data.rows_per_pose > 2 * needed:
         say(f"plain least squares on the {int(calm.sum())} poses within {CALM_FACTOR:g} x the median error")
-        z, n0 = fit(problem.residual_of(data.subset(calm)), problem.jacobian_of(data.subset(calm)), z, robust=False)
+        z, _ = _Problem(geom, basis, data.subset(calm), z, say, counter).fit(z, robust=False)
     say("plain least squares")
-    z, n1 = fit(problem.residual_of(data), problem.jacobian_of(data), z, robust=False)
-    n2 = 0
+    z, _ = _Problem(geom, basis, data, z, say, counter).fit(z, robust=False)
     if robust:
         say("robust least squares (Cauchy loss)")
-        z, n2 = fit(problem.residual_of(data), problem.jacobian_of(data), z, robust=True)
+        z, _ = _Problem(geom, basis, data, z, say, counter).fit(z, robust=True)
     m = CalibratedModel(geom, basis @ z)
     pred = predict(m, data)
     Jz = residual_jacobian(m, data, pred) @ basis
@@ -335,4 +335,4 @@ def identify(geom: Geometry, data: Measurements, robust: bool = True,
     return Identification(model=m, std=np.sqrt(np.clip(np.diag(cov), 0.0, None)), covariance=cov, rank=rank,
                           unidentifiable=combinations(null),
                           null_space=null, rms_before=rms(data, pred0), rms_after=rms_after,
-                          outliers=[int(i) for i in outliers], evaluations=n0 + n1 + n2, warnings=warnings)
+                          outliers=[int(i) for i in outliers], evaluations=counter[0], warnings=warnings)
