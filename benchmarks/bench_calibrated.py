@@ -5,7 +5,7 @@
   the measured frame and twist of the calibrated machine);
 - the inverse node's per-target work: nodes.targets.solve_target (with calibration: calibrated IK, the equivalent
   nominal pose, then the nominal solver);
-- IK of one 6-D pose alone: CalibratedModel.inverse.
+- IK of one 6-D pose alone: core.solve.solve_pose (IK, J, efforts) vs CalibratedModel.inverse (readings only).
 
 Run: .venv/bin/python benchmarks/bench_calibrated.py [--repeat 2000]
 """
@@ -24,7 +24,7 @@ from upu5dof_ros.core.calibration import parameters as table  # noqa: E402
 from upu5dof_ros.core.forward import forward_displacement  # noqa: E402
 from upu5dof_ros.core.kernels import backend  # noqa: E402
 from upu5dof_ros.core.pose import q_to_position_quaternion  # noqa: E402
-from upu5dof_ros.core.solve import solve_inverse  # noqa: E402
+from upu5dof_ros.core.solve import solve_inverse, solve_pose  # noqa: E402
 from upu5dof_ros.nodes.targets import solve_target, solver_for  # noqa: E402
 from upu5dof_ros.nodes.tracking import BranchTracker  # noqa: E402
 
@@ -73,7 +73,7 @@ def main() -> None:
                                               list(zip(pos_n, quat_n)), args.repeat),
          per_call(lambda p, u: solve_target(calibrated, p, u, solver=solvers["calibrated"]), cal_targets,
                   args.repeat)),
-        ("IK of a 6-D pose alone", per_call(lambda p, u: solve_inverse(g, qs[0]), list(zip(pos_n, quat_n)),
+        ("IK of a 6-D pose alone", per_call(lambda p, u: solve_pose(g, p, u), list(zip(pos_n, quat_n)),
                                             args.repeat),
          per_call(lambda p, u: model.inverse(p, u), cal_targets, args.repeat)),
     ]

@@ -320,6 +320,12 @@ def identify(geom: Geometry, data: Measurements, robust: bool = True,
     if robust:
         say("robust least squares (Cauchy loss)")
         z, _ = _Problem(geom, basis, data, z, say, counter).fit(z, robust=True)
+        # then plain least squares on the inliers only: the robust loss is less efficient on Gaussian noise
+        distance = np.linalg.norm(predict(CalibratedModel(geom, basis @ z), data).position - data.position, axis=1)
+        inliers = distance <= OUTLIER_SIGMA * data.sigma_position
+        if inliers.sum() * data.rows_per_pose > needed:
+            say(f"plain least squares on the {int(inliers.sum())} inliers")
+            z, _ = _Problem(geom, basis, data.subset(inliers), z, say, counter).fit(z, robust=False)
     m = CalibratedModel(geom, basis @ z)
     pred = predict(m, data)
     Jz = residual_jacobian(m, data, pred) @ basis

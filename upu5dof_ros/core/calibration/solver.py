@@ -150,15 +150,16 @@ class CalibratedPoseSolver:
         except (ValueError, TypeError):
             self.equivalent(position, quaternion, None)                  # raises the shape error
             raise
-        quat = inp[layout.CI_QUAT:layout.CI_QUAT + 4]
-        if not (np.all(np.isfinite(inp[layout.CI_POS:layout.CI_QUAT + 4])) and 0.5 < np.linalg.norm(quat) < 2.0):
-            self.equivalent(position, quaternion, None)                  # raises the reason
-        quat /= np.linalg.norm(quat)
         extra = np.empty(layout.EQ_SIZE)
         out = ik_kernel.calibrated_inverse_chain(self.geom.packed, self.model.packed, inp, extra)
-        notes = self._judge(extra)
+        if extra[layout.EQ_CODE] != layout.EQUIV_OK:
+            self.equivalent(position, quaternion, None)                  # raises the reason
+            raise CalibrationError("calibrated IK failed for this pose")
+        notes = [] if max(extra[layout.EQ_RES_POS], extra[layout.EQ_RES_ROT] * self.geom.e) <= self.tolerance \
+            else self._judge(extra)
         sol = self.inner._result(out, inp)
-        sol.notes.extend(notes)
+        if notes:
+            sol.notes.extend(notes)
         return sol
 
     def solve_batch(self, positions, quaternions, twists=None, accels=None, wrench=None, first: int = 0) -> PoseBatch:

@@ -17,8 +17,9 @@ from .calibrated import (actuator_jacobian, chain, frame_jacobian, frame_pose, l
 from .chains import inverse_chain
 from .jit import kernel
 from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CAL_THETA2, CAL_THETA3, CI_POS, CI_QUAT, CI_W,
-                     CX_EFF, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CODE, EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q, EQ_QUAT,
-                     EQ_RES_POS, EQ_RES_ROT, EQ_THETA, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_OK, G_A, G_E, G_M, G_e)
+                     CX_EFF, CX_SIZE, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CODE, EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q,
+                     EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_THETA, EQUIV_BAD_INPUT, EQUIV_NO_IK, EQUIV_NO_NOMINAL,
+                     EQUIV_OK, G_A, G_E, G_M, G_e)
 from .linalg6 import solve_square
 from .simulate import pose_from_actuators
 
@@ -179,10 +180,25 @@ def calibrated_inverse_chain(G, cal, inp, extra):
     in inp, then the nominal chain; the static efforts (Eq. 12b) are then the calibrated machine's, -J^T W with its
     actuator Jacobian (W on the platform at the measured frame's origin), and the total changes by as much. One
     call per target of the inverse node."""
+    n = 0.0
+    for a in range(4):
+        n += inp[CI_QUAT + a] * inp[CI_QUAT + a]
+    n = math.sqrt(n)
+    finite = math.isfinite(n)
+    for a in range(3):
+        finite = finite and math.isfinite(inp[CI_POS + a])
+    if not (finite and 0.5 < n < 2.0):
+        extra[EQ_CODE] = EQUIV_BAD_INPUT              # the caller says why
+        return np.zeros(CX_SIZE)
+    for a in range(4):
+        inp[CI_QUAT + a] /= n
     code = equivalent_pose(G, cal, inp[CI_POS:CI_POS + 3], inp[CI_QUAT:CI_QUAT + 4], extra)
+    for a in range(EQ_RES_ROT + 1):
+        if not math.isfinite(extra[a]):
+            code = EQUIV_NO_IK
     extra[EQ_CODE] = code
     if code != EQUIV_OK:
-        return inverse_chain(G, inp)
+        return np.zeros(CX_SIZE)
     for a in range(3):
         inp[CI_POS + a] = extra[EQ_NOM_POS + a]
     for a in range(4):
