@@ -26,6 +26,7 @@ from .core.errors import Upu5dofError
 from .core.solve import solve_inverse, solve_pose
 from .core.motion import forward_modes
 from .core.pose import POLICY_PROJECT, POLICY_REJECT
+from .core.validation import unit_quaternion
 
 
 def jsonable(x: Any) -> Any:
@@ -54,6 +55,7 @@ def inverse_report(settings: Settings, q: Optional[Sequence[float]], twist=None,
     policy = POLICY_PROJECT if project else POLICY_REJECT
     mass = settings.mass if dynamic else None
     if pose is not None:
+        pose = [*pose[:3], *unit_quaternion(pose[3:]).tolist()]       # refused unless unit (the nodes' rule)
         s = solve_pose(settings.geometry, pose[:3], pose[3:], twist, accel, wrench, policy=policy,
                        tolerance=settings.constraint_tolerance, mass=mass)
     else:

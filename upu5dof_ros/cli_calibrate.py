@@ -17,7 +17,7 @@ from .core.calibration import parameters as table
 from .core.calibration.measurements import measurements_document, read_measurements, reading_violations
 from .core.calibration.model import CalibratedModel
 from .core.errors import ConfigError
-from .core.pose import POLICY_PROJECT
+from .core.pose import POLICY_PROJECT, POLICY_REJECT
 
 
 def add_calibrate_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -56,10 +56,14 @@ def calibrated_file(base: Optional[str], model: CalibratedModel) -> dict:
     if not isinstance(data, dict):
         data = {}
     section = data.setdefault("/**", {}).setdefault("ros__parameters", {})
-    section["calibration"] = _nested(model.values())
     for name, body in data.items():            # a node's own calibration would override the identified one
         if name != "/**" and isinstance(body, dict) and isinstance(body.get("ros__parameters"), dict):
-            body["ros__parameters"].pop("calibration", None)
+            params = body["ros__parameters"]
+            for key in [k for k in params if str(k) == "calibration" or str(k).startswith("calibration.")]:
+                del params[key]
+    for key in [k for k in section if str(k).startswith("calibration.")]:
+        del section[key]                       # dotted spellings in the base file's own section
+    section["calibration"] = _nested(model.values())
     return data
 
 
@@ -138,30 +142,30 @@ def calibrated_forward_report(settings: Settings, actuators: Sequence[float], ra
 
 def calibrated_inverse_report(settings: Settings, pose: Sequence[float], twist=None, wrench=None,
                               project: bool = False) -> dict:
-    """`upu5dof inverse --pose` on the calibrated machine: the readings that put the measured frame at the pose
-    (or, with --project, at its projection onto the calibrated 5-D pose set)."""
-    model = settings.calibration
-    sol = model.inverse(pose[:3], pose[3:])
-    tol = settings.constraint_tolerance
-    off = max(sol.position_residual, sol.orientation_residual * settings.geometry.e)
-    if off > tol and not (project or settings.constraint_policy == POLICY_PROJECT):
-        raise ValueError(f"pose is {sol.position_residual:.3g} m, {sol.orientation_residual:.3g} rad off the "
-                         f"calibrated machine's 5-D pose set (constraint_tolerance {tol:g}): --project to use its "
-                         "projection")
-    modes = model.forward(sol.actuators)
-    J = model.actuator_jacobian(sol.actuators, modes.passive[modes.nearest(sol.position)])
-    velocity = None if twist is None else np.linalg.lstsq(J, np.asarray(twist, float), rcond=None)[0]
-    effort = None if wrench is None else -J.T @ np.asarray(wrench, float)
+    """`upu5dof inverse --pose` on the calibrated machine: the readings that put the measured frame at the pose (or,
+    with --project, at its projection onto the calibrated 5-D pose set), through the inverse node's solver
+    (core.calibration.solver: rates by the calibrated J, static efforts -J^T W, a mass model's on top)."""
+    from .core.calibration.solver import CalibratedPoseSolver
+    mass = None if settings.mass.is_static else settings.mass
+    solver = CalibratedPoseSolver(settings.calibration, POLICY_PROJECT if project else POLICY_REJECT,
+                                  settings.constraint_tolerance, None, mass)
+    eq = solver.equivalent(pose[:3], pose[3:], twist)                  # raises what the policy refuses
+    sol = solver.solve(pose[:3], pose[3:], twist, None, wrench)
+    reached = settings.calibration.inverse(pose[:3], pose[3:])
+    J = settings.calibration.actuator_jacobian(eq.readings, eq.passive)
     warnings = [f"outside limits: {v}" for v in reading_violations(settings.limits, sol.actuators)]
-    if off > tol:
-        warnings.append(f"projected onto the calibrated 5-D pose set: moved {sol.position_residual:.3g} m, "
-                        f"{sol.orientation_residual:.3g} rad")
+    warnings += list(sol.notes)
+    if mass is not None:
+        warnings.append("with a mass model the gravity and inertial efforts are the nominal model's at the same "
+                        "readings (docs/calibration.md)")
     return {"calibrated": True,
-            "pose": {"position": sol.position, "quaternion_xyzw": sol.quaternion,
+            "pose": {"position": reached.position, "quaternion_xyzw": reached.quaternion,
                      "target": {"position": list(pose[:3]), "quaternion_xyzw": list(pose[3:])},
-                     "residual": {"position": sol.position_residual, "orientation": sol.orientation_residual}},
-            "actuators": {"names": list(settings.joint_names), "position": sol.actuators, "velocity": velocity,
-                          "effort": effort},
+                     "residual": {"position": reached.position_residual,
+                                  "orientation": reached.orientation_residual}},
+            "actuators": {"names": list(settings.joint_names), "position": sol.actuators,
+                          "velocity": None if twist is None else sol.velocity,
+                          "effort": None if wrench is None or sol.efforts is None else sol.efforts[:5]},
             "jacobian": J, "warnings": warnings}
 
 
@@ -170,7 +174,8 @@ def print_calibrated_table(r: dict) -> None:
         print(f"status: {r['status']}, {len(r['solutions'])} assembly mode(s) of the calibrated machine")
         for k, s in enumerate(r["solutions"]):
             print(f"[{k}] measured frame position [m]:", " ".join(f"{x:.9g}" for x in s["position"]),
-                  "  quaternion xyzw:", " ".join(f"{x:.9g}" for x in s["quaternion_xyzw"]))
+                  "  quaternion xyzw:", " ".join(f"{x:.9g}" for x in s["quaternion_xyzw"]),
+                  "" if s["upright"] else " (flipped: from a nominal mode with |beta| >= 90 deg)")
     else:
         p, a = r["pose"], r["actuators"]
         print("calibrated IK: measured frame at", " ".join(f"{x:.9g}" for x in p["position"]), "quaternion xyzw",

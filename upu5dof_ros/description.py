@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .config import Settings
+from .core.calibration.parameters import rotation_from_vector
 from .core.solve import solve_inverse
 
 #: The passive joints of the URDF tree, after the five actuated ones (joint_names) in `joint_values`.
@@ -103,10 +104,7 @@ def calibrated_chain(settings: Settings) -> List[Tuple[np.ndarray, np.ndarray]]:
         if i == 2:      # prismatic: its frame at the R2 joint's point, moved along its axis by the offset
             F = previous @ _frame(np.eye(3), off[1] * axes[2])
         elif i in (0, 4):
-            w = axes[i]
-            K = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
-            turn = np.eye(3) + math.sin(j0[i]) * K + (1 - math.cos(j0[i])) * K @ K
-            F = F @ _frame(turn, np.zeros(3))
+            F = F @ _frame(rotation_from_vector(j0[i] * axes[i]), np.zeros(3))
         frames.append((np.linalg.inv(previous) @ F, axes[i]))
         previous = F
     H = model.home

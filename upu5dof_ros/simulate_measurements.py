@@ -1,7 +1,8 @@
 """`python -m upu5dof_ros.simulate_measurements PLAN.yaml --out MEASUREMENTS.yaml`: measure a plan's poses on a
 simulated built machine (docs/calibration.md, the worked example): a machine with random geometric errors of
 about --error mm and --angle deg (seeded), its FK at each planned reading (the mode nearest the nominal one), plus
-Gaussian tracker noise. It writes the true errors beside the output (TRUTH.yaml) to compare a calibration with.
+Gaussian tracker noise. It writes the true errors beside the output (<MEASUREMENTS>_truth.yaml) to compare a
+calibration with.
 
 Stand-in for a laser tracker, for trying the workflow: the package's tests judge the calibration against an
 independent model of a built machine (test/machine_truth.py), not this one.

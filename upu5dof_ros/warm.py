@@ -70,6 +70,10 @@ def warm_calibrated(s) -> None:
     data = Measurements(np.array([act, act]), pos, quat)
     residual_jacobian(model, data, predict(model, data))
     BranchTracker(settings).update(act, np.zeros(5))
+    solver = solver_for(settings)                          # one target: kernels.calibrated_ik's fused chain
+    solver.solve(modes.position[k], modes.quaternion[k])
+    solver.solve(modes.position[k], modes.quaternion[k], None, None, np.ones(6))
+    solver.solve(modes.position[k], modes.quaternion[k], np.zeros(6), None, np.ones(6))
     for n in (1, 12):
         nan = np.full((n, 6), np.nan)
         solve_targets(settings, solver_for(settings), np.repeat(modes.position[k:k + 1], n, 0),

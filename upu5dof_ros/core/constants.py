@@ -75,6 +75,15 @@ JOG_SAME_SET_POINT = 1e-9
 # Messages (nodes.messages, nodes.plans).
 #: A quaternion whose norm is within this of 1 is normalised; anything further off is rejected.
 QUATERNION_NORM_TOLERANCE = 1e-6
+#: A measured orientation (MEASUREMENTS.yaml) is normalised when its norm is within this of 1 (tracker data is
+#: written with a few digits); anything further off is refused.
+MEASURED_QUATERNION_TOLERANCE = 0.1
+#: The calibrated machine (kernels.calibrated): two FK solutions closer than this (rad, summed over the passive
+#: angles) are one mode; the grid FK falls back to spans +-CAL_GRID_SPAN rad in each passive angle; a 2x2 closure
+#: whose determinant is below CAL_SINGULAR of its terms' size is singular.
+CAL_SAME_MODE = 1e-9
+CAL_GRID_SPAN = 1.2
+CAL_SINGULAR = 1e-12
 
 #: The fields of an actuator command, in the order of a complete one (a JointTrajectoryPoint's, actuator/command's).
 COMMAND_FIELDS = ("positions", "velocities", "accelerations", "effort")

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .constants import QUATERNION_NORM_TOLERANCE
 from .errors import InputShapeError, NonFiniteInputError
 
 
@@ -38,3 +39,14 @@ def one_vector(x: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
         raise InputShapeError(f"{name}: one vector of {n} values expected here, got shape {a.shape}; use the core "
                               f"functions for batches")
     return a
+
+
+def unit_quaternion(quaternion: ArrayLike) -> NDArray[np.float64]:
+    """A quaternion xyzw (4,) normalised, or InputShapeError when its norm is not within QUATERNION_NORM_TOLERANCE
+    of 1 (the nodes' rule: a command is never silently changed)."""
+    quat = as_array(quaternion, 4, "quaternion (x, y, z, w)")
+    n = float(np.linalg.norm(quat))
+    if quat.shape != (4,) or not abs(n - 1.0) <= QUATERNION_NORM_TOLERANCE:
+        raise InputShapeError(f"quaternion (x, y, z, w) must be a unit quaternion (within "
+                              f"{QUATERNION_NORM_TOLERANCE:g}), got norm {n:.9g}")
+    return quat / n

@@ -49,7 +49,7 @@ def solver_for(settings: Settings) -> PoseSolver:
         return CalibratedPoseSolver(settings.calibration, settings.constraint_policy, settings.constraint_tolerance,
                                     settings.limits, mass)
     return PoseSolver(settings.geometry, settings.constraint_policy, settings.constraint_tolerance, settings.limits,
-                      None if settings.mass.is_static else settings.mass)
+                      mass)
 
 
 def solve_target(settings: Settings, position: Sequence[float], quat: Sequence[float],

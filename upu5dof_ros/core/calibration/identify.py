@@ -5,8 +5,11 @@ calibrated FK's measured-frame pose, in the assembly mode nearest the measuremen
 of its noise (position per coordinate; orientation as the rotation vector of R_pred R_meas^T). The Jacobian is
 exact (core.calibration.jacobian). The parameters are first reduced to the identifiable subspace of the weighted,
 column-scaled Jacobian at the nominal machine (SVD): directions with a singular value below IDENTIFIABLE_RATIO of
-the largest are reported and held at zero. A plain fit is followed by a robust one (Cauchy loss), so that a few
-gross outliers do not pull the result; measurements left over OUTLIER_SIGMA noise sigmas are reported.
+the largest are reported and held at zero. The fit runs in stages: plain least squares on the poses the nominal
+model predicts within CALM_FACTOR times the median error (a continuation: poses near a fold of the closures can
+be centimetres off at the nominal model), then on every pose, then robust (Cauchy loss, so that a few gross
+outliers do not pull the result), then plain again on the inliers (measurements within OUTLIER_SIGMA noise
+sigmas; the others are reported as outliers), whose information gives the covariance.
 """
 from __future__ import annotations
 
@@ -31,6 +34,8 @@ OUTLIER_SIGMA = 8.0
 #: How many parameters a pose set spread over the workspace identifies (structural: test_calibration checks it):
 #: from full poses, and from positions only (the measured frame's rotation is then unseen).
 STRUCTURAL_RANK = {"full": 35, "position": 32}
+#: Evaluations per least-squares stage before it stops (then the result says it did not converge).
+MAX_EVALUATIONS = 100
 #: The first fit uses the poses the nominal model predicts within this many times the median error.
 CALM_FACTOR = 3.0
 #: Default noise when the file gives none: position (m per coordinate) and orientation (rad per component).
@@ -127,6 +132,10 @@ def _inverse_left_jacobian(phi: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.eye(3) - 0.5 * K + c * K @ K
 
 
+def _subset_prediction(pred: Prediction, keep: NDArray[np.bool_]) -> Prediction:
+    return Prediction(pred.position[keep], pred.rotation[keep], pred.passive[keep])
+
+
 def predict(model: CalibratedModel, data: Measurements, passive: Optional[NDArray[np.float64]] = None
             ) -> Prediction:
     """The calibrated FK at each measurement: Newton from `passive` (N, 2) where given (the same mode as before),
@@ -139,8 +148,8 @@ def predict(model: CalibratedModel, data: Measurements, passive: Optional[NDArra
         if modes is None:
             modes = model.forward(data.readings[i])
             if modes.count == 0:
-                raise CalibrationError(f"measurements[{i}]: the calibrated machine has no assembly mode for "
-                                       f"these readings")
+                raise CalibrationError(f"measurements[{i}]: the {'nominal' if model.is_nominal else 'calibrated'} "
+                                       "machine has no assembly mode for these readings")
             cost = np.linalg.norm(modes.position - data.position[i], axis=1) / data.sigma_position
             if Rm is not None:
                 turn = rotation_vectors(_rotation(modes.quaternion) @ Rm[i].T)
@@ -236,8 +245,8 @@ def fit(residual: Callable, jacobian: Callable, z0: NDArray[np.float64], robust:
     rho the Cauchy loss at ROBUST_SCALE when robust, else plain squares."""
     from scipy.optimize import least_squares
     sol = least_squares(residual, z0, jac=jacobian, method="trf", x_scale="jac", loss="cauchy" if robust else "linear",
-                        f_scale=ROBUST_SCALE, xtol=1e-12, ftol=1e-12, gtol=1e-10, max_nfev=100)
-    return sol.x, sol.nfev
+                        f_scale=ROBUST_SCALE, xtol=1e-12, ftol=1e-12, gtol=1e-10, max_nfev=MAX_EVALUATIONS)
+    return sol.x, sol.status > 0
 
 
 class _Problem:
@@ -252,7 +261,11 @@ class _Problem:
     def __init__(self, geom: Geometry, basis: NDArray[np.float64], data: Measurements, z0: NDArray[np.float64],
                  say: Callable[[str], None], counter: list) -> None:
         self.geom, self.basis, self.data, self.say, self.counter = geom, basis, data, say, counter
-        self.starts = predict(CalibratedModel(geom, basis @ z0), data).passive
+        try:
+            self.starts = predict(CalibratedModel(geom, basis @ z0), data).passive
+        except CalibrationError as exc:
+            raise IdentificationError(f"{exc} (at the parameters of the previous fit stage: the measurements do not "
+                                      "fit one machine; check them for gross errors)") from None
         self._cache: Optional[tuple] = None
 
     def evaluate(self, z: NDArray[np.float64]):
@@ -282,8 +295,12 @@ class _Problem:
         m, pred = self.evaluate(z)
         return residual_jacobian(m, self.data, pred) @ self.basis
 
-    def fit(self, z: NDArray[np.float64], robust: bool):
-        return fit(self.residual, self.jacobian, z, robust)
+    def fit(self, z: NDArray[np.float64], robust: bool, warnings: List[str], stage: str):
+        z, converged = fit(self.residual, self.jacobian, z, robust)
+        if not converged:
+            warnings.append(f"{stage}: stopped after {MAX_EVALUATIONS} evaluations without converging")
+            self.say(f"warning: {warnings[-1]}")
+        return z
 
 
 def identify(geom: Geometry, data: Measurements, robust: bool = True,
@@ -314,21 +331,25 @@ def identify(geom: Geometry, data: Measurements, robust: bool = True,
     calm = error0 <= CALM_FACTOR * np.median(error0)
     if not calm.all() and calm.sum() * data.rows_per_pose > 2 * needed:
         say(f"plain least squares on the {int(calm.sum())} poses within {CALM_FACTOR:g} x the median error")
-        z, _ = _Problem(geom, basis, data.subset(calm), z, say, counter).fit(z, robust=False)
+        z = _Problem(geom, basis, data.subset(calm), z, say, counter).fit(z, False, warnings, "the calm poses' fit")
     say("plain least squares")
-    z, _ = _Problem(geom, basis, data, z, say, counter).fit(z, robust=False)
+    z = _Problem(geom, basis, data, z, say, counter).fit(z, False, warnings, "the plain fit")
+    keep = np.ones(data.count, bool)
     if robust:
         say("robust least squares (Cauchy loss)")
-        z, _ = _Problem(geom, basis, data, z, say, counter).fit(z, robust=True)
+        z = _Problem(geom, basis, data, z, say, counter).fit(z, True, warnings, "the robust fit")
         # then plain least squares on the inliers only: the robust loss is less efficient on Gaussian noise
         distance = np.linalg.norm(predict(CalibratedModel(geom, basis @ z), data).position - data.position, axis=1)
         inliers = distance <= OUTLIER_SIGMA * data.sigma_position
         if inliers.sum() * data.rows_per_pose > needed:
             say(f"plain least squares on the {int(inliers.sum())} inliers")
-            z, _ = _Problem(geom, basis, data.subset(inliers), z, say, counter).fit(z, robust=False)
+            z = _Problem(geom, basis, data.subset(inliers), z, say, counter).fit(z, False, warnings,
+                                                                                "the inliers' fit")
+            keep = inliers
     m = CalibratedModel(geom, basis @ z)
     pred = predict(m, data)
-    Jz = residual_jacobian(m, data, pred) @ basis
+    # the covariance of the poses the final fit used (the Cramer-Rao bound under the stated noise)
+    Jz = residual_jacobian(m, data.subset(keep), _subset_prediction(pred, keep)) @ basis
     cov_z = np.linalg.pinv(Jz.T @ Jz)
     cov = basis @ cov_z @ basis.T
     distance = np.linalg.norm(pred.position - data.position, axis=1)

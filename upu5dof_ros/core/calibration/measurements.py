@@ -17,6 +17,7 @@ from typing import Any, List, Optional, Sequence
 
 import numpy as np
 
+from ..constants import MEASURED_QUATERNION_TOLERANCE
 from ..errors import Upu5dofError
 from ..files import read_yaml_file
 from ..geometry import Limits
@@ -95,7 +96,7 @@ def parse_measurements(data: Any, limits: Limits, where: str = "measurements") -
         if "orientation" in row:
             quat = _numbers(row["orientation"], 4, f"{at}.orientation")
             norm = math.sqrt(sum(x * x for x in quat))
-            if not 0.9 < norm < 1.1:
+            if not abs(norm - 1.0) <= MEASURED_QUATERNION_TOLERANCE:
                 raise MeasurementError(f"{at}.orientation is not a unit quaternion (norm {norm:.6g})")
             orientations.append([x / norm for x in quat])
     if orientations and len(orientations) != len(rows):

@@ -16,12 +16,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..constants import MAX_SOLUTIONS, STATUSES
 from ..errors import InputShapeError, NonFiniteInputError, Upu5dofError
-from ..geometry import Geometry
+from ..geometry import Geometry, Rebuilt
 from ..kernels import calibrated as kernel
 from ..kernels import calibrated_ik as ik_kernel
 from ..kernels.layout import (CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_OFFSETS,
                               CAL_POINTS, CF_POS, CF_QUAT, CF_SIZE, CF_THETA, CF_UPRIGHT)
-from ..validation import as_array
+from ..validation import as_array, unit_quaternion
 from . import parameters as table
 
 
@@ -64,7 +64,7 @@ class CalibratedInverse:
 
 
 @dataclass(frozen=True)
-class CalibratedModel:
+class CalibratedModel(Rebuilt):
     """A built machine: the nominal geometry and its error vector (parameters.NAMES), packed for the kernels."""
 
     geometry: Geometry
@@ -104,7 +104,7 @@ class CalibratedModel:
     def track(self, readings: ArrayLike, passive: ArrayLike) -> Optional[CalibratedModes]:
         """The one mode reached by Newton from the previous passive angles (2,), or None when it did not converge."""
         act = _readings(readings)
-        theta = np.array(passive, dtype=np.float64)
+        theta = _passive(passive).copy()
         row = np.empty((1, CF_SIZE))
         if not kernel.track_mode(self.packed, act, theta, row[0]):
             return None
@@ -114,11 +114,7 @@ class CalibratedModel:
         """Readings that put the measured frame at (position, quaternion xyzw), or nearest it on the calibrated 5-D
         pose set (the residuals say how far: the caller's constraint policy decides)."""
         pos = as_array(position, 3, "position")
-        quat = as_array(quaternion, 4, "quaternion (x, y, z, w)")
-        n = float(np.linalg.norm(quat))
-        if not 0.5 < n < 2.0:
-            raise InputShapeError(f"quaternion must be a unit quaternion, got norm {n:.6g}")
-        quat = quat / n
+        quat = unit_quaternion(quaternion)
         act, p_out, q_out, theta = np.empty(5), np.empty(3), np.empty(4), np.empty(2)
         dp, dr, iterations = ik_kernel.inverse_pose(self.geometry.packed, self.packed, pos, quat, act, p_out, q_out,
                                                     theta)
@@ -129,7 +125,7 @@ class CalibratedModel:
     # -- the chain, for descriptions (URDF) and tests -------------------------------------------------------------
     def joints(self, readings: ArrayLike, passive: ArrayLike) -> NDArray[np.float64]:
         """The chain's joint values (alpha, theta2, r2, theta3, lambda) for readings (5,) and passive angles (2,)."""
-        act, th = np.asarray(readings, np.float64), np.asarray(passive, np.float64)
+        act, th = _readings(readings), _passive(passive)
         j = np.empty(5)
         kernel.joints_from(self.packed, act, float(th[0]), float(th[1]), j)
         return j
@@ -168,7 +164,7 @@ class CalibratedModel:
         frame's origin) on the platform are -J^T W; the wrench the drives exert is J^T f (virtual work)."""
         act = _readings(readings)
         J = np.empty((6, 5))
-        if kernel.actuator_jacobian(self.packed, act, np.asarray(passive, np.float64), J) == 0.0:
+        if kernel.actuator_jacobian(self.packed, act, _passive(passive), J) == 0.0:
             raise CalibrationError("the closure of the SPS legs is singular here (a singular pose)")
         return J
 
@@ -178,6 +174,13 @@ def _readings(readings: ArrayLike) -> NDArray[np.float64]:
     if act.shape != (5,):
         raise InputShapeError(f"one reading vector (5,) at a time, got shape {act.shape}")
     return np.ascontiguousarray(act)
+
+
+def _passive(passive: ArrayLike) -> NDArray[np.float64]:
+    th = as_array(passive, 2, "passive angles (theta2, theta3)")
+    if th.shape != (2,):
+        raise InputShapeError(f"passive angles (theta2, theta3) must have shape (2,), got {th.shape}")
+    return np.ascontiguousarray(th)
 
 
 def _modes(rows: NDArray[np.float64], status: str) -> CalibratedModes:

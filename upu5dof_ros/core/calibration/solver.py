@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..constants import POLICY_PROJECT
-from ..errors import InputShapeError, Upu5dofError
+from ..errors import Upu5dofError
 from ..kernels import calibrated as kernel
 from ..kernels import calibrated_ik as ik_kernel
 from ..kernels import layout
@@ -31,7 +31,7 @@ from ..motion import ForwardMode
 from ..jacobian import forward_velocity
 from ..solve import PoseSolver, solve_inverse
 from ..solution import PoseBatch
-from ..validation import as_array
+from ..validation import as_array, unit_quaternion
 from .model import CalibratedModel, CalibrationError
 
 
@@ -51,6 +51,25 @@ def measured_mode(model: CalibratedModel, mode: ForwardMode, readings: NDArray[n
     return ForwardMode(q=mode.q, position=row[CF_POS:CF_POS + 3], quaternion=row[CF_QUAT:CF_QUAT + 4],
                        condition=mode.condition, twist=twist if rates is not None else None, accel=mode.accel,
                        notes=mode.notes, upright=mode.upright, passive=row[CF_THETA:CF_THETA + 2])
+
+
+#: Why a calibrated target has no statics (the same words on every path).
+SINGULAR_CLOSURE = "the calibrated machine's SPS closure is singular at this pose: efforts undefined"
+
+
+def pose_set_notes(geom, policy: str, tolerance: float, position_residual: float, orientation_residual: float
+                   ) -> List[str]:
+    """The constraint policy on a 6-D target's distance to the calibrated 5-D pose set (position m, orientation rad
+    times the platform radius e): [] when within tolerance, the projection's note under 'project', else
+    CalibrationError (the node, the CLI and the batch paths all judge here)."""
+    dp, dr = position_residual, orientation_residual
+    if max(dp, dr * geom.e) <= tolerance:
+        return []
+    if policy != POLICY_PROJECT:
+        raise CalibrationError(f"pose is off the calibrated machine's 5-D pose set by {dp:.3g} m, {dr:.3g} rad "
+                               f"(constraint_tolerance {tolerance:g}); policy '{policy}': project it with "
+                               "constraint_policy project (CLI --project)")
+    return [f"pose projected onto the calibrated 5-D pose set: moved {dp:.3g} m, {dr:.3g} rad"]
 
 
 @dataclass(frozen=True)
@@ -82,25 +101,19 @@ class CalibratedPoseSolver:
             raise CalibrationError("calibrated IK did not converge for this pose (far outside the workspace?)")
         if code == layout.EQUIV_NO_NOMINAL:
             raise CalibrationError("the nominal machine has no upright pose for these calibrated readings")
-        dp, dr = float(out[layout.EQ_RES_POS]), float(out[layout.EQ_RES_ROT])
-        if max(dp, dr * self.geom.e) > self.tolerance:
-            if self.policy != POLICY_PROJECT:
-                raise CalibrationError(f"pose is off the calibrated machine's 5-D pose set by {dp:.3g} m, {dr:.3g} "
-                                       f"rad (constraint_tolerance {self.tolerance:g}); policy '{self.policy}'")
-            return [f"pose projected onto the calibrated 5-D pose set ({dp:.3g} m, {dr:.3g} rad)"]
-        return []
+        if code == layout.EQUIV_SINGULAR:
+            raise CalibrationError(SINGULAR_CLOSURE)
+        return pose_set_notes(self.geom, self.policy, self.tolerance, float(out[layout.EQ_RES_POS]),
+                              float(out[layout.EQ_RES_ROT]))
 
     def equivalent(self, position: ArrayLike, quaternion: ArrayLike, twist: ArrayLike | None = None) -> Equivalent:
         """The target's equivalent nominal pose (one kernel call: kernels.calibrated_ik.equivalent_pose) and, with
         a twist, the rates by the calibrated J (least squares: the residual is judged by the policy)."""
         pos = as_array(position, 3, "position")
-        quat = as_array(quaternion, 4, "quaternion (x, y, z, w)")
-        n = float(np.linalg.norm(quat))
-        if not 0.5 < n < 2.0:
-            raise InputShapeError(f"quaternion must be a unit quaternion, got norm {n:.6g}")
+        quat = unit_quaternion(quaternion)
         out = np.empty(layout.EQ_SIZE)
         out[layout.EQ_CODE] = ik_kernel.equivalent_pose(self.geom.packed, self.model.packed, np.ascontiguousarray(pos),
-                                                        np.ascontiguousarray(quat / n), out)
+                                                        np.ascontiguousarray(quat), out)
         notes = self._judge(out)
         readings, passive = out[layout.EQ_ACT:layout.EQ_ACT + 5], out[layout.EQ_THETA:layout.EQ_THETA + 2]
         q = out[layout.EQ_Q:layout.EQ_Q + 5]
@@ -124,7 +137,11 @@ class CalibratedPoseSolver:
         total moved by as much (what kernels.calibrated_ik.calibrated_inverse_chain does in the kernel)."""
         if wrench is None or buffer[layout.CX_STATUS] != 0:
             return
-        static = -self.model.actuator_jacobian(eq.readings, eq.passive).T @ np.asarray(wrench, dtype=np.float64)
+        try:
+            J = self.model.actuator_jacobian(eq.readings, eq.passive)
+        except CalibrationError:
+            raise CalibrationError(SINGULAR_CLOSURE) from None
+        static = -J.T @ np.asarray(wrench, dtype=np.float64)
         buffer[layout.CX_EFF:layout.CX_EFF + 5] += static - buffer[layout.CX_STATIC:layout.CX_STATIC + 5]
         buffer[layout.CX_STATIC:layout.CX_STATIC + 5] = static
 
@@ -155,8 +172,7 @@ class CalibratedPoseSolver:
         if extra[layout.EQ_CODE] != layout.EQUIV_OK:
             self.equivalent(position, quaternion, None)                  # raises the reason
             raise CalibrationError("calibrated IK failed for this pose")
-        notes = [] if max(extra[layout.EQ_RES_POS], extra[layout.EQ_RES_ROT] * self.geom.e) <= self.tolerance \
-            else self._judge(extra)
+        notes = self._judge(extra)
         sol = self.inner._result(out, inp)
         if notes:
             sol.notes.extend(notes)
@@ -182,6 +198,9 @@ class CalibratedPoseSolver:
             eqs.append(eq)
         batch = self.inner.solve_batch(P, Q, V, accels, wrench, first)
         for i, eq in enumerate(eqs):
-            self._calibrated_statics(batch.buffer[i], eq, wrench)
+            try:
+                self._calibrated_statics(batch.buffer[i], eq, wrench)
+            except Upu5dofError as exc:
+                raise type(exc)(f"point {i + first}: {exc}") from None
         batch.notes.extend(notes)
         return batch

@@ -28,6 +28,7 @@ SUGGEST_CONDITION_FRACTION = 0.1
 #: the errors of a built machine): near a fold of the closures a pose is very sensitive to the errors (an optimal
 #: design would like it), but the built machine may not assemble there at all.
 SUGGEST_READING_MARGIN = 5e-3
+#: ... "the pose's mode" there: a mode whose beta is within this of the candidate's (rad).
 SUGGEST_BETA_MATCH = 0.05
 #: Ridge of the information matrix the greedy selection starts from (relative to its largest diagonal entry).
 RIDGE = 1e-9

@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 
-from ..constants import CAL_GRID, CAL_NEWTON_MAX, CAL_NEWTON_STEP, CAL_STEP_LIMIT, MAX_SOLUTIONS
+from ..constants import (CAL_GRID, CAL_GRID_SPAN, CAL_NEWTON_MAX, CAL_NEWTON_STEP, CAL_SAME_MODE, CAL_SINGULAR,
+                         CAL_STEP_LIMIT, FK_OK, MAX_SOLUTIONS)
 from . import equations
 from . import forward as nominal
 from .jit import kernel
@@ -133,8 +134,9 @@ def leg_rate_row(cal, RG, tG, W, P, k, x, u, row):
         u[a] = x[a] - cal[CAL_BASE_BALLS + 3 * k + a]
         n += u[a] * u[a]
     n = math.sqrt(n)
+    inv = 1.0 / n if n > 0.0 else 0.0                # a zero-length leg (no valid reading gives one)
     for a in range(3):
-        u[a] /= n
+        u[a] *= inv
     for i in range(5):
         if i == CAL_R2:
             row[i] = u[0] * W[i, 0] + u[1] * W[i, 1] + u[2] * W[i, 2]
@@ -158,7 +160,7 @@ def solve_passive(cal, act, theta, j, RG, tG, W, P):
         f1 = leg_rate_row(cal, RG, tG, W, P, 1, x, u, row1) - (act[2] + cal[CAL_OFFSETS + 2])
         a, b, c, d = row0[CAL_THETA2], row0[CAL_THETA3], row1[CAL_THETA2], row1[CAL_THETA3]
         det = a * d - b * c
-        if not abs(det) > 1e-12 * (abs(a * d) + abs(b * c) + 1e-300):
+        if not abs(det) > CAL_SINGULAR * (abs(a * d) + abs(b * c) + 1e-300):
             return -1
         d0 = -(d * f0 - b * f1) / det
         d1 = -(-c * f0 + a * f1) / det
@@ -248,8 +250,9 @@ def write_mode(cal, RG, tG, theta, upright, row):
 @kernel
 def forward_modes(G, cal, act, out):
     """Every assembly mode of the calibrated machine for readings act (5,) into out (6, CF_SIZE), in the order of
-    the nominal modes they start from (kernels.forward on the joint values: readings + offsets). Returns (the
-    nominal status code, the number of modes found)."""
+    the nominal modes they start from (kernels.forward on the joint values: readings + offsets), or from a grid
+    of passive angles (upright modes) when none of those leads to one. Returns (FK_OK when a mode was found, else
+    the nominal status code; the number of modes found)."""
     true_act = np.empty(5)
     for a in range(5):
         true_act[a] = act[a] + cal[CAL_OFFSETS + a]
@@ -264,7 +267,7 @@ def forward_modes(G, cal, act, out):
             continue
         twin = False
         for k in range(n):
-            if abs(out[k, CF_THETA] - theta[0]) + abs(out[k, CF_THETA + 1] - theta[1]) < 1e-9:
+            if abs(out[k, CF_THETA] - theta[0]) + abs(out[k, CF_THETA + 1] - theta[1]) < CAL_SAME_MODE:
                 twin = True
         if not twin:
             write_mode(cal, RG, tG, theta, up[m], out[n])
@@ -274,19 +277,19 @@ def forward_modes(G, cal, act, out):
         # does, near a fold): Newton from a grid of passive angles, the upright modes only
         for a in range(CAL_GRID):
             for b in range(CAL_GRID):
-                theta[0] = -1.2 + 2.4 * a / (CAL_GRID - 1)
-                theta[1] = -1.2 + 2.4 * b / (CAL_GRID - 1)
+                theta[0] = CAL_GRID_SPAN * (2.0 * a / (CAL_GRID - 1) - 1.0)
+                theta[1] = CAL_GRID_SPAN * (2.0 * b / (CAL_GRID - 1) - 1.0)
                 if solve_passive(cal, act, theta, j, RG, tG, W, P) < 0 or n == MAX_SOLUTIONS:
                     continue
                 upright = abs(theta[0] + theta[1]) < 0.5 * math.pi
                 twin = not upright
                 for k in range(n):
-                    if abs(out[k, CF_THETA] - theta[0]) + abs(out[k, CF_THETA + 1] - theta[1]) < 1e-9:
+                    if abs(out[k, CF_THETA] - theta[0]) + abs(out[k, CF_THETA + 1] - theta[1]) < CAL_SAME_MODE:
                         twin = True
                 if not twin:
                     write_mode(cal, RG, tG, theta, True, out[n])
                     n += 1
-    return code, n
+    return (FK_OK if n > 0 else code), n
 
 
 @kernel
@@ -334,7 +337,7 @@ def actuator_jacobian(cal, act, theta, J):
     a, b, c, d = row0[CAL_THETA2], row0[CAL_THETA3], row1[CAL_THETA2], row1[CAL_THETA3]
     det = a * d - b * c
     scale = abs(a * d) + abs(b * c)
-    if not abs(det) > 1e-12 * (scale + 1e-300):
+    if not abs(det) > CAL_SINGULAR * (scale + 1e-300):
         return 0.0
     # chain joint rates per reading rate: column k of D (5x5), readings r1 r2 r3 alpha lambda
     D = np.zeros((5, 5))

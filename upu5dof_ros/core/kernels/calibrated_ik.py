@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from ..constants import CAL_NEWTON_MAX, CAL_NEWTON_STEP, MAX_SOLUTIONS
+from ..constants import CAL_NEWTON_MAX, CAL_NEWTON_STEP, MAX_SOLUTIONS, QUATERNION_NORM_TOLERANCE
 from . import equations
 from . import forward as nominal
 from .calibrated import (actuator_jacobian, chain, frame_jacobian, frame_pose, leg_rate_row, nominal_passive,
@@ -19,7 +19,7 @@ from .jit import kernel
 from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CAL_THETA2, CAL_THETA3, CI_POS, CI_QUAT, CI_W,
                      CX_EFF, CX_SIZE, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CODE, EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q,
                      EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_THETA, EQUIV_BAD_INPUT, EQUIV_NO_IK, EQUIV_NO_NOMINAL,
-                     EQUIV_OK, G_A, G_E, G_M, G_e)
+                     EQUIV_OK, EQUIV_SINGULAR, G_A, G_E, G_M, G_e)
 from .linalg6 import solve_square
 from .simulate import pose_from_actuators
 
@@ -38,8 +38,21 @@ def rotation_error(RA, RB, out):
     sn = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
     cs = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0)
     angle = math.atan2(sn, cs)
-    f = angle / sn if sn > 1e-300 else 1.0
-    out[0], out[1], out[2] = v0 * f, v1 * f, v2 * f
+    if sn > 1e-9 or cs > 0.0:
+        f = angle / sn if sn > 1e-300 else 1.0
+        out[0], out[1], out[2] = v0 * f, v1 * f, v2 * f
+        return
+    # a half turn (sin ~ 0, cos ~ -1): the axis from the symmetric part, M = 2 u u^T - I
+    k = 0
+    for a in range(1, 3):
+        if M[a, a] > M[k, k]:
+            k = a
+    u = np.empty(3)
+    uk = math.sqrt(max(0.5 * (M[k, k] + 1.0), 0.0))
+    for a in range(3):
+        u[a] = uk if a == k else 0.5 * (M[a, k] + M[k, a]) / (2.0 * uk) if uk > 0.0 else 0.0
+    for a in range(3):
+        out[a] = angle * u[a]
 
 
 @kernel
@@ -187,7 +200,7 @@ def calibrated_inverse_chain(G, cal, inp, extra):
     finite = math.isfinite(n)
     for a in range(3):
         finite = finite and math.isfinite(inp[CI_POS + a])
-    if not (finite and 0.5 < n < 2.0):
+    if not (finite and abs(n - 1.0) <= QUATERNION_NORM_TOLERANCE):
         extra[EQ_CODE] = EQUIV_BAD_INPUT              # the caller says why
         return np.zeros(CX_SIZE)
     for a in range(4):
@@ -208,6 +221,7 @@ def calibrated_inverse_chain(G, cal, inp, extra):
         return out
     J = np.empty((6, 5))
     if actuator_jacobian(cal, extra[EQ_ACT:EQ_ACT + 5], extra[EQ_THETA:EQ_THETA + 2], J) == 0.0:
+        extra[EQ_CODE] = EQUIV_SINGULAR
         return out
     for k in range(5):
         s = 0.0

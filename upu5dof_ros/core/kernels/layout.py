@@ -92,4 +92,4 @@ CF_THETA, CF_POS, CF_QUAT, CF_UPRIGHT, CF_SIZE = 0, 2, 5, 9, 10
 #    (4), the position and orientation residuals, the passive angles (2), and the status code (EQUIV_*).
 EQ_ACT, EQ_POS, EQ_QUAT, EQ_Q, EQ_NOM_POS, EQ_NOM_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_THETA, EQ_CODE, EQ_SIZE = \
     0, 5, 8, 12, 17, 20, 24, 25, 26, 28, 29
-EQUIV_OK, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_BAD_INPUT = 0, 1, 2, 3
+EQUIV_OK, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_BAD_INPUT, EQUIV_SINGULAR = 0, 1, 2, 3, 4
