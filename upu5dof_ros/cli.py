@@ -178,7 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
     inv.add_argument("--accel", nargs=6, type=float, metavar="A", help="ax ay az ex ey ez (m/s2, rad/s2)")
     inv.add_argument("--wrench", nargs=6, type=float, metavar="W",
                      help="Fx Fy Fz Tx Ty Tz on the platform at o (N, N m)")
-    inv.add_argument("--project", action="store_true", help="project an inadmissible twist/accel instead of refusing")
+    inv.add_argument("--project", action="store_true", help="project an inadmissible pose/twist/accel instead of "
+                     "refusing (also with constraint_policy: project in --config)")
     fwd = sub.add_parser("forward", help="actuators -> every assembly mode")
     fwd.add_argument("--actuators", nargs=5, type=float, required=True, metavar=("R1", "R2", "R3", "ALPHA", "LAMBDA"))
     fwd.add_argument("--rates", nargs=5, type=float, metavar="RATE", help="actuator rates (m/s, rad/s)")
@@ -268,13 +269,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 raise ValueError(f"--prefix must be letters, digits, '_' or '/', got {args.prefix!r}")
             sys.stdout.write(urdf(prefixed(settings, args.prefix) if args.prefix else settings, args.ros2_control))
             return 0
+        # --project, or constraint_policy: project in --config (the nodes' parameter), projects off-constraint input
+        project = getattr(args, "project", False) or settings.constraint_policy == POLICY_PROJECT
         if args.command == "inverse" and args.pose is not None and settings.calibration is not None:
             if args.accel is not None:
                 raise ValueError("--accel is not modelled on the calibrated machine (twist and wrench are)")
-            report = calibrated_inverse_report(settings, args.pose, args.twist, args.wrench, args.project)
+            report = calibrated_inverse_report(settings, args.pose, args.twist, args.wrench, project)
             printer = print_calibrated_table
         elif args.command == "inverse":
-            report = inverse_report(settings, args.q, args.twist, args.accel, args.wrench, args.project, args.pose)
+            report = inverse_report(settings, args.q, args.twist, args.accel, args.wrench, project, args.pose)
             printer = print_inverse_table
         elif args.command == "forward" and settings.calibration is not None:
             if args.accels is not None:
