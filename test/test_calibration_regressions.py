@@ -60,3 +60,24 @@ def test_a_pickled_calibrated_model_has_a_read_only_packed_model():
     model = CalibratedModel(GEOM, np.full(table.SIZE, 1e-4))
     copy = pickle.loads(pickle.dumps(model))
     assert not copy.packed.flags.writeable and np.array_equal(copy.packed, model.packed)
+
+
+@pytest.mark.parametrize("policy, code", [("reject", 2), ("project", 0)])
+def test_constraint_policy_in_the_config_decides_like_project(tmp_path, capsys, policy, code):
+    """A pose 0.1 mm off the calibrated pose set: refused under 'reject', projected under 'project' in --config
+    (the issue: 'with constraint_policy: project (or --project)'); --project alone projects too."""
+    rng = np.random.default_rng(5)
+    model = CalibratedModel(GEOM, 1e-3 * rng.standard_normal(table.SIZE))
+    doc = calibrated_file(None, model)
+    doc["/**"]["ros__parameters"]["constraint_policy"] = policy
+    path = tmp_path / "cal.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    home = np.array([0.15, 0.0, 0.2, 0.0, 1.1])
+    from upu5dof_ros.core.solve import solve_inverse
+    modes = model.forward(solve_inverse(GEOM, home).actuators)
+    k = modes.nearest(solve_inverse(GEOM, home).ik.o)
+    pose = [*(modes.position[k] + [1e-4, 0, 0]), *modes.quaternion[k]]
+    assert main(["inverse", "--pose", *map(str, pose), "--config", str(path), "--json"]) == code
+    err = capsys.readouterr().err
+    assert (code == 2) == ("off the calibrated machine's 5-D pose set" in err)
+    assert main(["inverse", "--pose", *map(str, pose), "--config", str(path), "--project", "--json"]) == 0
