@@ -73,7 +73,8 @@ def calibrate_command(args: argparse.Namespace, settings: Settings) -> dict:
     if args.suggest is not None:
         from .core.calibration.suggest import suggest_poses
         t0 = time.perf_counter()
-        s = suggest_poses(base_model, settings.limits, args.suggest, args.position_only, seed=args.seed)
+        s = suggest_poses(base_model, settings.limits, args.suggest, args.position_only, seed=args.seed,
+                          progress=_say)
         doc = measurements_document(s["readings"])
         if args.out:
             Path(args.out).write_text(yaml.safe_dump(doc, sort_keys=False))

@@ -136,16 +136,20 @@ def optimal_design(A: NDArray[np.float64], P: NDArray[np.float64], n: int, excha
 
 
 def suggest_poses(model: CalibratedModel, limits: Limits, n: int, position_only: bool = False,
-                  candidates: Optional[int] = None, seed: int = 0) -> dict:
+                  candidates: Optional[int] = None, seed: int = 0, progress=None) -> dict:
     """{"q", "readings" (n, 5), "rank", "log_det"}: the n poses to measure (D-optimal among random candidates)."""
     if n < 1:
         raise ValueError(f"--suggest needs at least one pose, got {n}")
     rng = np.random.default_rng(seed)
     count = candidates if candidates is not None else max(1500, 20 * n)
+    say = progress or (lambda _msg: None)
+    say(f"drawing {count} candidate poses inside the limits")
     q, readings = candidate_poses(model, limits, count, rng)
     if len(q) < n:
         raise ValueError(f"only {len(q)} well-conditioned poses found inside the limits: fewer than the {n} asked")
+    say(f"{len(q)} candidates: their information ({'positions' if position_only else 'full poses'})")
     A, rank = _information_blocks(model, q, readings, position_only)
+    say(f"choosing {n} of them (D-optimal start, I-optimal exchanges)")
     pick = optimal_design(A, A[:, :3], n)
     F = np.einsum("mri,mrj->ij", A[pick], A[pick])
     return {"q": q[pick], "readings": readings[pick], "rank": rank,
