@@ -104,19 +104,25 @@ class PoseSolver:
             t[layout.CI_CHECK_LIMITS] = 1.0
         self._template = t
 
+    def input_for(self, position, quaternion, twist=None, accel=None, wrench=None) -> NDArray[np.float64]:
+        """The chain's input buffer (CI_*) for one target: the template with the target's values (ValueError or
+        TypeError when a value has the wrong shape)."""
+        inp = self._template.copy()
+        inp[layout.CI_POS:layout.CI_POS + 3] = position
+        inp[layout.CI_QUAT:layout.CI_QUAT + 4] = quaternion
+        if twist is not None:
+            inp[layout.CI_V:layout.CI_V + 6] = twist
+        if accel is not None:
+            inp[layout.CI_A:layout.CI_A + 6] = accel
+            inp[layout.CI_ACCEL_GIVEN] = 1.0
+        if wrench is not None:
+            inp[layout.CI_W:layout.CI_W + 6] = wrench
+        return inp
+
     def solve(self, position, quaternion, twist=None, accel=None, wrench=None) -> InverseSolution:
         """As solve_pose(geom, position, quaternion, twist, accel, wrench, policy, tolerance, limits, mass)."""
-        inp = self._template.copy()
         try:
-            inp[layout.CI_POS:layout.CI_POS + 3] = position
-            inp[layout.CI_QUAT:layout.CI_QUAT + 4] = quaternion
-            if twist is not None:
-                inp[layout.CI_V:layout.CI_V + 6] = twist
-            if accel is not None:
-                inp[layout.CI_A:layout.CI_A + 6] = accel
-                inp[layout.CI_ACCEL_GIVEN] = 1.0
-            if wrench is not None:
-                inp[layout.CI_W:layout.CI_W + 6] = wrench
+            inp = self.input_for(position, quaternion, twist, accel, wrench)
         except (ValueError, TypeError):                   # the shape errors of solve_pose
             return solve_pose(self.geom, position, quaternion, twist, accel, wrench, self.policy, self.tolerance,
                               mass=self.mass)

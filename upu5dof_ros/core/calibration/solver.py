@@ -155,15 +155,8 @@ class CalibratedPoseSolver:
             self._calibrated_statics(sol.buffer, eq, wrench)
             sol.notes.extend(eq.notes)
             return sol
-        inp = self.inner._template.copy()
         try:
-            inp[layout.CI_POS:layout.CI_POS + 3] = position
-            inp[layout.CI_QUAT:layout.CI_QUAT + 4] = quaternion
-            if accel is not None:
-                inp[layout.CI_A:layout.CI_A + 6] = accel
-                inp[layout.CI_ACCEL_GIVEN] = 1.0
-            if wrench is not None:
-                inp[layout.CI_W:layout.CI_W + 6] = wrench
+            inp = self.inner.input_for(position, quaternion, None, accel, wrench)
         except (ValueError, TypeError):
             self.equivalent(position, quaternion, None)                  # raises the shape error
             raise
