@@ -151,8 +151,7 @@ def calibrated_inverse_report(settings: Settings, pose: Sequence[float], twist=N
     solver = CalibratedPoseSolver(settings.calibration, POLICY_PROJECT if project else POLICY_REJECT,
                                   settings.constraint_tolerance, None, mass)
     eq = solver.equivalent(pose[:3], pose[3:], twist)                  # raises what the policy refuses
-    sol = solver.solve(pose[:3], pose[3:], twist, None, wrench)
-    reached = settings.calibration.inverse(pose[:3], pose[3:])
+    sol = solver.solve_equivalent(eq, None, wrench)
     J = settings.calibration.actuator_jacobian(eq.readings, eq.passive)
     warnings = [f"outside limits: {v}" for v in reading_violations(settings.limits, sol.actuators)]
     warnings += list(sol.notes)
@@ -160,10 +159,9 @@ def calibrated_inverse_report(settings: Settings, pose: Sequence[float], twist=N
         warnings.append("with a mass model the gravity and inertial efforts are the nominal model's at the same "
                         "readings (docs/calibration.md)")
     return {"calibrated": True,
-            "pose": {"position": reached.position, "quaternion_xyzw": reached.quaternion,
+            "pose": {"position": eq.reached_position, "quaternion_xyzw": eq.reached_quaternion,
                      "target": {"position": list(pose[:3]), "quaternion_xyzw": list(pose[3:])},
-                     "residual": {"position": reached.position_residual,
-                                  "orientation": reached.orientation_residual}},
+                     "residual": {"position": eq.residuals[0], "orientation": eq.residuals[1]}},
             "actuators": {"names": list(settings.joint_names), "position": sol.actuators,
                           "velocity": None if twist is None else sol.velocity,
                           "effort": None if wrench is None or sol.efforts is None else sol.efforts[:5]},

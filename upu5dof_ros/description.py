@@ -96,7 +96,7 @@ def calibrated_chain(settings: Settings) -> List[Tuple[np.ndarray, np.ndarray]]:
     model = settings.calibration
     axes, points = model.screws
     off = model.offsets
-    j0 = np.array([off[3], 0.0, off[1], 0.0, off[4]])
+    j0 = model.joints(np.zeros(5), np.zeros(2))           # zero readings: the joint values are the offsets
     pre = model.prefixes(j0)
     frames, previous = [], np.eye(4)
     for i in range(5):

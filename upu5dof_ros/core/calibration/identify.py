@@ -14,6 +14,7 @@ sigmas; the others are reported as outliers), whose information gives the covari
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable, Dict, List, Optional
 
 import numpy as np
@@ -21,6 +22,7 @@ from numpy.typing import NDArray
 
 from ..errors import Upu5dofError
 from ..geometry import Geometry
+from ..pose import matrix_from_quaternion
 from . import parameters as table
 from .jacobian import joint_values, pose_jacobian
 from .model import CalibratedModel, CalibrationError
@@ -65,6 +67,11 @@ class Measurements:
     def rows_per_pose(self) -> int:
         return 3 if self.orientation is None else 6
 
+    @cached_property
+    def rotation(self) -> NDArray[np.float64]:
+        """(N, 3, 3) the measured orientations as matrices (orientation given)."""
+        return _rotation(self.orientation)
+
     def subset(self, keep: NDArray[np.bool_]) -> "Measurements":
         return Measurements(self.readings[keep], self.position[keep],
                             None if self.orientation is None else self.orientation[keep],
@@ -105,10 +112,13 @@ class Identification:
 
 
 def _rotation(quat: NDArray[np.float64]) -> NDArray[np.float64]:
-    x, y, z, w = np.moveaxis(quat / np.linalg.norm(quat, axis=-1, keepdims=True), -1, 0)
-    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-                     np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-                     np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], -2)
+    """Rotation matrices of quaternions xyzw (..., 4), normalised first."""
+    return matrix_from_quaternion(quat / np.linalg.norm(quat, axis=-1, keepdims=True))
+
+
+def _turns(data: Measurements, pred: Prediction) -> NDArray[np.float64]:
+    """(N, 3): the rotation vectors of R_pred R_meas^T (the measured orientations must be given)."""
+    return rotation_vectors(pred.rotation @ np.swapaxes(data.rotation, -1, -2))
 
 
 def rotation_vectors(R: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -142,7 +152,7 @@ def predict(model: CalibratedModel, data: Measurements, passive: Optional[NDArra
     else every mode, keeping the one nearest the measured position (and orientation, when measured)."""
     n = data.count
     pos, rot, th = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 2))
-    Rm = None if data.orientation is None else _rotation(data.orientation)
+    Rm = None if data.orientation is None else data.rotation
     for i in range(n):
         modes = model.track(data.readings[i], passive[i]) if passive is not None else None
         if modes is None:
@@ -166,8 +176,7 @@ def residuals(data: Measurements, pred: Prediction) -> NDArray[np.float64]:
     r = (pred.position - data.position) / data.sigma_position
     if data.orientation is None:
         return r
-    turn = rotation_vectors(pred.rotation @ np.swapaxes(_rotation(data.orientation), -1, -2))
-    return np.concatenate([r, turn / data.sigma_orientation], axis=1)
+    return np.concatenate([r, _turns(data, pred) / data.sigma_orientation], axis=1)
 
 
 def residual_jacobian(model: CalibratedModel, data: Measurements, pred: Prediction) -> NDArray[np.float64]:
@@ -177,8 +186,7 @@ def residual_jacobian(model: CalibratedModel, data: Measurements, pred: Predicti
     J[:, :3] /= data.sigma_position
     if data.orientation is None:
         return J[:, :3].reshape(-1, table.SIZE)
-    turn = rotation_vectors(pred.rotation @ np.swapaxes(_rotation(data.orientation), -1, -2))
-    J[:, 3:] = np.einsum("nij,njc->nic", _inverse_left_jacobian(turn), J[:, 3:]) / data.sigma_orientation
+    J[:, 3:] = np.einsum("nij,njc->nic", _inverse_left_jacobian(_turns(data, pred)), J[:, 3:]) / data.sigma_orientation
     return J.reshape(-1, table.SIZE)
 
 
@@ -189,8 +197,7 @@ def rms(data: Measurements, pred: Prediction, keep: Optional[NDArray[np.bool_]] 
         return {"position": float("nan"), **({} if data.orientation is None else {"orientation": float("nan")})}
     out = {"position": float(np.sqrt(np.mean(np.sum((pred.position - data.position)[keep] ** 2, axis=1))))}
     if data.orientation is not None:
-        turn = rotation_vectors(pred.rotation @ np.swapaxes(_rotation(data.orientation), -1, -2))
-        out["orientation"] = float(np.sqrt(np.mean(np.sum(turn[keep] ** 2, axis=1))))
+        out["orientation"] = float(np.sqrt(np.mean(np.sum(_turns(data, pred)[keep] ** 2, axis=1))))
     return out
 
 

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from ..geometry import Geometry
 from ..kernels import calibrated as kernel
 from ..kernels.layout import (CAL_ALPHA, CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_T, CAL_LAMBDA,
-                              CAL_OFFSETS, CAL_POINTS, CAL_R2, CAL_THETA2, CAL_THETA3)
+                              CAL_POINTS, CAL_R2, CAL_THETA2, CAL_THETA3)
 from . import parameters as table
 
 #: Complex-step size: the derivative is Im f(p + i h) / h, exact to rounding for any small h.
@@ -121,11 +121,7 @@ def pose_jacobian(geom: Geometry, p: NDArray[np.float64], cal: NDArray[np.float6
 def joint_values(cal: NDArray[np.float64], readings: NDArray[np.float64], passive: NDArray[np.float64]
                  ) -> NDArray[np.float64]:
     """The chain's joint values (N, 5) from readings (N, 5) and passive angles (N, 2)."""
-    offsets = cal[CAL_OFFSETS:CAL_OFFSETS + 5]
     j = np.empty((len(readings), 5))
-    j[:, CAL_ALPHA] = readings[:, 3] + offsets[3]
-    j[:, CAL_THETA2] = passive[:, 0]
-    j[:, CAL_R2] = readings[:, 1] + offsets[1]
-    j[:, CAL_THETA3] = passive[:, 1]
-    j[:, CAL_LAMBDA] = readings[:, 4] + offsets[4]
+    for i in range(len(readings)):
+        kernel.joints_from(cal, readings[i], float(passive[i, 0]), float(passive[i, 1]), j[i])
     return j

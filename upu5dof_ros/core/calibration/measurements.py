@@ -28,32 +28,27 @@ class MeasurementError(Upu5dofError):
     """MEASUREMENTS.yaml is not YAML, or a field is missing, not numbers, not finite or outside the limits."""
 
 
+def _number(x: Any, where: str) -> float:
+    """x as a finite float, or MeasurementError naming `where` ("not a number", "not finite")."""
+    if isinstance(x, bool):
+        raise MeasurementError(f"{where} is not a number: {x!r}")
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        raise MeasurementError(f"{where} is not a number: {x!r}") from None
+    if not math.isfinite(f):
+        raise MeasurementError(f"{where} is not finite ({x!r}: NaN or Inf)")
+    return f
+
+
 def _numbers(value: Any, n: int, where: str) -> List[float]:
     if not isinstance(value, (list, tuple)) or len(value) != n:
         raise MeasurementError(f"{where} must be a list of {n} numbers, got {value!r}")
-    out = []
-    for k, x in enumerate(value):
-        if isinstance(x, bool):
-            raise MeasurementError(f"{where}[{k}] is not a number: {x!r}")
-        try:
-            f = float(x)
-        except (TypeError, ValueError):
-            raise MeasurementError(f"{where}[{k}] is not a number: {x!r}") from None
-        if not math.isfinite(f):
-            raise MeasurementError(f"{where}[{k}] is not finite ({x!r}: NaN or Inf)")
-        out.append(f)
-    return out
+    return [_number(x, f"{where}[{k}]") for k, x in enumerate(value)]
 
 
 def _positive(value: Any, where: str) -> float:
-    if isinstance(value, bool):
-        raise MeasurementError(f"{where} is not a number: {value!r}")
-    try:
-        f = float(value)
-    except (TypeError, ValueError):
-        raise MeasurementError(f"{where} is not a number: {value!r}") from None
-    if not math.isfinite(f):
-        raise MeasurementError(f"{where} is not finite ({value!r}: NaN or Inf)")
+    f = _number(value, where)
     if not f > 0.0:
         raise MeasurementError(f"{where} must be a positive standard deviation, got {value!r}")
     return f

@@ -83,6 +83,9 @@ class Equivalent:
     q: NDArray[np.float64]                  # (5,) ... as pose parameters
     twist: Optional[NDArray[np.float64]]    # the nominal twist with the calibrated rates (None: no twist given)
     notes: List[str]
+    reached_position: NDArray[np.float64]   # (3,) the calibrated pose reached (the target projected) ...
+    reached_quaternion: NDArray[np.float64]  # (4,) ... its orientation
+    residuals: tuple                        # (m, rad) from the target to it
 
 
 class CalibratedPoseSolver:
@@ -97,7 +100,7 @@ class CalibratedPoseSolver:
         """The notes of an equivalent_pose result (layout.EQ_*; CalibrationError when it failed or the policy
         refuses it)."""
         code = int(out[layout.EQ_CODE])
-        if code == layout.EQUIV_NO_IK or not np.all(np.isfinite(out[:layout.EQ_Q])):
+        if code == layout.EQUIV_NO_IK:                      # the kernel also says so for a non-finite result
             raise CalibrationError("calibrated IK did not converge for this pose (far outside the workspace?)")
         if code == layout.EQUIV_NO_NOMINAL:
             raise CalibrationError("the nominal machine has no upright pose for these calibrated readings")
@@ -130,7 +133,16 @@ class CalibratedPoseSolver:
                 notes.append(f"twist projected onto the calibrated velocity space ({residual:.3g})")
             nominal_twist = forward_velocity(solve_inverse(self.geom, q).J, rates)
         return Equivalent(readings, passive, out[layout.EQ_NOM_POS:layout.EQ_NOM_POS + 3],
-                          out[layout.EQ_NOM_QUAT:layout.EQ_NOM_QUAT + 4], q, nominal_twist, notes)
+                          out[layout.EQ_NOM_QUAT:layout.EQ_NOM_QUAT + 4], q, nominal_twist, notes,
+                          out[layout.EQ_POS:layout.EQ_POS + 3], out[layout.EQ_QUAT:layout.EQ_QUAT + 4],
+                          (float(out[layout.EQ_RES_POS]), float(out[layout.EQ_RES_ROT])))
+
+    def solve_equivalent(self, eq: Equivalent, accel=None, wrench=None):
+        """The nominal solver at a target's equivalent pose, with the calibrated statics and the target's notes."""
+        sol = self.inner.solve(eq.position, eq.quaternion, eq.twist, accel, wrench)
+        self._calibrated_statics(sol.buffer, eq, wrench)
+        sol.notes.extend(eq.notes)
+        return sol
 
     def _calibrated_statics(self, buffer: NDArray[np.float64], eq: Equivalent, wrench) -> None:
         """The static efforts of one solved chain buffer (CX_*) made the calibrated machine's, -J^T W, and the
@@ -150,11 +162,7 @@ class CalibratedPoseSolver:
         (kernels.calibrated_ik.calibrated_inverse_chain: the equivalent nominal pose, the nominal chain, the
         calibrated statics)."""
         if twist is not None:
-            eq = self.equivalent(position, quaternion, twist)
-            sol = self.inner.solve(eq.position, eq.quaternion, eq.twist, accel, wrench)
-            self._calibrated_statics(sol.buffer, eq, wrench)
-            sol.notes.extend(eq.notes)
-            return sol
+            return self.solve_equivalent(self.equivalent(position, quaternion, twist), accel, wrench)
         try:
             inp = self.inner.input_for(position, quaternion, None, accel, wrench)
         except (ValueError, TypeError):

@@ -55,7 +55,8 @@ def joint_motion(cal, i, value, R, t):
 @kernel
 def chain(cal, j, RG, tG, W, P):
     """G(j) as RG (3x3), tG (3), and every joint's axis W[i] and point P[i] in the base frame at j (each screw moved
-    by the joints before it: the columns of the chain's spatial Jacobian)."""
+    by the joints before it: the columns of the chain's spatial Jacobian). The hot path of FK and IK: it composes
+    in place (kernels.calibrated.prefixes keeps every prefix, for the identification's Jacobian)."""
     Ri, ti, Rn = np.empty((3, 3)), np.empty(3), np.empty((3, 3))
     for a in range(3):
         tG[a] = 0.0
@@ -181,15 +182,13 @@ def solve_passive(cal, act, theta, j, RG, tG, W, P):
 @kernel
 def frame_pose(cal, RG, tG, pos, RT):
     """The measured frame T = G H: its origin pos (3) and rotation RT (3x3)."""
+    moved(RG, tG, cal, CAL_HOME_T, pos)
     for a in range(3):
-        s = tG[a]
         for b in range(3):
-            s += RG[a, b] * cal[CAL_HOME_T + b]
             r = 0.0
             for k in range(3):
                 r += RG[a, k] * cal[CAL_HOME_R + 3 * k + b]
             RT[a, b] = r
-        pos[a] = s
 
 
 @kernel

@@ -18,7 +18,7 @@ from .chains import inverse_chain
 from .jit import kernel
 from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CAL_THETA2, CAL_THETA3, CI_POS, CI_QUAT, CI_W,
                      CX_EFF, CX_SIZE, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CODE, EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q,
-                     EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_THETA, EQUIV_BAD_INPUT, EQUIV_NO_IK, EQUIV_NO_NOMINAL,
+                     EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_SIZE, EQ_THETA, EQUIV_BAD_INPUT, EQUIV_NO_IK, EQUIV_NO_NOMINAL,
                      EQUIV_OK, EQUIV_SINGULAR, G_A, G_E, G_M, G_e)
 from .linalg6 import solve_square
 from .simulate import pose_from_actuators
@@ -47,12 +47,12 @@ def rotation_error(RA, RB, out):
     for a in range(1, 3):
         if M[a, a] > M[k, k]:
             k = a
-    u = np.empty(3)
     uk = math.sqrt(max(0.5 * (M[k, k] + 1.0), 0.0))
     for a in range(3):
-        u[a] = uk if a == k else 0.5 * (M[a, k] + M[k, a]) / (2.0 * uk) if uk > 0.0 else 0.0
-    for a in range(3):
-        out[a] = angle * u[a]
+        if a == k:
+            out[a] = angle * uk
+        else:
+            out[a] = angle * 0.5 * (M[a, k] + M[k, a]) / (2.0 * uk) if uk > 0.0 else 0.0
 
 
 @kernel
@@ -183,6 +183,9 @@ def equivalent_pose(G, cal, pos, quat, out):
         out[EQ_NOM_POS + a] = o[a]
     x, y, z, w = equations.quaternion_from_q(qn)
     out[EQ_NOM_QUAT], out[EQ_NOM_QUAT + 1], out[EQ_NOM_QUAT + 2], out[EQ_NOM_QUAT + 3] = x, y, z, w
+    for a in range(EQ_SIZE - 1):
+        if not math.isfinite(out[a]):
+            return EQUIV_NO_IK
     return EQUIV_OK
 
 
@@ -206,9 +209,6 @@ def calibrated_inverse_chain(G, cal, inp, extra):
     for a in range(4):
         inp[CI_QUAT + a] /= n
     code = equivalent_pose(G, cal, inp[CI_POS:CI_POS + 3], inp[CI_QUAT:CI_QUAT + 4], extra)
-    for a in range(EQ_RES_ROT + 1):
-        if not math.isfinite(extra[a]):
-            code = EQUIV_NO_IK
     extra[EQ_CODE] = code
     if code != EQUIV_OK:
         return np.zeros(CX_SIZE)
