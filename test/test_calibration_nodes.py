@@ -161,3 +161,31 @@ def test_inverse_node_commands_the_readings_of_a_true_pose_and_refuses_one_off_t
     reached = true_frame(truth, readings, q)
     assert 0.0 < np.linalg.norm(reached[:3, 3] - off[:3, 3]) <= 1.0e-4 + 1e-9
     _policy(h, "reject")
+
+
+def test_a_calibration_changed_at_run_time_takes_effect_and_a_bad_one_is_refused(h, machine):
+    """`ros2 param set /upu5dof_forward calibration.offsets ...`: the next platform/pose is the new machine's (the
+    independent truth of the changed parameters); a value of the wrong length is refused with its reason and the
+    machine stays as it was."""
+    path, model, _ = machine
+    p = model.errors.copy()
+    p[table.SLICES["offsets"]] += [2e-3, -1e-3, 1e-3, 2e-3, -2e-3]
+    changed = CalibratedModel(Geometry(), p)
+    poses = h.collect(PoseStamped, "platform/pose")
+    act = readings_at(HOME)
+
+    def set_offsets(value):
+        req = SetParameters.Request(parameters=[Parameter("calibration.offsets", value=value).to_parameter_msg()])
+        return h.call(SetParameters, "/upu5dof_forward/set_parameters", req).results[0]
+
+    try:
+        assert set_offsets([float(x) for x in p[table.SLICES["offsets"]]]).successful
+        n = len(poses)
+        h.publish("joint_states", JointState(name=NAMES, position=act.tolist(), header=_header(20)))
+        got = h.wait_new(poses, n)[-1].pose.position
+        T = true_frame(truth_of(changed), act, HOME)
+        np.testing.assert_allclose([got.x, got.y, got.z], T[:3, 3], atol=1e-9)
+        bad = set_offsets([1e-3, 0.0])
+        assert not bad.successful and "calibration.offsets" in bad.reason
+    finally:
+        assert set_offsets([float(x) for x in model.errors[table.SLICES["offsets"]]]).successful
