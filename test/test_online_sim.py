@@ -4,6 +4,7 @@ motion within the drives' velocity, acceleration and jerk limits that ends at th
 target) bring the drives to rest within the same limits, continuously, instead of holding or jumping. The limits
 are checked on the commands themselves (finite differences over the filter's period) and the simulator follows them
 without hitting a stop."""
+import time
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +56,28 @@ def stream(h, targets, period=0.005):
         h.spin_for(period)
 
 
+def stream_until(h, q, cond, what, timeout=15.0, period=0.005):
+    """Publish target/pose q every `period` s of spinning until cond() holds (the harness' one executor runs both
+    nodes' 1 kHz timers and this loop: on a slow machine the filter ticks at a few hundred Hz, so the phases of these
+    tests wait for the filter's state, not for wall time)."""
+    deadline, k = time.monotonic() + timeout, 0
+    while not cond():
+        assert time.monotonic() < deadline, f"{what}: not within {timeout} s"
+        h.publish("target/pose", pose(q, 2000 + k))
+        h.spin_for(period)
+        k += 1
+
+
+def latest(box):
+    """The latest command's point (positions, velocities as arrays)."""
+    point = command(box[-1]).points[0]
+    return np.array(point.positions), np.array(point.velocities)
+
+
+def moving_faster_than(box, start, speed):
+    return lambda: len(box) > start and np.abs(latest(box)[1]).max() > speed
+
+
 def command(raw):
     return deserialize_message(raw, JointTrajectory) if isinstance(raw, bytes) else raw
 
@@ -96,7 +119,9 @@ def test_a_step_target_becomes_a_motion_within_the_limits_that_the_simulator_fol
     h.publish("sim/set_state", JointState(name=list(SETTINGS.joint_names), position=x0.tolist()))
     stream(h, [START] * 40)                                 # the filter starts where the drives are
     n, nd = len(box), len(diags)
-    stream(h, [STEP] * 300)                                 # 1.5 s of the step target (the motion takes ~0.3 s)
+    def arrived():                                          # the step target (the motion takes ~0.3 s of ticks)
+        return len(box) > n and np.abs(latest(box)[0] - x1).max() < 1e-9 and not np.any(latest(box)[1])
+    stream_until(h, STEP, arrived, "the step target reached at rest")
     settle(h, box)
     pos, vel, acc = commands(box, n)
     assert len(pos) > 200
@@ -116,12 +141,13 @@ def test_a_lost_input_brings_the_drives_to_rest_within_the_limits(h):
     diags = h.collect(DiagnosticArray, "/diagnostics")
     stream(h, [START] * 100)                                 # back at the start, at rest
     settle(h, box)
-    # a far target (Zo 6 cm up) once, then nothing: the input is lost (0.1 s later) while the drives are on their way
+    # a far target (Zo 6 cm up) until the drives are on their way, then nothing: the input is lost (0.1 s later)
+    # while they still move
     far = START + [0.0, 0.0, 0.0, 0.0, 0.06]
     n, nd = len(box), len(diags)
-    stream(h, [far])
-    moving = len(box)
-    h.spin_for(0.1 + 0.5)                                   # timeout, then braking (~0.3 s), then at rest
+    stream_until(h, far, moving_faster_than(box, n, 0.03), "on the way to the far target")
+    moving = len(box)                                       # the input stops here
+    h.spin_for(0.1 + 0.5)                                   # timeout, then braking (~0.2 s of ticks), then at rest
     settle(h, box)
     pos, vel, acc = commands(box, n)
     assert_within_limits(pos, vel, acc)
@@ -149,8 +175,7 @@ def test_a_refused_target_brakes_the_drives_to_rest(h):
     stream(h, [START] * 100)
     settle(h, box)
     n = len(box)
-    h.publish("target/pose", pose(far, 400))                # on its way to a far target (80 ms) ...
-    h.spin_for(0.08)
+    stream_until(h, far, moving_faster_than(box, n, 0.01), "on the way to the far target")     # on its way ...
     out_of_reach = START + [0.0, 0.0, 0.0, 0.0, 1.0]         # legs far beyond their stroke: refused
     for k in range(20):                                     # ... refused ones arrive: it brakes (and keeps braking)
         h.publish("target/pose", pose(out_of_reach, 500 + k))

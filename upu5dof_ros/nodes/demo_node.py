@@ -57,6 +57,9 @@ class DemoNode(Node):
         if self.closed_loop:
             self.create_subscription(JointState, "joint_states", self._on_joint_states, qos.STREAM_IN)
             self.set_state_pub = self.create_publisher(JointState, "sim/set_state", qos.OUT)
+            self.start_state = self._start_state()
+        # the first tick's kernels now (a first call loads the compiled chain: about 1 s, several on a busy start)
+        self._target(0.0)
         self.t0 = None if self.closed_loop else self.get_clock().now()
         self.sent = OrderedDict()          # stamp (ns) -> target position, for the FK comparison
         self.n_sent = self.n_cmd = self.n_fk = 0
@@ -72,26 +75,20 @@ class DemoNode(Node):
 
     def _tick(self) -> None:
         now = self.get_clock().now()
-        if self.closed_loop and self.t0 is None:         # simulated time: start when /clock does
-            if now.nanoseconds == 0:
-                return
+        if self.closed_loop and self.t0 is None:         # simulated time: start when /clock does ...
+            if now.nanoseconds == 0 or self.set_state_pub.get_subscription_count() == 0:
+                return                                   # ... and the simulator hears sim/set_state (else lost)
             self.t0 = now
-            self._start_simulation()
+            self.set_state_pub.publish(self.start_state)
         t = (now - self.t0).nanoseconds * 1e-9
-        q, qd, qdd = demo_trajectory(t + self.lead)
         stamp = now.to_msg()
         if not self.closed_loop:                      # a 60 kN step would throw the simulated platform off
             w = WrenchStamped()
             w.header.stamp, w.header.frame_id = stamp, self.frame
             m.fill_wrench(w.wrench, PAPER_WRENCH[:3], PAPER_WRENCH[3:])
             self.wrench_pub.publish(w)
-        pos, quat = pose_of(self.geom, q)
-        point = MultiDOFJointTrajectoryPoint(transforms=[m.fill_transform(Transform(), pos, quat)],
-                                             velocities=[m.fill_twist(Twist(), twist_from_rates(self.geom, q, qd))],
-                                             accelerations=[m.fill_twist(Twist(), accel_from_rates(self.geom, q, qd,
-                                                                                                   qdd))])
-        target = MultiDOFJointTrajectory(joint_names=["platform"], points=[point])
-        target.header.stamp, target.header.frame_id = stamp, self.frame
+        target, pos = self._target(t)
+        target.header.stamp = stamp
         self.target_pub.publish(target)
         self.sent[now.nanoseconds] = pos
         while len(self.sent) > 2000:
@@ -102,13 +99,26 @@ class DemoNode(Node):
         self.n_cmd += 1
         self.last_cmd = msg.points[0]
 
-    def _start_simulation(self) -> None:
-        """Put the simulated machine where (and as fast as) the trajectory starts: no transient from home."""
+    def _target(self, t: float):
+        """The one-point target of the trajectory's time t (plus the look-ahead), and its position of o."""
+        q, qd, qdd = demo_trajectory(t + self.lead)
+        pos, quat = pose_of(self.geom, q)
+        point = MultiDOFJointTrajectoryPoint(transforms=[m.fill_transform(Transform(), pos, quat)],
+                                             velocities=[m.fill_twist(Twist(), twist_from_rates(self.geom, q, qd))],
+                                             accelerations=[m.fill_twist(Twist(), accel_from_rates(self.geom, q, qd,
+                                                                                                   qdd))])
+        target = MultiDOFJointTrajectory(joint_names=["platform"], points=[point])
+        target.header.frame_id = self.frame
+        return target, pos
+
+    def _start_state(self) -> JointState:
+        """sim/set_state that puts the simulated machine where (and as fast as) the trajectory starts: no transient
+        from home. Sent once, when the simulator's subscription is matched (a message before that is lost)."""
         from ..core.solve import solve_inverse
         q, qd, _ = demo_trajectory(self.lead)
         start = solve_inverse(self.geom, q, twist_from_rates(self.geom, q, qd))
-        self.set_state_pub.publish(JointState(name=list(self.settings.joint_names),
-                                              position=m.floats(start.actuators), velocity=m.floats(start.velocity)))
+        return JointState(name=list(self.settings.joint_names), position=m.floats(start.actuators),
+                          velocity=m.floats(start.velocity))
 
     def _on_joint_states(self, msg: JointState) -> None:
         self.efforts = np.array(msg.effort)

@@ -49,6 +49,11 @@ class PlanDemoNode(Node):
         self.create_subscription(JointState, "joint_states", self._on_joint_states, qos.STREAM_IN)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos.OUT)
         self.limit = np.array(self.settings.actuator_limits.effort)
+        # computed now, not at the first ticks (a first kernel call loads the compiled chain: seconds on a busy start)
+        geom = self.settings.geometry
+        self.start_state = JointState(name=list(self.settings.joint_names),
+                                      position=m.floats(solve_inverse(geom, DEMO_PATH[0]).actuators))
+        self.waypoints = [q_to_position_quaternion(geom, path) for path in (DEMO_PATH, DEMO_PATH[::-1])]
         self.started = False
         self.count = 0                      # paths sent
         self.executed = 0                   # plans received (the machine is at the end of the last one)
@@ -65,16 +70,14 @@ class PlanDemoNode(Node):
 
     def _tick(self) -> None:
         now = self._now()
-        if now == 0.0:                                   # simulated time: start when /clock does
-            return
+        if now == 0.0 or self.set_state_pub.get_subscription_count() == 0:
+            return                  # simulated time: start when /clock does and the simulator hears sim/set_state
         w = WrenchStamped()
         w.header.frame_id = self.settings.base_frame
         m.fill_wrench(w.wrench, DEMO_PATH_WRENCH[:3], DEMO_PATH_WRENCH[3:])
         self.wrench_pub.publish(w)
         if not self.started:                             # the machine at rest at the path's start
-            start = solve_inverse(self.settings.geometry, DEMO_PATH[0])
-            self.set_state_pub.publish(JointState(name=list(self.settings.joint_names),
-                                                  position=m.floats(start.actuators)))
+            self.set_state_pub.publish(self.start_state)
             self.started, self.next_send = True, now + 0.5
             return
         plan = self.plan
@@ -91,13 +94,12 @@ class PlanDemoNode(Node):
     def _send_path(self, now: float) -> None:
         # forth from the path's start, back after a plan that went forth: a path that was never planned left the
         # machine where it was (sending the other direction then made the simulator jump to its start)
-        waypoints = DEMO_PATH if self.executed % 2 == 0 else DEMO_PATH[::-1]
         start = now + (FIRST_LEAD_S if self.executed == 0 else LEAD_S)
         msg = Path()
         msg.header.frame_id = self.settings.base_frame
         sec, nsec = divmod(int(round(start * 1e9)), 1_000_000_000)
         msg.header.stamp = Time(sec=sec, nanosec=nsec)
-        pos, quat = q_to_position_quaternion(self.settings.geometry, waypoints)
+        pos, quat = self.waypoints[self.executed % 2]
         for p, o in zip(pos, quat):
             ps = PoseStamped()
             ps.header = msg.header
