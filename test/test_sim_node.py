@@ -238,8 +238,13 @@ def test_velocity_and_effort_interfaces(h, interface):
         else:
             sim.machine.set_state(x0, np.zeros(5))
             cmd = inverse_dynamics(GEOM, SETTINGS.mass, sim.machine.q, np.zeros(6), np.zeros(6)).gravity[:5]
-        t0 = sim.machine.t
         h.publish(f"/{interface}/controller/commands", Float64MultiArray(data=cmd.tolist()))
+        assert h.spin_until(lambda: sim.drives.direct is not None, 5.0)
+        if interface == "effort":
+            # at rest where the efforts were computed, now that they act (until then the drives held x0 by their
+            # servo, sagging under gravity: on a slow machine the command came late enough to matter)
+            sim.machine.set_state(x0, np.zeros(5))
+        t0 = sim.machine.t
         assert h.spin_until(lambda: sim.machine.t > t0 + 1.2, 5.0)
         moved = sim.machine.positions - x0
         if interface == "velocity":
