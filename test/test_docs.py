@@ -10,7 +10,7 @@ from upu5dof_ros.parameters_doc import COMMAND, main, parameters_markdown
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
-README_LIMIT = 12288                                   # bytes: the hard limit (the aim is 10 KB)
+README_LIMIT = 12000                                   # bytes: 12 KB read strictly (the aim is 10 KB)
 PAGES = [README, *sorted((ROOT / "docs").glob("*.md"))]
 
 _FENCE = re.compile(r"^\s*(```|~~~)")
