@@ -133,15 +133,22 @@ def read_with_rosbags(path, topics=None):
         return out, {c.topic: c for c in reader.connections}
 
 
+def in_common_span(data, a, b):
+    """(messages of topic a, messages of topic b) received while the recorder was receiving both."""
+    ta, tb = ([t for t, _, _ in data[k]] for k in (a, b))
+    lo, hi = max(ta[0], tb[0]), min(ta[-1], tb[-1])
+    return sum(lo <= t <= hi for t in ta), sum(lo <= t <= hi for t in tb)
+
+
 def stamp_ns(msg):
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def test_recorded_demo_reads_back_with_a_second_library(bags):
-    """(a) The --duration recording: exit 0, the summary's counts; rosbags finds every topic with its type, hundreds of
-    actuator/command messages (the demo sends 100 Hz), receive times and stamps that increase, each actuator/command
-    deserialised from the file's own definition equal to rclpy's deserialize_message of the same bytes, the QoS the
-    publishers offered, and the type hashes that rosbags computes from its own Jazzy type store."""
+    """(a) The --duration recording: exit 0, the summary's counts; rosbags finds every topic with its type, one
+    actuator/command per target (the demo sends 100 Hz) once received, receive times and stamps that increase, each
+    actuator/command deserialised from the file's own definition equal to rclpy's deserialize_message of the same
+    bytes, the QoS the publishers offered, and the type hashes that rosbags computes from its own Jazzy type store."""
     from rclpy.serialization import deserialize_message
     from rosbags.typesys import Stores, get_typestore
     from trajectory_msgs.msg import JointTrajectory
@@ -152,7 +159,12 @@ def test_recorded_demo_reads_back_with_a_second_library(bags):
     assert {t: conns[t].msgtype for t in DEMO_TOPICS if t in conns} == DEMO_TOPICS
     assert {t: c.msgcount for t, c in conns.items()} == {t: s["count"] for t, s in summary["topics"].items()}
     assert all(len(v) == conns[t].msgcount for t, v in data.items())
-    assert len(data["/actuator/command"]) >= 100 and len(data["/platform/pose"]) >= 100, summary["topics"]
+    # every target answered once the recorder hears the answers: a topic's messages arrive only after discovery has
+    # matched the recorder with its publisher, seconds after it shows in the graph on a loaded machine (2.2 s beside
+    # a busy loop here), so the counts are compared over the span in which both topics were received
+    for topic in ("/actuator/command", "/platform/pose"):
+        answers, targets = in_common_span(data, topic, "/target/trajectory")
+        assert answers >= 20 and answers >= 0.9 * targets - 5, (topic, answers, targets, summary["topics"])
     assert 2 <= len(data["/diagnostics"]) <= 4 * RECORD_S          # each node's at 1 Hz
     assert set(summary["never_published"]) >= {"/target/pose", "/joint_states"}
     for topic, msgs in data.items():
