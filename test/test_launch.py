@@ -168,12 +168,20 @@ def test_sim_launch_closes_the_loop_and_prints_tracking_and_efforts():
     Regression (issue 16): the simulator and the forward node both published platform/joint_states (stamps twice
     and backwards) and three nodes published markers: now each topic has exactly one publishing node, and the
     stamps of platform/joint_states only go forward."""
-    run = Launch("--sim", "--duration", "9")
+    # bounded waits on the loop's own progress, not a fixed duration: on a slow machine the four processes take
+    # seconds to start (in CI the demo's first line came 4-5 s into a 9 s run, leaving 2 s of simulated time)
+    run = Launch("--sim", "--duration", "60")
     try:
         assert run.wait_for(r"pids ([\d ]+)\)", 20), run.output()
-        publishers, stamps = watch_graph(6.0)
+        assert run.wait_for(r"t=\s*[\d.]+s \(sim\)", 40), run.output()                  # the loop runs
+        publishers, stamps = watch_graph(4.0)
+        assert run.wait_for(r"t=\s*(?:[4-9]|\d\d+)\.\ds \(sim\)", 40), run.output()   # 4 s of simulated time
+        run.proc.send_signal(signal.SIGINT)
         assert run.finish(timeout=40) == 0, run.output()
     finally:
+        if run.proc.poll() is None:
+            run.proc.send_signal(signal.SIGINT)
+            run.finish(timeout=40)
         out = run.output()
     shared = {t: p for t, p in publishers.items() if len(p) > 1 and t not in SHARED_TOPICS}
     assert not shared, shared

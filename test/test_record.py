@@ -219,7 +219,9 @@ def test_signals_stop_the_recorder_with_a_complete_file(bags):
             s = make_reader(f).get_summary()
         data, _ = read_with_rosbags(bags["paths"][name])
         assert s is not None and s.statistics.message_count == sum(len(v) for v in data.values())
-        assert len(data["/actuator/command"]) >= 100
+        # a stream was recorded (not a count of it: actuator/command is received only once discovery has matched
+        # its publisher, seconds late on a loaded machine; the per-target check is test (a)'s)
+        assert len(data["/actuator/command"]) >= 20
     early, _ = read_with_rosbags(bags["paths"]["early"])
     assert set(early) == {"/actuator/command", "/platform/pose"}
     assert re.search(r"recording /actuator/command", bags["out"]["early"])

@@ -173,7 +173,13 @@ def test_closed_loop_tracks_the_demo_trajectory(h):
 
         h.client.create_subscription(Clock, "/clock", send, 10)
         poses = h.collect(PoseStamped, "/loop/platform/pose")
-        h.spin_for(3.5)
+
+        def after_first_second():
+            return sum(p.header.stamp.sec + p.header.stamp.nanosec * 1e-9 - t0 >= 1.0 for p in poses)
+        # 3.5 s of simulated time and 150 poses after its first second (the harness' one executor runs three nodes
+        # and this client: on a slow machine simulated time runs behind the wall clock, and fewer poses per second)
+        assert h.spin_until(lambda: sim.machine.t - t0 >= 3.5 and after_first_second() > 150, 30.0), \
+            (sim.machine.t - t0, after_first_second())
         errors = []
         for p in poses:
             t = p.header.stamp.sec + p.header.stamp.nanosec * 1e-9 - t0
