@@ -7,7 +7,7 @@
   nominal pose, then the nominal solver);
 - IK of one 6-D pose alone: core.solve.solve_pose (IK, J, efforts) vs CalibratedModel.inverse (readings only).
 
-Run: .venv/bin/python benchmarks/bench_calibrated.py [--repeat 2000]
+Run: .venv/bin/python benchmarks/bench_calibrated.py [--repeat 2000]   (timed side by side: see side_by_side)
 """
 from __future__ import annotations
 
@@ -29,16 +29,24 @@ from upu5dof_ros.nodes.targets import solve_target, solver_for  # noqa: E402
 from upu5dof_ros.nodes.tracking import BranchTracker  # noqa: E402
 
 
-def per_call(fn, args_list, repeat: int) -> float:
-    """Median over 5 rounds of the mean seconds per call, cycling through args_list."""
-    rounds = []
+def block(fn, args_list, repeat: int) -> float:
+    """Mean seconds per call over `repeat` calls, cycling through args_list."""
     n = len(args_list)
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for i in range(repeat):
-            fn(*args_list[i % n])
-        rounds.append((time.perf_counter() - t0) / repeat)
-    return float(np.median(rounds))
+    t0 = time.perf_counter()
+    for i in range(repeat):
+        fn(*args_list[i % n])
+    return (time.perf_counter() - t0) / repeat
+
+
+def side_by_side(nominal, calibrated, args_nominal, args_calibrated, repeat: int, rounds: int = 9) -> tuple:
+    """(nominal s, calibrated s, ratio): the medians over rounds, each round timing the two one after the other
+    (the VM's speed drifts between rounds; a ratio within one round does not see it)."""
+    a, b = [], []
+    for _ in range(rounds):
+        a.append(block(nominal, args_nominal, repeat))
+        b.append(block(calibrated, args_calibrated, repeat))
+    a, b = np.array(a), np.array(b)
+    return float(np.median(a)), float(np.median(b)), float(np.median(b / a))
 
 
 def main() -> None:
@@ -63,24 +71,24 @@ def main() -> None:
     rates = np.array([0.01, 0.0, -0.01, 0.02, 0.0])
     trackers = {"nominal": BranchTracker(nominal), "calibrated": BranchTracker(calibrated)}
     solvers = {"nominal": solver_for(nominal), "calibrated": solver_for(calibrated)}
-    rows = [
-        ("FK, every mode", per_call(lambda a: forward_displacement(g, a), [(a,) for a in acts], args.repeat),
-         per_call(lambda a: model.forward(a), [(a,) for a in acts], args.repeat)),
-        ("forward node: track + twist", per_call(lambda a: trackers["nominal"].update(a, rates),
-                                                 [(a,) for a in acts], args.repeat),
-         per_call(lambda a: trackers["calibrated"].update(a, rates), [(a,) for a in acts], args.repeat)),
-        ("inverse node: one target", per_call(lambda p, u: solve_target(nominal, p, u, solver=solvers["nominal"]),
-                                              list(zip(pos_n, quat_n)), args.repeat),
-         per_call(lambda p, u: solve_target(calibrated, p, u, solver=solvers["calibrated"]), cal_targets,
-                  args.repeat)),
-        ("IK of a 6-D pose alone", per_call(lambda p, u: solve_pose(g, p, u), list(zip(pos_n, quat_n)),
-                                            args.repeat),
-         per_call(lambda p, u: model.inverse(p, u), cal_targets, args.repeat)),
-    ]
-    print(f"kernels: {backend()}; {args.repeat} calls x 5 rounds, median")
+    one = [(a,) for a in acts]
+    nominal_targets, rows = list(zip(pos_n, quat_n)), []
+    rows.append(("FK, every mode", *side_by_side(lambda a: forward_displacement(g, a), model.forward, one, one,
+                                                 args.repeat)))
+    rows.append(("forward node: track + twist", *side_by_side(lambda a: trackers["nominal"].update(a, rates),
+                                                              lambda a: trackers["calibrated"].update(a, rates),
+                                                              one, one, args.repeat)))
+    rows.append(("inverse node: one target", *side_by_side(
+        lambda p, u: solve_target(nominal, p, u, solver=solvers["nominal"]),
+        lambda p, u: solve_target(calibrated, p, u, solver=solvers["calibrated"]), nominal_targets, cal_targets,
+        args.repeat)))
+    rows.append(("IK of a 6-D pose alone", *side_by_side(lambda p, u: solve_pose(g, p, u), model.inverse,
+                                                         nominal_targets, cal_targets, args.repeat)))
+    print(f"kernels: {backend()}; {args.repeat} calls per block, 9 rounds of nominal then calibrated; medians "
+          "(ratio: the median of the rounds' ratios)")
     print(f"{'per pose':<32}{'nominal us':>12}{'calibrated us':>15}{'ratio':>8}")
-    for name, a, b in rows:
-        print(f"{name:<32}{a * 1e6:>12.1f}{b * 1e6:>15.1f}{b / a:>8.2f}")
+    for name, a, b, ratio in rows:
+        print(f"{name:<32}{a * 1e6:>12.1f}{b * 1e6:>15.1f}{ratio:>8.2f}")
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ from upu5dof_ros.core.calibration import parameters as table
 from upu5dof_ros.core.calibration.identify import (identifiable_subspace, predict,
                                                    residual_jacobian)
 from upu5dof_ros.core.calibration.jacobian import joint_values, pose_jacobian
-from upu5dof_ros.core.calibration.model import CalibratedModel
+from upu5dof_ros.core.calibration.model import CalibratedModel, CalibrationError
 from upu5dof_ros.core.forward import forward_displacement
 from upu5dof_ros.core.pose import q_to_position_quaternion
 from upu5dof_ros.core.solve import solve_inverse
@@ -223,3 +223,75 @@ def test_unidentifiable_directions_do_not_move_the_predictions(orientation, rank
     complement = np.linalg.svd(np.eye(table.SIZE) - null @ null.T)[0][:, :rank]
     for c in range(rank):
         assert change(predictions(t * complement[:, c]), base) > 1e-2 * t, c
+
+
+# -- 3. the fast paths of the calibrated IK (the node's per-target kernel) against the general ones ----------------
+@pytest.mark.core
+def test_calibrated_inverse_gives_the_actuator_jacobian_at_its_solution():
+    """The Jacobian the IK leaves with its solution (what the inverse node's statics use) is the one
+    actuator_jacobian evaluates afresh there (that one is checked against finite differences above)."""
+    for rng, model, _ in machines((24, 25)):
+        q = conditioned_poses(rng, 4)
+        for act, x in zip(readings_of(q), q):
+            modes = model.forward(act)
+            k = modes.nearest(solve_inverse(GEOM, x).ik.o)
+            sol = model.inverse(modes.position[k], modes.quaternion[k])
+            fresh = model.actuator_jacobian(sol.actuators, sol.passive)
+            assert sol.jacobian is not None
+            np.testing.assert_allclose(sol.jacobian, fresh, rtol=0, atol=1e-9 * np.abs(fresh).max())
+
+
+@pytest.mark.core
+def test_the_last_newton_step_moves_the_chain_to_second_order():
+    """kernels.calibrated.nudge_chain (FK's and IK's last Newton step, taken without evaluating the chain again)
+    against the chain evaluated at the moved joints: the error falls ~100x per 10x smaller step (first order would
+    give 10x), and at a step of CAL_NEWTON_STEP it is at rounding."""
+    from upu5dof_ros.core.kernels.calibrated import chain, nudge_chain
+    for rng, model, _ in machines((61, 62)):
+        q = conditioned_poses(rng, 3)
+        for act, x in zip(readings_of(q), q):
+            j = model.joints(act, calibrated_passive(model, act, solve_inverse(GEOM, x).ik.o))
+            direction = rng.standard_normal(5)
+            errors = []
+            for h in (1e-3, 1e-4, 1e-5, 1e-9):
+                dj = h * direction / np.abs(direction).sum()
+                R0, t0, W, P = np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
+                chain(model.packed, j, R0, t0, W, P)
+                nudge_chain(R0, t0, W, P, dj)
+                R1, t1 = np.empty((3, 3)), np.empty(3)
+                chain(model.packed, j + dj, R1, t1, np.empty((5, 3)), np.empty((5, 3)))
+                errors.append(max(np.abs(R0 - R1).max(), np.abs(t0 - t1).max()))
+            assert errors[1] < 0.02 * errors[0] and errors[2] < 0.02 * errors[1], errors
+            assert errors[3] < 1e-15, errors
+
+
+@pytest.mark.core
+def test_the_solvers_one_call_target_equals_its_general_path():
+    """CalibratedPoseSolver.solve without a twist (one kernel call: calibrated IK, equivalent pose, nominal chain,
+    calibrated statics, and the policy's tolerance judged in the kernel) against its general path (equivalent, the
+    nominal solver, the statics in numpy): same readings and efforts; a target off the pose set is refused under
+    'reject' and projected with the same note under 'project'."""
+    from upu5dof_ros.core.calibration.solver import CalibratedPoseSolver
+    wrench = np.array([30.0, -20.0, -400.0, 5.0, -3.0, 2.0])
+    for rng, model, _ in machines((71, 72)):
+        strict = CalibratedPoseSolver(model, "reject", 1e-9)
+        loose = CalibratedPoseSolver(model, "project", 1e-9)
+        q = conditioned_poses(rng, 3)
+        for act, x in zip(readings_of(q), q):
+            modes = model.forward(act)
+            k = modes.nearest(solve_inverse(GEOM, x).ik.o)
+            pos, quat = modes.position[k], modes.quaternion[k]
+            fast = strict.solve(pos, quat, wrench=wrench)
+            general = strict.solve_equivalent(strict.equivalent(pos, quat), None, wrench)
+            assert fast.notes == general.notes == []
+            np.testing.assert_allclose(fast.actuators, act, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(fast.actuators, general.actuators, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(fast.efforts, general.efforts, rtol=0, atol=1e-9 * np.abs(general.efforts).max())
+            off = pos + np.array([0.0, 1e-4, 0.0])
+            with pytest.raises(CalibrationError, match="off the calibrated machine's 5-D pose set"):
+                strict.solve(off, quat)
+            moved = loose.solve(off, quat, wrench=wrench)
+            again = loose.solve_equivalent(loose.equivalent(off, quat), None, wrench)
+            assert len(moved.notes) == 1 and "projected onto the calibrated 5-D pose set" in moved.notes[0]
+            assert moved.notes == again.notes
+            np.testing.assert_allclose(moved.actuators, again.actuators, rtol=0, atol=1e-12)

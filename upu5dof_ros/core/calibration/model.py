@@ -19,14 +19,20 @@ from ..errors import InputShapeError, NonFiniteInputError, Upu5dofError
 from ..geometry import Geometry, Rebuilt
 from ..kernels import calibrated as kernel
 from ..kernels import calibrated_ik as ik_kernel
+from ..kernels import calibrated_motion as motion_kernel
 from ..kernels.layout import (CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_OFFSETS,
-                              CAL_POINTS, CF_POS, CF_QUAT, CF_SIZE, CF_THETA, CF_UPRIGHT)
+                              CAL_POINTS, CF_POS, CF_QUAT, CF_SIZE, CF_THETA, CF_UPRIGHT, EQ_ACT, EQ_CLOSURE, EQ_POS,
+                              EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_SIZE, EQ_THETA)
 from ..validation import as_array, unit_quaternion
 from . import parameters as table
 
 
 class CalibrationError(Upu5dofError):
     """A calibrated-kinematics request that cannot be answered (no assembly mode, IK did not converge, ...)."""
+
+
+#: Why the calibrated machine has no actuator Jacobian at a pose (every path that needs one says this).
+CLOSURE_SINGULAR = "the closure of the SPS legs is singular here (a singular pose)"
 
 
 @dataclass(frozen=True)
@@ -52,7 +58,8 @@ class CalibratedModes:
 
 @dataclass(frozen=True)
 class CalibratedInverse:
-    """IK of one 6-D pose of the measured frame on the calibrated machine."""
+    """IK of one 6-D pose of the measured frame on the calibrated machine (views of one result row,
+    layout.EQ_*)."""
 
     actuators: NDArray[np.float64]      # (5,) readings r1 r2 r3 alpha lambda (m, m, m, rad, rad)
     position_residual: float            # m: distance from the target's origin to the reached one
@@ -61,6 +68,8 @@ class CalibratedInverse:
     quaternion: NDArray[np.float64]     # (4,) xyzw
     iterations: int
     passive: NDArray[np.float64]        # (2,) the UPU's passive angles theta2, theta3 there (rad)
+    jacobian: Optional[NDArray[np.float64]]  # (6, 5) the actuator Jacobian there (CalibratedModel.actuator_jacobian);
+    #                                          None where the SPS closure is singular
 
 
 @dataclass(frozen=True)
@@ -112,15 +121,27 @@ class CalibratedModel(Rebuilt):
 
     def inverse(self, position: ArrayLike, quaternion: ArrayLike) -> CalibratedInverse:
         """Readings that put the measured frame at (position, quaternion xyzw), or nearest it on the calibrated 5-D
-        pose set (the residuals say how far: the caller's constraint policy decides)."""
-        pos = as_array(position, 3, "position")
-        quat = unit_quaternion(quaternion)
-        act, p_out, q_out, theta = np.empty(5), np.empty(3), np.empty(4), np.empty(2)
-        dp, dr, iterations = ik_kernel.inverse_pose(self.geometry.packed, self.packed, pos, quat, act, p_out, q_out,
-                                                    theta)
-        if iterations < 0 or not np.all(np.isfinite(act)):
+        pose set (the residuals say how far: the caller's constraint policy decides). One kernel call
+        (kernels.calibrated_ik.checked_inverse_pose, which also checks the target); the validators say why a
+        target is refused."""
+        target = np.empty(7)
+        try:
+            target[0:3] = position
+            target[3:7] = quaternion
+        except (ValueError, TypeError):
+            target = None
+        out, J = np.empty(EQ_SIZE), np.empty((6, 5))
+        iterations = -2 if target is None else ik_kernel.checked_inverse_pose(self.geometry.packed, self.packed,
+                                                                              target, out, J)
+        if iterations == -2:
+            as_array(position, 3, "position")
+            unit_quaternion(quaternion)
+            raise InputShapeError("a target is one position (3,) and one quaternion (4,)")
+        if iterations < 0:
             raise CalibrationError("calibrated IK did not converge for this pose (far outside the workspace?)")
-        return CalibratedInverse(act, float(dp), float(dr), p_out, q_out, int(iterations), theta)
+        return CalibratedInverse(out[EQ_ACT:EQ_ACT + 5], float(out[EQ_RES_POS]), float(out[EQ_RES_ROT]),
+                                 out[EQ_POS:EQ_POS + 3], out[EQ_QUAT:EQ_QUAT + 4], int(iterations),
+                                 out[EQ_THETA:EQ_THETA + 2], J if out[EQ_CLOSURE] > 0.0 else None)
 
     # -- the chain, for descriptions (URDF) and tests -------------------------------------------------------------
     def joints(self, readings: ArrayLike, passive: ArrayLike) -> NDArray[np.float64]:
@@ -164,12 +185,15 @@ class CalibratedModel(Rebuilt):
         frame's origin) on the platform are -J^T W; the wrench the drives exert is J^T f (virtual work)."""
         act = _readings(readings)
         J = np.empty((6, 5))
-        if kernel.actuator_jacobian(self.packed, act, _passive(passive), J) == 0.0:
-            raise CalibrationError("the closure of the SPS legs is singular here (a singular pose)")
+        if motion_kernel.actuator_jacobian(self.packed, act, _passive(passive), J) == 0.0:
+            raise CalibrationError(CLOSURE_SINGULAR)
         return J
 
 
 def _readings(readings: ArrayLike) -> NDArray[np.float64]:
+    act = np.asarray(readings, dtype=np.float64)
+    if act.shape == (5,) and act.flags.c_contiguous and kernel.readings_finite(act):   # the checks in a kernel
+        return act
     act = as_array(readings, 5, "actuator readings (r1, r2, r3, alpha, lambda)")
     if act.shape != (5,):
         raise InputShapeError(f"one reading vector (5,) at a time, got shape {act.shape}")
@@ -184,6 +208,7 @@ def _passive(passive: ArrayLike) -> NDArray[np.float64]:
 
 
 def _modes(rows: NDArray[np.float64], status: str) -> CalibratedModes:
-    return CalibratedModes(position=rows[:, CF_POS:CF_POS + 3].copy(), quaternion=rows[:, CF_QUAT:CF_QUAT + 4].copy(),
-                           passive=rows[:, CF_THETA:CF_THETA + 2].copy(), upright=rows[:, CF_UPRIGHT] > 0.5,
+    """The typed modes as views of the kernel's rows (a buffer of their own)."""
+    return CalibratedModes(position=rows[:, CF_POS:CF_POS + 3], quaternion=rows[:, CF_QUAT:CF_QUAT + 4],
+                           passive=rows[:, CF_THETA:CF_THETA + 2], upright=rows[:, CF_UPRIGHT] > 0.5,
                            status=status)

@@ -23,8 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..constants import POLICY_PROJECT
 from ..errors import Upu5dofError
-from ..kernels import calibrated as kernel
 from ..kernels import calibrated_ik as ik_kernel
+from ..kernels import calibrated_motion as motion_kernel
 from ..kernels import layout
 from ..kernels.layout import CF_POS, CF_QUAT, CF_SIZE, CF_THETA
 from ..motion import ForwardMode
@@ -32,7 +32,7 @@ from ..jacobian import forward_velocity
 from ..solve import PoseSolver, solve_inverse
 from ..solution import PoseBatch
 from ..validation import as_array, unit_quaternion
-from .model import CalibratedModel, CalibrationError
+from .model import CLOSURE_SINGULAR, CalibratedModel, CalibrationError
 
 
 def measured_mode(model: CalibratedModel, mode: ForwardMode, readings: NDArray[np.float64],
@@ -42,8 +42,10 @@ def measured_mode(model: CalibratedModel, mode: ForwardMode, readings: NDArray[n
     calibrated closures have no solution near it."""
     row, twist = np.empty(CF_SIZE), np.empty(6)
     rates_in = np.zeros(5) if rates is None else np.ascontiguousarray(rates, dtype=np.float64)
-    code = kernel.measured_motion(model.geometry.packed, model.packed, np.ascontiguousarray(readings, np.float64),
-                                  np.ascontiguousarray(mode.q, np.float64), rates_in, rates is not None, row, twist)
+    code = motion_kernel.measured_motion(model.geometry.packed, model.packed,
+                                         np.ascontiguousarray(readings, np.float64),
+                                         np.ascontiguousarray(mode.q, np.float64), rates_in, rates is not None, row,
+                                         twist)
     if code == 1:
         raise CalibrationError("the calibrated machine has no assembly mode near the nominal one for these readings")
     if code == 2:
@@ -86,6 +88,7 @@ class Equivalent:
     reached_position: NDArray[np.float64]   # (3,) the calibrated pose reached (the target projected) ...
     reached_quaternion: NDArray[np.float64]  # (4,) ... its orientation
     residuals: tuple                        # (m, rad) from the target to it
+    jacobian: Optional[NDArray[np.float64]]  # (6, 5) the calibrated actuator Jacobian there; None: closure singular
 
 
 class CalibratedPoseSolver:
@@ -114,15 +117,16 @@ class CalibratedPoseSolver:
         a twist, the rates by the calibrated J (least squares: the residual is judged by the policy)."""
         pos = as_array(position, 3, "position")
         quat = unit_quaternion(quaternion)
-        out = np.empty(layout.EQ_SIZE)
+        out, J = np.empty(layout.EQ_SIZE), np.empty((6, 5))
         out[layout.EQ_CODE] = ik_kernel.equivalent_pose(self.geom.packed, self.model.packed, np.ascontiguousarray(pos),
-                                                        np.ascontiguousarray(quat), out)
+                                                        np.ascontiguousarray(quat), out, J)
         notes = self._judge(out)
         readings, passive = out[layout.EQ_ACT:layout.EQ_ACT + 5], out[layout.EQ_THETA:layout.EQ_THETA + 2]
         q = out[layout.EQ_Q:layout.EQ_Q + 5]
         nominal_twist = None
         if twist is not None:
-            J = self.model.actuator_jacobian(readings, passive)
+            if out[layout.EQ_CLOSURE] == 0.0:
+                raise CalibrationError(CLOSURE_SINGULAR)
             V = as_array(twist, 6, "twist")
             rates = np.linalg.lstsq(J, V, rcond=None)[0]
             residual = float(np.linalg.norm(J @ rates - V))
@@ -135,7 +139,8 @@ class CalibratedPoseSolver:
         return Equivalent(readings, passive, out[layout.EQ_NOM_POS:layout.EQ_NOM_POS + 3],
                           out[layout.EQ_NOM_QUAT:layout.EQ_NOM_QUAT + 4], q, nominal_twist, notes,
                           out[layout.EQ_POS:layout.EQ_POS + 3], out[layout.EQ_QUAT:layout.EQ_QUAT + 4],
-                          (float(out[layout.EQ_RES_POS]), float(out[layout.EQ_RES_ROT])))
+                          (float(out[layout.EQ_RES_POS]), float(out[layout.EQ_RES_ROT])),
+                          J if out[layout.EQ_CLOSURE] > 0.0 else None)
 
     def solve_equivalent(self, eq: Equivalent, accel=None, wrench=None):
         """The nominal solver at a target's equivalent pose, with the calibrated statics and the target's notes."""
@@ -149,11 +154,9 @@ class CalibratedPoseSolver:
         total moved by as much (what kernels.calibrated_ik.calibrated_inverse_chain does in the kernel)."""
         if wrench is None or buffer[layout.CX_STATUS] != 0:
             return
-        try:
-            J = self.model.actuator_jacobian(eq.readings, eq.passive)
-        except CalibrationError:
-            raise CalibrationError(SINGULAR_CLOSURE) from None
-        static = -J.T @ np.asarray(wrench, dtype=np.float64)
+        if eq.jacobian is None:
+            raise CalibrationError(SINGULAR_CLOSURE)
+        static = -eq.jacobian.T @ np.asarray(wrench, dtype=np.float64)
         buffer[layout.CX_EFF:layout.CX_EFF + 5] += static - buffer[layout.CX_STATIC:layout.CX_STATIC + 5]
         buffer[layout.CX_STATIC:layout.CX_STATIC + 5] = static
 
@@ -170,13 +173,15 @@ class CalibratedPoseSolver:
             raise
         extra = np.empty(layout.EQ_SIZE)
         out = ik_kernel.calibrated_inverse_chain(self.geom.packed, self.model.packed, inp, extra)
-        if extra[layout.EQ_CODE] != layout.EQUIV_OK:
-            self.equivalent(position, quaternion, None)                  # raises the reason
-            raise CalibrationError("calibrated IK failed for this pose")
-        notes = self._judge(extra)
+        code = extra[layout.EQ_CODE]
+        if code == layout.EQUIV_OK:                                      # on the pose set, within tolerance
+            return self.inner._result(out, inp)
+        if code == layout.EQUIV_BAD_INPUT:
+            self.equivalent(position, quaternion, None)                  # the validators say why
+            raise CalibrationError("calibrated IK refused this target")
+        notes = self._judge(extra)              # raises why it failed, or the policy's verdict on EQUIV_OFF_SET
         sol = self.inner._result(out, inp)
-        if notes:
-            sol.notes.extend(notes)
+        sol.notes.extend(notes)
         return sol
 
     def solve_batch(self, positions, quaternions, twists=None, accels=None, wrench=None, first: int = 0) -> PoseBatch:

@@ -9,8 +9,8 @@ centres, |G(j) a_k^0 - A_k| = r_k + offset_k (k = 1, 3). Nominally (every calibr
 are R1 = Z, R2 = X, P = Z, R3 = X, R4 = Y through A_2 and theta2 + theta3 = beta, the paper's Eqs. 3-4.
 
 FK: a 2-D Newton solve of the closures in (theta2, theta3) per assembly mode, started from the nominal modes
-(kernels.forward) or from the previous solution (tracking); the actuator Jacobian by the implicit function
-theorem. IK of a 6-D pose is in kernels.calibrated_ik.
+(kernels.forward) or from the previous solution (tracking). The actuator Jacobian (by the implicit function
+theorem) is in kernels.calibrated_motion, IK of a 6-D pose in kernels.calibrated_ik.
 The model is one packed float64 array (layout.CAL_*), built by core.calibration.
 """
 from __future__ import annotations
@@ -27,6 +27,16 @@ from .jit import kernel
 from .layout import (CAL_ALPHA, CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_LAMBDA,
                      CAL_OFFSETS, CAL_POINTS, CAL_R2, CAL_THETA2, CAL_THETA3, CF_POS, CF_QUAT, CF_THETA, CF_UPRIGHT,
                      G_A, G_E, G_M)
+
+
+@kernel
+def readings_finite(act):
+    """True when the five readings are finite (the one check FK needs before its kernels: a Python wrapper's
+    numpy check costs more than the FK)."""
+    for i in range(5):
+        if not math.isfinite(act[i]):
+            return False
+    return True
 
 
 @kernel
@@ -172,11 +182,42 @@ def solve_passive(cal, act, theta, j, RG, tG, W, P):
             d0, d1 = d0 * CAL_STEP_LIMIT / size, d1 * CAL_STEP_LIMIT / size
         theta[0] += d0
         theta[1] += d1
-        if size < CAL_NEWTON_STEP:
-            joints_from(cal, act, theta[0], theta[1], j)
-            chain(cal, j, RG, tG, W, P)
+        if size < CAL_NEWTON_STEP:                   # the last step: the chain follows it to first order
+            j[CAL_THETA2] += d0
+            j[CAL_THETA3] += d1
+            step = np.zeros(5)
+            step[CAL_THETA2], step[CAL_THETA3] = d0, d1
+            nudge_chain(RG, tG, W, P, step)
             return it + 1
     return -1
+
+
+@kernel
+def nudge_chain(RG, tG, W, P, dj):
+    """The chain's motion (RG, tG) moved by a joint step dj (5,) to first order, by its spatial twist
+    sum_i xi_i dj_i (xi_i from W[i], P[i]): exact to O(|dj|^2) (1e-18 for a last Newton step below
+    CAL_NEWTON_STEP), so that a converged Newton solve does not pay one more chain evaluation. W and P stay those
+    of the state before (the Jacobians they give move by O(|dj|))."""
+    w0, w1, w2, v0, v1, v2 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    for i in range(5):
+        s = dj[i]
+        if i == CAL_R2:
+            v0, v1, v2 = v0 + W[i, 0] * s, v1 + W[i, 1] * s, v2 + W[i, 2] * s
+        else:
+            w0, w1, w2 = w0 + W[i, 0] * s, w1 + W[i, 1] * s, w2 + W[i, 2] * s
+            # the velocity of the point at the base origin: -W x P
+            v0 -= (W[i, 1] * P[i, 2] - W[i, 2] * P[i, 1]) * s
+            v1 -= (W[i, 2] * P[i, 0] - W[i, 0] * P[i, 2]) * s
+            v2 -= (W[i, 0] * P[i, 1] - W[i, 1] * P[i, 0]) * s
+    for b in range(3):
+        r0, r1, r2 = RG[0, b], RG[1, b], RG[2, b]
+        RG[0, b] += w1 * r2 - w2 * r1
+        RG[1, b] += w2 * r0 - w0 * r2
+        RG[2, b] += w0 * r1 - w1 * r0
+    t0, t1, t2 = tG[0], tG[1], tG[2]
+    tG[0] += w1 * t2 - w2 * t1 + v0
+    tG[1] += w2 * t0 - w0 * t2 + v1
+    tG[2] += w0 * t1 - w1 * t0 + v2
 
 
 @kernel
@@ -300,80 +341,3 @@ def track_mode(cal, act, theta, row):
         return False
     write_mode(cal, RG, tG, theta, abs(theta[0] + theta[1]) < 0.5 * math.pi, row)
     return True
-
-
-@kernel
-def frame_jacobian(cal, W, P, pos, e, J):
-    """The chain's Jacobian (6x5) of the measured frame: rows 0:3 the velocity of its origin pos, rows 3:6 its
-    angular velocity times the length e (unit-free Gauss-Newton), per unit rate of each chain joint."""
-    for i in range(5):
-        if i == CAL_R2:
-            for a in range(3):
-                J[a, i], J[3 + a, i] = W[i, a], 0.0
-        else:
-            d0, d1, d2 = pos[0] - P[i, 0], pos[1] - P[i, 1], pos[2] - P[i, 2]
-            J[0, i] = W[i, 1] * d2 - W[i, 2] * d1
-            J[1, i] = W[i, 2] * d0 - W[i, 0] * d2
-            J[2, i] = W[i, 0] * d1 - W[i, 1] * d0
-            for a in range(3):
-                J[3 + a, i] = e * W[i, a]
-
-
-@kernel
-def actuator_jacobian(cal, act, theta, J):
-    """J (6x5): the measured frame's twist (velocity of its origin, angular velocity; base frame) per unit rate of
-    each reading (r1, r2, r3, alpha, lambda) at the mode with passive angles theta; the passive rates follow from
-    the two closures (implicit function theorem). Returns the closure's determinant ratio (0: singular)."""
-    j, RG, tG, W, P = np.empty(5), np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
-    joints_from(cal, act, theta[0], theta[1], j)
-    chain(cal, j, RG, tG, W, P)
-    pos, RT, S = np.empty(3), np.empty((3, 3)), np.empty((6, 5))
-    frame_pose(cal, RG, tG, pos, RT)
-    frame_jacobian(cal, W, P, pos, 1.0, S)
-    x, u, row0, row1 = np.empty(3), np.empty(3), np.empty(5), np.empty(5)
-    leg_rate_row(cal, RG, tG, W, P, 0, x, u, row0)
-    leg_rate_row(cal, RG, tG, W, P, 1, x, u, row1)
-    a, b, c, d = row0[CAL_THETA2], row0[CAL_THETA3], row1[CAL_THETA2], row1[CAL_THETA3]
-    det = a * d - b * c
-    scale = abs(a * d) + abs(b * c)
-    if not abs(det) > CAL_SINGULAR * (scale + 1e-300):
-        return 0.0
-    # chain joint rates per reading rate: column k of D (5x5), readings r1 r2 r3 alpha lambda
-    D = np.zeros((5, 5))
-    D[CAL_ALPHA, 3], D[CAL_R2, 1], D[CAL_LAMBDA, 4] = 1.0, 1.0, 1.0
-    for k in range(5):
-        # closure rows: row_k . jdot (active part) + Fth thetadot = rdot_k
-        f0 = (1.0 if k == 0 else 0.0) - (row0[CAL_ALPHA] * D[CAL_ALPHA, k] + row0[CAL_R2] * D[CAL_R2, k]
-                                        + row0[CAL_LAMBDA] * D[CAL_LAMBDA, k])
-        f1 = (1.0 if k == 2 else 0.0) - (row1[CAL_ALPHA] * D[CAL_ALPHA, k] + row1[CAL_R2] * D[CAL_R2, k]
-                                        + row1[CAL_LAMBDA] * D[CAL_LAMBDA, k])
-        D[CAL_THETA2, k] = (d * f0 - b * f1) / det
-        D[CAL_THETA3, k] = (-c * f0 + a * f1) / det
-    for r in range(6):
-        for k in range(5):
-            s = 0.0
-            for i in range(5):
-                s += S[r, i] * D[i, k]
-            J[r, k] = s
-    return abs(det) / scale
-
-
-@kernel
-def measured_motion(G, cal, act, q, rates, has_rates, row, twist):
-    """What a tracking node publishes on the calibrated machine: the calibrated mode reached by Newton from the
-    nominal mode q of the same readings (its passive angles), into row (CF_*), and with rates its twist J rates
-    into twist (6,). Returns 0 on success, 1 when Newton did not converge, 2 when the closure is singular."""
-    theta = np.empty(2)
-    theta[0], theta[1] = nominal_passive(G, q)
-    if not track_mode(cal, act, theta, row):
-        return 1
-    if has_rates:
-        J = np.empty((6, 5))
-        if actuator_jacobian(cal, act, theta, J) == 0.0:
-            return 2
-        for a in range(6):
-            s = 0.0
-            for k in range(5):
-                s += J[a, k] * rates[k]
-            twist[a] = s
-    return 0

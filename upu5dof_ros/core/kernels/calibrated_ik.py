@@ -12,14 +12,15 @@ import numpy as np
 from ..constants import CAL_NEWTON_MAX, CAL_NEWTON_STEP, MAX_SOLUTIONS, QUATERNION_NORM_TOLERANCE
 from . import equations
 from . import forward as nominal
-from .calibrated import (actuator_jacobian, chain, frame_jacobian, frame_pose, leg_rate_row, nominal_passive,
-                         quaternion_from_matrix)
+from .calibrated import chain, frame_pose, leg_rate_row, nominal_passive, nudge_chain, quaternion_from_matrix
+from .calibrated_motion import closure_jacobian, frame_jacobian
 from .chains import inverse_chain
 from .jit import kernel
-from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CAL_THETA2, CAL_THETA3, CI_POS, CI_QUAT, CI_W,
-                     CX_EFF, CX_SIZE, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CODE, EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q,
-                     EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_SIZE, EQ_THETA, EQUIV_BAD_INPUT, EQUIV_NO_IK, EQUIV_NO_NOMINAL,
-                     EQUIV_OK, EQUIV_SINGULAR, G_A, G_E, G_M, G_e)
+from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CAL_THETA2, CAL_THETA3, CI_POS, CI_POSE_TOL,
+                     CI_QUAT, CI_W, CX_EFF, CX_SIZE, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CLOSURE, EQ_CODE, EQ_ITERATIONS,
+                     EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q, EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_SIZE, EQ_THETA,
+                     EQUIV_BAD_INPUT, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_OFF_SET, EQUIV_OK, EQUIV_SINGULAR, G_A, G_E,
+                     G_M, G_e)
 from .linalg6 import solve_square
 from .simulate import pose_from_actuators
 
@@ -56,12 +57,14 @@ def rotation_error(RA, RB, out):
 
 
 @kernel
-def inverse_pose(G, cal, pos, quat, out_act, out_pos, out_quat, out_theta):
+def inverse_pose(G, cal, pos, quat, out, J):
     """Readings (r1, r2, r3, alpha, lambda) that put the measured frame nearest (pos, quat xyzw): Gauss-Newton on
     the chain's five joints from the nominal solution (the Z-X-Y decomposition of the pose), weighting rotation by
-    the platform radius e; out_pos, out_quat get the pose reached (the projection onto the calibrated 5-D pose
-    set) and out_theta the passive angles there. Returns (position residual m, orientation residual rad, iterations;
-    -1 when it did not converge)."""
+    the platform radius e. Into out (layout.EQ_*): EQ_ACT the readings, EQ_POS, EQ_QUAT the pose reached (the
+    projection onto the calibrated 5-D pose set), EQ_RES_POS, EQ_RES_ROT the residuals (m, rad), EQ_THETA the
+    passive angles, EQ_ITERATIONS, and EQ_CLOSURE the closure's determinant ratio there, with the actuator Jacobian
+    into J (6x5; kernels.calibrated.actuator_jacobian, not written when the ratio is 0). Returns the iterations,
+    -1 when it did not converge."""
     e = G[G_e]
     x, y, z, w = quat[0], quat[1], quat[2], quat[3]
     Rt = np.empty((3, 3))
@@ -82,34 +85,34 @@ def inverse_pose(G, cal, pos, quat, out_act, out_pos, out_quat, out_theta):
         r2 += (s - G[G_A + 3 + a]) ** 2
     j = np.array([alpha, theta2, math.sqrt(r2), theta3, lam])
     RG, tG, W, P = np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
-    RT, J, res, rot = np.empty((3, 3)), np.empty((6, 5)), np.empty(6), np.empty(3)
-    N, g, dj = np.empty((5, 5)), np.empty(5), np.empty(5)
+    RT, Jg, res, rot = np.empty((3, 3)), np.empty((6, 5)), np.empty(6), np.empty(3)
+    N, g, dj, p_out = np.empty((5, 5)), np.empty(5), np.empty(5), np.empty(3)
     iterations = -1
     for it in range(CAL_NEWTON_MAX):
         chain(cal, j, RG, tG, W, P)
-        frame_pose(cal, RG, tG, out_pos, RT)
+        frame_pose(cal, RG, tG, p_out, RT)
         rotation_error(RT, Rt, rot)
         for a in range(3):
-            res[a], res[3 + a] = out_pos[a] - pos[a], e * rot[a]
-        frame_jacobian(cal, W, P, out_pos, e, J)
+            res[a], res[3 + a] = p_out[a] - pos[a], e * rot[a]
+        frame_jacobian(cal, W, P, p_out, e, Jg)
         # d log(R R_t^T) = J_l^-1(rot) omega = omega - rot x omega / 2 + rot x (rot x omega) / 12 (small turns):
         # with it Gauss-Newton converges quadratically on the 5-D pose set (the plain omega gives a linear rate
         # equal to the turn left)
         for i in range(5):
-            w0, w1, w2 = J[3, i], J[4, i], J[5, i]
+            w0, w1, w2 = Jg[3, i], Jg[4, i], Jg[5, i]
             c0, c1, c2 = rot[1] * w2 - rot[2] * w1, rot[2] * w0 - rot[0] * w2, rot[0] * w1 - rot[1] * w0
             d0, d1, d2 = rot[1] * c2 - rot[2] * c1, rot[2] * c0 - rot[0] * c2, rot[0] * c1 - rot[1] * c0
-            J[3, i], J[4, i], J[5, i] = (w0 - 0.5 * c0 + d0 / 12.0, w1 - 0.5 * c1 + d1 / 12.0,
-                                         w2 - 0.5 * c2 + d2 / 12.0)
+            Jg[3, i], Jg[4, i], Jg[5, i] = (w0 - 0.5 * c0 + d0 / 12.0, w1 - 0.5 * c1 + d1 / 12.0,
+                                            w2 - 0.5 * c2 + d2 / 12.0)
         for a in range(5):
             s = 0.0
             for k in range(6):
-                s -= J[k, a] * res[k]
+                s -= Jg[k, a] * res[k]
             g[a] = s
             for b in range(5):
                 s = 0.0
                 for k in range(6):
-                    s += J[k, a] * J[k, b]
+                    s += Jg[k, a] * Jg[k, b]
                 N[a, b] = s
         _, ratio = solve_square(N, g, dj, False)
         if ratio == 0.0:
@@ -118,48 +121,82 @@ def inverse_pose(G, cal, pos, quat, out_act, out_pos, out_quat, out_theta):
         for a in range(5):
             j[a] += dj[a]
             size += abs(dj[a])
-        if size < CAL_NEWTON_STEP:
+        if size < CAL_NEWTON_STEP:                   # the last step: the chain follows it to first order
+            nudge_chain(RG, tG, W, P, dj)
             iterations = it + 1
             break
-    chain(cal, j, RG, tG, W, P)
-    frame_pose(cal, RG, tG, out_pos, RT)
-    quaternion_from_matrix(RT, out_quat)
+    if iterations < 0:
+        chain(cal, j, RG, tG, W, P)
+    frame_pose(cal, RG, tG, p_out, RT)
     rotation_error(RT, Rt, rot)
-    xb, u, row = np.empty(3), np.empty(3), np.empty(5)
-    out_act[0] = leg_rate_row(cal, RG, tG, W, P, 0, xb, u, row) - cal[CAL_OFFSETS + 0]
-    out_act[1] = j[CAL_R2] - cal[CAL_OFFSETS + 1]
-    out_act[2] = leg_rate_row(cal, RG, tG, W, P, 1, xb, u, row) - cal[CAL_OFFSETS + 2]
-    out_act[3] = j[CAL_ALPHA] - cal[CAL_OFFSETS + 3]
-    out_act[4] = j[CAL_LAMBDA] - cal[CAL_OFFSETS + 4]
-    out_theta[0], out_theta[1] = j[CAL_THETA2], j[CAL_THETA3]
-    dp = math.sqrt((out_pos[0] - pos[0]) ** 2 + (out_pos[1] - pos[1]) ** 2 + (out_pos[2] - pos[2]) ** 2)
-    return dp, math.sqrt(rot[0] ** 2 + rot[1] ** 2 + rot[2] ** 2), iterations
+    xb, u, row0, row1 = np.empty(3), np.empty(3), np.empty(5), np.empty(5)
+    out[EQ_ACT + 0] = leg_rate_row(cal, RG, tG, W, P, 0, xb, u, row0) - cal[CAL_OFFSETS + 0]
+    out[EQ_ACT + 1] = j[CAL_R2] - cal[CAL_OFFSETS + 1]
+    out[EQ_ACT + 2] = leg_rate_row(cal, RG, tG, W, P, 1, xb, u, row1) - cal[CAL_OFFSETS + 2]
+    out[EQ_ACT + 3] = j[CAL_ALPHA] - cal[CAL_OFFSETS + 3]
+    out[EQ_ACT + 4] = j[CAL_LAMBDA] - cal[CAL_OFFSETS + 4]
+    for a in range(3):
+        out[EQ_POS + a] = p_out[a]
+    quaternion_from_matrix(RT, out[EQ_QUAT:EQ_QUAT + 4])
+    out[EQ_THETA], out[EQ_THETA + 1] = j[CAL_THETA2], j[CAL_THETA3]
+    out[EQ_RES_POS] = math.sqrt((p_out[0] - pos[0]) ** 2 + (p_out[1] - pos[1]) ** 2 + (p_out[2] - pos[2]) ** 2)
+    out[EQ_RES_ROT] = math.sqrt(rot[0] ** 2 + rot[1] ** 2 + rot[2] ** 2)
+    out[EQ_ITERATIONS] = iterations
+    out[EQ_CLOSURE] = closure_jacobian(cal, W, P, p_out, row0, row1, J) if iterations > 0 else 0.0
+    return iterations
 
 
 @kernel
-def equivalent_pose(G, cal, pos, quat, out):
+def unit_target(target):
+    """A target (7,) = position (3), quaternion xyzw (4) checked (every value finite, the quaternion's norm within
+    QUATERNION_NORM_TOLERANCE of 1: the nodes' rule) and its quaternion normalised in place. Returns False when it
+    is refused (the caller's validators then say why)."""
+    n = 0.0
+    for a in range(4):
+        n += target[3 + a] * target[3 + a]
+    n = math.sqrt(n)
+    finite = math.isfinite(n)
+    for a in range(3):
+        finite = finite and math.isfinite(target[a])
+    if not (finite and abs(n - 1.0) <= QUATERNION_NORM_TOLERANCE):
+        return False
+    for a in range(4):
+        target[3 + a] /= n
+    return True
+
+
+@kernel
+def checked_inverse_pose(G, cal, target, out, J):
+    """inverse_pose for target (7,) = position, quaternion xyzw after unit_target: returns its iterations, -1
+    when it did not converge (or gave a value that is not finite), -2 when the target is refused (not finite, or
+    not a unit quaternion)."""
+    if not unit_target(target):
+        return -2
+    iterations = inverse_pose(G, cal, target[0:3], target[3:7], out, J)
+    for a in range(EQ_Q):                            # readings and the pose reached ...
+        if not math.isfinite(out[a]):
+            return -1
+    for a in range(EQ_RES_POS, EQ_ITERATIONS):       # ... residuals and passive angles (inverse_pose's fields)
+        if not math.isfinite(out[a]):
+            return -1
+    return iterations
+
+
+@kernel
+def equivalent_pose(G, cal, pos, quat, out, J):
     """A target of the calibrated machine's measured frame (pos, quat xyzw) as the nominal machine's pose with the
-    same readings (what the inverse node's nominal pipeline then solves): out = [readings (5), reached position (3),
-    reached quaternion (4), nominal q (5), nominal position (3), nominal quaternion (4), position residual,
-    orientation residual, passive angles theta2, theta3 (2)]: layout.EQ_*. The nominal pose: Newton on the nominal
-    legs from the reached pose's Z-X-Y decomposition (kernels.simulate.pose_from_actuators), or, if that fails, the
-    upright nominal mode nearest it.
+    same readings (what the inverse node's nominal pipeline then solves), into out (layout.EQ_*): the calibrated
+    IK's part (inverse_pose; J its actuator Jacobian), then the nominal q, position and quaternion. The nominal
+    pose: Newton on the nominal legs from the reached pose's Z-X-Y decomposition
+    (kernels.simulate.pose_from_actuators), or, if that fails, the upright nominal mode nearest it.
     Returns EQUIV_OK, EQUIV_NO_IK (calibrated IK did not converge) or EQUIV_NO_NOMINAL (no upright nominal
     mode)."""
-    act, p_out, q_out = np.empty(5), np.empty(3), np.empty(4)
-    dp, dr, iterations = inverse_pose(G, cal, pos, quat, act, p_out, q_out, out[EQ_THETA:EQ_THETA + 2])
-    if iterations < 0:
+    if inverse_pose(G, cal, pos, quat, out, J) < 0:
         return EQUIV_NO_IK
-    for a in range(5):
-        out[EQ_ACT + a] = act[a]
-    for a in range(3):
-        out[EQ_POS + a] = p_out[a]
-    for a in range(4):
-        out[EQ_QUAT + a] = q_out[a]
-    out[EQ_RES_POS], out[EQ_RES_ROT] = dp, dr
+    act, p_out = out[EQ_ACT:EQ_ACT + 5], out[EQ_POS:EQ_POS + 3]
     qn = np.empty(5)
     qn[0], qn[1], qn[2], qn[3], qn[4], _ = equations.q_from_position_quaternion(
-        G[G_E], p_out[0], p_out[1], p_out[2], q_out[0], q_out[1], q_out[2], q_out[3])
+        G[G_E], p_out[0], p_out[1], p_out[2], out[EQ_QUAT], out[EQ_QUAT + 1], out[EQ_QUAT + 2], out[EQ_QUAT + 3])
     R, o, e, a_, legs, delta, line = equations.pose_scratch()
     if not pose_from_actuators(G, act, qn, R, o, e, a_, legs, delta, line):
         modes, up = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, np.bool_)
@@ -196,19 +233,11 @@ def calibrated_inverse_chain(G, cal, inp, extra):
     in inp, then the nominal chain; the static efforts (Eq. 12b) are then the calibrated machine's, -J^T W with its
     actuator Jacobian (W on the platform at the measured frame's origin), and the total changes by as much. One
     call per target of the inverse node."""
-    n = 0.0
-    for a in range(4):
-        n += inp[CI_QUAT + a] * inp[CI_QUAT + a]
-    n = math.sqrt(n)
-    finite = math.isfinite(n)
-    for a in range(3):
-        finite = finite and math.isfinite(inp[CI_POS + a])
-    if not (finite and abs(n - 1.0) <= QUATERNION_NORM_TOLERANCE):
+    if not unit_target(inp[CI_POS:CI_QUAT + 4]):
         extra[EQ_CODE] = EQUIV_BAD_INPUT              # the caller says why
         return np.zeros(CX_SIZE)
-    for a in range(4):
-        inp[CI_QUAT + a] /= n
-    code = equivalent_pose(G, cal, inp[CI_POS:CI_POS + 3], inp[CI_QUAT:CI_QUAT + 4], extra)
+    J = np.empty((6, 5))
+    code = equivalent_pose(G, cal, inp[CI_POS:CI_POS + 3], inp[CI_QUAT:CI_QUAT + 4], extra, J)
     extra[EQ_CODE] = code
     if code != EQUIV_OK:
         return np.zeros(CX_SIZE)
@@ -217,10 +246,11 @@ def calibrated_inverse_chain(G, cal, inp, extra):
     for a in range(4):
         inp[CI_QUAT + a] = extra[EQ_NOM_QUAT + a]
     out = inverse_chain(G, inp)
+    if max(extra[EQ_RES_POS], extra[EQ_RES_ROT] * G[G_e]) > inp[CI_POSE_TOL]:
+        extra[EQ_CODE] = EQUIV_OFF_SET
     if out[CX_STATUS] != 0:
         return out
-    J = np.empty((6, 5))
-    if actuator_jacobian(cal, extra[EQ_ACT:EQ_ACT + 5], extra[EQ_THETA:EQ_THETA + 2], J) == 0.0:
+    if extra[EQ_CLOSURE] == 0.0:
         extra[EQ_CODE] = EQUIV_SINGULAR
         return out
     for k in range(5):

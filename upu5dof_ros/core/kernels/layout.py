@@ -89,7 +89,11 @@ CAL_ALPHA, CAL_THETA2, CAL_R2, CAL_THETA3, CAL_LAMBDA = range(5)
 CF_THETA, CF_POS, CF_QUAT, CF_UPRIGHT, CF_SIZE = 0, 2, 5, 9, 10
 # -- A target of the calibrated machine as its equivalent nominal pose (kernels.calibrated_ik.equivalent_pose):
 #    readings (5), the pose reached (position 3, quaternion 4), the nominal q (5), its position (3) and quaternion
-#    (4), the position and orientation residuals, the passive angles (2), and the status code (EQUIV_*).
-EQ_ACT, EQ_POS, EQ_QUAT, EQ_Q, EQ_NOM_POS, EQ_NOM_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_THETA, EQ_CODE, EQ_SIZE = \
-    0, 5, 8, 12, 17, 20, 24, 25, 26, 28, 29
-EQUIV_OK, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_BAD_INPUT, EQUIV_SINGULAR = 0, 1, 2, 3, 4
+#    (4), the position and orientation residuals, the passive angles (2), the Gauss-Newton iterations, the
+#    closure's determinant ratio at the solution (0: singular, no actuator Jacobian), and the status code (EQUIV_*).
+#    kernels.calibrated_ik.inverse_pose fills the calibrated IK's part (all but EQ_Q, EQ_NOM_*, EQ_CODE).
+#    EQUIV_OFF_SET: solved, but the target is off the calibrated 5-D pose set by more than the chain input's
+#    CI_POSE_TOL (the constraint policy decides: core.calibration.solver).
+EQ_ACT, EQ_POS, EQ_QUAT, EQ_Q, EQ_NOM_POS, EQ_NOM_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_THETA, EQ_ITERATIONS, \
+    EQ_CLOSURE, EQ_CODE, EQ_SIZE = 0, 5, 8, 12, 17, 20, 24, 25, 26, 28, 29, 30, 31
+EQUIV_OK, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_BAD_INPUT, EQUIV_SINGULAR, EQUIV_OFF_SET = 0, 1, 2, 3, 4, 5
