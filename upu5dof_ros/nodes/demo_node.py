@@ -21,6 +21,7 @@ from ..core.rates import accel_from_rates, twist_from_rates
 from ..core.trajectories import PAPER_WRENCH, demo_trajectory
 from . import messages as m
 from . import qos, ros_params
+from .sim_start import SimStart
 from .runner import run_node
 
 
@@ -56,8 +57,8 @@ class DemoNode(Node):
         self.efforts = None
         if self.closed_loop:
             self.create_subscription(JointState, "joint_states", self._on_joint_states, qos.STREAM_IN)
-            self.set_state_pub = self.create_publisher(JointState, "sim/set_state", qos.OUT)
-            self.start_state = self._start_state()
+            self.start = SimStart(self, self._start_state())
+            self.set_state_pub = self.start.publisher
         # the first tick's kernels now (a first call loads the compiled chain: about 1 s, several on a busy start)
         self._target(0.0)
         self.t0 = None if self.closed_loop else self.get_clock().now()
@@ -75,11 +76,12 @@ class DemoNode(Node):
 
     def _tick(self) -> None:
         now = self.get_clock().now()
-        if self.closed_loop and self.t0 is None:         # simulated time: start when /clock does ...
-            if now.nanoseconds == 0 or self.set_state_pub.get_subscription_count() == 0:
-                return                                   # ... and the simulator hears sim/set_state (else lost)
+        if self.closed_loop and self.t0 is None:         # simulated time: start when /clock does, the machine is
+            if now.nanoseconds == 0 or not self.start.poll(now.nanoseconds * 1e-9):    # at the start (sim_start)
+                return
+            if self.target_pub.get_subscription_count() == 0:
+                return                                   # ... and the inverse node hears the targets
             self.t0 = now
-            self.set_state_pub.publish(self.start_state)
         t = (now - self.t0).nanoseconds * 1e-9
         stamp = now.to_msg()
         if not self.closed_loop:                      # a 60 kN step would throw the simulated platform off
@@ -113,7 +115,7 @@ class DemoNode(Node):
 
     def _start_state(self) -> JointState:
         """sim/set_state that puts the simulated machine where (and as fast as) the trajectory starts: no transient
-        from home. Sent once, when the simulator's subscription is matched (a message before that is lost)."""
+        from home (nodes.sim_start sends it until the simulator shows it)."""
         from ..core.solve import solve_inverse
         q, qd, _ = demo_trajectory(self.lead)
         start = solve_inverse(self.geom, q, twist_from_rates(self.geom, q, qd))
@@ -121,6 +123,7 @@ class DemoNode(Node):
                           velocity=m.floats(start.velocity))
 
     def _on_joint_states(self, msg: JointState) -> None:
+        self.start.observe(msg)
         self.efforts = np.array(msg.effort)
 
     def _tracking(self, msg: PoseStamped) -> None:

@@ -23,6 +23,7 @@ from ..core.solve import solve_inverse
 from ..core.trajectories import DEMO_PATH, DEMO_PATH_WRENCH
 from . import messages as m
 from . import qos, ros_params
+from .sim_start import SimStart
 from .runner import run_node
 
 #: Simulated seconds between a path's send and its plan's start (its header stamp): time to plan it. The first
@@ -44,15 +45,15 @@ class PlanDemoNode(Node):
         self.settings = ros_params.declare(self)
         self.path_pub = self.create_publisher(Path, "target/path", qos.OUT)
         self.wrench_pub = self.create_publisher(WrenchStamped, "target/wrench", qos.OUT)
-        self.set_state_pub = self.create_publisher(JointState, "sim/set_state", qos.OUT)
         self.create_subscription(JointTrajectory, "actuator/command", self._on_command, qos.PLAN_OUT)
         self.create_subscription(JointState, "joint_states", self._on_joint_states, qos.STREAM_IN)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos.OUT)
         self.limit = np.array(self.settings.actuator_limits.effort)
         # computed now, not at the first ticks (a first kernel call loads the compiled chain: seconds on a busy start)
         geom = self.settings.geometry
-        self.start_state = JointState(name=list(self.settings.joint_names),
-                                      position=m.floats(solve_inverse(geom, DEMO_PATH[0]).actuators))
+        self.start = SimStart(self, JointState(name=list(self.settings.joint_names),
+                                               position=m.floats(solve_inverse(geom, DEMO_PATH[0]).actuators)))
+        self.set_state_pub = self.start.publisher
         self.waypoints = [q_to_position_quaternion(geom, path) for path in (DEMO_PATH, DEMO_PATH[::-1])]
         self.started = False
         self.count = 0                      # paths sent
@@ -70,14 +71,13 @@ class PlanDemoNode(Node):
 
     def _tick(self) -> None:
         now = self._now()
-        if now == 0.0 or self.set_state_pub.get_subscription_count() == 0:
-            return                  # simulated time: start when /clock does and the simulator hears sim/set_state
+        if now == 0.0 or not self.start.poll(now):
+            return                  # simulated time: start when /clock does and the machine is at the start
         w = WrenchStamped()
         w.header.frame_id = self.settings.base_frame
         m.fill_wrench(w.wrench, DEMO_PATH_WRENCH[:3], DEMO_PATH_WRENCH[3:])
         self.wrench_pub.publish(w)
         if not self.started:                             # the machine at rest at the path's start
-            self.set_state_pub.publish(self.start_state)
             self.started, self.next_send = True, now + 0.5
             return
         plan = self.plan
@@ -122,6 +122,7 @@ class PlanDemoNode(Node):
         self.executed += 1
 
     def _on_joint_states(self, msg: JointState) -> None:
+        self.start.observe(msg)
         plan = self.plan
         if plan is None or len(msg.position) != 5:
             return

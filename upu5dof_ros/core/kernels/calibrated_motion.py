@@ -4,10 +4,12 @@ function theorem), and what a tracking node publishes (measured_motion). Positio
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..constants import CAL_SINGULAR
-from .calibrated import chain, frame_pose, joints_from, leg_rate_row, nominal_passive, track_mode
+from .calibrated import chain, frame_pose, joints_from, leg_rate_row, nominal_passive, solve_passive, write_mode
 from .jit import kernel
 from .layout import CAL_ALPHA, CAL_LAMBDA, CAL_R2, CAL_THETA2, CAL_THETA3
 
@@ -81,14 +83,22 @@ def closure_jacobian(cal, W, P, pos, row0, row1, J):
 def measured_motion(G, cal, act, q, rates, has_rates, row, twist):
     """What a tracking node publishes on the calibrated machine: the calibrated mode reached by Newton from the
     nominal mode q of the same readings (its passive angles), into row (CF_*), and with rates its twist J rates
-    into twist (6,). Returns 0 on success, 1 when Newton did not converge, 2 when the closure is singular."""
+    into twist (6,), J from the solve's own chain state (closure_jacobian). Returns 0 on success, 1 when Newton did
+    not converge, 2 when the closure is singular."""
     theta = np.empty(2)
     theta[0], theta[1] = nominal_passive(G, q)
-    if not track_mode(cal, act, theta, row):
+    j, RG, tG, W, P = np.empty(5), np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
+    if solve_passive(cal, act, theta, j, RG, tG, W, P) < 0:
         return 1
+    write_mode(cal, RG, tG, theta, abs(theta[0] + theta[1]) < 0.5 * math.pi, row)
     if has_rates:
+        pos, RT = np.empty(3), np.empty((3, 3))
+        frame_pose(cal, RG, tG, pos, RT)
+        x, u, row0, row1 = np.empty(3), np.empty(3), np.empty(5), np.empty(5)
+        leg_rate_row(cal, RG, tG, W, P, 0, x, u, row0)
+        leg_rate_row(cal, RG, tG, W, P, 1, x, u, row1)
         J = np.empty((6, 5))
-        if actuator_jacobian(cal, act, theta, J) == 0.0:
+        if closure_jacobian(cal, W, P, pos, row0, row1, J) == 0.0:
             return 2
         for a in range(6):
             s = 0.0
