@@ -76,8 +76,16 @@ def test_stroke_end_command_stops_at_the_stop_and_says_so(h):
     h.publish("/solo/controller/commands", Float64MultiArray(data=cmd.tolist()))
     assert h.spin_until(lambda: states and states[-1].position[0] == LIMITS.leg_max, 5.0)
     assert h.spin_until(lambda: any("r1 at its upper stop" in s.message for s in status()), 3.0)
-    h.spin_for(0.3)
-    assert states[-1].position[0] == LIMITS.leg_max and abs(states[-1].velocity[0]) < 1e-9
+
+    def resting(window=50):                  # 0.5 s of states at sim.publish_rate 100 Hz: at the stop, at rest
+        last = states[-window:]
+        return len(last) == window and all(
+            s.position[0] == LIMITS.leg_max and abs(s.velocity[0]) < 1e-9 for s in last)
+    # the saturated drive hits the stop at ~7 m/s; the impulse rings through the other legs for about a second and
+    # lifts r1 off the stop by up to 15 mm on the way (a fixed 0.3 s after the first contact landed in that ringing
+    # on a busy machine): judged once the ringing is over
+    assert h.spin_until(resting, 10.0), [round(s.position[0], 5) for s in states[-50:]]
+    assert max(s.position[0] for s in states) <= LIMITS.leg_max          # never through the stop
 
 
 @pytest.mark.parametrize("msg, match", [
