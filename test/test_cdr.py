@@ -4,6 +4,7 @@ import pytest
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Transform, Twist
 from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint, MultiDOFJointTrajectory, \
     MultiDOFJointTrajectoryPoint
 
@@ -155,3 +156,31 @@ def test_streamed_readers_refuse_bad_bytes(data):
         read_pose_stamped(data)
     with pytest.raises(CdrError):
         read_joint_state(data)
+
+
+def test_joint_state_names_are_decoded_once_whatever_the_padding_holds():
+    """Regression: the names' cache was keyed on their section's bytes with the alignment padding between the
+    strings, which a serialiser need not zero: rclpy's bytes missed the cache on every other message of a stream
+    (the forward node decoded five names per message). Same names, any padding: one decode, the same tuple."""
+    from upu5dof_ros.nodes import cdr
+    names = ["r1", "r2", "r3", "alpha", "lambda"]              # lengths 3, 3, 3, 6, 7 with NUL: padding after each
+    base = bytearray(serialize_message(JointState(name=names, position=[1.0, 1.1, 1.2, 0.1, 0.2])))
+    (n,) = np.frombuffer(bytes(base[12:16]), "<u4")
+    at, pads = 16 + int(n), []
+    at += (-(at - 4)) % 4
+    at += 4
+    for name in names:                                         # where the padding bytes sit
+        at += 4 + len(name) + 1
+        pads += list(range(at, at + (-(at - 4)) % 4))
+        at += (-(at - 4)) % 4
+    assert pads, "these names leave padding between them"
+    cdr._names.cache_clear()
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        data = bytearray(base)
+        for i in pads:
+            data[i] = int(rng.integers(0, 256))
+        got = cdr.read_joint_state(bytes(data))
+        assert got.name == tuple(names)
+        np.testing.assert_array_equal(got.position, [1.0, 1.1, 1.2, 0.1, 0.2])
+    assert cdr._names.cache_info().misses == 1

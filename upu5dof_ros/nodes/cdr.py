@@ -61,7 +61,8 @@ class JointStateData:
 
 def read_joint_state(data: bytes) -> JointStateData:
     """A serialised sensor_msgs/JointState, read without building rclpy's message objects (the forward node's
-    1 kHz input). The names, the same in every message of a stream, are decoded once per distinct byte string."""
+    1 kHz input). The names, the same in every message of a stream, are decoded once per distinct byte string (of
+    the names alone, not of the padding between them)."""
     size = len(data)
     if bytes(data[:2]) != CDR_LE[:2] or size < 20:
         raise CdrError("not a little-endian plain-CDR JointState")
@@ -72,18 +73,19 @@ def read_joint_state(data: bytes) -> JointStateData:
         raise CdrError("JointState ends early")
     frame = bytes(data[16:at - 1]).decode("utf-8", errors="replace")
     at += (-(at - 4)) % 4
-    start = at
     (count,) = _U32.unpack_from(data, at)
     at += 4
+    pieces = []                  # each name with its length prefix, without the alignment padding between them
     for _ in range(count):
         if at + 4 > size:
             raise CdrError("JointState ends early")
         (k,) = _U32.unpack_from(data, at)
+        pieces.append(data[at:at + 4 + k])
         at += 4 + k
         at += (-(at - 4)) % 4
     if at > size:
         raise CdrError("JointState ends early")
-    names = _names(bytes(data[start:at]))
+    names = _names(b"".join(pieces))
     arrays = []
     for _ in range(3):
         at += (-(at - 4)) % 4
@@ -106,10 +108,15 @@ _EMPTY = np.empty(0)
 
 
 @lru_cache(maxsize=16)
-def _names(section: bytes) -> Tuple[str, ...]:
-    """The strings of a CDR string sequence (count, then length-prefixed strings aligned to 4 from offset 4)."""
-    r = CdrReader(CDR_LE + section)
-    return tuple(r.string() for _ in range(r.u32()))
+def _names(pieces: bytes) -> Tuple[str, ...]:
+    """The strings of a CDR string sequence given as its length-prefixed strings back to back (the padding left
+    out: a serialiser need not zero it, and a cache keyed on it missed every other message)."""
+    names, at = [], 0
+    while at < len(pieces):
+        (k,) = _U32.unpack_from(pieces, at)
+        names.append(pieces[at + 4:at + 4 + max(k - 1, 0)].decode("utf-8", errors="replace"))
+        at += 4 + k
+    return tuple(names)
 
 
 class CdrReader:
