@@ -83,7 +83,7 @@ def test_set_state_is_sent_when_the_simulator_listens_and_once_it_shows_the_star
     node = demo_of(kind)
     h = Harness(node)
     try:
-        sent = Sent(node.set_state_pub)
+        sent = Sent(node.start.publisher)
         sim = FakeSimulator(h, echo=True)
         sim.tick(1.0)
         assert node.get_clock().now().nanoseconds > 0    # the demo runs on /clock ...

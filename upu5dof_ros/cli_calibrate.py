@@ -15,7 +15,7 @@ import yaml
 from .config import Settings, read_yaml_file
 from .core.calibration import parameters as table
 from .core.calibration.measurements import measurements_document, read_measurements, reading_violations
-from .core.calibration.model import CalibratedModel
+from .core.calibration.model import CLOSURE_SINGULAR, CalibratedModel, CalibrationError
 from .core.errors import ConfigError
 from .core.pose import POLICY_PROJECT, POLICY_REJECT
 
@@ -152,7 +152,9 @@ def calibrated_inverse_report(settings: Settings, pose: Sequence[float], twist=N
                                   settings.constraint_tolerance, None, mass)
     eq = solver.equivalent(pose[:3], pose[3:], twist)                  # raises what the policy refuses
     sol = solver.solve_equivalent(eq, None, wrench)
-    J = settings.calibration.actuator_jacobian(eq.readings, eq.passive)
+    if eq.jacobian is None:                                            # the IK's own J there (Equivalent)
+        raise CalibrationError(CLOSURE_SINGULAR)
+    J = eq.jacobian
     warnings = [f"outside limits: {v}" for v in reading_violations(settings.limits, sol.actuators)]
     warnings += list(sol.notes)
     if mass is not None:

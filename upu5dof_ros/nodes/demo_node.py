@@ -58,7 +58,6 @@ class DemoNode(Node):
         if self.closed_loop:
             self.create_subscription(JointState, "joint_states", self._on_joint_states, qos.STREAM_IN)
             self.start = SimStart(self, self._start_state())
-            self.set_state_pub = self.start.publisher
         # the first tick's kernels now (a first call loads the compiled chain: about 1 s, several on a busy start)
         self._target(0.0)
         self.t0 = None if self.closed_loop else self.get_clock().now()

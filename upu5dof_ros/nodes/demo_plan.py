@@ -53,7 +53,6 @@ class PlanDemoNode(Node):
         geom = self.settings.geometry
         self.start = SimStart(self, JointState(name=list(self.settings.joint_names),
                                                position=m.floats(solve_inverse(geom, DEMO_PATH[0]).actuators)))
-        self.set_state_pub = self.start.publisher
         self.waypoints = [q_to_position_quaternion(geom, path) for path in (DEMO_PATH, DEMO_PATH[::-1])]
         self.started = False
         self.count = 0                      # paths sent

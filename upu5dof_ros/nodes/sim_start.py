@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from typing import Optional
 
-import numpy as np
 from sensor_msgs.msg import JointState
 
 from . import qos
@@ -49,7 +48,5 @@ class SimStart:
         if self.confirmed or self.sent_at is None:
             return
         got = dict(zip(msg.name, msg.position))
-        if all(k in got for k in self.target) and max(
-                abs(got[k] - v) for k, v in self.target.items()) <= CONFIRM_TOLERANCE and np.isfinite(
-                    [got[k] for k in self.target]).all():
-            self.confirmed = True
+        # (a NaN compares false: never confirms)
+        self.confirmed = all(k in got and abs(got[k] - v) <= CONFIRM_TOLERANCE for k, v in self.target.items())

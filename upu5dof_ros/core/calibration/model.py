@@ -20,6 +20,7 @@ from ..geometry import Geometry, Rebuilt
 from ..kernels import calibrated as kernel
 from ..kernels import calibrated_ik as ik_kernel
 from ..kernels import calibrated_motion as motion_kernel
+from ..kernels import chains
 from ..kernels.layout import (CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_OFFSETS,
                               CAL_POINTS, CF_POS, CF_QUAT, CF_SIZE, CF_THETA, CF_UPRIGHT, EQ_ACT, EQ_CLOSURE, EQ_POS,
                               EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_SIZE, EQ_THETA)
@@ -192,7 +193,7 @@ class CalibratedModel(Rebuilt):
 
 def _readings(readings: ArrayLike) -> NDArray[np.float64]:
     act = np.asarray(readings, dtype=np.float64)
-    if act.shape == (5,) and act.flags.c_contiguous and kernel.readings_finite(act):   # the checks in a kernel
+    if act.shape == (5,) and act.flags.c_contiguous and chains.finite_span(act, 0, 5):  # the check in a kernel
         return act
     act = as_array(readings, 5, "actuator readings (r1, r2, r3, alpha, lambda)")
     if act.shape != (5,):

@@ -30,16 +30,6 @@ from .layout import (CAL_ALPHA, CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HO
 
 
 @kernel
-def readings_finite(act):
-    """True when the five readings are finite (the one check FK needs before its kernels: a Python wrapper's
-    numpy check costs more than the FK)."""
-    for i in range(5):
-        if not math.isfinite(act[i]):
-            return False
-    return True
-
-
-@kernel
 def joint_motion(cal, i, value, R, t):
     """(R, t) of joint i moved by `value`: a rotation about axis i through point i (Rodrigues), or for the
     prismatic joint (i == CAL_R2) a translation along its direction."""
@@ -337,6 +327,12 @@ def track_mode(cal, act, theta, row):
     """The calibrated mode nearest the previous passive angles theta (2,) (Newton from them, in place), into row.
     Returns False when Newton did not converge (the caller falls back to forward_modes)."""
     j, RG, tG, W, P = np.empty(5), np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
+    return track_mode_into(cal, act, theta, row, j, RG, tG, W, P)
+
+
+@kernel
+def track_mode_into(cal, act, theta, row, j, RG, tG, W, P):
+    """track_mode with the chain's buffers given: on success they hold the chain at the mode (for its Jacobian)."""
     if solve_passive(cal, act, theta, j, RG, tG, W, P) < 0:
         return False
     write_mode(cal, RG, tG, theta, abs(theta[0] + theta[1]) < 0.5 * math.pi, row)

@@ -14,11 +14,11 @@ from . import equations
 from . import forward as nominal
 from .calibrated import chain, frame_pose, leg_rate_row, nominal_passive, nudge_chain, quaternion_from_matrix
 from .calibrated_motion import closure_jacobian, frame_jacobian
-from .chains import inverse_chain
+from .chains import finite_span, inverse_chain
 from .jit import kernel
 from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CAL_THETA2, CAL_THETA3, CI_POS, CI_POSE_TOL,
                      CI_QUAT, CI_W, CX_EFF, CX_SIZE, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CLOSURE, EQ_CODE, EQ_ITERATIONS,
-                     EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q, EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_SIZE, EQ_THETA,
+                     EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q, EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_THETA,
                      EQUIV_BAD_INPUT, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_OFF_SET, EQUIV_OK, EQUIV_SINGULAR, G_A, G_E,
                      G_M, G_e)
 from .linalg6 import solve_square
@@ -63,7 +63,7 @@ def inverse_pose(G, cal, pos, quat, out, J):
     the platform radius e. Into out (layout.EQ_*): EQ_ACT the readings, EQ_POS, EQ_QUAT the pose reached (the
     projection onto the calibrated 5-D pose set), EQ_RES_POS, EQ_RES_ROT the residuals (m, rad), EQ_THETA the
     passive angles, EQ_ITERATIONS, and EQ_CLOSURE the closure's determinant ratio there, with the actuator Jacobian
-    into J (6x5; kernels.calibrated.actuator_jacobian, not written when the ratio is 0). Returns the iterations,
+    into J (6x5; kernels.calibrated_motion.actuator_jacobian, not written when the ratio is 0). Returns the iterations,
     -1 when it did not converge."""
     e = G[G_e]
     x, y, z, w = quat[0], quat[1], quat[2], quat[3]
@@ -155,10 +155,7 @@ def unit_target(target):
     for a in range(4):
         n += target[3 + a] * target[3 + a]
     n = math.sqrt(n)
-    finite = math.isfinite(n)
-    for a in range(3):
-        finite = finite and math.isfinite(target[a])
-    if not (finite and abs(n - 1.0) <= QUATERNION_NORM_TOLERANCE):
+    if not (finite_span(target, 0, 3) and math.isfinite(n) and abs(n - 1.0) <= QUATERNION_NORM_TOLERANCE):
         return False
     for a in range(4):
         target[3 + a] /= n
@@ -173,12 +170,9 @@ def checked_inverse_pose(G, cal, target, out, J):
     if not unit_target(target):
         return -2
     iterations = inverse_pose(G, cal, target[0:3], target[3:7], out, J)
-    for a in range(EQ_Q):                            # readings and the pose reached ...
-        if not math.isfinite(out[a]):
-            return -1
-    for a in range(EQ_RES_POS, EQ_ITERATIONS):       # ... residuals and passive angles (inverse_pose's fields)
-        if not math.isfinite(out[a]):
-            return -1
+    # inverse_pose's fields: readings and the pose reached, residuals and passive angles
+    if not (finite_span(out, 0, EQ_Q) and finite_span(out, EQ_RES_POS, EQ_ITERATIONS)):
+        return -1
     return iterations
 
 
@@ -220,9 +214,8 @@ def equivalent_pose(G, cal, pos, quat, out, J):
         out[EQ_NOM_POS + a] = o[a]
     x, y, z, w = equations.quaternion_from_q(qn)
     out[EQ_NOM_QUAT], out[EQ_NOM_QUAT + 1], out[EQ_NOM_QUAT + 2], out[EQ_NOM_QUAT + 3] = x, y, z, w
-    for a in range(EQ_SIZE - 1):
-        if not math.isfinite(out[a]):
-            return EQUIV_NO_IK
+    if not finite_span(out, 0, EQ_CODE):
+        return EQUIV_NO_IK
     return EQUIV_OK
 
 

@@ -4,12 +4,10 @@ function theorem), and what a tracking node publishes (measured_motion). Positio
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..constants import CAL_SINGULAR
-from .calibrated import chain, frame_pose, joints_from, leg_rate_row, nominal_passive, solve_passive, write_mode
+from .calibrated import chain, frame_pose, joints_from, leg_rate_row, nominal_passive, track_mode_into
 from .jit import kernel
 from .layout import CAL_ALPHA, CAL_LAMBDA, CAL_R2, CAL_THETA2, CAL_THETA3
 
@@ -88,9 +86,8 @@ def measured_motion(G, cal, act, q, rates, has_rates, row, twist):
     theta = np.empty(2)
     theta[0], theta[1] = nominal_passive(G, q)
     j, RG, tG, W, P = np.empty(5), np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
-    if solve_passive(cal, act, theta, j, RG, tG, W, P) < 0:
+    if not track_mode_into(cal, act, theta, row, j, RG, tG, W, P):
         return 1
-    write_mode(cal, RG, tG, theta, abs(theta[0] + theta[1]) < 0.5 * math.pi, row)
     if has_rates:
         pos, RT = np.empty(3), np.empty((3, 3))
         frame_pose(cal, RG, tG, pos, RT)

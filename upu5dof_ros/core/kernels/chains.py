@@ -42,7 +42,8 @@ def inside_limits(L, q, legs):
 
 
 @kernel
-def _finite(x, lo, hi):
+def finite_span(x, lo, hi):
+    """True when x[lo:hi] is all finite (the kernels' one input and output check)."""
     for i in range(lo, hi):
         if not math.isfinite(x[i]):
             return False
@@ -58,10 +59,10 @@ def inverse_chain(G, inp):
     project = inp[CI_PROJECT] != 0.0
     q = out[CX_Q:CX_Q + 5]
     if inp[CI_FROM_POSE] != 0.0:                      # a position and a unit quaternion: Z-X-Y decomposition
-        if not _finite(inp, CI_POS, CI_POS + 3):
+        if not finite_span(inp, CI_POS, CI_POS + 3):
             out[CX_STATUS] = CHAIN_NONFINITE_POS
             return out
-        if not _finite(inp, CI_QUAT, CI_QUAT + 4):
+        if not finite_span(inp, CI_QUAT, CI_QUAT + 4):
             out[CX_STATUS] = CHAIN_NONFINITE_QUAT
             return out
         q[0], q[1], q[2], q[3], q[4], res = q_from_position_quaternion(
@@ -78,7 +79,7 @@ def inverse_chain(G, inp):
             q[j] = inp[CI_Q + j]
     for code, lo, hi in ((CHAIN_NONFINITE_Q, CX_Q, CX_Q + 5), (CHAIN_NONFINITE_V, CI_V, CI_V + 6),
                          (CHAIN_NONFINITE_A, CI_A, CI_A + 6), (CHAIN_NONFINITE_W, CI_W, CI_W + 6)):
-        if not _finite(out if code == CHAIN_NONFINITE_Q else inp, lo, hi):
+        if not finite_span(out if code == CHAIN_NONFINITE_Q else inp, lo, hi):
             out[CX_STATUS] = code
             return out
         if code == CHAIN_NONFINITE_Q and not (abs(q[0]) < HALF_PI_DOMAIN and abs(q[1]) < HALF_PI_DOMAIN):
@@ -155,7 +156,8 @@ def inverse_chain(G, inp):
     out[CX_CWRENCH], out[CX_CWRENCH + 1], out[CX_CWRENCH + 2] = fx, fy, fz
     out[CX_CWRENCH + 3], out[CX_CWRENCH + 4], out[CX_CWRENCH + 5] = (dy * fz - dz * fy, dz * fx - dx * fz,
                                                                      dx * fy - dy * fx)
-    if not (_finite(out, CX_R, CX_SIZE) and _finite(out, CX_STATUS, CX_COND)):   # the condition number may be inf
+    # the condition number (CX_COND) may be inf
+    if not (finite_span(out, CX_R, CX_SIZE) and finite_span(out, CX_STATUS, CX_COND)):
         out[CX_STATUS] = CHAIN_NONFINITE_RESULT
     return out
 
@@ -202,7 +204,7 @@ def forward_chain(G, inp):
     (forward_motion) and quaternion, and whether it is inside the packed limits: one call per measurement."""
     out = np.zeros(FX_SIZE)
     act = inp[FIN_ACT:FIN_ACT + 5]
-    if not (_finite(inp, FIN_RATES, FIN_ACCELS + 5) and _finite(inp, FIN_PREV, FIN_PREV + 5)):
+    if not (finite_span(inp, FIN_RATES, FIN_ACCELS + 5) and finite_span(inp, FIN_PREV, FIN_PREV + 5)):
         out[FX_VALID] = FC_INVALID_RATES
         return out
     Q, U = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, dtype=np.bool_)
@@ -221,7 +223,7 @@ def forward_chain(G, inp):
     q = Q[best]
     motion = forward_motion(G, q, inp[FIN_RATES:FIN_RATES + 5], inp[FIN_ACCELS:FIN_ACCELS + 5],
                             inp[FIN_HAS_RATES] != 0.0, inp[FIN_HAS_ACCELS] != 0.0)
-    if not _finite(motion, FM_POS, FM_SIZE):             # the condition number (FM_COND) may be inf
+    if not finite_span(motion, FM_POS, FM_SIZE):             # the condition number (FM_COND) may be inf
         out[FX_VALID] = FC_NONFINITE_RESULT
         return out
     for j in range(FM_SIZE):
