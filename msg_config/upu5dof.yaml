@@ -21,6 +21,30 @@
       actuator_acceleration: [1.0, 1.0, 1.0, 2.0, 2.0]    # m/s^2, rad/s^2
       actuator_effort: [8.0e+5, 8.0e+5, 8.0e+5, 2.0e+5, 5.0e+5]   # N, N m: the demo with the paper's load fits
       actuator_jerk: [10.0, 10.0, 10.0, 20.0, 20.0]       # m/s^3, rad/s^3
+      check_clearance: true       # refuse motion closer than min_clearance between two bodies (docs/clearance.md)
+      min_clearance: 0.005        # m
+    bodies:                       # the clearance model's bodies (docs/clearance.md), m; also the URDF's shapes
+      cylinder_radius: 0.03       # each SPS leg's cylinder: a capsule from A_i along the leg
+      cylinder_length: 0.75
+      rod_radius: 0.02            # each SPS leg's rod: a capsule from a_i back along the leg
+      rod_length: 0.65
+      upu_cylinder_radius: 0.0    # the UPU leg (r2); 0 = as the SPS legs
+      upu_cylinder_length: 0.0
+      upu_rod_radius: 0.0
+      upu_rod_length: 0.0
+      platform_thickness: 0.01    # the plates: the joints' triangle, rounded (platform above its joints, base below)
+      base_thickness: 0.01
+      spindle_radius: 0.04        # a capsule continuing from the tool's end along tool.axis
+      spindle_length: 0.15
+    tool:                         # the tool on the platform (platform frame)
+      offset: [0.0, 0.0, 0.1]     # m: the tip (TCP), from o
+      axis: [0.0, 0.0, -1.0]      # unit: from the tip toward the spindle (APT i, j, k)
+      length: 0.05                # m: the cutter, from the tip along the axis
+      radius: 0.005               # m
+    workpiece:                    # the part frame in the base frame
+      position: [0.0, 0.0, 1.2]   # m
+      orientation: [1.0, 0.0, 0.0, 0.0]   # x, y, z, w: +z toward the spindle at the upright pose
+      size: [0.0, 0.0, 0.0]       # m: the part as a box under z = 0; all zero = no part
     plan:
       rate: 1000.0                # Hz: points per second of a planned trajectory (upu5dof plan, target/path)
     motion:
@@ -31,6 +55,7 @@
       rate: 100.0                 # Hz: set-points while jogging
       timeout: 0.2                # s: a twist older than this stops the jog (within the acceleration limits)
       slowdown_condition: 200.0   # the jog slows down from this condition number to a stop at limits.max_condition
+      clearance_slowdown: 0.05    # m: the jog slows down from this clearance to a stop before limits.min_clearance
     base_frame: base_link
     platform_frame: platform
     joint_names: [r1, r2, r3, alpha, lambda]

@@ -13,8 +13,8 @@ PACKAGE = ROOT / "upu5dof_ros"
 MAX_LINES = 400
 
 #: The layers, lowest first: a module may import its own layer and those below it, never one above.
-LAYERS = {"core": 0, "config": 1, "analysis": 2, "sim": 2, "description": 2, "sweep": 2, "recording": 2,
-          "nodes": 3}
+LAYERS = {"core": 0, "config": 1, "parameter_table": 1, "analysis": 2, "sim": 2, "description": 2, "sweep": 2,
+          "recording": 2, "nodes": 3}
 TOP = 4          # the commands: cli*.py, launch.py, warm.py, parameters_doc.py
 
 

@@ -36,12 +36,14 @@ def read_path_file(path: str | Path) -> tuple[Any, Any]:
 
 def plan_command(args: argparse.Namespace, settings: Settings) -> dict:
     """The JSON-able result of `upu5dof plan`."""
+    from .core.clearance import check_for
     from .core.planning.plan import plan_path
     rate = settings.plan_rate if args.rate is None else float(args.rate)
     if not (np.isfinite(rate) and rate > 0.0):
         raise PathFileError(f"--rate must be a positive number of samples per second, got {args.rate}")
     waypoints, wrench = read_path_file(args.path)
-    plan = plan_path(settings.geometry, settings.limits, settings.actuator_limits, settings.mass, waypoints, wrench)
+    plan = plan_path(settings.geometry, settings.limits, settings.actuator_limits, settings.mass, waypoints, wrench,
+                     clearance=check_for(settings))
     samples = plan.sample(rate)
     report = {"duration": plan.duration, "rate": rate, "grid_points": plan.grid_points,
               "solve_time_s": plan.solve_time_s,

@@ -5,7 +5,7 @@ No rclpy import here: the nodes turn PARAMETERS into declared parameters with Pa
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
 
@@ -15,23 +15,19 @@ import yaml
 from .core.actuator_limits import ActuatorLimits
 from .core.calibration import parameters as calibration_table
 from .core.calibration.model import CalibratedModel
-from .core.constants import COMMAND_FIELDS
+from .core.clearance import Bodies
 from .core.errors import ConfigError
 from .core.files import NumberLoader, read_yaml_file
 from .core.geometry import Geometry, Limits
 from .core.mass import PARAMETER_OF, MassModel
 from .core.pose import POLICIES
+from .core.tool import Tool, Workpiece
+from .parameter_table import (CONTROLLER_COMMANDS, CONTROLLER_FIELDS, ONLINE_FILTERS, PARAMETERS,  # noqa: F401
+                              SIM_INTERFACES, SPEC_BY_NAME, ParameterSpec)
 
 CONFIG_NAME = "upu5dof.yaml"
 #: The example mass model shipped beside CONFIG_NAME (README "Inverse dynamics").
 DYNAMICS_EXAMPLE_NAME = "upu5dof_dynamics_example.yaml"
-#: JointTrajectoryPoint fields that controller/joint_trajectory may carry, and what controller/commands may carry.
-CONTROLLER_FIELDS = COMMAND_FIELDS
-CONTROLLER_COMMANDS = ("positions", "velocities", "effort")
-#: What the simulator's drives take (sim.command_interface).
-SIM_INTERFACES = ("position", "velocity", "effort")
-#: How streamed set-points reach the drives (motion.online_filter; nodes.online).
-ONLINE_FILTERS = ("none", "ruckig")
 
 
 def params_file_candidates(name: str = CONFIG_NAME) -> list[Path]:
@@ -56,126 +52,6 @@ def default_params_file(name: str = CONFIG_NAME) -> Optional[Path]:
     return next((p for p in params_file_candidates(name) if p.is_file()), None)
 
 
-@dataclass(frozen=True)
-class ParameterSpec:
-    """One parameter: default value, one-line description, an inclusive numeric range (None if none) and, for
-    strings or string lists, the allowed values."""
-
-    name: str
-    default: Any
-    description: str
-    low: Optional[float] = None
-    high: Optional[float] = None
-    choices: Tuple[str, ...] = ()
-    read_only: bool = False             # fixed at start-up: a change at run time is refused (setting the same value
-                                        # passes, so that a whole parameter file loads through the services)
-
-
-PARAMETERS: Tuple[ParameterSpec, ...] = (
-    ParameterSpec("geometry.base_side", 1.0, "base triangle side L (m)", 1e-3, 100.0),
-    ParameterSpec("geometry.platform_side", 0.6, "platform triangle side l (m)", 1e-3, 100.0),
-    ParameterSpec("limits.leg_min", 1.0, "shortest leg length r_min (m)", 1e-3, 100.0),
-    ParameterSpec("limits.leg_max", 1.3, "longest leg length r_max (m)", 1e-3, 100.0),
-    ParameterSpec("limits.alpha", [-0.6, 0.6], "[min, max] of alpha, the R1 motor angle (rad)", -1.57, 1.57),
-    ParameterSpec("limits.beta", [-0.6, 0.6], "[min, max] of beta, the passive R2 angle (rad)", -1.57, 1.57),
-    ParameterSpec("limits.lambda", [-0.6, 0.6], "[min, max] of lambda, the R4 motor angle (rad)", -1.57, 1.57),
-    ParameterSpec("limits.max_condition", 1000.0, "largest accepted unit-free condition number of J", 1.0, 1e12),
-    ParameterSpec("base_frame", "base_link", "frame of the fixed base {B}, origin O"),
-    ParameterSpec("platform_frame", "platform", "frame of the moving platform {m}, origin o"),
-    ParameterSpec("joint_names", ["r1", "r2", "r3", "alpha", "lambda"],
-                  "actuator names, in the order r1 r2 r3 alpha lambda"),
-    ParameterSpec("description.prefix", "", "prefix of the URDF's passive joints and inner links "
-                  "(platform/joint_states names them so); give joint_names, base_frame and platform_frame the same "
-                  "prefix for several machines in one TF tree (upu5dof urdf --prefix)"),
-    ParameterSpec("constraint_policy", "reject", "off-constraint pose/twist/accel targets: 'reject' or 'project'",
-                  choices=POLICIES),
-    ParameterSpec("constraint_tolerance", 1e-6, "accepted 5-DoF constraint residual (m, m/s, m/s^2)", 0.0, 1.0),
-    ParameterSpec("input_timeout", 0.5, "age (s) after which the latest twist/accel/wrench counts as zero",
-                  0.0, 3600.0),
-    ParameterSpec("home", [0.15, 0.0, 0.2, 0.0, 1.1], "home pose [alpha, beta, lambda, Yo, Zo] (rad, rad, rad, m, m)"),
-    ParameterSpec("max_branch_jump", 0.2, "largest pose change between FK updates before it is a branch jump "
-                  "(unit-free: rad, and m divided by the platform radius e)", 0.0, 100.0),
-    ParameterSpec("marker_rate", 20.0, "largest rate (Hz) of RViz marker updates; 0 disables markers", 0.0, 1000.0),
-    ParameterSpec("tf.publish", True, "forward node: broadcast base_frame -> platform_frame on /tf (false when "
-                  "robot_state_publisher publishes the tree from platform/joint_states)"),
-    ParameterSpec("limits.max_speed", 100.0, "largest accepted target twist: |v| + e |omega| (m/s), e the platform "
-                  "radius", 1e-6, 1e6),
-    ParameterSpec("limits.max_acceleration", 1e4, "largest accepted target acceleration: |a| + e |omega_dot| "
-                  "(m/s^2)", 1e-6, 1e9),
-    ParameterSpec("limits.max_wrench", 1e7, "largest accepted target wrench: |F| + |T| / e (N)", 1e-6, 1e12),
-    # The drives (r1 r2 r3 in m, alpha lambda in rad; docs/planning.md "Limits"): what the planner keeps to. A value
-    # of 1e6 and up means "no limit in practice". Efforts: the peaks along trajectories.demo_trajectory with the
-    # paper's load and the example mass model are 581, 26, 551 kN and 125, 333 kN m; these leave >= 1.35x margin.
-    ParameterSpec("limits.actuator_velocity", [0.2, 0.2, 0.2, 0.5, 0.5], "largest |actuator rate|: r1 r2 r3 (m/s; "
-                  "ball/roller-screw electric cylinders run 0.1-0.3 m/s), alpha lambda (rad/s; geared motors)",
-                  1e-9, 1e12),
-    ParameterSpec("limits.actuator_acceleration", [1.0, 1.0, 1.0, 2.0, 2.0], "largest |actuator acceleration|: "
-                  "r1 r2 r3 (m/s^2), alpha lambda (rad/s^2)", 1e-9, 1e12),
-    ParameterSpec("limits.actuator_effort", [8.0e5, 8.0e5, 8.0e5, 2.0e5, 5.0e5], "largest |dynamic effort| (mass "
-                  "model, gravity and load): Fa1 Fa2 Fa3 (N; roller-screw actuators), T_alpha T_lambda (N m); sized "
-                  "for the demo trajectory with the paper's load", 1e-9, 1e12),
-    ParameterSpec("limits.actuator_jerk", [10.0, 10.0, 10.0, 20.0, 20.0], "largest |actuator jerk| (online "
-                  "filter): r1 r2 r3 (m/s^3), alpha lambda (rad/s^3)", 1e-9, 1e12),
-    ParameterSpec("plan.rate", 1000.0, "points per second (Hz) of a planned trajectory's samples", 1.0, 100000.0),
-    ParameterSpec("motion.online_filter", "none", "streamed set-points: 'none' (each solved target is commanded as "
-                  "it arrives) or 'ruckig' (commands on a timer at motion.rate, each Ruckig's next state towards the "
-                  "latest target within limits.actuator_velocity, _acceleration and _jerk)", choices=ONLINE_FILTERS),
-    ParameterSpec("motion.rate", 1000.0, "rate (Hz) of the online filter's commands", 1.0, 10000.0),
-    ParameterSpec("servo.enabled", False, "jogging: target/twist alone moves the platform from the current set-point "
-                  "(docs/jogging.md)"),
-    ParameterSpec("servo.rate", 100.0, "rate (Hz) of the jog's set-points", 1.0, 2000.0),
-    ParameterSpec("servo.timeout", 0.2, "age (s) of the latest target/twist after which the jog stops (within the "
-                  "acceleration limits)", 0.001, 60.0),
-    ParameterSpec("servo.slowdown_condition", 200.0, "condition number from which the jog slows down (to a stop at "
-                  "limits.max_condition)", 1.0, 1e12),
-    ParameterSpec("max_trajectory_points", 10000, "largest target/trajectory accepted (points)", 1, 1000000),
-    ParameterSpec("controller.fields", ["positions"], "fields of controller/joint_trajectory points",
-                  choices=CONTROLLER_FIELDS),
-    ParameterSpec("controller.time_from_start", 0.02, "time_from_start (s) of a streamed set-point on "
-                  "controller/joint_trajectory (its header stamp is 0: the controller starts it now; > 0: at 0 every "
-                  "set-point would be a step)", 1e-6, 3600.0),
-    ParameterSpec("controller.commands", "positions", "what controller/commands carries",
-                  choices=CONTROLLER_COMMANDS),
-    # The mass model (README "Inverse dynamics"); all masses zero = the static efforts of Eq. 12b.
-    ParameterSpec("dynamics.gravity", [0.0, 0.0, -9.81], "gravity (m/s^2) in the base frame", -1000.0, 1000.0),
-    ParameterSpec("dynamics.platform.mass", 0.0, "platform mass (kg)", 0.0, 1e6),
-    ParameterSpec("dynamics.platform.com", [0.0, 0.0, 0.0], "platform centre of mass (m), platform frame, from o",
-                  -100.0, 100.0),
-    ParameterSpec("dynamics.platform.inertia", [0.0] * 6, "platform inertia about its CoM (kg m^2), platform "
-                  "axes: Ixx Iyy Izz Ixy Ixz Iyz", -1e6, 1e6),
-    ParameterSpec("dynamics.legs.lower_mass", 0.0, "mass of each leg's lower body, the cylinder hinged at A_i (kg)",
-                  0.0, 1e6),
-    ParameterSpec("dynamics.legs.lower_com", 0.0, "its centre of mass (m) from A_i along the leg", -100.0, 100.0),
-    ParameterSpec("dynamics.legs.lower_inertia", [0.0, 0.0], "its inertia about the CoM (kg m^2): transverse, "
-                  "axial", 0.0, 1e6),
-    ParameterSpec("dynamics.legs.upper_mass", 0.0, "mass of each leg's upper body, the rod hinged at a_i (kg)",
-                  0.0, 1e6),
-    ParameterSpec("dynamics.legs.upper_com", 0.0, "its centre of mass (m) from a_i towards A_i", -100.0, 100.0),
-    ParameterSpec("dynamics.legs.upper_inertia", [0.0, 0.0], "its inertia about the CoM (kg m^2): transverse, "
-                  "axial", 0.0, 1e6),
-    # The simulated machine (upu5dof_sim; README "Simulator"). Gains suit the example mass model (README "Simulator").
-    ParameterSpec("sim.rate", 1000.0, "integration rate (Hz): fixed-step RK4", 10.0, 100000.0),
-    ParameterSpec("sim.publish_rate", 100.0, "rate (Hz, simulated time) of joint_states, /clock and markers",
-                  1.0, 10000.0),
-    ParameterSpec("sim.command_interface", "position", "what the drives take: position | velocity | effort",
-                  choices=SIM_INTERFACES),
-    ParameterSpec("sim.kp", [1.3e7, 1.3e7, 1.3e7, 2.05e7, 1.8e6], "servo stiffness per actuator (N/m, N m/rad)",
-                  0.0, 1e12),
-    ParameterSpec("sim.kd", [8000.0, 8000.0, 8000.0, 12000.0, 1200.0], "servo damping per actuator (N s/m, N m s/rad)",
-                  0.0, 1e12),
-    ParameterSpec("sim.external_wrench", [0.0] * 6, "load (F, T) on the platform at o (N, N m) until target/wrench "
-                  "arrives", -1e9, 1e9),
-    ParameterSpec("sim.publish_clock", False, "publish /clock (rosgraph_msgs/Clock) with the simulated time and "
-                  "stamp every output with it; false: stamp with the node's clock (wall time). Fixed at start-up",
-                  read_only=True),
-    ParameterSpec("sim.real_time_factor", 1.0, "simulated seconds per wall second; 0 = as fast as possible",
-                  0.0, 1000.0),
-    # The built machine's geometric errors (docs/calibration.md; `upu5dof calibrate` writes them): all zero is the
-    # nominal machine, and then every result is the nominal one, bit for bit.
-    *(ParameterSpec(f"calibration.{g.name}", [0.0] * g.size, f"{g.description} ({g.unit})", -1.0, 1.0)
-      for g in calibration_table.GROUPS),
-)
-SPEC_BY_NAME: Dict[str, ParameterSpec] = {p.name: p for p in PARAMETERS}
 
 
 @dataclass(frozen=True)
@@ -209,6 +85,10 @@ class Settings:
     motion_rate: float
     description_prefix: str = ""
     servo: "ServoSettings" = None  # type: ignore[assignment]
+    #: The clearance model's bodies, tool and part (bodies.*, tool.*, workpiece.*; core.clearance).
+    bodies: Bodies = field(default_factory=Bodies)
+    check_clearance: bool = True
+    min_clearance: float = 0.005
     #: The calibrated machine (calibration.* parameters), None when they are all zero (the nominal kinematics).
     calibration: Optional[CalibratedModel] = None
 
@@ -221,6 +101,7 @@ class ServoSettings:
     rate: float
     timeout: float
     slowdown_condition: float
+    clearance_slowdown: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -356,8 +237,27 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
                     motion_rate=float(v["motion.rate"]),
                     servo=ServoSettings(enabled=bool(v["servo.enabled"]), rate=float(v["servo.rate"]),
                                         timeout=float(v["servo.timeout"]),
-                                        slowdown_condition=float(v["servo.slowdown_condition"])),
+                                        slowdown_condition=float(v["servo.slowdown_condition"]),
+                                        clearance_slowdown=float(v["servo.clearance_slowdown"])),
+                    bodies=bodies_from_values(v), check_clearance=bool(v["limits.check_clearance"]),
+                    min_clearance=float(v["limits.min_clearance"]),
                     calibration=calibration_model(geometry, v))
+
+
+def bodies_from_values(values: Mapping[str, Any]) -> Bodies:
+    """The clearance model's Bodies of the bodies.*, tool.* and workpiece.* parameters (ConfigError when invalid)."""
+    for name in ("tool.offset", "tool.axis", "workpiece.position", "workpiece.orientation", "workpiece.size"):
+        spec, x = SPEC_BY_NAME[name], values[name]
+        if not isinstance(x, (list, tuple)) or len(x) != len(spec.default):
+            raise ConfigError(f"{name} must be {len(spec.default)} numbers, got {x!r}")
+        if any(isinstance(e, bool) or not isinstance(e, (int, float)) or not spec.low <= e <= spec.high for e in x):
+            raise ConfigError(f"{name} = {list(x)}: each value must be a number in [{spec.low:g}, {spec.high:g}]")
+    tool = Tool(offset=values["tool.offset"], axis=values["tool.axis"], length=values["tool.length"],
+                radius=values["tool.radius"])
+    part = Workpiece(position=values["workpiece.position"], orientation=values["workpiece.orientation"],
+                     size=values["workpiece.size"])
+    return Bodies(**{f.name: values[f"bodies.{f.name}"] for f in fields(Bodies) if f.init
+                     and f"bodies.{f.name}" in SPEC_BY_NAME}, tool=tool, workpiece=part)
 
 
 def calibration_model(geometry: Geometry, values: Mapping[str, Any]) -> Optional[CalibratedModel]:

@@ -26,6 +26,7 @@ def main() -> None:
               grid_per_segment=4).sample(100.0)
     # what the inverse node and its planner worker run for a target/path (numba compiles one specialisation per
     # argument type: a read-only or differently laid-out array at run time would compile mid-run)
+    from .core.clearance import check_for
     from .nodes.paths import PathJob, plan_job
     from .nodes.targets import solve_targets, solver_for
     from .core.trajectories import DEMO_PATH, DEMO_PATH_WRENCH
@@ -37,7 +38,8 @@ def main() -> None:
             solve_targets(settings, solver_for(settings), pos, quat, nan, nan, None, 0)
         plan_job(PathJob(settings.geometry, settings.limits, settings.actuator_limits, settings.mass,
                          np.array(DEMO_PATH[:3]), np.array(DEMO_PATH_WRENCH), settings.plan_rate, (0, 0),
-                         settings.base_frame, tuple(settings.joint_names), tuple(settings.controller_fields)))
+                         settings.base_frame, tuple(settings.joint_names), tuple(settings.controller_fields),
+                         check_for(settings)))
     warm_calibrated(s)
     sol = solve_inverse(s.geometry, home)
     jog_step(s.limits, s.actuator_limits, home, sol.J, sol.actuators, sol.condition, np.zeros(5),

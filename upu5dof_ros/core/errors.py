@@ -62,3 +62,12 @@ class PathRefusedError(Upu5dofError):
     def __init__(self, reason: str, s: float | None = None) -> None:
         self.reason, self.s = reason, s
         super().__init__(reason if s is None else f"path refused at s = {s:.6g}: {reason}")
+
+
+class CollisionError(Upu5dofError):
+    """A pose whose clearance (core.clearance) is below limits.min_clearance: two bodies of the machine, its tool or
+    its part are closer than that, or interpenetrate. `clearance` is the core.clearance.Clearance of the pose."""
+
+    def __init__(self, reason: str, clearance=None) -> None:
+        self.clearance = clearance
+        super().__init__(reason)

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from .clearance import Bodies, ClearanceModel, clearance_batch
 from .constants import SERIAL_MAX
 from .forward import forward_displacement
 from .geometry import Geometry
 from .kernels.equations import quaternion_from_q
 from .motion import NO_LIMITS, mode_motion, track_motion
 from .solve import PoseSolver, solve_inverse, solve_pose
+from .tool import Workpiece
 
 
 def warm_up(geom: Geometry) -> None:
@@ -24,3 +26,9 @@ def warm_up(geom: Geometry) -> None:
     track_motion(geom, sol.actuators, q, np.zeros(5), np.zeros(5), NO_LIMITS)
     mode_motion(geom, q, np.zeros(5), np.zeros(5))
     forward_displacement(geom, sol.actuators)
+    for bodies in (Bodies(), Bodies(workpiece=Workpiece(size=(0.1, 0.1, 0.1)))):   # with and without a part
+        model = ClearanceModel(geom, bodies)
+        model.distance(q)
+        model.clearance(q)
+        model.pair_distances(q)
+        clearance_batch(geom, bodies, np.repeat(q[None, :], 2, 0))

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from ..config import CONTROLLER_FIELDS, Settings
 from ..core.actuator_limits import ActuatorLimits
+from ..core.clearance import ClearanceCheck, check_for
 from ..core.errors import Upu5dofError
 from ..core.geometry import Geometry, Limits
 from ..core.mass import MassModel
@@ -61,6 +62,7 @@ class PathJob:
     frame_id: str
     joint_names: Tuple[str, ...]
     controller_fields: Optional[Tuple[str, ...]]       # None: no controller/joint_trajectory wanted
+    clearance: Optional[ClearanceCheck] = None          # limits.check_clearance on: the path's clearance is checked
 
 
 @dataclass(frozen=True)
@@ -83,7 +85,8 @@ def plan_job(job: PathJob) -> PathResult:
     from ..core.planning.plan import plan_path
     t0 = time.perf_counter()
     try:
-        planned = plan_path(job.geometry, job.limits, job.actuator_limits, job.mass, job.waypoints, job.wrench)
+        planned = plan_path(job.geometry, job.limits, job.actuator_limits, job.mass, job.waypoints, job.wrench,
+                            clearance=job.clearance)
     except Upu5dofError as exc:
         return PathResult(reason=str(exc))
     samples = planned.sample(job.rate)
@@ -151,7 +154,7 @@ class PathPlanner:
         W = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
         job = PathJob(settings.geometry, settings.limits, settings.actuator_limits, settings.mass, waypoints, W,
                       settings.plan_rate, stamp, settings.base_frame, tuple(settings.joint_names),
-                      tuple(settings.controller_fields) if controller else None)
+                      tuple(settings.controller_fields) if controller else None, check_for(settings))
         self.future = self._pool.submit(plan_job, job)
         if fresh:                      # lower the worker's priority now, before its imports (the initializer: after)
             for proc in getattr(self._pool, "_processes", {}).values():

@@ -1,10 +1,13 @@
-"""Stroke, angle limits and conditioning along the whole path, on a dense grid of s: the path is refused at the
-first s where it leaves them (PathRefusedError with that s and the reason)."""
+"""Stroke, angle limits, conditioning and clearance along the whole path, on a dense grid of s: the path is refused
+at the first s where it leaves them (PathRefusedError with that s and the reason)."""
 from __future__ import annotations
+
+from typing import Optional
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ..clearance import ClearanceCheck
 from ..errors import PathRefusedError
 from ..geometry import Geometry, Limits
 from ..inverse import inverse_displacement
@@ -19,9 +22,11 @@ def _first(bad: NDArray[np.bool_]) -> int:
     return int(hits[0]) if len(hits) else len(bad)
 
 
-def check_path(geom: Geometry, limits: Limits, path: SplinePath, s: NDArray[np.float64]) -> None:
+def check_path(geom: Geometry, limits: Limits, path: SplinePath, s: NDArray[np.float64],
+               clearance: Optional[ClearanceCheck] = None) -> None:
     """Refuse the path at the first s (ascending samples) where an angle or a leg is outside `limits`, where J is
-    singular, or where the unit-free condition number exceeds limits.max_condition."""
+    singular, where the unit-free condition number exceeds limits.max_condition, or, with `clearance`, where two
+    bodies come closer than its min_clearance."""
     q = path.q(s)
     angles_ok = np.ones(len(s), dtype=bool)
     for (lo, hi), idx in ((limits.alpha, 0), (limits.beta, 1), (limits.lambda_, 2)):
@@ -34,6 +39,11 @@ def check_path(geom: Geometry, limits: Limits, path: SplinePath, s: NDArray[np.f
         cond = condition_number(geom, J)
         singular = on_symmetric_slice(q[:n]) | ~np.isfinite(cond)
         n = min(n, _first(singular | ~(cond <= limits.max_condition)))
+    if n and clearance is not None:
+        hit = clearance.first_below(q[:n])
+        if hit is not None:
+            k, c = hit
+            raise PathRefusedError(f"{clearance.reason(c)} (q = {np.round(q[k], 6).tolist()})", float(s[k]))
     if n == len(s):
         return
     reasons = limits.violations(q[n], inverse_displacement(geom, q[n], check_legs=False).legs)

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..actuator_limits import ActuatorLimits
+from ..clearance import ClearanceCheck
 from ..dynamics import inverse_dynamics
 from ..errors import PathRefusedError
 from ..geometry import Geometry, Limits
@@ -85,11 +87,12 @@ class PlannedPath:
 
 def plan_path(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits, mass: MassModel,
               waypoints: ArrayLike, wrench: ArrayLike | None = None,
-              grid_per_segment: int = GRID_PER_SEGMENT) -> PlannedPath:
+              grid_per_segment: int = GRID_PER_SEGMENT, clearance: Optional[ClearanceCheck] = None) -> PlannedPath:
     """The fastest motion from rest at the first waypoint to rest at the last along the spline through them
     (path.spline_path), with the constant load `wrench` (F, T) at o. PathRefusedError (with the first s and the
-    reason) when the path leaves the stroke, the angle limits or limits.max_condition, passes a singularity, or
-    cannot be followed within the actuator limits; the core's input errors for malformed waypoints."""
+    reason) when the path leaves the stroke, the angle limits or limits.max_condition, passes a singularity, comes
+    closer than `clearance` allows (core.clearance.check_for), or cannot be followed within the actuator limits; the
+    core's input errors for malformed waypoints."""
     start = time.perf_counter()
     path = spline_path(waypoints)
     W = np.zeros(6) if wrench is None else as_array(wrench, 6, "wrench")
@@ -98,7 +101,7 @@ def plan_path(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits, m
     if int(grid_per_segment) < 1:
         raise PathRefusedError(f"grid_per_segment must be >= 1, got {grid_per_segment}")
     n = int(round(path.length)) * int(grid_per_segment) + 1
-    check_path(geom, limits, path, np.linspace(0.0, path.length, (n - 1) * CHECK_REFINEMENT + 1))
+    check_path(geom, limits, path, np.linspace(0.0, path.length, (n - 1) * CHECK_REFINEMENT + 1), clearance)
     s = np.linspace(0.0, path.length, n)
     co = path_coefficients(geom, mass, path, s, W)
     effort_limit = actuator_limits.array("effort")

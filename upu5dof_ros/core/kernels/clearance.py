@@ -1,0 +1,321 @@
+"""The clearance model's kernel: the bodies placed at a pose q, and the exact distance of every checked pair
+(core.clearance has the typed face and the model's description; kernels.distance the primitive distances).
+
+The packed bodies B and the work buffer are declared once below (BODY_FIELDS, WORK_FIELDS): the offsets are made
+from the declarations, so a new field is one line. Buffers are caller-preallocated (core.clearance.ClearanceData).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .distance import segment_box, segment_segment_xyz, segment_triangle, triangle_triangle
+from .equations import origin_into, rotation_into
+from .jit import batch_kernel, kernel, prange
+from .layout import G_A, G_E, G_M
+
+
+def offsets(fields):
+    """{name: (start, stop)} of consecutive fields [(name, width), ...], and the total width."""
+    out, at = {}, 0
+    for name, width in fields:
+        out[name] = (at, at + width)
+        at += width
+    return out, at
+
+
+#: The packed bodies (core.clearance.Bodies.packed): per-leg values (legs 1, 2, 3) first, metres throughout.
+BODY_FIELDS = (
+    ("cylinder_radius", 3), ("cylinder_length", 3), ("rod_radius", 3), ("rod_length", 3),
+    ("platform_thickness", 1), ("base_thickness", 1),
+    ("tool_offset", 3), ("tool_axis", 3), ("tool_length", 1), ("tool_radius", 1),
+    ("spindle_length", 1), ("spindle_radius", 1),
+    ("workpiece_position", 3), ("workpiece_rotation", 9), ("workpiece_half", 3),
+)
+BODY_AT, BODY_SIZE = offsets(BODY_FIELDS)
+B_CYL_R, B_CYL_L = BODY_AT["cylinder_radius"][0], BODY_AT["cylinder_length"][0]
+B_ROD_R, B_ROD_L = BODY_AT["rod_radius"][0], BODY_AT["rod_length"][0]
+B_PLAT_T, B_BASE_T = BODY_AT["platform_thickness"][0], BODY_AT["base_thickness"][0]
+B_TOOL_O, B_TOOL_AX = BODY_AT["tool_offset"][0], BODY_AT["tool_axis"][0]
+B_TOOL_L, B_TOOL_R = BODY_AT["tool_length"][0], BODY_AT["tool_radius"][0]
+B_SPIN_L, B_SPIN_R = BODY_AT["spindle_length"][0], BODY_AT["spindle_radius"][0]
+B_WP_P, B_WP_R, B_WP_H = (BODY_AT["workpiece_position"][0], BODY_AT["workpiece_rotation"][0],
+                          BODY_AT["workpiece_half"][0])
+
+#: The bodies, by index: the legs' cylinders and rods (2 i, 2 i + 1 for leg i + 1), the plates, tool, spindle, part.
+BODY_NAMES = ("r1_cylinder", "r1_rod", "r2_cylinder", "r2_rod", "r3_cylinder", "r3_rod",
+              "platform", "base", "tool", "spindle", "workpiece")
+PLATFORM, BASE, TOOL, SPINDLE, WORKPIECE = 6, 7, 8, 9, 10
+#: What each body's core is: a segment (capsule), a triangle (plate) or a box.
+CAPSULE, PLATE, BOX = 0, 1, 2
+BODY_KIND = np.array([CAPSULE] * 6 + [PLATE, PLATE, CAPSULE, CAPSULE, BOX], dtype=np.int64)
+BODY_KIND.flags.writeable = False
+
+#: The work buffer: each body's core and radius at the pose, the box's frame, scratch.
+WORK_FIELDS = (("segments", 11 * 6), ("radius", 11), ("triangles", 2 * 9), ("box_center", 3), ("box_axes", 9),
+               ("box_half", 3),
+               ("rotation", 9), ("origin", 3), ("scratch", 32))
+WORK_AT, WORK_SIZE = offsets(WORK_FIELDS)
+W_SEG, W_RAD, W_TRI = WORK_AT["segments"][0], WORK_AT["radius"][0], WORK_AT["triangles"][0]
+W_BOX_C, W_BOX_R, W_BOX_H = WORK_AT["box_center"][0], WORK_AT["box_axes"][0], WORK_AT["box_half"][0]
+W_ROT, W_ORIGIN, W_SCRATCH = WORK_AT["rotation"][0], WORK_AT["origin"][0], WORK_AT["scratch"][0]
+
+#: The result row: distance, the pair's index in the pair table, the point on the first body, on the second.
+OUT_DISTANCE, OUT_PAIR, OUT_P1, OUT_P2, OUT_SIZE = 0, 1, 2, 5, 8
+
+
+@kernel
+def place_bodies(G, q, B, W):
+    """Every body's core at pose q into W: segments (11, 2, 3) and radii (11), the plates' triangles (2, 3, 3),
+    the box's centre and axes (columns). Returns 0, or 1 when a leg is shorter than 1e-9 m (no direction)."""
+    seg = W[W_SEG:W_SEG + 66].reshape((11, 2, 3))
+    rad = W[W_RAD:W_RAD + 11]
+    tri = W[W_TRI:W_TRI + 18].reshape((2, 3, 3))
+    R = W[W_ROT:W_ROT + 9].reshape((3, 3))
+    o = W[W_ORIGIN:W_ORIGIN + 3]
+    rotation_into(q, R)
+    origin_into(G[G_E], q, o)
+    tp, tb = B[B_PLAT_T], B[B_BASE_T]
+    status = 0
+    for i in range(3):
+        A0, A1, A2 = G[G_A + 3 * i], G[G_A + 3 * i + 1], G[G_A + 3 * i + 2]
+        m0, m1, m2 = G[G_M + 3 * i], G[G_M + 3 * i + 1], G[G_M + 3 * i + 2]
+        a0 = R[0, 0] * m0 + R[0, 1] * m1 + R[0, 2] * m2 + o[0]
+        a1 = R[1, 0] * m0 + R[1, 1] * m1 + R[1, 2] * m2 + o[1]
+        a2 = R[2, 0] * m0 + R[2, 1] * m1 + R[2, 2] * m2 + o[2]
+        r = math.sqrt((a0 - A0) ** 2 + (a1 - A1) ** 2 + (a2 - A2) ** 2)
+        if not r > 1e-9:
+            status = 1
+            r = 1e-9
+        u0, u1, u2 = (a0 - A0) / r, (a1 - A1) / r, (a2 - A2) / r
+        lc, lr = B[B_CYL_L + i], B[B_ROD_L + i]
+        c, d = 2 * i, 2 * i + 1
+        seg[c, 0, 0], seg[c, 0, 1], seg[c, 0, 2] = A0, A1, A2
+        seg[c, 1, 0], seg[c, 1, 1], seg[c, 1, 2] = A0 + lc * u0, A1 + lc * u1, A2 + lc * u2
+        seg[d, 0, 0], seg[d, 0, 1], seg[d, 0, 2] = a0, a1, a2
+        seg[d, 1, 0], seg[d, 1, 1], seg[d, 1, 2] = a0 - lr * u0, a1 - lr * u1, a2 - lr * u2
+        rad[c], rad[d] = B[B_CYL_R + i], B[B_ROD_R + i]
+        # the plates: the joints' triangles, their mid-planes half a thickness off (the platform's above its joints
+        # along its z, the base's below)
+        tri[0, i, 0] = a0 + 0.5 * tp * R[0, 2]
+        tri[0, i, 1] = a1 + 0.5 * tp * R[1, 2]
+        tri[0, i, 2] = a2 + 0.5 * tp * R[2, 2]
+        tri[1, i, 0], tri[1, i, 1], tri[1, i, 2] = A0, A1, A2 - 0.5 * tb
+    rad[PLATFORM], rad[BASE] = 0.5 * tp, 0.5 * tb
+    # tool and spindle: from the tip along the tool axis
+    t0 = o[0] + R[0, 0] * B[B_TOOL_O] + R[0, 1] * B[B_TOOL_O + 1] + R[0, 2] * B[B_TOOL_O + 2]
+    t1 = o[1] + R[1, 0] * B[B_TOOL_O] + R[1, 1] * B[B_TOOL_O + 1] + R[1, 2] * B[B_TOOL_O + 2]
+    t2 = o[2] + R[2, 0] * B[B_TOOL_O] + R[2, 1] * B[B_TOOL_O + 1] + R[2, 2] * B[B_TOOL_O + 2]
+    n0 = R[0, 0] * B[B_TOOL_AX] + R[0, 1] * B[B_TOOL_AX + 1] + R[0, 2] * B[B_TOOL_AX + 2]
+    n1 = R[1, 0] * B[B_TOOL_AX] + R[1, 1] * B[B_TOOL_AX + 1] + R[1, 2] * B[B_TOOL_AX + 2]
+    n2 = R[2, 0] * B[B_TOOL_AX] + R[2, 1] * B[B_TOOL_AX + 1] + R[2, 2] * B[B_TOOL_AX + 2]
+    lt, ls = B[B_TOOL_L], B[B_SPIN_L]
+    seg[TOOL, 0, 0], seg[TOOL, 0, 1], seg[TOOL, 0, 2] = t0, t1, t2
+    seg[TOOL, 1, 0], seg[TOOL, 1, 1], seg[TOOL, 1, 2] = t0 + lt * n0, t1 + lt * n1, t2 + lt * n2
+    seg[SPINDLE, 0, 0], seg[SPINDLE, 0, 1], seg[SPINDLE, 0, 2] = t0 + lt * n0, t1 + lt * n1, t2 + lt * n2
+    seg[SPINDLE, 1, 0] = t0 + (lt + ls) * n0
+    seg[SPINDLE, 1, 1] = t1 + (lt + ls) * n1
+    seg[SPINDLE, 1, 2] = t2 + (lt + ls) * n2
+    rad[TOOL], rad[SPINDLE], rad[WORKPIECE] = B[B_TOOL_R], B[B_SPIN_R], 0.0
+    # the part: a box whose top face is the part frame's z = 0, centred on its origin, reaching down its -z
+    for k in range(9):
+        W[W_BOX_R + k] = B[B_WP_R + k]
+    for k in range(3):
+        W[W_BOX_C + k] = B[B_WP_P + k] - B[B_WP_R + 3 * k + 2] * B[B_WP_H + 2]
+        W[W_BOX_H + k] = B[B_WP_H + k]
+    return status
+
+
+@kernel
+def _to_box(W, x, out):
+    """x (3, base frame) into the box's frame: out = Rb^T (x - c)."""
+    for j in range(3):
+        s = 0.0
+        for k in range(3):
+            s += W[W_BOX_R + 3 * k + j] * (x[k] - W[W_BOX_C + k])
+        out[j] = s
+
+
+@kernel
+def pair_distance(B, W, i, j):
+    """(signed distance, point on body i xyz, point on body j xyz) of bodies i, j placed in W (i's kind not after
+    j's: capsules first, the box last): the cores' distance less the radii, the points on the two surfaces along
+    the line of the cores' closest points."""
+    kind_i, kind_j = _kind(i), _kind(j)
+    ri, rj = W[W_RAD + i], W[W_RAD + j]
+    if kind_i == CAPSULE and kind_j == CAPSULE:       # read in place: no array views on the 1 kHz path
+        a, b = W_SEG + 6 * i, W_SEG + 6 * j
+        d2, s, t = segment_segment_xyz(W[a], W[a + 1], W[a + 2], W[a + 3], W[a + 4], W[a + 5],
+                                       W[b], W[b + 1], W[b + 2], W[b + 3], W[b + 4], W[b + 5])
+        x1, y1 = W[a] + s * (W[a + 3] - W[a]), W[a + 1] + s * (W[a + 4] - W[a + 1])
+        z1, x2 = W[a + 2] + s * (W[a + 5] - W[a + 2]), W[b] + t * (W[b + 3] - W[b])
+        y2, z2 = W[b + 1] + t * (W[b + 4] - W[b + 1]), W[b + 2] + t * (W[b + 5] - W[b + 2])
+        return _surface_points(math.sqrt(d2), ri, rj, x1, y1, z1, x2, y2, z2)
+    seg = W[W_SEG:W_SEG + 66].reshape((11, 2, 3))
+    tri = W[W_TRI:W_TRI + 18].reshape((2, 3, 3))
+    if kind_j == BOX:                                 # capsule i against the part
+        sc = W[W_SCRATCH:W_SCRATCH + 32]
+        p, d, x, ts = sc[0:3], sc[3:6], sc[6:9], sc[9:29]
+        _to_box(W, seg[i, 0], p)
+        _to_box(W, seg[i, 1], d)
+        for k in range(3):
+            d[k] -= p[k]
+        hb = W[W_BOX_H:W_BOX_H + 3]
+        dist, t = segment_box(p, d, hb, ts, x)
+        # the points: on the segment, and the box's point nearest it (its surface point above the deepest one)
+        for k in range(3):
+            x[k] = p[k] + t * d[k]
+        bx0, bx1, bx2 = x[0], x[1], x[2]
+        if dist > 0.0:
+            bx0, bx1, bx2 = min(max(bx0, -hb[0]), hb[0]), min(max(bx1, -hb[1]), hb[1]), min(max(bx2, -hb[2]), hb[2])
+        else:
+            best, kk = -math.inf, 0
+            for k in range(3):
+                if abs(x[k]) - hb[k] > best:
+                    best, kk = abs(x[k]) - hb[k], k
+            v = hb[kk] if x[kk] >= 0.0 else -hb[kk]
+            if kk == 0:
+                bx0 = v
+            elif kk == 1:
+                bx1 = v
+            else:
+                bx2 = v
+        Rb = W[W_BOX_R:W_BOX_R + 9]
+        x1 = W[W_BOX_C] + Rb[0] * x[0] + Rb[1] * x[1] + Rb[2] * x[2]
+        y1 = W[W_BOX_C + 1] + Rb[3] * x[0] + Rb[4] * x[1] + Rb[5] * x[2]
+        z1 = W[W_BOX_C + 2] + Rb[6] * x[0] + Rb[7] * x[1] + Rb[8] * x[2]
+        x2 = W[W_BOX_C] + Rb[0] * bx0 + Rb[1] * bx1 + Rb[2] * bx2
+        y2 = W[W_BOX_C + 1] + Rb[3] * bx0 + Rb[4] * bx1 + Rb[5] * bx2
+        z2 = W[W_BOX_C + 2] + Rb[6] * bx0 + Rb[7] * bx1 + Rb[8] * bx2
+        return _surface_points(dist, ri, 0.0, x1, y1, z1, x2, y2, z2)
+    if kind_i == PLATE and kind_j == PLATE:
+        d2, x1, y1, z1, x2, y2, z2 = triangle_triangle(tri[i - PLATFORM], tri[j - PLATFORM])
+    elif kind_j == PLATE:                               # capsule i against plate j
+        d2, x1, y1, z1, x2, y2, z2 = segment_triangle(seg[i, 0], seg[i, 1], tri[j - PLATFORM, 0],
+                                                      tri[j - PLATFORM, 1], tri[j - PLATFORM, 2])
+    else:                                               # plate i against capsule j
+        d2, x2, y2, z2, x1, y1, z1 = segment_triangle(seg[j, 0], seg[j, 1], tri[i - PLATFORM, 0],
+                                                      tri[i - PLATFORM, 1], tri[i - PLATFORM, 2])
+    return _surface_points(math.sqrt(d2), ri, rj, x1, y1, z1, x2, y2, z2)
+
+
+@kernel
+def _kind(i):
+    if i == PLATFORM or i == BASE:
+        return PLATE
+    if i == WORKPIECE:
+        return BOX
+    return CAPSULE
+
+
+@kernel
+def _surface_points(core, ri, rj, x1, y1, z1, x2, y2, z2):
+    """(core - ri - rj, the two core points moved out by their radii along the line between them)."""
+    if core > 0.0:
+        nx, ny, nz = (x2 - x1) / core, (y2 - y1) / core, (z2 - z1) / core
+        x1, y1, z1 = x1 + ri * nx, y1 + ri * ny, z1 + ri * nz
+        x2, y2, z2 = x2 - rj * nx, y2 - rj * ny, z2 - rj * nz
+    return core - ri - rj, x1, y1, z1, x2, y2, z2
+
+
+@kernel
+def _lower_bound(W, i, j):
+    """A cheap lower bound of pair (i, j)'s distance, to skip pairs that cannot be the closest: capsules against a
+    plate, by the plate's plane; against the part, by its bounding sphere; -inf where there is none."""
+    if _kind(j) == CAPSULE:                             # capsule pairs: computed (cheaper than any bound)
+        return -math.inf
+    seg = W[W_SEG:W_SEG + 66].reshape((11, 2, 3))
+    if _kind(j) == PLATE and _kind(i) == CAPSULE:
+        tri = W[W_TRI:W_TRI + 18].reshape((2, 3, 3))[j - PLATFORM]
+        abx, aby, abz = tri[1, 0] - tri[0, 0], tri[1, 1] - tri[0, 1], tri[1, 2] - tri[0, 2]
+        acx, acy, acz = tri[2, 0] - tri[0, 0], tri[2, 1] - tri[0, 1], tri[2, 2] - tri[0, 2]
+        nx, ny, nz = aby * acz - abz * acy, abz * acx - abx * acz, abx * acy - aby * acx
+        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+        sp = (nx * (seg[i, 0, 0] - tri[0, 0]) + ny * (seg[i, 0, 1] - tri[0, 1]) + nz * (seg[i, 0, 2] - tri[0, 2]))
+        sq = (nx * (seg[i, 1, 0] - tri[0, 0]) + ny * (seg[i, 1, 1] - tri[0, 1]) + nz * (seg[i, 1, 2] - tri[0, 2]))
+        if sp * sq <= 0.0 or not nn > 0.0:
+            return -math.inf
+        return min(abs(sp), abs(sq)) / nn - W[W_RAD + i] - W[W_RAD + j]
+    if _kind(i) == PLATE:                               # plate against plate: either's vertices by the other's plane
+        tri = W[W_TRI:W_TRI + 18].reshape((2, 3, 3))
+        return max(_plane_bound(tri[i - PLATFORM], tri[j - PLATFORM]),
+                   _plane_bound(tri[j - PLATFORM], tri[i - PLATFORM])) - W[W_RAD + i] - W[W_RAD + j]
+    if _kind(j) == BOX:                                 # the box's bounding sphere against the segment
+        c0, c1, c2 = W[W_BOX_C], W[W_BOX_C + 1], W[W_BOX_C + 2]
+        px, py, pz = seg[i, 0, 0], seg[i, 0, 1], seg[i, 0, 2]
+        dx, dy, dz = seg[i, 1, 0] - px, seg[i, 1, 1] - py, seg[i, 1, 2] - pz
+        dd = dx * dx + dy * dy + dz * dz
+        t = 0.0 if dd <= 0.0 else min(max(((c0 - px) * dx + (c1 - py) * dy + (c2 - pz) * dz) / dd, 0.0), 1.0)
+        h0, h1, h2 = W[W_BOX_H], W[W_BOX_H + 1], W[W_BOX_H + 2]
+        return (math.sqrt((px + t * dx - c0) ** 2 + (py + t * dy - c1) ** 2 + (pz + t * dz - c2) ** 2)
+                - math.sqrt(h0 * h0 + h1 * h1 + h2 * h2) - W[W_RAD + i])
+    return -math.inf
+
+
+@kernel
+def _plane_bound(T, P):
+    """The least distance of triangle T's vertices to triangle P's plane when all lie on one side of it, else
+    -inf: a lower bound of the triangles' distance."""
+    abx, aby, abz = P[1, 0] - P[0, 0], P[1, 1] - P[0, 1], P[1, 2] - P[0, 2]
+    acx, acy, acz = P[2, 0] - P[0, 0], P[2, 1] - P[0, 1], P[2, 2] - P[0, 2]
+    nx, ny, nz = aby * acz - abz * acy, abz * acx - abx * acz, abx * acy - aby * acx
+    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if not nn > 0.0:
+        return -math.inf
+    lo, hi = math.inf, -math.inf
+    for k in range(3):
+        s = (nx * (T[k, 0] - P[0, 0]) + ny * (T[k, 1] - P[0, 1]) + nz * (T[k, 2] - P[0, 2])) / nn
+        lo, hi = min(lo, s), max(hi, s)
+    if lo > 0.0:
+        return lo
+    if hi < 0.0:
+        return -hi
+    return -math.inf
+
+
+@kernel
+def _capsules_distance(W, i, j):
+    """The signed distance of capsules i and j placed in W, and nothing else (the pair loop's common case)."""
+    a, b = W_SEG + 6 * i, W_SEG + 6 * j
+    d2, s, t = segment_segment_xyz(W[a], W[a + 1], W[a + 2], W[a + 3], W[a + 4], W[a + 5],
+                                   W[b], W[b + 1], W[b + 2], W[b + 3], W[b + 4], W[b + 5])
+    return math.sqrt(d2) - W[W_RAD + i] - W[W_RAD + j]
+
+
+@kernel
+def clearance_into(G, q, B, pairs, W, out, pair_out):
+    """The smallest signed distance over the pair table (P, 2) at pose q into out (OUT_*); with pair_out of
+    length P, every pair's distance as well (no pair skipped). Returns place_bodies' status.
+
+    Pairs whose cheap lower bound cannot beat the best so far are skipped, and the closest points are computed for
+    the closest pair alone: the result is the same as computing every pair in full."""
+    status = place_bodies(G, q, B, W)
+    every = len(pair_out) == len(pairs)
+    best, nbest = math.inf, -1
+    for n in range(len(pairs)):
+        i, j = pairs[n, 0], pairs[n, 1]
+        if _kind(j) == CAPSULE:
+            d = _capsules_distance(W, i, j)
+        elif not every and _lower_bound(W, i, j) >= best:
+            continue
+        else:
+            d = pair_distance(B, W, i, j)[0]
+        if every:
+            pair_out[n] = d
+        if d < best:
+            best, nbest = d, n
+    out[OUT_DISTANCE], out[OUT_PAIR] = best, nbest
+    if nbest >= 0:
+        d, x1, y1, z1, x2, y2, z2 = pair_distance(B, W, pairs[nbest, 0], pairs[nbest, 1])
+        out[OUT_P1], out[OUT_P1 + 1], out[OUT_P1 + 2] = x1, y1, z1
+        out[OUT_P2], out[OUT_P2 + 1], out[OUT_P2 + 2] = x2, y2, z2
+    return status
+
+
+@batch_kernel
+def clearances(G, Q, B, pairs, out, status):
+    """clearance_into for poses Q (N, 5), in parallel: out (N, OUT_SIZE), status (N)."""
+    for n in prange(len(Q)):
+        W = np.empty(WORK_SIZE)
+        status[n] = clearance_into(G, Q[n], B, pairs, W, out[n], W[0:0])
