@@ -23,6 +23,7 @@ from typing import Optional, Tuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .constants import SERIAL_MAX
 from .errors import CollisionError, ConfigError, LegLengthError
 from .geometry import Geometry, Rebuilt
 from .kernels import clearance as kc
@@ -228,9 +229,13 @@ class ClearanceBatch:
 
 def clearance_batch(geom: Geometry, bodies: Bodies, q: ArrayLike) -> ClearanceBatch:
     """The clearance of poses q (N, 5) in one parallel kernel call (the workspace and the sweeps)."""
-    Q = np.ascontiguousarray(validate_q(q).reshape(-1, 5))
+    Q = np.array(validate_q(q).reshape(-1, 5), order="C")   # a writable copy: one kernel specialisation
     out, status = np.empty((len(Q), kc.OUT_SIZE)), np.zeros(len(Q), np.int64)
-    if len(Q):
+    if len(Q) <= SERIAL_MAX:                          # a few poses: no parallel launch (constants.SERIAL_MAX)
+        work, none = np.empty(kc.WORK_SIZE), np.zeros(0)
+        for n in range(len(Q)):
+            status[n] = kc.clearance_into(geom.packed, Q[n], bodies.packed, bodies.pairs, work, out[n], none)
+    else:
         kc.clearances(geom.packed, Q, bodies.packed, bodies.pairs, out, status)
     if np.any(status):
         raise LegLengthError(f"a platform joint coincides with its base joint at pose {int(np.argmax(status))}")

@@ -31,4 +31,4 @@ def warm_up(geom: Geometry) -> None:
         model.distance(q)
         model.clearance(q)
         model.pair_distances(q)
-        clearance_batch(geom, bodies, np.repeat(q[None, :], 2, 0))
+        clearance_batch(geom, bodies, np.repeat(q[None, :], n, 0))       # the parallel kernel
