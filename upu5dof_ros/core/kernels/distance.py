@@ -26,6 +26,9 @@ from .jit import kernel
 #: two segments parallel: there every parameter gives the same distance, to rounding.
 POINT_SQ = 1e-30
 PARALLEL_REL = 1e-14
+#: Below this relative cross product (sin^2 of the angle) the segments count as nearly parallel: there the interior
+#: solution is ill-conditioned, and the four end points against the other segment are tried as well.
+NEAR_PARALLEL_REL = 1e-6
 
 
 @kernel
@@ -67,7 +70,20 @@ def segment_segment_xyz(p1x, p1y, p1z, q1x, q1y, q1z, p2x, p2y, p2z, q2x, q2y, q
     dx = rx + s * d1x - t * d2x
     dy = ry + s * d1y - t * d2y
     dz = rz + s * d1z - t * d2z
-    return dx * dx + dy * dy + dz * dz, s, t
+    best = dx * dx + dy * dy + dz * dz
+    if a > POINT_SQ and e > POINT_SQ and a * e - (d1x * d2x + d1y * d2y + d1z * d2z) ** 2 <= NEAR_PARALLEL_REL * a * e:
+        for k in range(4):                  # nearly parallel: the minimum may sit at an end point of either
+            if k < 2:                       # an end of segment 1 against segment 2
+                s2 = float(k)
+                t2 = clamp01(((rx + s2 * d1x) * d2x + (ry + s2 * d1y) * d2y + (rz + s2 * d1z) * d2z) / e)
+            else:                           # an end of segment 2 against segment 1
+                t2 = float(k - 2)
+                s2 = clamp01(-((rx - t2 * d2x) * d1x + (ry - t2 * d2y) * d1y + (rz - t2 * d2z) * d1z) / a)
+            ex, ey, ez = rx + s2 * d1x - t2 * d2x, ry + s2 * d1y - t2 * d2y, rz + s2 * d1z - t2 * d2z
+            d = ex * ex + ey * ey + ez * ez
+            if d < best:
+                best, s, t = d, s2, t2
+    return best, s, t
 
 
 @kernel
@@ -218,12 +234,17 @@ def segment_box(p, d, h, ts, x):
         t0, t1 = ts[i], ts[i + 1]
         tm = 0.5 * (t0 + t1)
         A = B = 0.0
+        outside = False
         for k in range(3):
             xm = p[k] + tm * d[k]
             if xm > h[k] or xm < -h[k]:
                 c = p[k] - h[k] if xm > h[k] else p[k] + h[k]
                 A += d[k] * d[k]
                 B += 2.0 * c * d[k]
+                outside = True
+        if not outside:                                 # this piece runs inside the box: the segment enters it
+            best, tbest = 0.0, tm
+            break
         t = t0 if A <= 0.0 else min(max(-B / (2.0 * A), t0), t1)
         for k in range(3):
             x[k] = p[k] + t * d[k]
@@ -231,6 +252,8 @@ def segment_box(p, d, h, ts, x):
         if f < best:
             best, tbest = f, t
     for t in (0.0, 1.0):                                # the end points themselves (a piece of length zero)
+        if best == 0.0:
+            break
         for k in range(3):
             x[k] = p[k] + t * d[k]
         f = _excess_sq(x, h)
