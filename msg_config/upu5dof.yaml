@@ -35,7 +35,7 @@
       platform_thickness: 0.01    # the plates: the joints' triangle, rounded (platform above its joints, base below)
       base_thickness: 0.01
       spindle_radius: 0.04        # a capsule continuing from the tool's end along tool.axis
-      spindle_length: 0.15
+      spindle_length: 0.04        # m: on the platform (a spindle through it: its length; docs/clearance.md)
     tool:                         # the tool on the platform (platform frame)
       offset: [0.0, 0.0, 0.1]     # m: the tip (TCP), from o
       axis: [0.0, 0.0, -1.0]      # unit: from the tip toward the spindle (APT i, j, k)

@@ -36,7 +36,12 @@ LEAD = 0.05                                   # controller.time_from_start in th
 @pytest.fixture(scope="module")
 def h():
     rclpy.init()
-    harness = Harness(SimNode(namespace="/solo", parameter_overrides=MASS_PARAMS))
+    # limits.check_clearance off: the stroke-end and singular-stop tests drive the machine violently, and through
+    # the folded poses where bodies may interpenetrate the simulator's collision stop would end them first (issue
+    # 27; with a 0.15 m spindle, r1 at leg_max from home puts r2's cylinder 30 mm into it; that stop is tested in
+    # test_clearance_nodes)
+    harness = Harness(SimNode(namespace="/solo", parameter_overrides=MASS_PARAMS + [
+        Parameter("limits.check_clearance", value=False)]))
     yield harness
     harness.close()
     rclpy.shutdown()

@@ -166,8 +166,12 @@ def test_report_small(tmp_path):
     data = json.loads((tmp_path / "report.json").read_text())
     assert data["volume_m3"] == pytest.approx(summary["volume_m3"]) and data["volume_m3"] > 0.3
     assert data["trajectory_extremes"]["forward_velocity_round_trip_error"] < 1e-9
-    for name in ("workspace_3d", "workspace_views", "maps_top", "maps_front", "trajectory", "dynamics"):
+    for name in ("workspace_3d", "workspace_views", "maps_top", "maps_front", "trajectory", "dynamics",
+                 "clearance_map"):
         assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+    c = data["clearance_usable"]                              # test_clearance_cli checks the map's values
+    assert "Clearance over the usable workspace" in text and c["cells"] > 0 and len(c["pair"]) == 2
+    assert np.isfinite(c["min_m"]) and f"{c['min_m'] * 1e3:.1f} mm between {c['pair'][0]}" in text
     d = data["dynamics"]                                      # no masses configured: the shipped example is used
     assert "EXAMPLE" in d["mass_model"] and "Inverse dynamics along the example trajectory" in text
     # without the mass model the efforts are the statics of the trajectory study (another path: core.statics)

@@ -1,7 +1,9 @@
 """`upu5dof` command line: offline inverse and forward kinematics/statics with tables or JSON.
 
 Exit status 0 on success, 2 on invalid input (one line on stderr). Non-finite numbers never reach the JSON:
-what cannot be computed (efforts at a singular pose, ...) is null, with the reason in `warnings`.
+what cannot be computed (efforts at a singular pose, ...) is null, with the reason in `warnings`. `inverse` and
+`forward` give each pose's clearance (core.clearance: the closest pair of bodies, base frame); below
+limits.min_clearance (with limits.check_clearance) it is a warning, like a pose outside the limits.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ from .cli_design import add_design_parser, design_command, print_design_table
 from .cli_plan import add_plan_parser, plan_command, print_plan_table
 from .cli_record import add_record_parsers, plot_command, print_plot_table, print_record_table, record_command
 from .config import Settings, load_settings
+from .core.clearance import Clearance, ClearanceModel, collision_reason
 from .core.errors import Upu5dofError
 from .core.solve import solve_inverse, solve_pose
 from .core.motion import forward_modes
@@ -48,6 +51,17 @@ def _limit_warnings(settings: Settings, q: np.ndarray, legs: np.ndarray, cond: f
     return settings.limits.verdict(q, legs, cond)
 
 
+def _clearance(model: ClearanceModel, settings: Settings, q: np.ndarray) -> tuple[Optional[dict], list[str]]:
+    """(the pose's Clearance.as_dict() or None, warnings): a warning naming the pair when the clearance is below
+    limits.min_clearance (with limits.check_clearance), or why it cannot be computed (then None)."""
+    try:
+        c = model.clearance(q)
+    except Upu5dofError as exc:            # a zero-length leg, a flipped pose (|beta| >= 90 deg)
+        return None, [f"clearance not computed: {' '.join(str(exc).split())}"]
+    below = settings.check_clearance and not c.distance >= settings.min_clearance
+    return c.as_dict(), [collision_reason(c, settings.min_clearance)] if below else []
+
+
 def inverse_report(settings: Settings, q: Optional[Sequence[float]], twist=None, accel=None, wrench=None,
                    project: bool = False, pose: Optional[Sequence[float]] = None) -> dict:
     """The JSON-able result of `upu5dof inverse` (pose parameters q, or a 6-D pose: position + quaternion xyzw)."""
@@ -62,7 +76,8 @@ def inverse_report(settings: Settings, q: Optional[Sequence[float]], twist=None,
         s = solve_inverse(settings.geometry, q, twist, accel, wrench, policy=policy,
                           twist_tolerance=settings.constraint_tolerance,
                           accel_tolerance=settings.constraint_tolerance, mass=mass)
-    warnings = list(s.notes) + _limit_warnings(settings, s.ik.q, s.ik.legs, s.condition)
+    clearance, clear_warnings = _clearance(ClearanceModel(settings.geometry, settings.bodies), settings, s.ik.q)
+    warnings = list(s.notes) + _limit_warnings(settings, s.ik.q, s.ik.legs, s.condition) + clear_warnings
     if dynamic:
         warnings.append(MASSLESS_ROD_LOADS)
     effort = None if s.efforts is None else s.efforts[:5]
@@ -79,7 +94,7 @@ def inverse_report(settings: Settings, q: Optional[Sequence[float]], twist=None,
             "bending_moment_platform": None if s.rod is None else float(s.rod.bending_platform_norm),
             "bending_moment_base": None if s.rod is None else float(s.rod.bending_base_norm),
         },
-        "jacobian": s.J, "det_j": s.det, "condition_number": s.condition,
+        "jacobian": s.J, "det_j": s.det, "condition_number": s.condition, "clearance": clearance,
         "warnings": warnings + ([] if math.isfinite(s.condition) else ["J is exactly singular"]),
         **extra,
     }
@@ -102,11 +117,13 @@ def forward_report(settings: Settings, actuators: Sequence[float], rates=None, a
                         f"(listed with \"upright\": false)")
     sols = []
     legs = np.asarray(actuators[:3], dtype=float)    # every mode reproduces them (FK round trip, 1e-9 m)
+    model = ClearanceModel(settings.geometry, settings.bodies)
     for k, m in enumerate(modes):
         w = _limit_warnings(settings, m.q, legs, m.condition)
-        warnings += [f"solution {k}: {x}" for x in w + m.notes]
+        clearance, clear_warnings = _clearance(model, settings, m.q)
+        warnings += [f"solution {k}: {x}" for x in w + m.notes + clear_warnings]
         entry = {"q": m.q, "upright": m.upright, "position": m.position, "quaternion_xyzw": m.quaternion,
-                 "condition_number": m.condition, "within_limits": not w}
+                 "condition_number": m.condition, "within_limits": not w, "clearance": clearance}
         if rates is not None:
             entry["twist"] = m.twist
         if accels is not None:
@@ -120,6 +137,13 @@ def _fmt(v: Any, width: int = 12) -> str:
     if v is None:
         return "null".rjust(width)
     return " ".join(f"{x:>{width}.6g}" for x in np.atleast_1d(v))
+
+
+def _describe(clearance: Optional[dict]) -> str:
+    """Clearance.describe() of a JSON clearance (or why there is none)."""
+    if clearance is None:
+        return "not computed (see the warnings)"
+    return Clearance(clearance["distance"], tuple(clearance["pair"]), np.asarray(clearance["points"])).describe()
 
 
 def print_inverse_table(r: dict) -> None:
@@ -139,6 +163,7 @@ def print_inverse_table(r: dict) -> None:
     print(f"Tc (Eq. 12c) [N m]: {c['Tc']}   Tb = Fc r2 [N m]: {c['Tb']}   rod torsion [N m]: {c['rod_torsion']}")
     print(f"bending moment at a2 / A2 [N m]: {c['bending_moment_platform']} / {c['bending_moment_base']}")
     print(f"det J: {r['det_j']:.6g}   condition number (unit-free): {r['condition_number']:.6g}")
+    print("clearance:", _describe(r["clearance"]))
     if r.get("dynamics"):
         d = r["dynamics"]
         print(f"{'effort':>9} {'total':>12} {'static':>12} {'gravity':>12} {'inertial':>12}")
@@ -160,6 +185,7 @@ def print_forward_table(r: dict) -> None:
             print("    twist [m/s, rad/s]:", _fmt(s["twist"]))
         if "accel" in s:
             print("    accel [m/s2, rad/s2]:", _fmt(s["accel"]))
+        print("    clearance:", _describe(s["clearance"]))
     for w in r["warnings"]:
         print("warning:", w)
 
@@ -190,7 +216,11 @@ def build_parser() -> argparse.ArgumentParser:
     wsp.add_argument("--angle-limit", type=float,
                      help="joint-cone limit: largest angle of a leg from the base normal (rad)")
     wsp.add_argument("--max-tilt", type=float, help="largest platform tilt from the base normal (deg)")
-    wsp.add_argument("--min-leg-distance", type=float, help="smallest distance between the leg axes (m)")
+    wsp.add_argument("--min-leg-distance", type=float, help="smallest distance between the leg axes (m): the "
+                     "axes-only proxy of interference (the lines A_i a_i; no radii, plates or tool), certified")
+    wsp.add_argument("--clearance", type=float, metavar="M",
+                     help="the interference-free volume: also require a clearance >= M (m) of the body model "
+                          "(bodies.*, tool.*, workpiece.*; docs/clearance.md) at each position's witness pose")
     wsp.add_argument("--resolution", type=float, nargs="+", default=[0.04, 0.02, 0.01],
                      help="grid steps (m), coarse to fine (default 0.04 0.02 0.01)")
     wsp.add_argument("--out", help="write workspace_3d.png and workspace_views.png here")
@@ -239,7 +269,8 @@ def workspace_command(args, settings: Settings) -> dict:
     settings = replace(settings, limits=lim)
     options = ws.WorkspaceOptions(cone_limit=args.angle_limit,
                                   max_tilt=None if args.max_tilt is None else math.radians(args.max_tilt),
-                                  min_leg_distance=args.min_leg_distance)
+                                  min_leg_distance=args.min_leg_distance, min_clearance=args.clearance,
+                                  bodies=settings.bodies)
     study, summary = workspace_summary(settings, options, args.resolution,
                                        _progress(sys.stderr.isatty() and not args.json))
     if args.out:
@@ -249,7 +280,10 @@ def workspace_command(args, settings: Settings) -> dict:
 
 
 def print_workspace_table(r: dict) -> None:
-    print(f"volume: {r['volume_m3']:.5f} m^3 +- {r['volume_error_m3']:.5f} m^3")
+    clear = "" if r.get("min_clearance_m") is None else \
+        f" (interference-free: clearance >= {r['min_clearance_m'] * 1e3:g} mm at the witness poses)"
+    err = "n/a" if r["volume_error_m3"] is None else f"{r['volume_error_m3']:.5f} m^3"
+    print(f"volume: {r['volume_m3']:.5f} m^3 +- {err}{clear}")
     for c in r["convergence"]:
         print(f"  grid {c['h_m'] * 100:5.1f} cm: {c['volume_m3']:.5f} m^3")
     for axis, (lo, hi) in r["extents"].items():

@@ -11,8 +11,13 @@ URDF cannot close loops, so the mechanism is a tree:
   that a URDF cannot state; test_description checks it with yourdfpy).
 The actuated joints carry `joint_names`, so joint_state_broadcaster's states match them, and their limits are the
 drives' (position: the stroke and the angle limits; velocity and effort: limits.actuator_velocity, _effort). Links
-carry collision shapes (the visuals' cylinders and plates) and, with a mass model, inertials (the platform's from
-dynamics.platform_*, each leg's cylinder and rod from dynamics.leg.*). description.prefix prefixes the passive joints
+carry the clearance model's bodies (core.clearance, settings.bodies) as their visual and collision shapes: each
+leg's cylinder from A_i along the leg and its rod from a_i back along it (the UPU leg with its upu_* values), the
+plates as the discs through their joints (URDF has no triangle; the platform's above its joints, the base's below
+z = 0), the tool and the spindle on the platform link along tool.axis from the tip, and the part's box as a fixed
+link `workpiece` on the base when workpiece.size is set; a body of zero radius or length has no shape. With a mass
+model they carry inertials (the platform's from dynamics.platform_*, each leg's cylinder and rod from
+dynamics.leg.*). description.prefix prefixes the passive joints
 and the inner links; `prefixed` gives the settings of one of several machines (every name prefixed).
 """
 from __future__ import annotations
@@ -78,8 +83,19 @@ def calibrated_joint_values(settings: Settings, readings: ArrayLike, passive: Ar
 
 
 def _rpy(R: np.ndarray) -> Tuple[float, float, float]:
-    """URDF roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of a rotation matrix."""
-    return (math.atan2(R[2, 1], R[2, 2]), math.asin(max(-1.0, min(1.0, -R[2, 0]))), math.atan2(R[1, 0], R[0, 0]))
+    """URDF roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of a rotation matrix; at pitch +-90 deg (where only
+    roll -+ yaw is defined) yaw is 0."""
+    sp = -R[2, 0]
+    if abs(sp) < 1.0 - 1e-12:
+        return (math.atan2(R[2, 1], R[2, 2]), math.asin(sp), math.atan2(R[1, 0], R[0, 0]))
+    return (math.atan2(math.copysign(1.0, sp) * R[0, 1], R[1, 1]), math.copysign(math.pi / 2, sp), 0.0)
+
+
+def _along(n) -> Tuple[float, float, float]:
+    """rpy of a frame whose z axis is the unit vector n: Rz(atan2(n_y, n_x)) Ry(acos(n_z)) (a cylinder's roll about
+    its own axis does not matter)."""
+    n = np.asarray(n, dtype=float)
+    return (0.0, math.acos(max(-1.0, min(1.0, float(n[2])))), math.atan2(float(n[1]), float(n[0])))
 
 
 def _frame(R: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -118,11 +134,43 @@ def _origin(xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0)) -> str:
     return f'<origin xyz="{f(repr(float(v)) for v in xyz)}" rpy="{f(repr(float(v)) for v in rpy)}"/>'
 
 
-def _cylinder(radius: float, length: float, z: float, rgba: str) -> str:
-    """A cylinder along z from z - length/2 to z + length/2, as the visual and the collision shape."""
-    shape = f'{_origin((0, 0, z))}<geometry><cylinder radius="{radius!r}" length="{length!r}"/></geometry>'
+def _shape(geometry: str, origin: str, rgba: str) -> str:
+    """One body as the visual and the collision shape."""
+    shape = f"{origin}<geometry>{geometry}</geometry>"
     return (f'<visual>{shape}<material name="c{rgba.replace(" ", "_")}"><color rgba="{rgba}"/></material>'
             f'</visual><collision>{shape}</collision>')
+
+
+def _cylinder(radius: float, length: float, z, rgba: str, rpy=(0.0, 0.0, 0.0)) -> str:
+    """A cylinder along its frame's z from centre - length/2 to centre + length/2, the centre at z (a number: on
+    the link's z axis) or at a point (3,) with the frame turned by rpy; nothing when radius or length is 0."""
+    if not (radius > 0.0 and length > 0.0):
+        return ""
+    centre = (0.0, 0.0, z) if np.ndim(z) == 0 else z
+    return _shape(f'<cylinder radius="{float(radius)!r}" length="{float(length)!r}"/>', _origin(centre, rpy), rgba)
+
+
+def _tool_shapes(bodies) -> str:
+    """The tool and the spindle on the platform link: cylinders from the tip tool.offset along tool.axis, the
+    spindle on from the tool's end (core.clearance's capsules without their round ends)."""
+    tool = bodies.tool
+    tip, n = np.asarray(tool.offset), np.asarray(tool.axis)
+    lt, ls = tool.length, bodies.spindle_length
+    rpy = _along(n)
+    return (_cylinder(tool.radius, lt, tip + 0.5 * lt * n, "0.8 0.8 0.85 1", rpy)
+            + _cylinder(bodies.spindle_radius, ls, tip + (lt + 0.5 * ls) * n, "0.3 0.3 0.35 1", rpy))
+
+
+def _workpiece(bodies, base: str, p: str) -> List[str]:
+    """The part's box as the fixed link `workpiece` on the base (its frame the part frame; the box's top face at
+    its z = 0, centred on its origin); nothing while workpiece.size is zero."""
+    part = bodies.workpiece
+    if not part.has_box:
+        return []
+    size = " ".join(repr(float(x)) for x in part.size)
+    box = _shape(f'<box size="{size}"/>', _origin((0.0, 0.0, -0.5 * part.size[2])), "0.6 0.45 0.25 0.8")
+    return [_joint(f"{p}workpiece_fixed", "fixed", base, f"{p}workpiece",
+                   _origin(part.position, _rpy(np.asarray(part.rotation)))), _link(f"{p}workpiece", box)]
 
 
 def _inertial(mass: float, com, inertia) -> str:
@@ -196,14 +244,18 @@ def _home_values(settings: Settings) -> List[float]:
 
 
 def urdf(settings: Settings, ros2_control: Optional[str] = None) -> str:
-    """The URDF text of the mechanism for these settings (geometry, limits, frames, joint names, the mass model's
-    inertials, description.prefix), with a <ros2_control> block when `ros2_control` names a system
+    """The URDF text of the mechanism for these settings (geometry, limits, frames, joint names, the bodies' shapes,
+    the mass model's inertials, description.prefix), with a <ros2_control> block when `ros2_control` names a system
     (ROS2_CONTROL_SYSTEMS)."""
-    g, lim, names, p = settings.geometry, settings.limits, settings.joint_names, settings.description_prefix
+    g, names, p = settings.geometry, settings.joint_names, settings.description_prefix
     mass, act = settings.mass, settings.actuator_limits
     base, platform = settings.base_frame, settings.platform_frame
     grey, blue, orange = "0.5 0.5 0.5 1", "0.1 0.4 0.9 1", "0.9 0.6 0.1 1"
-    cyl, rod = lim.leg_min, lim.leg_max - lim.leg_min          # cylinder and rod lengths of a leg (visuals)
+    bodies = settings.bodies
+    # each leg's cylinder (from A_i, along its link's z) and rod (from a_i, back along -z), legs 1, 2, 3
+    cyl_r, cyl_l = bodies.leg_values("cylinder_radius"), bodies.leg_values("cylinder_length")
+    rod_r, rod_l = bodies.leg_values("rod_radius"), bodies.leg_values("rod_length")
+    tp, tb = bodies.platform_thickness, bodies.base_thickness
     lower, upper = _position_limits(settings)
     limit = {k: (lower[k], upper[k], act.velocity[k], act.effort[k]) for k in range(5)}
     # passive joints: unactuated (effort 0), as fast as anything the drives can make them move
@@ -215,7 +267,7 @@ def urdf(settings: Settings, ros2_control: Optional[str] = None) -> str:
     lower_body = _inertial(mass.lower_mass, (0, 0, mass.lower_com), (lt, lt, la, 0, 0, 0))
     upper_body = _inertial(mass.upper_mass, (0, 0, -mass.upper_com), (ut, ut, ua, 0, 0, 0))
     parts: List[str] = ['<?xml version="1.0"?>', '<robot name="upu5dof">',
-                        _link(base, _cylinder(g.E, 0.01, -0.005, grey))]
+                        _link(base, _cylinder(g.E, tb, -0.5 * tb, grey))]
     A, am = g.base_joints, g.platform_joints
     # the UPU leg (leg 2): nominal, or the calibrated machine's identified joints (calibrated_chain)
     origins = [_origin(A[1]), _origin(), _origin(), _origin(), _origin(), _origin(-am[1])]
@@ -231,15 +283,15 @@ def urdf(settings: Settings, ros2_control: Optional[str] = None) -> str:
               _link(f"{p}upu_r1_link"),
               _joint(f"{p}upu_tilt", "revolute", f"{p}upu_r1_link", f"{p}upu_cylinder", origins[1], axes[1],
                      passive),
-              _link(f"{p}upu_cylinder", _cylinder(0.03, cyl, cyl / 2, orange), lower_body),
+              _link(f"{p}upu_cylinder", _cylinder(cyl_r[1], cyl_l[1], 0.5 * cyl_l[1], orange), lower_body),
               _joint(names[1], "prismatic", f"{p}upu_cylinder", f"{p}upu_rod", origins[2], axes[2], limit[1]),
-              _link(f"{p}upu_rod", _cylinder(0.02, rod, -rod / 2, orange), upper_body),
+              _link(f"{p}upu_rod", _cylinder(rod_r[1], rod_l[1], -0.5 * rod_l[1], orange), upper_body),
               _joint(f"{p}upu_r3", "revolute", f"{p}upu_rod", f"{p}upu_r3_link", origins[3], axes[3], passive),
               _link(f"{p}upu_r3_link"),
               _joint(names[4], "revolute", f"{p}upu_r3_link", f"{p}upu_r4_link", origins[4], axes[4], limit[4]),
               _link(f"{p}upu_r4_link"),
               _joint(f"{p}platform_fixed", "fixed", f"{p}upu_r4_link", platform, origins[5]),
-              _link(platform, _cylinder(g.e, 0.01, 0.005, blue),
+              _link(platform, _cylinder(g.e, tp, 0.5 * tp, blue), _tool_shapes(bodies),
                     _inertial(mass.platform_mass, mass.platform_com, mass.platform_inertia))]
     # the SPS legs (1 and 3)
     for k, (i, leg) in enumerate(((0, 1), (2, 3))):
@@ -247,10 +299,11 @@ def urdf(settings: Settings, ros2_control: Optional[str] = None) -> str:
         parts += [_joint(f"{s}_x", "revolute", base, f"{s}_ux", _origin(sps_base[k]), (1, 0, 0), passive),
                   _link(f"{s}_ux"),
                   _joint(f"{s}_y", "revolute", f"{s}_ux", f"{s}_cylinder", _origin(), (0, 1, 0), passive),
-                  _link(f"{s}_cylinder", _cylinder(0.03, cyl, cyl / 2, orange), lower_body),
+                  _link(f"{s}_cylinder", _cylinder(cyl_r[i], cyl_l[i], 0.5 * cyl_l[i], orange), lower_body),
                   _joint(names[i], "prismatic", f"{s}_cylinder", f"{s}_rod", _origin((0, 0, sps_offset[k])),
                          (0, 0, 1), limit[i]),
-                  _link(f"{s}_rod", _cylinder(0.02, rod, -rod / 2, orange), upper_body)]
+                  _link(f"{s}_rod", _cylinder(rod_r[i], rod_l[i], -0.5 * rod_l[i], orange), upper_body)]
+    parts += _workpiece(bodies, base, p)
     if ros2_control is not None:
         parts.append(ros2_control_block(settings, ros2_control))
     return "\n".join(parts + ["</robot>", ""])

@@ -117,7 +117,8 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
                   "below them", 0.0, 10.0),
     ParameterSpec("bodies.spindle_radius", 0.04, "radius (m) of the spindle, a capsule continuing from the tool's end "
                   "along tool.axis", 0.0, 10.0),
-    ParameterSpec("bodies.spindle_length", 0.15, "length (m) of the spindle", 0.0, 100.0),
+    ParameterSpec("bodies.spindle_length", 0.04, "length (m) of the spindle (the default sits on the platform; the "
+                  "usual build hangs through it: docs/clearance.md)", 0.0, 100.0),
     ParameterSpec("tool.offset", [0.0, 0.0, 0.1], "the tool tip (TCP) in the platform frame (m), from o",
                   -100.0, 100.0),
     ParameterSpec("tool.axis", [0.0, 0.0, -1.0], "unit vector in the platform frame from the tip toward the spindle "

@@ -1,5 +1,6 @@
 """Figures (matplotlib, headless Agg backend): W in 3-D and in the paper's front/top/side views (Fig. 4 b-d),
-conditioning maps over slices, and the example trajectory (Fig. 5 a-h). One PNG per figure, axes with units."""
+conditioning maps over slices, the clearance map, and the example trajectory (Fig. 5 a-h). One PNG per figure,
+axes with units."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,6 +10,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap, TwoSlopeNorm  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 
 from .figures import save_figure  # noqa: E402
 from .workspace import Grid, dilate  # noqa: E402
@@ -175,3 +178,39 @@ def dynamics(dyn: dict, out: Path, label: str) -> Path:
         a.grid(alpha=0.3)
         a.legend(fontsize=7, loc="best")
     return _save(fig, Path(out), "dynamics.png")
+
+
+def clearance_map(cmap, out: Path, label: str, min_clearance: float) -> Path:
+    """The smallest clearance (mm) over Y (front view, X-Z) and over Z (top view, X-Y) of the cells of an
+    analysis.clearance_map.ClearanceMap, and the class of the closest pair of the front view's minimum; the colour
+    scale turns from green to red at min_clearance (m)."""
+    g = cmap.grid
+    d = cmap.distance[cmap.mask] * 1e3
+    centre = min_clearance * 1e3
+    norm = TwoSlopeNorm(centre, min(d.min(), centre - 1.0), max(d.max(), centre + 1.0)) if len(d) else None
+    fig, axes = plt.subplots(1, 3, figsize=(17, 4.8))
+    classes = cmap.classes
+    for ax, (along, u, v, title, xl, yl) in zip(axes, ((1, g.x, g.z, "front view: min over Y", "X (m)", "Z (m)"),
+                                                       (2, g.x, g.y, "top view: min over Z", "X (m)", "Y (m)"))):
+        best, _ = cmap.projection(along)
+        im = ax.imshow(best.T * 1e3, origin="lower", extent=[u[0], u[-1], v[0], v[-1]], cmap="RdYlGn",
+                       norm=norm, aspect="equal")
+        fig.colorbar(im, ax=ax, shrink=0.85, label="clearance (mm)")
+        ax.set_title(f"smallest clearance, {title}")
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+    _, cls = cmap.projection(1)
+    shown = np.where(cls >= 0, cls, np.nan)
+    colors = plt.cm.tab10(np.arange(max(1, len(classes))) % 10)
+    axes[2].imshow(shown.T, origin="lower", extent=[g.x[0], g.x[-1], g.z[0], g.z[-1]], aspect="equal",
+                   cmap=ListedColormap(colors), vmin=-0.5, vmax=len(classes) - 0.5, interpolation="nearest")
+    present = sorted({int(c) for c in cls.ravel() if c >= 0})
+    axes[2].legend(handles=[Patch(color=colors[c], label=classes[c]) for c in present],
+                   fontsize=8, loc="upper right")
+    axes[2].set_title("closest pair class at the front view's minimum")
+    axes[2].set_xlabel("X (m)")
+    axes[2].set_ylabel("Z (m)")
+    worst = cmap.worst
+    fig.suptitle(f"Clearance over {label} at the witness poses (h = {g.h * 100:.0f} cm): smallest "
+                 + ("-" if worst is None else worst.describe()))
+    return _save(fig, out, "clearance_map.png")

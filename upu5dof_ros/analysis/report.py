@@ -1,5 +1,6 @@
-"""`upu5dof report`: volumes (reachable, usable), symmetry check, singular set, conditioning maps and the
-example-trajectory extremes for a configuration, as Markdown + PNG figures + JSON."""
+"""`upu5dof report`: volumes (reachable, usable), symmetry check, singular set, conditioning maps, the clearance
+over the usable workspace and the example-trajectory extremes for a configuration, as Markdown + PNG figures +
+JSON."""
 from __future__ import annotations
 
 import json
@@ -14,6 +15,7 @@ from ..core.mass import MassModel
 from ..core.membership import INSIDE
 from ..core.trajectories import PAPER_WRENCH
 from . import design, plots
+from .clearance_map import clearance_map
 from . import workspace as ws
 from .construction import paper_surfaces
 from .trajectory import dynamics_extremes, dynamics_study, extremes, trajectory_study
@@ -28,6 +30,8 @@ def workspace_summary(settings: Settings, options: ws.WorkspaceOptions, resoluti
                "symmetry_mismatch": study.symmetry_mismatch,
                "convergence": [{"h_m": g.h, "volume_m3": v} for g, v in zip(study.grids, study.volumes)],
                "beta_refinement_cells": study.beta_refinement_cells, "undecided_cells": study.undecided_cells}
+    if options.min_clearance is not None:
+        summary["min_clearance_m"] = options.min_clearance
     return study, summary
 
 
@@ -59,6 +63,11 @@ def write_report(settings: Settings, out: Path, progress: Optional[Callable] = N
                                                        / max(1, grid_usable.inside.sum()))
     figures = {"workspace_3d": plots.workspace_3d(study.grids[-1], out),
                "workspace_views": plots.workspace_views(study.grids[-1], out)}
+    # the clearance over the usable workspace (condition <= limits.max_condition) at the cells' witness poses
+    cmap = clearance_map(g, settings.bodies, grid_usable, grid_usable.inside & (cond <= lim.max_condition))
+    summary["clearance_usable"] = {"max_condition": lim.max_condition, **cmap.summary()}
+    figures["clearance_map"] = plots.clearance_map(cmap, out, f"the usable workspace (condition <= "
+                                                              f"{lim.max_condition:g})", settings.min_clearance)
     home = settings.home
     e = study.extents
     h = resolutions[-1]
@@ -102,6 +111,20 @@ def _fraction_inside(geom, limits, surfaces) -> float:
 def _fraction(mask, data) -> float:
     valid = np.isfinite(data)
     return float(mask[valid].sum() / max(1, valid.sum()))
+
+
+def _clearance_text(c: dict) -> str:
+    """The report's clearance bullets: the smallest clearance over the usable cells, its pair and where."""
+    head = (f"* {c['cells']} usable cells (condition <= {c['max_condition']:g}, grid {c['grid_h_m'] * 100:.0f} cm), "
+            "each at its witness pose (the membership test's first feasible orientation)")
+    if c["min_m"] is None:
+        return head + ": none"
+    q = ", ".join(f"{x:.3f}" for x in c["q"])
+    shares = ", ".join(f"{k} {100 * v:.1f} %" for k, v in c["pair_classes"].items())
+    return "\n".join([head, f"* Smallest clearance: **{c['min_m'] * 1e3:.1f} mm between {c['pair'][0]} and "
+                            f"{c['pair'][1]}** (negative: interpenetration) at q = [{q}]",
+                      f"* Closest pair by class (share of the usable cells): {shares}",
+                      "* clearance_map.png: the smallest clearance over Y and over Z, and the closest pair's class"])
 
 
 def _dynamics_table(d: dict) -> str:
@@ -154,6 +177,10 @@ W itself comes from the exact membership test. See construction.png.
 * In the top slice at the home orientation, {100 * s['singular_in_top_slice_fraction']:.1f} % of the reachable
   cells have condition > limits.max_condition: the singular hypersurface through alpha = lambda = 0 crosses W
   (the paper does not notice it; see the errata).
+
+## Clearance over the usable workspace (the body model, docs/clearance.md)
+
+""" + _clearance_text(s["clearance_usable"]) + f"""
 
 ## Example trajectory (demo trajectory, 10 s, paper's load F = (-20, 30, 60) kN, T = (-300, -300, 1000) N m)
 

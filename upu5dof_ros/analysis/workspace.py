@@ -2,11 +2,13 @@
 
 For a position p the constraint fixes alpha = atan(Xo / (E - Yo)) (Eq. 4c; E - Yo may be negative); p is in W
 when some (beta, lambda) within the limits satisfies every constraint: leg strokes, and optionally the joint-cone
-limit, the platform-tilt limit and a minimum distance between the leg axes (a simple interference model). The
-decision is core.membership's compiled branch and bound: every "inside" comes with a witness pose, every "outside"
-is proved with Lipschitz bounds, and what neither budget settles is reported as undecided and counted in
-the volume's error bar. The grid is classified z-slice by z-slice, in parallel over the cores, so memory stays at
-one slice of work plus the grid itself.
+limit, the platform-tilt limit and a minimum distance between the leg axes (the axes-only proxy of interference).
+The decision is core.membership's compiled branch and bound: every "inside" comes with a witness pose, every
+"outside" is proved with Lipschitz bounds, and what neither budget settles is reported as undecided and counted in
+the volume's error bar. With WorkspaceOptions.min_clearance (`upu5dof workspace --clearance M`) a position also
+needs its witness pose to have a clearance >= M in the body model (core.clearance): the interference-free volume,
+filtered in core.membership.membership after the kernel (not certified: a lower bound). The grid is classified
+z-slice by z-slice, in parallel over the cores, so memory stays at one slice of work plus the grid itself.
 """
 from __future__ import annotations
 

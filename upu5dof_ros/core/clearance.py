@@ -78,7 +78,7 @@ class Bodies(Rebuilt):
     platform_thickness: float = 0.01
     base_thickness: float = 0.01
     spindle_radius: float = 0.04
-    spindle_length: float = 0.15
+    spindle_length: float = 0.04
     tool: Tool = field(default_factory=Tool)
     workpiece: Workpiece = field(default_factory=Workpiece)
     #: The kernel's form (kernels.clearance.BODY_FIELDS) and the checked pairs as body indices (P, 2).

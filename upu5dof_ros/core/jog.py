@@ -13,17 +13,27 @@ Each step, at the current pose q (its inverse solution `sol` gives J and the con
    axis (one factor for all: a stop, w = 0, is a ramp down);
 4. the pose moves by the twist of those rates, J^-1 [w; 0], over dt.
 A step that would still leave a limit (a safety net for the discrete braking) holds the pose, at rest.
+
+With a JogClearance (limits.check_clearance on), around the kernel (MoveIt Servo's collision check, here in closed
+form): a step that brings the bodies closer (its pose's clearance below the present one, d) is taken with the twist
+scaled by clearance_scale(d) = (d - d_min) / (d_slow - d_min) clamped to [0, 1] (d_slow = servo.clearance_slowdown,
+d_min = limits.min_clearance), so the jog slows down through that band to a stop before d_min; a step that moves
+away is not slowed. A step whose pose would still be below d_min, and not farther from the collision than the
+present one, is not taken: the pose is held, at rest (`limited` ("hold", "clearance"), `collision` the refused
+pose's Clearance, naming the pair).
 """
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 from typing import Optional, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .actuator_limits import ActuatorLimits
+from .clearance import Clearance, ClearanceModel
 from .geometry import Limits
 from .constants import JOG_BRAKING_SLACK as BRAKING_SLACK
 from .constants import JOG_LIMIT_MARGIN as LIMIT_MARGIN
@@ -38,12 +48,35 @@ LIMITED_BY = ((layout.JOG_VELOCITY, "velocity"), (layout.JOG_CONDITION, "conditi
 @dataclass(frozen=True)
 class JogStep:
     """One servo period: the next pose q (5,), its twist V (6,) and actuator rates w (5,), and what bound it
-    (`limited`: velocity, condition, stroke/angle limit, acceleration; hold for the safety net)."""
+    (`limited`: velocity, condition, stroke/angle limit, acceleration, clearance; hold for the safety net), and with a
+    JogClearance the clearance (m) of the pose q and, for a step held by it, the Clearance of the refused pose."""
 
     q: NDArray[np.float64]
     twist: NDArray[np.float64]
     rates: NDArray[np.float64]
     limited: Tuple[str, ...]
+    clearance: float = math.nan
+    collision: Optional[Clearance] = None
+
+
+@dataclass(frozen=True)
+class JogClearance:
+    """The jog's clearance rule: the node's ClearanceModel (its buffers), limits.min_clearance and
+    servo.clearance_slowdown (m)."""
+
+    model: ClearanceModel
+    min_clearance: float
+    slowdown: float
+
+
+def clearance_scale(d: float, d_min: float, d_slow: float) -> float:
+    """The twist's factor at clearance d: (d - d_min) / (d_slow - d_min) clamped to [0, 1]; without a band
+    (d_slow <= d_min) 1 above d_min, else 0."""
+    if not d > d_min:
+        return 0.0
+    if d_slow <= d_min:
+        return 1.0
+    return min(1.0, (d - d_min) / (d_slow - d_min))
 
 
 def braking_speed(d: float, a: float, dt: float) -> float:
@@ -65,10 +98,32 @@ def _bounds(limits: Limits, drives: ActuatorLimits):
 
 def jog_step(limits: Limits, drives: ActuatorLimits, q: NDArray[np.float64], J: NDArray[np.float64],
              actuators: NDArray[np.float64], condition: float, previous_rates: NDArray[np.float64],
-             twist: Optional[NDArray[np.float64]], dt: float, slowdown_condition: float) -> JogStep:
+             twist: Optional[NDArray[np.float64]], dt: float, slowdown_condition: float,
+             clearance: Optional[JogClearance] = None) -> JogStep:
     """The next servo period from pose q (with J, actuator positions and condition number at q) towards `twist`
-    (None: stop), the previous commanded actuator rates given (one kernel call, core.kernels.jog). See the module
-    docstring."""
+    (None: stop), the previous commanded actuator rates given (one kernel call, core.kernels.jog; with `clearance`
+    at most two, and two or three clearance calls). See the module docstring."""
+    args = (limits, drives, q, J, actuators, condition, previous_rates)
+    step = _kernel_step(*args, twist, dt, slowdown_condition)
+    if clearance is None:
+        return step
+    distance = clearance.model.distance
+    d_now, d_next = distance(q), distance(step.q)
+    limited = step.limited
+    if twist is not None and d_next < d_now:               # closing in: slowed down through the band
+        scale = clearance_scale(d_now, clearance.min_clearance, clearance.slowdown)
+        if scale < 1.0:
+            step = _kernel_step(*args, np.asarray(twist, dtype=float) * scale, dt, slowdown_condition)
+            d_next, limited = distance(step.q), step.limited + ("clearance",)
+    if not d_next >= clearance.min_clearance and not d_next > d_now:
+        return JogStep(np.array(q, dtype=float), np.zeros(6), np.zeros(5), ("hold", "clearance"), d_now,
+                       clearance.model.clearance(step.q))
+    return replace(step, limited=limited, clearance=d_next)
+
+
+def _kernel_step(limits: Limits, drives: ActuatorLimits, q: NDArray[np.float64], J: NDArray[np.float64],
+                 actuators: NDArray[np.float64], condition: float, previous_rates: NDArray[np.float64],
+                 twist: Optional[NDArray[np.float64]], dt: float, slowdown_condition: float) -> JogStep:
     lower, upper, beta, v_lim, a_lim = _bounds(limits, drives)
     q_out, V_out, rates = np.empty(5), np.empty(6), np.empty(5)
     flags = kj.jog_kernel(np.asarray(q, dtype=float), np.ascontiguousarray(J, dtype=float),
@@ -80,6 +135,6 @@ def jog_step(limits: Limits, drives: ActuatorLimits, q: NDArray[np.float64], J: 
     return JogStep(q_out, V_out, rates, tuple(name for bit, name in LIMITED_BY if flags & bit))
 
 
-def held(q: NDArray[np.float64]) -> JogStep:
+def held(q: NDArray[np.float64], clearance: float = math.nan) -> JogStep:
     """The safety net: stay at q, at rest."""
-    return JogStep(np.array(q, dtype=float), np.zeros(6), np.zeros(5), ("hold",))
+    return JogStep(np.array(q, dtype=float), np.zeros(6), np.zeros(5), ("hold",), clearance)

@@ -6,6 +6,11 @@ platform-tilt limit and a smallest distance between the leg axes. The kernels de
 Lipschitz bounds (every "inside" has a witness pose, every "outside" is proved, the rest is undecided); these
 functions pack the options, shape the arrays, call the kernels (compiled with numba, interpreted with
 UPU5DOF_JIT=0) and return plain numpy arrays. analysis/ and sweep/ call these, never the kernels.
+
+WorkspaceOptions.min_clearance adds the body model (core.clearance) on top, here in Python after the kernel: a
+position proved inside whose witness pose has a clearance below it is counted outside. That filter is not
+certified like the kernel's constraints (another orientation of that position may be clear): it gives the
+interference-free workspace as seen at the witnesses, a lower bound of the true one.
 """
 from __future__ import annotations
 
@@ -16,6 +21,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .batching import flat, unflat
+from .clearance import Bodies, clearance_batch
+from .errors import ConfigError
 from .geometry import Geometry, Limits
 from .kernels import membership as _mb
 from .kernels import usable as _usable
@@ -47,6 +54,18 @@ class WorkspaceOptions:
     min_leg_distance: Optional[float] = None
     max_depth: int = 40
     max_evals: int = 5000
+    min_clearance: Optional[float] = None
+    bodies: Optional[Bodies] = None
+
+    def __post_init__(self) -> None:
+        if self.min_clearance is None:
+            return
+        x = self.min_clearance
+        if isinstance(x, bool) or not isinstance(x, (int, float, np.floating)) or not np.isfinite(x):
+            raise ConfigError(f"the clearance filter must be a finite distance (m), got {x!r}")
+        if not isinstance(self.bodies, Bodies):
+            raise ConfigError("the clearance filter needs the machine's bodies (settings.bodies)")
+        object.__setattr__(self, "min_clearance", float(x))
 
     def packed(self) -> NDArray[np.float64]:
         """The kernels' form (kernels.membership.MB_*)."""
@@ -76,7 +95,19 @@ def membership(geom: Geometry, limits: Limits, points: ArrayLike,
     pts = _points(points)
     status, witness = np.empty(len(pts), np.int64), np.zeros((len(pts), 5))
     _mb.members(geom.packed, limits.packed, options.packed(), pts, status, witness)
+    if options.min_clearance is not None:
+        inside = np.flatnonzero(status == INSIDE)
+        status[inside[~clear_poses(geom, options, witness[inside])]] = OUTSIDE
     return status, witness
+
+
+def clear_poses(geom: Geometry, options: WorkspaceOptions, q: ArrayLike) -> NDArray[np.bool_]:
+    """Whether each pose q (N, 5) has a clearance (core.clearance.clearance_batch with options.bodies) >=
+    options.min_clearance; all True without that option."""
+    qs = np.ascontiguousarray(q, dtype=np.float64).reshape(-1, 5)
+    if options.min_clearance is None or not len(qs):
+        return np.ones(len(qs), dtype=np.bool_)
+    return clearance_batch(geom, options.bodies, qs).distance >= options.min_clearance
 
 
 def best_conditions(geom: Geometry, limits: Limits, points: ArrayLike,
@@ -121,4 +152,4 @@ def segment_distance(p0: ArrayLike, p1: ArrayLike, q0: ArrayLike, q1: ArrayLike)
 
 __all__ = ["INSIDE", "OUTSIDE", "UNDECIDED", "CONSTRAINT_NAMES", "N_CONSTRAINTS", "STROKE_MARGINS", "CONE_MARGINS",
            "TILT_MARGIN", "DISTANCE_MARGINS", "OPTION_MARGINS", "WorkspaceOptions", "alpha_of_position",
-           "membership", "best_conditions", "usable_flags", "pose_margins", "segment_distance"]
+           "membership", "clear_poses", "best_conditions", "usable_flags", "pose_margins", "segment_distance"]

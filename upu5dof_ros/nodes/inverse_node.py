@@ -1,7 +1,9 @@
 """upu5dof_inverse: platform targets (pose, twist, accel, wrench, trajectories) -> actuator commands, efforts,
-the UPU constraint wrench, markers and diagnostics. Topics are relative; see README for the table and QoS."""
+the UPU constraint wrench, the set-point's clearance, markers and diagnostics. Topics are relative; see README for
+the table and QoS. Every command's pose is checked against limits.min_clearance (nodes/clearance_guard.py)."""
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Dict, Optional, Tuple
@@ -11,6 +13,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Path
 from numpy.typing import NDArray
+from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -21,6 +24,7 @@ from .common import Upu5dofNode
 from .publishers import create_publishers
 from .runner import run_node
 from .cdr import CdrError, read_pose_stamped
+from .clearance_guard import ClearanceGuard
 from .online import AT_REST, BRAKING, OnlineFilter
 from .paths import PathPlanner, path_waypoints
 from .servo import Jogger
@@ -61,6 +65,8 @@ class InverseNode(Upu5dofNode):
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.stream = outputs.StreamOutputs(self.settings)
         self.solver = solver_for(self.settings)
+        self.clearance = ClearanceGuard(self.settings)     # one clearance model: every commanded pose is checked
+        self._clearance_msg = Float64()
         self.plan: Optional[PlanJob] = None               # a target/trajectory being solved, chunk by chunk
         self.plan_timer = self.create_timer(PLAN_PERIOD, lambda: self.guarded("target/trajectory", self._advance_plan))
         self.plan_timer.cancel()
@@ -90,18 +96,24 @@ class InverseNode(Upu5dofNode):
         value, received = self._latest.get("twist", (None, None))
         fresh = received is not None and 0.0 <= self.now_s() - received <= self.settings.servo.timeout
         motion, _, _ = self._motion()
-        sol = self.jogger.step(self.settings, self.solver, self._last_q, value if fresh else None, motion["wrench"])
+        sol = self.jogger.step(self.settings, self.solver, self._last_q, value if fresh else None, motion["wrench"],
+                               self.clearance.jog)
         if sol is None or not self.enabled:
             return
         self._last_q = sol.q
+        d = self.jogger.clearance
         if self.online is not None:
             self.online.set_target(sol, self.now_s())
         else:
             sec, nanosec = divmod(self.get_clock().now().nanoseconds, 1_000_000_000)
             self.command_pub.publish(self.stream.command_bytes((sec, nanosec), sol))
-            self._publish_setpoint(Time(sec=sec, nanosec=nanosec), sol)
+            self._publish_setpoint(Time(sec=sec, nanosec=nanosec), sol, None if math.isnan(d) else d)
+        flags = []
+        if self.jogger.collision is not None:           # a step that came too close was not taken
+            flags.append(f"jog held: {self.clearance.reason(self.jogger.collision)}")
+            self.get_logger().warning(flags[0], throttle_duration_sec=1.0)
         notes = (f"jog slowed by: {', '.join(self.jogger.limited)}",) if self.jogger.limited else ()
-        self.status.accept(time.perf_counter() - t0, [], lambda: {**self._values(sol), "jog": "moving" if
+        self.status.accept(time.perf_counter() - t0, flags, lambda: {**self._values(sol), "jog": "moving" if
                            not self.jogger.at_rest else "at rest"}, notes)
 
     def _configure_online(self, settings) -> None:
@@ -141,6 +153,7 @@ class InverseNode(Upu5dofNode):
     def on_settings(self, settings) -> None:
         self.stream.configure(settings)
         self.solver = solver_for(settings)
+        self.clearance.configure(settings)               # bodies.*, tool.*, workpiece.*, limits.*, geometry
         self._configure_online(settings)
         self._configure_servo(settings)
 
@@ -183,6 +196,7 @@ class InverseNode(Upu5dofNode):
         quat = m.unit_quaternion(*orientation, "pose orientation")
         motion, flags, notes = self._motion()
         sol = solve_target(self.settings, position, quat, **motion, solver=self.solver)
+        d = self.clearance.pose(sol.q)                    # refused below limits.min_clearance (one kernel call)
         if not self.enabled:
             return
         self._last_q = sol.q
@@ -190,14 +204,15 @@ class InverseNode(Upu5dofNode):
             self.online.set_target(sol, self.now_s())
         else:
             self.command_pub.publish(self.stream.command_bytes((sec, nanosec), sol))
-            self._publish_setpoint(Time(sec=sec, nanosec=nanosec), sol)
+            self._publish_setpoint(Time(sec=sec, nanosec=nanosec), sol, d)
         beyond = self._beyond_drives(sol)
         self.status.accept(time.perf_counter() - t0, flags + sol.notes + beyond if flags or sol.notes or beyond
                            else flags, lambda: self._values(sol), notes)
 
-    def _publish_setpoint(self, stamp, sol: InverseSolution) -> None:
+    def _publish_setpoint(self, stamp, sol: InverseSolution, clearance: Optional[float] = None) -> None:
         """The streamed outputs beside actuator/command: actuator/setpoint, constraint/wrench, the controller
-        outputs and (throttled) markers of one solved target."""
+        outputs, platform/clearance (`clearance` when the caller measured it) and (throttled) markers of one solved
+        target."""
         if self.wanted(self.setpoint_pub):
             self.setpoint_pub.publish(self.stream.fill_setpoint(stamp, sol))
         if self.wanted(self.constraint_pub):
@@ -206,9 +221,18 @@ class InverseNode(Upu5dofNode):
             self.controller_pub.publish(self.stream.fill_controller(sol))
         if self.wanted(self.commands_pub):
             self.commands_pub.publish(self.stream.fill_commands(sol))
+        if self.wanted(self.clearance_pub):
+            d = self.clearance.distance(sol.q) if clearance is None else clearance
+            if math.isfinite(d):
+                self._clearance_msg.data = d
+                self.clearance_pub.publish(self._clearance_msg)
         if self.markers_due():
+            c = self.clearance.clearance(sol.q)
+            mark = outputs.clearance_marker(self.header(stamp), c, self.clearance.min_clearance,
+                                            self.clearance.slowdown) if math.isfinite(c.distance) else None
             self.marker_pub.publish(outputs.machine_markers(self.header(stamp), self.settings.geometry.base_joints,
-                                                            sol.ik, (sol.line.Q, sol.constraint_wrench[0])))
+                                                            sol.ik, (sol.line.Q, sol.constraint_wrench[0]),
+                                                            clearance=mark))
 
     def _beyond_drives(self, sol: InverseSolution) -> list[str]:
         """The flags of a streamed set-point that asks more than limits.actuator_velocity, _acceleration or
@@ -233,7 +257,7 @@ class InverseNode(Upu5dofNode):
         if plan is None:
             return
         try:
-            done = plan.step(self.settings, self.solver)
+            done = plan.step(self.settings, self.solver, self.clearance)
         except Exception:
             self._end_plan()
             raise
@@ -250,7 +274,7 @@ class InverseNode(Upu5dofNode):
             self._last_q = plan.last.q
             if plan.count == 1:                  # a streamed set-point (pose, twist, accel together)
                 sec, nanosec = plan.reader.stamp
-                self._publish_setpoint(Time(sec=sec, nanosec=nanosec), plan.last)
+                self._publish_setpoint(Time(sec=sec, nanosec=nanosec), plan.last, plan.clearance)
             elif plan.controller is not None:    # a plan keeps its own stamp and times
                 self.plan_controller_pub.publish(plan.controller.bytes())
         sol = plan.last
@@ -296,7 +320,8 @@ class InverseNode(Upu5dofNode):
 
     def _values(self, sol: InverseSolution) -> Dict[str, object]:
         lim = self.settings.limits
-        values: Dict[str, object] = {"condition_number": sol.condition, "det_j": sol.det}
+        values: Dict[str, object] = {"condition_number": sol.condition, "det_j": sol.det,
+                                     "clearance_m": self.clearance.distance(sol.q)}
         for k, r in enumerate(sol.ik.legs):
             values[f"stroke_margin_r{k + 1}_m"] = float(min(r - lim.leg_min, lim.leg_max - r))
         values.update({"Fc_N": float(sol.efforts[5]), "Tc_Nm": sol.Tc, "Tb_Nm": sol.Tb,

@@ -17,7 +17,9 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from ..config import CONTROLLER_FIELDS, Settings
+from ..core.clearance import Clearance
 from ..core.inverse import InverseDisplacement
+from ..core.jog import clearance_scale
 from ..core.solution import InverseSolution
 from .cdr import CommandWriter
 from .messages import duration, fill_vector3, fill_wrench, floats
@@ -106,9 +108,27 @@ def _marker(header: Header, ns: str, mid: int, mtype: int, points: Sequence[NDAr
     return m
 
 
+def clearance_colour(distance: float, min_clearance: float, slowdown: float) -> Tuple[float, float, float, float]:
+    """Red at or below limits.min_clearance, through yellow to green from servo.clearance_slowdown on (the jog's
+    band, core.jog.clearance_scale)."""
+    t = clearance_scale(distance, min_clearance, slowdown)
+    return (min(1.0, 2.0 * (1.0 - t)), min(1.0, 2.0 * t), 0.0, 1.0)
+
+
+def clearance_marker(header: Header, c: Clearance, min_clearance: float, slowdown: float) -> Marker:
+    """The closest pair: a line (ns "clearance") between its two closest points, coloured by the distance; the
+    pair and the distance in `text` (shown by RViz's tooltips and echo)."""
+    mk = _marker(header, "clearance", 0, Marker.LINE_LIST, [c.points[0], c.points[1]],
+                 clearance_colour(c.distance, min_clearance, slowdown), 0.005)
+    mk.text = c.describe()
+    return mk
+
+
 def machine_markers(header: Header, base_joints: NDArray[np.float64], ik: InverseDisplacement,
-                    constraint: Optional[tuple] = None, force_scale: float = 1e-5) -> MarkerArray:
-    """Base and platform triangles, the three legs and (Q, Fc c) as an arrow scaled by force_scale m/N."""
+                    constraint: Optional[tuple] = None, force_scale: float = 1e-5,
+                    clearance: Optional[Marker] = None) -> MarkerArray:
+    """Base and platform triangles, the three legs, (Q, Fc c) as an arrow scaled by force_scale m/N and the
+    clearance marker of the closest pair."""
     a = ik.a
     ms = [_marker(header, "base", 0, Marker.LINE_STRIP, [*base_joints, base_joints[0]], (0.5, 0.5, 0.5, 1.0), 0.01),
           _marker(header, "platform", 0, Marker.LINE_STRIP, [*a, a[0]], (0.1, 0.4, 0.9, 1.0), 0.01),
@@ -118,6 +138,8 @@ def machine_markers(header: Header, base_joints: NDArray[np.float64], ik: Invers
         Q, force = constraint
         ms.append(_marker(header, "constraint_force", 0, Marker.ARROW, [Q, Q + force_scale * force],
                           (0.9, 0.1, 0.1, 1.0), 0.01))
+    if clearance is not None:
+        ms.append(clearance)
     return MarkerArray(markers=ms)
 
 

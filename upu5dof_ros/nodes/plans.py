@@ -1,6 +1,8 @@
 """A target/trajectory (MultiDOFJointTrajectory, as serialised bytes) solved a chunk at a time: each chunk is read
 from the bytes (nodes.cdr), checked, solved in one batch kernel call and written to the output bytes, so that the
-node serves streamed set-points between chunks and never converts 10 000 points to Python messages."""
+node serves streamed set-points between chunks and never converts 10 000 points to Python messages. Each chunk's
+poses are checked against limits.min_clearance in one batch call (a one-point plan, a streamed set-point, in one
+single-pose call)."""
 from __future__ import annotations
 
 import time
@@ -14,6 +16,7 @@ from ..core.solve import PoseSolver
 from ..core.solution import InverseSolution
 from . import messages as m
 from .cdr import CdrError, JointTrajectoryWriter, MultiDofPlanReader, PlanChunk
+from .clearance_guard import ClearanceGuard, batch_q
 from .targets import MAGNITUDE_BOUNDS, check_magnitude, magnitude, solve_targets
 
 #: Points solved per executor turn: about 1.5 ms of work here (benchmarks/bench_plan.py), which bounds what a
@@ -53,6 +56,7 @@ class PlanJob:
         self.last: Optional[InverseSolution] = None
         self.last_time = -np.inf
         self.compute_s = 0.0
+        self.clearance: Optional[float] = None             # a one-point plan: its pose's clearance (m)
 
     @property
     def count(self) -> int:
@@ -62,14 +66,23 @@ class PlanJob:
     def done(self) -> bool:
         return self.reader.read >= self.reader.count
 
-    def step(self, settings: Settings, solver: PoseSolver, chunk: int = PLAN_CHUNK) -> bool:
-        """Solve the next `chunk` points (InputRejected "point k: reason" for the first bad one); True when done."""
+    def step(self, settings: Settings, solver: PoseSolver, guard: Optional[ClearanceGuard] = None,
+             chunk: int = PLAN_CHUNK) -> bool:
+        """Solve the next `chunk` points and check their clearance with `guard` (InputRejected "point k: reason"
+        for the first bad one); True when done."""
         t0 = time.perf_counter()
         first = self.reader.read
         c = _unreadable_as_rejection(self.reader.points, chunk)
         self._check(settings, first, c)
         c.twist[~c.has_twist], c.accel[~c.has_accel] = np.nan, np.nan        # solve_batch's "not given"
         batch = solve_targets(settings, solver, c.position, c.quaternion, c.twist, c.accel, self.wrench, first)
+        if guard is not None and self.count == 1:           # a streamed set-point: the single-pose call
+            try:
+                self.clearance = guard.pose(batch_q(batch)[0])
+            except m.InputRejected as exc:
+                raise m.InputRejected(f"point {first}: {exc}") from None
+        elif guard is not None:
+            guard.points(batch_q(batch), first)
         if len(self.notes) < MAX_PLAN_NOTES:
             self.notes.extend(batch.notes[:MAX_PLAN_NOTES])
         values = (batch.actuators, batch.velocity, batch.acceleration, batch.efforts[:, :5])

@@ -5,7 +5,7 @@ from __future__ import annotations
 from geometry_msgs.msg import AccelStamped, PoseArray, PoseStamped, TwistStamped, WrenchStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from . import qos
@@ -18,6 +18,7 @@ PUBLISHERS = (
     ("upu5dof_inverse", "commands_pub", Float64MultiArray, "controller/commands", qos.OUT),
     ("upu5dof_inverse", "plan_command_pub", JointTrajectory, "actuator/command", qos.PLAN_OUT),
     ("upu5dof_inverse", "plan_controller_pub", JointTrajectory, "controller/joint_trajectory", qos.PLAN_OUT),
+    ("upu5dof_inverse", "clearance_pub", Float64, "platform/clearance", qos.OUT),
     ("upu5dof_forward", "pose_pub", PoseStamped, "platform/pose", qos.OUT),
     ("upu5dof_forward", "twist_pub", TwistStamped, "platform/twist", qos.OUT),
     ("upu5dof_forward", "accel_pub", AccelStamped, "platform/accel", qos.OUT),

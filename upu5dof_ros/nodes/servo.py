@@ -1,7 +1,9 @@
 """servo.enabled: jogging for the inverse node (docs/jogging.md). On a timer at servo.rate, the platform moves along
 the latest target/twist from the current set-point (the latest commanded one, else `home`) by one core.jog step,
 and each step is solved and published as a streamed set-point (through the online filter when that is on). A twist
-older than servo.timeout stops the jog within the acceleration limits; at rest with no twist, nothing is sent."""
+older than servo.timeout stops the jog within the acceleration limits; at rest with no twist, nothing is sent. With
+limits.check_clearance the jog slows down through servo.clearance_slowdown to a stop before limits.min_clearance
+(core.jog.JogClearance), and a step that would still come closer is held."""
 from __future__ import annotations
 
 from typing import Optional, Tuple
@@ -10,7 +12,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import Settings
-from ..core.jog import JogStep, held, jog_step
+from ..core.clearance import Clearance
+from ..core.jog import JogClearance, JogStep, held, jog_step
 from ..core.solve import PoseSolver, solve_inverse
 from ..core.solution import InverseSolution
 from ..core.constants import JOG_SAME_SET_POINT as SAME_SET_POINT
@@ -36,12 +39,16 @@ def solve_pose_parameters(settings: Settings, q: NDArray[np.float64], twist: NDA
 
 
 class Jogger:
-    """The jog's pose, its solution (J, condition, actuators) and its last commanded actuator rates."""
+    """The jog's pose, its solution (J, condition, actuators), its last commanded actuator rates, what bound the
+    last step, and (with a JogClearance) the clearance of its pose and the Clearance that held it (None: not held
+    by the clearance)."""
 
     def __init__(self) -> None:
         self.sol: Optional[InverseSolution] = None
         self.rates = np.zeros(5)
         self.limited: Tuple[str, ...] = ()
+        self.clearance = float("nan")
+        self.collision: Optional[Clearance] = None
 
     @property
     def at_rest(self) -> bool:
@@ -49,12 +56,13 @@ class Jogger:
 
     def _seat(self, settings: Settings, q: NDArray[np.float64]) -> None:
         self.sol, self.rates = solve_pose_parameters(settings, q, np.zeros(6), None), np.zeros(5)
+        self.clearance, self.collision = float("nan"), None
 
     def step(self, settings: Settings, solver: PoseSolver, start: Optional[NDArray[np.float64]],
-             twist: Optional[NDArray[np.float64]], wrench: Optional[NDArray[np.float64]]
-             ) -> Optional[InverseSolution]:
+             twist: Optional[NDArray[np.float64]], wrench: Optional[NDArray[np.float64]],
+             clearance: Optional[JogClearance] = None) -> Optional[InverseSolution]:
         """The next set-point (None: at rest and no twist, nothing to send). `start`: the latest commanded
-        set-point's q (None: home)."""
+        set-point's q (None: home); `clearance`: the clearance rule (None: limits.check_clearance off)."""
         q0 = np.asarray(settings.home if start is None else start, dtype=float)
         if self.sol is None or np.abs(self.sol.q - q0).max() > SAME_SET_POINT:
             if twist is None:
@@ -65,11 +73,12 @@ class Jogger:
         sol = self.sol
         step: JogStep = jog_step(settings.limits, settings.actuator_limits, sol.q, sol.J, sol.actuators,
                                  sol.condition, self.rates, twist, 1.0 / settings.servo.rate,
-                                 settings.servo.slowdown_condition)
+                                 settings.servo.slowdown_condition, clearance)
         try:
             nxt = solve_pose_parameters(settings, step.q, step.twist, wrench)
         except InputRejected:                             # the safety net: a limit would still be crossed
-            step = held(sol.q)
+            step = held(sol.q, self.clearance)
             nxt = solve_pose_parameters(settings, sol.q, np.zeros(6), wrench)
         self.sol, self.rates, self.limited = nxt, step.rates, step.limited
+        self.clearance, self.collision = step.clearance, step.collision
         return nxt

@@ -4,6 +4,11 @@ sim.command_interface), turns them into the drives' commands (sim/drive.py), int
 (sim/machine.py) and publishes what joint_state_broadcaster would (joint_states), plus platform/joint_states,
 markers and, with sim.publish_clock, /clock. Topics are relative; see README "Simulator".
 
+Collisions: at every publish the clearance of the simulated pose is computed (core.clearance, the bodies.*, tool.*
+and workpiece.* parameters); with limits.check_clearance, bodies that interpenetrate (clearance < 0) stop the
+simulation with an ERROR naming the pair, and the drives' commands are refused until sim/set_state or ~/reset
+(docs/simulator.md).
+
 Time: the simulation steps on the steady clock whatever use_sim_time says (its own /clock must not be what it
 waits for). With sim.publish_clock every output is stamped with the simulated time it publishes on /clock; without,
 with the node's clock (wall time, or a /clock from elsewhere). Either way stamps never go backwards: a parameter
@@ -26,6 +31,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from ..config import DYNAMICS_EXAMPLE_NAME, Settings, default_params_file, load_settings
+from ..core.clearance import Clearance, ClearanceModel, collision_reason
 from ..core.errors import InputRejected, Upu5dofError
 from ..core.simulation import StepOutput
 from ..core.solve import solve_inverse
@@ -66,6 +72,8 @@ class SimNode(Upu5dofNode):
         self.machine: Optional[Simulator] = None
         self.drives: Optional[Drives] = None
         self.report: Optional[StepOutput] = None
+        self.collision: Optional[Clearance] = None        # the interpenetration that stopped the simulation
+        self.clearance_m = math.nan                        # the clearance of the simulated pose at the last publish
         self._applied = self.settings
         self._build(self.settings, warm=True)
         if self.get_parameter("use_sim_time").value and not self.settings.sim.publish_clock:
@@ -105,6 +113,7 @@ class SimNode(Upu5dofNode):
         self.wrench = np.array(settings.sim.external_wrench, dtype=float)
         self.drives = Drives(settings.sim.command_interface, self.machine.positions)
         self.report = None
+        self.collision = None
 
     # the drives' state, as the tests (and a debugger) look at it
     @property
@@ -132,6 +141,7 @@ class SimNode(Upu5dofNode):
         (re)start the stepping timer on the steady clock."""
         s = settings.sim
         self.machine.configure(settings.limits, s)
+        self.clearance_model = ClearanceModel(settings.geometry, settings.bodies)   # preallocated: one per node
         self.steps_per_publish = max(1, round(s.rate / s.publish_rate))
         self._joints = JointState(name=list(settings.joint_names))
         self._platform = JointState(name=list(platform_joint_names(settings)))
@@ -166,12 +176,20 @@ class SimNode(Upu5dofNode):
         return "the machine (at home, at rest; the time goes on), commands, trajectory, external wrench"
 
     # -- inputs ---------------------------------------------------------------------------------------------
+    def _refuse_after_collision(self) -> None:
+        """After a collision the drives take no command until sim/set_state or ~/reset."""
+        if self.collision is not None:
+            raise InputRejected(f"refused: the simulation is stopped by a collision ({self.collision.describe()}): "
+                                "sim/set_state or ~/reset first")
+
     def _on_commands(self, msg: Float64MultiArray) -> None:
         """A direct command (position, velocity or effort as sim.command_interface says): it replaces a trajectory."""
+        self._refuse_after_collision()
         self.drives.command(sim_inputs.command_vector(msg, self.settings.joint_names), self.machine.t)
 
     def _on_joint_commands(self, msg: JointState) -> None:
         """topic_based_ros2_control's commands: by name, the field of sim.command_interface."""
+        self._refuse_after_collision()
         value = sim_inputs.joint_command(msg, self.settings.joint_names, self.settings.sim.command_interface)
         self.drives.command(value, self.machine.t)
 
@@ -179,6 +197,7 @@ class SimNode(Upu5dofNode):
         """A new trajectory replaces the current one. It starts from the reference of the one it replaces (JTC's
         open_loop_control: streamed set-points keep a continuous reference, so the servo's error is not reset with
         every message), or from the measured state when none is active (sim/drive.py)."""
+        self._refuse_after_collision()
         x0, v0 = self.drives.start_state(self.machine.t, self.machine.positions, self.machine.rates)
         self.drives.follow(sim_inputs.trajectory_plan(msg, self.settings.joint_names,
                                                       self._machine_time(msg.header.stamp), x0, v0))
@@ -196,6 +215,8 @@ class SimNode(Upu5dofNode):
         except Upu5dofError as exc:
             raise InputRejected(f"sim/set_state: {exc}") from None
         self.drives.hold(self.machine.positions)
+        self.collision = None
+        self._check_clearance()                           # put into a collision: stopped there, before a step
 
     # -- stepping -------------------------------------------------------------------------------------------
     def _steps_due(self) -> int:
@@ -215,12 +236,30 @@ class SimNode(Upu5dofNode):
             self.report = self.machine.step(n, self.drives.rows(self.machine.t, self.machine.h, n), self.wrench)
             if not self.report.ok:
                 self.reject(f"simulation stopped at t = {self.machine.t:.3f} s: {self.report.text}")
+            else:
+                self._check_clearance()
         if n > 0 or self.machine.stopped is not None:    # nothing stepped (the timer ran early): nothing new to say
             self._publish()
-        if n > 0 and self.report is not None and self.report.ok:
+        if n > 0 and self.report is not None and self.report.ok and self.collision is None:
             flags = [f"{name} at its {'upper' if c > 0 else 'lower'} stop"
                      for name, c in zip(self.settings.joint_names, self.report.contact) if c != 0.0]
+            if self.settings.check_clearance and not self.clearance_m >= self.settings.min_clearance:
+                flags.append(collision_reason(self.clearance_model.clearance(self.machine.q),
+                                              self.settings.min_clearance))
             self.status.accept(time.perf_counter() - t0, flags, self._values)
+
+    def _check_clearance(self) -> None:
+        """The clearance of the simulated pose (one kernel call); with limits.check_clearance, bodies that
+        interpenetrate stop the simulation where it is (ERROR naming the pair) and drop the drives' command: nothing
+        moves, and no command is taken, until sim/set_state or ~/reset."""
+        d = self.clearance_model.distance(self.machine.q)
+        self.clearance_m = d
+        if d < 0.0 and self.settings.check_clearance:
+            c = self.collision = self.clearance_model.clearance(self.machine.q)
+            self.machine.stop(f"collision: {c.describe()}")
+            self.drives.hold(self.machine.positions)
+            self.reject(f"simulation stopped at t = {self.machine.t:.3f} s: collision: {c.describe()} (commands "
+                        "are refused until sim/set_state or ~/reset)")
 
     # -- time ---------------------------------------------------------------------------------------------
     def _stamp(self) -> Time:
@@ -261,15 +300,19 @@ class SimNode(Upu5dofNode):
             p.position = m.floats([values[n] for n in p.name])
             self.platform_pub.publish(p)
         if self.markers_due():
-            ik = solve_inverse(self.settings.geometry, self.machine.q).ik
+            q = self.machine.q
+            ik = solve_inverse(self.settings.geometry, q).ik
+            c = self.clearance_model.clearance(q)
+            mark = outputs.clearance_marker(self.header(stamp), c, self.settings.min_clearance,
+                                            self.settings.servo.clearance_slowdown) if np.isfinite(c.distance) else None
             self.marker_pub.publish(outputs.machine_markers(self.header(stamp), self.settings.geometry.base_joints,
-                                                            ik))
+                                                            ik, clearance=mark))
 
     def _values(self) -> dict:
         r, lim = self.report, self.settings.limits
         x = self.machine.positions
         values = {"sim_time_s": self.machine.t, "late_steps": self.late_steps, "condition_number": r.condition,
-                  "beta_rad": float(self.machine.q[1])}
+                  "beta_rad": float(self.machine.q[1]), "clearance_m": self.clearance_m}
         for k, name in enumerate(self.settings.joint_names):
             limit = self.settings.actuator_limits.effort[k]
             values[f"effort_{name}"] = float(r.effort[k])

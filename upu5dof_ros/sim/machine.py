@@ -84,6 +84,11 @@ class Simulator:
         self.y[:5], self.y[5:], self.q = x, v, np.array(tracked.mode.q)
         self.stopped = None
 
+    def stop(self, reason: str) -> None:
+        """Stop the machine where it is (the node found its bodies interpenetrating): nothing moves until reset or
+        set_state."""
+        self.stopped = reason
+
     # -- stepping -----------------------------------------------------------------------------------------
     def step(self, n: int, commands: CommandRows, wrench: ArrayLike) -> StepOutput:
         """n steps with the commands of their 2 n + 1 half steps from t, and an external wrench (6,) at o. After a

@@ -3,8 +3,9 @@
 It runs inside a Dask worker, so it takes values only (the job carries the task's poses as arrays) and never
 raises: an error is a design with status `failed` and the error in `reason`.
 
-* volume          what `upu5dof workspace --resolution ... [--angle-limit] [--min-leg-distance]` reports: the
-                  same call (analysis.report.workspace_summary), the finest grid's cells proved inside (m^3)
+* volume          what `upu5dof workspace --resolution ... [--angle-limit] [--min-leg-distance] [--clearance]`
+                  reports: the same call (analysis.report.workspace_summary), the finest grid's cells proved
+                  inside (m^3)
 * usable_volume   the finest grid's cells where some feasible orientation has a condition number <=
                   limits.max_condition: analysis.design.usable's test (61 betas, on each the middle feasible of
                   17 lambdas), with the constraints, computed with an early exit (core.membership.usable_flags)
@@ -12,11 +13,16 @@ raises: an error is a design with status `failed` and the error in `reason`.
                   it found a feasible orientation, on the coarsest grid of the resolution (8x fewer cells than
                   the next; the report too computes its conditioning on a coarser grid than its volume)
 * peak_effort     the largest |Fa_i| (N, Eq. 12b) over the task's poses under its load (the paper's by default)
+* min_clearance   the smallest clearance (m, core.clearance with the design's bodies) over the usable_volume's
+                  cells, each at its witness pose (the membership test's first feasible orientation); to maximise
 
+The constraint `clearance` (m) filters the workspace as `upu5dof workspace --clearance` does (a cell counts when its
+witness pose is that clear; core.membership) and holds the task's poses to it.
 A design is `infeasible` when its workspace under the constraints is empty, or when a task pose is outside its
-limits or constraints or has a condition number above limits.max_condition. Without workspace objectives the
-workspace is not computed (a design that reaches every task pose has a non-empty workspace); without any objective
-only the parameters are validated (what the overhead benchmark measures).
+limits or constraints or has a condition number above limits.max_condition, or when min_clearance is asked for and
+no cell is usable. Without workspace objectives the workspace is not computed (a design that reaches every task
+pose has a non-empty workspace); without any objective only the parameters are validated (what the overhead
+benchmark measures).
 """
 from __future__ import annotations
 
@@ -30,7 +36,7 @@ import numpy as np
 #: Environment variable of a worker process: the numba threads its tasks use (set by the LocalCluster to
 #: cores / workers; unset: numba's own default, NUMBA_NUM_THREADS or every core).
 THREADS_ENV = "UPU5DOF_NUMBA_THREADS"
-WORKSPACE_OBJECTIVES = ("volume", "usable_volume", "mean_condition")
+WORKSPACE_OBJECTIVES = ("volume", "usable_volume", "mean_condition", "min_clearance")
 
 
 @dataclass(frozen=True)
@@ -44,10 +50,12 @@ class EvaluationJob:
     task_poses: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
     task_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
-    def options(self):
+    def options(self, bodies=None):
+        """The WorkspaceOptions of the constraints; `bodies` (the design's settings.bodies) for `clearance`."""
         from ..core.membership import WorkspaceOptions
         return WorkspaceOptions(cone_limit=self.constraints.get("angle_limit"),
-                                min_leg_distance=self.constraints.get("min_leg_distance"))
+                                min_leg_distance=self.constraints.get("min_leg_distance"),
+                                min_clearance=self.constraints.get("clearance"), bodies=bodies)
 
 
 def use_threads() -> None:
@@ -63,11 +71,25 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
-def usable_volume(geom, limits, grid, threshold: float, options) -> float:
-    """Volume (m^3) of the cells of `grid` inside W where design.usable finds a condition number <= threshold."""
-    from ..core.membership import usable_flags
-    flags = usable_flags(geom, limits, grid.points()[grid.inside], threshold, options)
+def usable_volume(geom, limits, grid, threshold: float, options, flags=None) -> float:
+    """Volume (m^3) of the cells of `grid` inside W where design.usable finds a condition number <= threshold
+    (`flags`: usable_cells' answer, when already computed)."""
+    flags = usable_cells(geom, limits, grid, threshold, options) if flags is None else flags
     return float(flags.sum()) * grid.h**3
+
+
+def usable_cells(geom, limits, grid, threshold: float, options) -> np.ndarray:
+    """Per cell of grid.inside (in its order): whether design.usable finds a condition number <= threshold."""
+    from ..core.membership import usable_flags
+    return usable_flags(geom, limits, grid.points()[grid.inside], threshold, options)
+
+
+def min_clearance(geom, bodies, grid, flags) -> Optional[float]:
+    """The smallest clearance (m) over the cells of grid.inside whose `flags` are set, at their witness poses; None
+    when no cell is flagged."""
+    from ..core.clearance import clearance_batch
+    q = grid.witness[grid.inside][flags]
+    return float(np.min(clearance_batch(geom, bodies, q).distance)) if len(q) else None
 
 
 def mean_condition(geom, limits, grid, options) -> float:
@@ -78,6 +100,16 @@ def mean_condition(geom, limits, grid, options) -> float:
     best = cond[grid.inside]
     best = best[np.isfinite(best)]
     return float(np.mean(best)) if len(best) else float("inf")
+
+
+def _too_close(geom, options, q: np.ndarray, bad: np.ndarray) -> Dict[int, Any]:
+    """{index: Clearance} of the poses of q not already `bad` whose clearance is below options.min_clearance."""
+    if options.min_clearance is None or np.all(bad):
+        return {}
+    from ..core.clearance import clearance_batch
+    idx = np.flatnonzero(~bad)
+    batch = clearance_batch(geom, options.bodies, q[idx])
+    return {int(idx[k]): batch.at(int(k)) for k in np.flatnonzero(~(batch.distance >= options.min_clearance))}
 
 
 def task_effort(settings, options, poses: np.ndarray, wrench: np.ndarray) -> Tuple[Optional[float], str]:
@@ -97,6 +129,8 @@ def task_effort(settings, options, poses: np.ndarray, wrench: np.ndarray) -> Tup
         J = jacobian(geom, inverse_displacement(geom, q[~bad]))
         cond[~bad] = condition_number(geom, J)
     bad |= ~(cond <= lim.max_condition)
+    close = _too_close(geom, options, q, bad)
+    bad[list(close)] = True
     if np.any(bad):
         i = int(np.flatnonzero(bad)[0])
         why = lim.violations(q[i], legs[i])
@@ -104,6 +138,9 @@ def task_effort(settings, options, poses: np.ndarray, wrench: np.ndarray) -> Tup
             why.append("a leg beyond angle_limit from the base normal")
         if np.any(g[i, DISTANCE_MARGINS] < 0.0):
             why.append("leg axes closer than min_leg_distance")
+        if i in close:
+            why.append(f"clearance: {close[i].describe()}, below the constraint clearance "
+                       f"{options.min_clearance * 1e3:g} mm")
         if not why:
             why += lim.condition_violation(float(cond[i]))
         return None, (f"{int(bad.sum())} of {len(q)} task poses unreachable (first: pose {i}, "
@@ -126,7 +163,7 @@ def evaluate_design(values: Mapping[str, float], job: EvaluationJob) -> Dict[str
         settings = settings_from_values({**job.base, **{k: float(v) for k, v in values.items()}})
         if not job.objectives:
             return done("ok")
-        options = job.options()
+        options = job.options(settings.bodies)
         if "peak_effort" in job.objectives:
             peak, why = task_effort(settings, options, job.task_poses, job.task_wrench)
             if peak is None:
@@ -137,17 +174,24 @@ def evaluate_design(values: Mapping[str, float], job: EvaluationJob) -> Dict[str
             study, summary = workspace_summary(settings, options, list(job.resolution))
             if not summary["volume_m3"] > 0.0:
                 return done("infeasible", "empty workspace under the constraints")
-            geom, lim = settings.geometry, settings.limits
+            geom, lim, fine = settings.geometry, settings.limits, study.grids[-1]
+            flags = None
+            if "usable_volume" in job.objectives or "min_clearance" in job.objectives:
+                flags = usable_cells(geom, lim, fine, lim.max_condition, options)
             values_of = {"volume": lambda: summary["volume_m3"],
-                         "usable_volume": lambda: usable_volume(geom, lim, study.grids[-1], lim.max_condition,
-                                                                options),
-                         "mean_condition": lambda: mean_condition(geom, lim, study.grids[0], options)}
+                         "usable_volume": lambda: usable_volume(geom, lim, fine, lim.max_condition, options, flags),
+                         "mean_condition": lambda: mean_condition(geom, lim, study.grids[0], options),
+                         "min_clearance": lambda: min_clearance(geom, settings.bodies, fine, flags)}
             for name in WORKSPACE_OBJECTIVES:
                 if name in job.objectives:
-                    out[name] = float(values_of[name]())
+                    value = values_of[name]()
+                    out[name] = None if value is None else float(value)
             if out.get("mean_condition") == float("inf"):
                 return done("infeasible", "no workspace cell has a sampled feasible orientation (mean_condition "
                                           "undefined)")
+            if "min_clearance" in job.objectives and out["min_clearance"] is None:
+                return done("infeasible", "no usable workspace cell (condition <= limits.max_condition): "
+                                          "min_clearance undefined")
         return done("ok")
     except Exception as exc:                     # noqa: BLE001  (a failed design is a result, the sweep goes on)
         return done("failed", f"{type(exc).__name__}: {exc}")

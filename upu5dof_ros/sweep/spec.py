@@ -6,8 +6,9 @@ variables:                       # any float parameter of config.PARAMETERS, wit
 objectives:                      # each max or min (any of OBJECTIVES)
   volume: max
 constraints:                     # restrict the workspace as `upu5dof workspace` does (CONSTRAINTS)
-  min_leg_distance: 0.05         # m  (--min-leg-distance)
+  min_leg_distance: 0.05         # m  (--min-leg-distance: the leg axes only)
   angle_limit: 1.0472            # rad (--angle-limit)
+  clearance: 0.005               # m  (--clearance: the body model at the witness poses)
 method: nsga2                    # nsga2 (pymoo) or grid
 grid: 5                          # points per variable for method grid, endpoints included
 population: 40
@@ -32,9 +33,9 @@ from ..core.errors import Upu5dofError
 from ..core.trajectories import PAPER_WRENCH, demo_trajectory
 
 #: Objectives a spec may name (docs/design.md defines each).
-OBJECTIVES = ("volume", "usable_volume", "mean_condition", "peak_effort")
+OBJECTIVES = ("volume", "usable_volume", "mean_condition", "peak_effort", "min_clearance")
 #: Constraints a spec may name: the `upu5dof workspace` option each one is.
-CONSTRAINTS = {"min_leg_distance": "--min-leg-distance", "angle_limit": "--angle-limit"}
+CONSTRAINTS = {"min_leg_distance": "--min-leg-distance", "angle_limit": "--angle-limit", "clearance": "--clearance"}
 METHODS = ("nsga2", "grid")
 KEYS = ("variables", "objectives", "constraints", "method", "grid", "population", "generations", "seed",
         "resolution", "task")
@@ -163,6 +164,9 @@ def _constraints(value: Any) -> Tuple[Tuple[str, float], ...]:
             raise SpecError(f"constraint min_leg_distance must be > 0 m, got {x:g}")
         if name == "angle_limit" and not 0.0 < x <= math.pi / 2:
             raise SpecError(f"constraint angle_limit must be in (0, pi/2] rad, got {x:g}")
+        if name == "clearance" and not x >= 0.0:
+            raise SpecError(f"constraint clearance must be >= 0 m (a negative one would accept interpenetration), "
+                            f"got {x:g}")
         out.append((str(name), x))
     return tuple(out)
 
