@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 from test_launch import Launch
 
 from upu5dof_ros.cli import main
@@ -194,6 +195,21 @@ def test_recorded_demo_reads_back_with_a_second_library(bags):
         assert qos and all(q.reliability.name == "RELIABLE" for q in qos), ch.topic
 
 
+def test_per_topic_times_of_the_demo_recording(bags):
+    """Issue 29 item 10: per topic in graph <= subscribed <= matched <= first message = its first log time, stored."""
+    summary, firsts = bags["summary"], {}
+    with open(bags["paths"]["timed"], "rb") as f:
+        reader = make_reader(f)
+        stored = {m.name: m.metadata for m in reader.iter_metadata()}["upu5dof_record"]
+        for _, channel, message in reader.iter_messages(log_time_order=True):
+            firsts.setdefault(channel.topic, message.log_time)
+    assert json.loads(stored["topics"]) == summary["topics"] and set(firsts) == set(summary["topics"])
+    for topic, t in summary["topics"].items():
+        assert 0 <= t["in_graph_s"] <= t["subscribed_s"] <= t["matched_s"] <= t["first_message_s"], (topic, t)
+        assert abs(t["first_message_s"] - (firsts[topic] - summary["start_time_ns"]) * 1e-9) < 1e-6, topic
+        assert t["first_message_s"] - t["in_graph_s"] < 2.0 or topic == "/diagnostics", (topic, t)
+
+
 def test_message_definitions_match_an_independent_type_store():
     """The ros2msg text written for each recorded type parses (rosbags) into exactly the fields of rosbags' own
     Jazzy type store, nested types included."""
@@ -211,7 +227,6 @@ def test_message_definitions_match_an_independent_type_store():
 def test_signals_stop_the_recorder_with_a_complete_file(bags):
     """SIGTERM and SIGINT: exit 0, "stopped by ...", and a file with its summary that both libraries read; the
     recorder started before the demo subscribed its topics when they appeared."""
-    from mcap.reader import make_reader
     for name, sig in (("term", "SIGTERM"), ("early", "SIGINT")):
         assert bags["codes"][name] == 0, bags["out"][name]
         assert f"stopped by {sig}" in bags["out"][name] and "Traceback" not in bags["out"][name]
@@ -342,8 +357,9 @@ def test_plot_writes_the_figures(bags, capsys, tmp_path):
     assert code == 0, err
     r = json.loads(out)
     assert r["figures"] == [str(tmp_path / "some" / "efforts.png")]
-    assert set(r["skipped"]) == {"commands_vs_fk.png", "tracking_error.png", "conditioning.png"}
+    assert set(r["skipped"]) == {"commands_vs_fk.png", "tracking_error.png", "conditioning.png", "following_error.png"}
     assert "no /platform/pose" in r["skipped"]["commands_vs_fk.png"]
+    assert "no /joint_states" in r["skipped"]["following_error.png"]        # the demo has no measured joints
     assert "no /diagnostics" in r["skipped"]["conditioning.png"]
 
 

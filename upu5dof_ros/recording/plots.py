@@ -1,21 +1,23 @@
-"""Figures of a recorded run (`upu5dof plot FILE.mcap --out DIR`), matplotlib with the headless Agg backend.
+"""Figures of a recorded run (`upu5dof plot FILE.mcap|BAGDIR --out DIR`), matplotlib with the headless Agg backend.
 
-Times are the messages' header stamps (every output carries the stamp of the input that produced it, so a target,
-its command and its FK pose share one), in seconds from the first; a message stamped 0 uses its receive time.
+The data come from run.py (read_run, actuator_data): times are header stamps in seconds from the first.
 
 1. commands_vs_fk.png: the actuator commands (actuator/command, else actuator/setpoint positions) and the forward
    node's FK pose (platform/pose) against the target (target/pose or target/trajectory; the IK's commanded pose is
    not published, the target is what it solved).
-2. efforts.png: each drive's effort (actuator/command, else actuator/setpoint) against +-limits.actuator_effort.
+2. efforts.png: each drive's commanded effort (actuator/command, else actuator/setpoint) and measured effort
+   (joint_states: the simulated or real drives'), in kN (legs) and kN m (alpha, lambda), against
+   +-limits.actuator_effort.
 3. tracking_error.png: |p_target - p_FK| and the rotation angle between the target and FK orientations, the target
    interpolated to the FK stamps (exact where the stamps are equal, as in the open loop).
 4. conditioning.png: the condition number of J from /diagnostics (the inverse node's, and any other node's that
    reports one) against limits.max_condition.
+5. following_error.png: per actuator, commanded against measured (joint_states) position, and the following error
+   commanded - measured (the commanded interpolated to the measured stamps), in mm (legs) and mrad (angles).
 A figure whose topics are not in the file is skipped with the reason.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
@@ -27,119 +29,13 @@ import numpy as np  # noqa: E402
 
 from ..config import Settings  # noqa: E402
 from ..core.planning.plan import EFFORT_NAMES  # noqa: E402
-from .bag import BagError, BagReader  # noqa: E402
+from .bag import BagError  # noqa: E402
+from .run import (COMMAND, DIAGNOSTICS, EFFORT_UNITS, FK_POSE, KILO, MEASURED, SETPOINT, TARGET_POSE,  # noqa: E402
+                  TARGET_TRAJECTORY, USED, ActuatorData, Run, actuator_data, read_run)
 
-COMMAND, SETPOINT, FK_POSE = "/actuator/command", "/actuator/setpoint", "/platform/pose"
-TARGET_POSE, TARGET_TRAJECTORY, DIAGNOSTICS = "/target/pose", "/target/trajectory", "/diagnostics"
-USED = (COMMAND, SETPOINT, FK_POSE, TARGET_POSE, TARGET_TRAJECTORY, DIAGNOSTICS)
-FIGURES = ("commands_vs_fk.png", "efforts.png", "tracking_error.png", "conditioning.png")
-
-
-def _ns(stamp) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-@dataclass
-class Series:
-    """Samples of one quantity: times (ns) and rows of values."""
-
-    t: List[int] = field(default_factory=list)
-    v: List[Sequence[float]] = field(default_factory=list)
-
-    def add(self, t: int, v: Sequence[float]) -> None:
-        self.t.append(t)
-        self.v.append(v)
-
-    def arrays(self, t0: int):
-        order = np.argsort(np.asarray(self.t, dtype=np.int64), kind="stable")
-        t = (np.asarray(self.t, dtype=np.int64)[order] - t0) * 1e-9
-        return t, np.asarray(self.v, dtype=float)[order]
-
-    def __len__(self) -> int:
-        return len(self.t)
-
-
-@dataclass
-class Run:
-    """What the figures need, read from a bag."""
-
-    positions: Series = field(default_factory=Series)       # actuator commands (5 per sample)
-    efforts: Series = field(default_factory=Series)
-    command_topic: str = ""
-    fk: Series = field(default_factory=Series)              # x y z qx qy qz qw
-    target: Series = field(default_factory=Series)
-    target_topic: str = ""
-    condition: Dict[str, Series] = field(default_factory=dict)
-    counts: Dict[str, int] = field(default_factory=dict)
-    notes: List[str] = field(default_factory=list)
-
-    def t0(self) -> int:
-        firsts = [min(s.t) for s in (self.positions, self.efforts, self.fk, self.target, *self.condition.values())
-                  if len(s)]
-        return min(firsts) if firsts else 0
-
-
-def _reorder(names: Sequence[str], values: Sequence[float], wanted: Sequence[str]) -> Optional[List[float]]:
-    """values in `wanted` order (by name; as sent when the names are missing or do not match); None if too few."""
-    values = list(values)
-    if names and all(n in names for n in wanted):
-        index = {n: k for k, n in enumerate(names)}
-        return [float(values[index[n]]) for n in wanted] if len(values) == len(names) else None
-    return [float(x) for x in values[:5]] if len(values) >= 5 else None
-
-
-def _add_joints(run: Run, t: int, joint_names: Sequence[str], positions, efforts, wanted: Sequence[str]) -> None:
-    """One sample of joint positions and efforts (each kept when it has the wanted joints) at stamp t."""
-    pos = _reorder(joint_names, positions, wanted)
-    if pos is not None:
-        run.positions.add(t, pos)
-    eff = _reorder(joint_names, efforts, wanted)
-    if eff is not None:
-        run.efforts.add(t, eff)
-
-
-def read_run(path: str | Path, settings: Settings) -> Run:
-    run = Run()
-    names = settings.joint_names
-    with BagReader(path) as bag:
-        topics = bag.topics()
-        run.counts = {name: t.count for name, t in topics.items()}
-        command_topic = COMMAND if topics.get(COMMAND, None) and topics[COMMAND].count else \
-            SETPOINT if topics.get(SETPOINT, None) and topics[SETPOINT].count else ""
-        target_topic = TARGET_POSE if topics.get(TARGET_POSE) and topics[TARGET_POSE].count else \
-            TARGET_TRAJECTORY if topics.get(TARGET_TRAJECTORY) and topics[TARGET_TRAJECTORY].count else ""
-        run.command_topic, run.target_topic = command_topic, target_topic
-        wanted = [t for t in (command_topic, target_topic, FK_POSE, DIAGNOSTICS) if t and t in topics]
-        for m in bag.messages(wanted):
-            msg = m.msg
-            if msg is None:
-                continue
-            stamp = _ns(msg.header.stamp) if hasattr(msg, "header") else 0
-            t = stamp or m.log_time
-            if m.topic == COMMAND:                     # trajectory_msgs/JointTrajectory: each point at its time
-                for p in msg.points:
-                    _add_joints(run, t + _ns(p.time_from_start), msg.joint_names, p.positions, p.effort, names)
-            elif m.topic == SETPOINT:                  # sensor_msgs/JointState
-                _add_joints(run, t, msg.name, msg.position, msg.effort, names)
-            elif m.topic in (FK_POSE, TARGET_POSE):
-                p, o = msg.pose.position, msg.pose.orientation
-                (run.fk if m.topic == FK_POSE else run.target).add(t, (p.x, p.y, p.z, o.x, o.y, o.z, o.w))
-            elif m.topic == TARGET_TRAJECTORY:         # MultiDOFJointTrajectory: transforms[0] of each point
-                for pt in msg.points:
-                    if pt.transforms:
-                        tr, r = pt.transforms[0].translation, pt.transforms[0].rotation
-                        run.target.add(t + _ns(pt.time_from_start), (tr.x, tr.y, tr.z, r.x, r.y, r.z, r.w))
-            elif m.topic == DIAGNOSTICS:
-                for status in msg.status:
-                    for kv in status.values:
-                        if kv.key == "condition_number":
-                            try:
-                                value = float(kv.value)
-                            except ValueError:
-                                continue
-                            run.condition.setdefault(status.name, Series()).add(t, (value,))
-        run.notes += bag.notes
-    return run
+FIGURES = ("commands_vs_fk.png", "efforts.png", "tracking_error.png", "conditioning.png", "following_error.png")
+#: The following error as plotted: mm for the legs, mrad for the angles (the arrays are in m and rad).
+ERROR_SCALE, ERROR_UNITS = 1e3, ("mm", "mm", "mm", "mrad", "mrad")
 
 
 def _finish(fig, path: Path) -> Path:
@@ -205,21 +101,64 @@ def commands_figure(run: Run, t0: int, path: Path) -> Path:
     return _finish(fig, path)
 
 
-def efforts_figure(run: Run, t0: int, limits: Sequence[float], path: Path) -> Path:
-    t, eff = run.efforts.arrays(t0)
-    fig, axes = plt.subplots(5, 1, figsize=(11, 10), sharex=True)
+def _percent(x: float) -> str:
+    return f"{100.0 * x:.2g}%"
+
+
+def efforts_figure(data: ActuatorData, limits: Sequence[float], path: Path) -> Path:
+    """Commanded and measured efforts (kN, kN m) against +-limits.actuator_effort (drawn when the efforts come
+    within half of them; the axes fit the efforts, the titles give the limits)."""
+    fig, axes = plt.subplots(5, 1, figsize=(11, 11), sharex=True)
     for j, ax in enumerate(axes):
-        unit = "N" if j < 3 else "N m"
-        peak = float(np.max(np.abs(eff[:, j]))) if len(eff) else 0.0
-        ax.plot(t, eff[:, j], lw=1.2, color="tab:blue")
-        ax.axhline(limits[j], color="tab:red", ls="--", lw=0.9)
-        ax.axhline(-limits[j], color="tab:red", ls="--", lw=0.9)
+        unit, limit = EFFORT_UNITS[j], limits[j] * KILO
+        parts, top = [], 0.0
+        for t, e, label, colour in ((data.t_command_effort, data.command_effort, "commanded", "tab:blue"),
+                                    (data.t_measured_effort, data.measured_effort, "measured", "tab:orange")):
+            if len(e):
+                peak = float(np.max(np.abs(e[:, j])))
+                top = max(top, peak)
+                ax.plot(t, e[:, j], lw=1.1 if label == "commanded" else 0.9, color=colour, label=label,
+                        zorder=3 if label == "commanded" else 2)             # the commanded on top
+                parts.append(f"peak |{label}| {peak:.4g} {unit} = {_percent(peak / limit)}")
+        if top >= 0.5 * limit:
+            ax.axhline(limit, color="tab:red", ls="--", lw=0.9)
+            ax.axhline(-limit, color="tab:red", ls="--", lw=0.9)
+            top = max(top, limit)
+        ax.set_ylim(-1.1 * top - 1e-9, 1.1 * top + 1e-9)
         ax.set_ylabel(f"{EFFORT_NAMES[j]} ({unit})", fontsize=8)
-        ax.set_title(f"{EFFORT_NAMES[j]}: peak |effort| {peak:.4g} {unit} = {peak / limits[j]:.1%} of "
-                     f"limits.actuator_effort {limits[j]:.4g} {unit}", fontsize=8)
+        ax.set_title(f"{EFFORT_NAMES[j]}: {', '.join(parts)} of limits.actuator_effort {limit:.4g} {unit}",
+                     fontsize=8)
         ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
     axes[-1].set_xlabel("t (s)")
-    fig.suptitle(f"drive efforts ({run.command_topic}) against their limits (dashed)")
+    sources = [s for s, e in ((data.command_topic, data.command_effort), (MEASURED, data.measured_effort)) if len(e)]
+    fig.suptitle(f"drive efforts ({' and '.join(sources)}) against their limits (dashed, when within reach)")
+    return _finish(fig, path)
+
+
+def following_figure(data: ActuatorData, path: Path) -> Path:
+    """Per actuator: commanded against measured position, and the following error (commanded - measured)."""
+    fig, axes = plt.subplots(5, 2, figsize=(13, 11), sharex=True)
+    for j in range(5):
+        left, right = axes[j]
+        unit = "m" if j < 3 else "rad"
+        left.plot(data.t_command, data.command_position[:, j], lw=1.1, color="tab:blue", label="commanded")
+        left.plot(data.t_measured, data.measured_position[:, j], lw=0.9, ls="--", color="tab:orange",
+                  label="measured")
+        left.set_ylabel(f"{data.names[j]} ({unit})", fontsize=8)
+        left.legend(fontsize=7, loc="upper right")
+        e = data.following_error[:, j] * ERROR_SCALE
+        right.plot(data.t_error, e, lw=0.9, color="tab:green")
+        right.set_ylabel(f"error ({ERROR_UNITS[j]})", fontsize=8)
+        if len(e):
+            right.set_title(f"{data.names[j]} following error: max |e| {np.max(np.abs(e)):.3g} {ERROR_UNITS[j]}, "
+                            f"RMS {np.sqrt(np.mean(e ** 2)):.3g} {ERROR_UNITS[j]}", fontsize=8)
+        for a in (left, right):
+            a.grid(alpha=0.3)
+    for a in axes[-1]:
+        a.set_xlabel("t (s)")
+    fig.suptitle(f"commanded ({data.command_topic}) against measured ({MEASURED}) positions; following error = "
+                 f"commanded - measured")
     return _finish(fig, path)
 
 
@@ -267,33 +206,35 @@ def conditioning_figure(run: Run, t0: int, max_condition: float, path: Path) -> 
 
 
 def plot_bag(path: str | Path, out_dir: str | Path, settings: Settings) -> dict:
-    """Write the figures of a recorded run into out_dir: {"figures": [...], "skipped": {file: reason}, ...}."""
+    """Write the figures of a recorded run (an MCAP file or a rosbag2 folder) into out_dir: {"figures": [...],
+    "skipped": {file: reason}, ...}."""
     path, out = Path(path), Path(out_dir)
-    if not path.is_file():
-        raise BagError(f"{path}: no such file")
+    if not path.exists():
+        raise BagError(f"{path}: no such file or folder")
     run = read_run(path, settings)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise BagError(f"cannot create --out {out}: {exc.strerror or exc}") from None
     t0 = run.t0()
+    data = actuator_data(run, t0, settings.joint_names)
     figures: List[str] = []
     skipped: Dict[str, str] = {}
 
     def missing(*topics: str) -> str:
         return f"no {' or '.join(topics)} messages in {path.name}"
 
-    name1, name2, name3, name4 = FIGURES
+    name1, name2, name3, name4, name5 = FIGURES
     if not len(run.positions):
         skipped[name1] = missing(COMMAND, SETPOINT)
     elif not len(run.fk):
         skipped[name1] = missing(FK_POSE)
     else:
         figures.append(str(commands_figure(run, t0, out / name1)))
-    if not len(run.efforts):
-        skipped[name2] = missing(COMMAND, SETPOINT) + " with effort"
+    if not len(run.efforts) and not len(run.measured_efforts):
+        skipped[name2] = missing(COMMAND, SETPOINT, MEASURED) + " with effort"
     else:
-        figures.append(str(efforts_figure(run, t0, settings.actuator_limits.effort, out / name2)))
+        figures.append(str(efforts_figure(data, settings.actuator_limits.effort, out / name2)))
     if not len(run.target):
         skipped[name3] = missing(TARGET_POSE, TARGET_TRAJECTORY)
     elif not len(run.fk):
@@ -308,5 +249,13 @@ def plot_bag(path: str | Path, out_dir: str | Path, settings: Settings) -> dict:
         skipped[name4] = missing(DIAGNOSTICS) + " with condition_number"
     else:
         figures.append(str(conditioning_figure(run, t0, settings.limits.max_condition, out / name4)))
+    if not len(run.positions):
+        skipped[name5] = missing(COMMAND, SETPOINT)
+    elif not len(run.measured_positions):
+        skipped[name5] = missing(MEASURED) + " (the measured positions)"
+    elif not len(data.t_error):
+        skipped[name5] = f"no {MEASURED} sample within the time span of the commands"
+    else:
+        figures.append(str(following_figure(data, out / name5)))
     return {"bag": str(path), "figures": figures, "skipped": skipped, "notes": run.notes,
             "messages": {t: run.counts[t] for t in USED if t in run.counts}}

@@ -156,3 +156,57 @@ def topic_list(names: Sequence[str]) -> List[str]:
         if full not in out:
             out.append(full)
     return out
+
+
+#: The metadata file of a rosbag2 folder, and the version of its format written here (Jazzy's).
+METADATA_FILE, METADATA_VERSION = "metadata.yaml", 9
+
+
+def bagfile_information(files: Sequence[dict], topics: Sequence[dict], custom_data: Optional[dict] = None) -> dict:
+    """rosbag2's `rosbag2_bagfile_information` (metadata version 9, storage mcap) of a folder.
+
+    files: {"path" (relative), "start" (ns), "end" (ns), "count"} per file; topics: {"name", "type",
+    "offered_qos_profiles" (the channel's YAML text), "type_hash", "count"} per topic."""
+    used = [f for f in files if f["count"]]
+    start = min((f["start"] for f in used), default=0)
+    end = max((f["end"] for f in used), default=0)
+    return {
+        "version": METADATA_VERSION, "storage_identifier": "mcap",
+        "duration": {"nanoseconds": max(0, end - start)}, "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": sum(f["count"] for f in files),
+        "topics_with_message_count": [{
+            "topic_metadata": {"name": t["name"], "type": t["type"], "serialization_format": "cdr",
+                               "offered_qos_profiles": yaml.safe_load(t["offered_qos_profiles"] or "[]") or [],
+                               "type_description_hash": t["type_hash"]},
+            "message_count": t["count"]} for t in topics],
+        "compression_format": "", "compression_mode": "",
+        "relative_file_paths": [f["path"] for f in files],
+        "files": [{"path": f["path"], "starting_time": {"nanoseconds_since_epoch": f["start"] if f["count"] else 0},
+                   "duration": {"nanoseconds": max(0, f["end"] - f["start"]) if f["count"] else 0},
+                   "message_count": f["count"]} for f in files],
+        "custom_data": dict(custom_data or {}), "ros_distro": "jazzy"}
+
+
+def metadata_text(information: dict) -> str:
+    """The text of metadata.yaml: `rosbag2_bagfile_information:` and the information under it."""
+    return yaml.safe_dump({"rosbag2_bagfile_information": information}, sort_keys=False, default_flow_style=False)
+
+
+def bag_files(information: Any, folder: Path) -> List[str]:
+    """The relative paths of a folder's bag files from its parsed metadata.yaml; ValueError with the reason when it
+    is not a bag this package reads (only MCAP storage, no file compression)."""
+    if not isinstance(information, dict) or not isinstance(information.get("rosbag2_bagfile_information"), dict):
+        raise ValueError(f"{folder / METADATA_FILE} has no rosbag2_bagfile_information")
+    info = information["rosbag2_bagfile_information"]
+    storage = info.get("storage_identifier", "")
+    if storage != "mcap":
+        raise ValueError(f"{folder} is a {storage or 'unknown'}-storage bag: only MCAP is read (record it with "
+                         f"`ros2 bag record -s mcap`, or convert it with `ros2 bag convert`)")
+    if str(info.get("compression_mode", "") or "").lower() not in ("", "none"):
+        raise ValueError(f"{folder} is compressed per {info['compression_mode']} ({info.get('compression_format')}): "
+                         f"decompress it first (`ros2 bag convert`)")
+    paths = info.get("relative_file_paths") or [f.get("path") for f in info.get("files") or []
+                                                if isinstance(f, dict)]
+    if not paths or not all(isinstance(p, str) and p for p in paths):
+        raise ValueError(f"{folder / METADATA_FILE} lists no bag files")
+    return list(paths)
