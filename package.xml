@@ -7,7 +7,15 @@
   <maintainer email="upu5dof@example.com">upu5dof_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Only keys that rosdistro defines, and of those only the ones rosdep installs without pip: ROS Jazzy packages
+       and Python keys that resolve to Ubuntu 24.04 packages (rosdep's pip keys run `sudo pip install`, which
+       Ubuntu 24.04 refuses, PEP 668). The rest takes the pip route: pip install -r requirements.txt (toppra, ruckig,
+       dask, distributed, pymoo, mcap, mcap-ros2-support), plus -r requirements-test.txt for the tests.
+       docs/dependencies.md lists every key and why. -->
   <exec_depend>rclpy</exec_depend>
+  <!-- launch/upu5dof.launch.py (ros2 launch): launch and launch_ros, in every ROS install, not on PyPI -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
@@ -27,25 +35,14 @@
   <exec_depend>python3-scipy</exec_depend>
   <!-- numba compiles the kernels (without it they run interpreted, UPU5DOF_JIT=0 behaviour) -->
   <exec_depend>python3-numba</exec_depend>
-  <!-- toppra has no distribution package: the rosdep pip key (pip install toppra==0.6.10) -->
-  <exec_depend>python3-toppra-pip</exec_depend>
-  <!-- ruckig: the rosdep pip key (pip install ruckig==0.19.4) -->
-  <exec_depend>python3-ruckig-pip</exec_depend>
-  <!-- `upu5dof design` (upu5dof_ros.sweep): the rosdep pip keys (pip install dask==2026.8.0 distributed==2026.8.0
-       pymoo==0.6.2 tqdm==4.70.1): Dask's tasks and scheduler, NSGA-II, the progress bar -->
-  <exec_depend>python3-dask-pip</exec_depend>
-  <exec_depend>python3-distributed-pip</exec_depend>
-  <exec_depend>python3-pymoo-pip</exec_depend>
-  <exec_depend>python3-tqdm-pip</exec_depend>
-  <!-- mcap, mcap-ros2-support: `upu5dof record` and `upu5dof plot` (rosdep pip keys: pip install mcap==1.6.0
-       mcap-ros2-support==0.6.0) -->
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
+  <!-- the progress bar of `upu5dof design` -->
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
+  <!-- Pinocchio (the inverse-dynamics comparison) and coal (the clearance oracles): ROS Jazzy packages -->
   <test_depend>pinocchio</test_depend>
-  <!-- rosbags: the independent bag reader of test/test_record.py (pip install rosbags==0.11.9) -->
-  <test_depend>python3-rosbags-pip</test_depend>
+  <test_depend>coal</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

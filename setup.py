@@ -1,9 +1,21 @@
-"""ament_python package upu5dof_ros: `colcon build` + `ros2 run upu5dof_ros <node>`, or `pip install .`."""
+"""ament_python package upu5dof_ros: `colcon build` + `ros2 run upu5dof_ros <node>`, or `pip install .`.
+
+install_requires is the runtime set (requirements.txt), the `test` extra the test set (requirements-test.txt): one
+list each, read from those files (docs/dependencies.md)."""
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 package_name = "upu5dof_ros"
+HERE = Path(__file__).resolve().parent
+
+
+def requirements(name):
+    """The requirements of one of our requirements files: each line without its comment, blank lines left out."""
+    lines = (line.split("#", 1)[0].strip() for line in (HERE / name).read_text(encoding="utf-8").splitlines())
+    return [line for line in lines if line]
+
 
 setup(
     name=package_name,
@@ -17,8 +29,9 @@ setup(
         (f"share/{package_name}/rviz", glob("rviz/*.rviz")),
         (f"share/{package_name}/launch", glob("launch/*.launch.py")),
     ],
-    install_requires=["setuptools", "numpy", "pyyaml"],
-    extras_require={"test": ["pytest"]},          # colcon test runs pytest (not unittest) when this names it
+    install_requires=requirements("requirements.txt"),
+    # colcon test runs pytest (not unittest) when the test extra names it
+    extras_require={"test": requirements("requirements-test.txt")},
     zip_safe=True,
     maintainer="upu5dof_ros developers",
     maintainer_email="upu5dof@example.com",

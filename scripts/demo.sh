@@ -4,7 +4,9 @@
 # extra arguments go to upu5dof_launch (for example --duration 60, or --ros-args -r __ns:=/robot1).
 # DEMO=sim closes the loop through the simulated machine instead (upu5dof_launch --sim: README "Simulator");
 # DEMO=plan has the simulated machine execute time-optimal plans along a path (upu5dof_launch --plan: docs/planning.md).
+# The venv gets the runtime set only (requirements.txt); scripts/test.sh adds the test set.
 set -euo pipefail
+UPU5DOF_TEST_DEPS=0
 source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
 cd "$ROOT"
 case "${DEMO:-kinematics}" in

@@ -3,7 +3,9 @@
 # domain id of its own;
 # then the core tests (marker `core`) once more with the kernels interpreted (UPU5DOF_JIT=0), the path a machine
 # without numba takes. Extra arguments go to both pytest runs.
+# The venv gets the test set (requirements-test.txt) on top of the runtime set: UPU5DOF_TEST_DEPS=1 for venv.sh.
 set -euo pipefail
+export UPU5DOF_TEST_DEPS=1
 source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
 cd "$ROOT"
 # The suite (and the nodes it starts as subprocesses) imports this checkout, whose numba cache is its own: compile it
