@@ -40,12 +40,12 @@ if [ "${UPU5DOF_TEST_DEPS:-0}" = 1 ]; then
   fi
 fi
 # The package itself, non-editable (an editable install drops data_files: see README), reinstalled only when its
-# files changed; then its kernels are compiled once into the installed copy's numba cache (about 15 s), so that
+# files changed; then its kernels are compiled once into the installed copy's numba cache (about a minute), so that
 # the first node start is not the one that pays for it.
 PKG_WANT="$(cd "$ROOT" && cat setup.py setup.cfg package.xml requirements.txt requirements-test.txt \
   $(find upu5dof_ros msg_config resource -type f -not -path '*/__pycache__/*' | sort) | sha256sum | cut -d' ' -f1)"
 if [ "$(cat "$VENV/.package.sha" 2>/dev/null || true)" != "$PKG_WANT" ]; then
-  echo "[setup] installing upu5dof_ros and compiling its kernels (about 20 s)" >&2
+  echo "[setup] installing upu5dof_ros and compiling its kernels (about a minute, two on a busy machine)" >&2
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation "$ROOT" >/dev/null
   (cd "$VENV" && "$VENV/bin/python" -m upu5dof_ros.warm >/dev/null)
   echo "$PKG_WANT" > "$VENV/.package.sha"
