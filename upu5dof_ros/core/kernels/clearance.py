@@ -54,11 +54,12 @@ BODY_KIND.flags.writeable = False
 
 #: The work buffer: each body's core and radius at the pose, the box's frame, scratch.
 WORK_FIELDS = (("segments", 11 * 6), ("radius", 11), ("triangles", 2 * 9), ("box_center", 3), ("box_axes", 9),
-               ("box_half", 3),
+               ("box_half", 3), ("planes", 8),
                ("rotation", 9), ("origin", 3), ("scratch", 32))
 WORK_AT, WORK_SIZE = offsets(WORK_FIELDS)
 W_SEG, W_RAD, W_TRI = WORK_AT["segments"][0], WORK_AT["radius"][0], WORK_AT["triangles"][0]
 W_BOX_C, W_BOX_R, W_BOX_H = WORK_AT["box_center"][0], WORK_AT["box_axes"][0], WORK_AT["box_half"][0]
+W_PLANE = WORK_AT["planes"][0]              # per plate: its unit normal (3) and offset n . x on its mid-plane
 W_ROT, W_ORIGIN, W_SCRATCH = WORK_AT["rotation"][0], WORK_AT["origin"][0], WORK_AT["scratch"][0]
 
 #: The result row: distance, the pair's index in the pair table, the point on the first body, on the second.
@@ -103,6 +104,15 @@ def place_bodies(G, q, B, W):
         tri[0, i, 2] = a2 + 0.5 * tp * R[2, 2]
         tri[1, i, 0], tri[1, i, 1], tri[1, i, 2] = A0, A1, A2 - 0.5 * tb
     rad[PLATFORM], rad[BASE] = 0.5 * tp, 0.5 * tb
+    for k in range(2):                                  # the plates' planes, for the pair loop's lower bounds
+        abx, aby, abz = tri[k, 1, 0] - tri[k, 0, 0], tri[k, 1, 1] - tri[k, 0, 1], tri[k, 1, 2] - tri[k, 0, 2]
+        acx, acy, acz = tri[k, 2, 0] - tri[k, 0, 0], tri[k, 2, 1] - tri[k, 0, 1], tri[k, 2, 2] - tri[k, 0, 2]
+        nx, ny, nz = aby * acz - abz * acy, abz * acx - abx * acz, abx * acy - aby * acx
+        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
+        if not nn > 0.0:                                # a degenerate plate: no plane (its bounds are -inf)
+            nn = math.inf
+        W[W_PLANE + 4 * k], W[W_PLANE + 4 * k + 1], W[W_PLANE + 4 * k + 2] = nx / nn, ny / nn, nz / nn
+        W[W_PLANE + 4 * k + 3] = (nx * tri[k, 0, 0] + ny * tri[k, 0, 1] + nz * tri[k, 0, 2]) / nn
     # tool and spindle: from the tip along the tool axis
     t0 = o[0] + R[0, 0] * B[B_TOOL_O] + R[0, 1] * B[B_TOOL_O + 1] + R[0, 2] * B[B_TOOL_O + 2]
     t1 = o[1] + R[1, 0] * B[B_TOOL_O] + R[1, 1] * B[B_TOOL_O + 1] + R[1, 2] * B[B_TOOL_O + 2]
@@ -220,58 +230,50 @@ def _surface_points(core, ri, rj, x1, y1, z1, x2, y2, z2):
 
 
 @kernel
-def _lower_bound(W, i, j):
-    """A cheap lower bound of pair (i, j)'s distance, to skip pairs that cannot be the closest: capsules against a
-    plate, by the plate's plane; against the part, by its bounding sphere; -inf where there is none."""
-    if _kind(j) == CAPSULE:                             # capsule pairs: computed (cheaper than any bound)
-        return -math.inf
-    seg = W[W_SEG:W_SEG + 66].reshape((11, 2, 3))
-    if _kind(j) == PLATE and _kind(i) == CAPSULE:
-        tri = W[W_TRI:W_TRI + 18].reshape((2, 3, 3))[j - PLATFORM]
-        abx, aby, abz = tri[1, 0] - tri[0, 0], tri[1, 1] - tri[0, 1], tri[1, 2] - tri[0, 2]
-        acx, acy, acz = tri[2, 0] - tri[0, 0], tri[2, 1] - tri[0, 1], tri[2, 2] - tri[0, 2]
-        nx, ny, nz = aby * acz - abz * acy, abz * acx - abx * acz, abx * acy - aby * acx
-        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-        sp = (nx * (seg[i, 0, 0] - tri[0, 0]) + ny * (seg[i, 0, 1] - tri[0, 1]) + nz * (seg[i, 0, 2] - tri[0, 2]))
-        sq = (nx * (seg[i, 1, 0] - tri[0, 0]) + ny * (seg[i, 1, 1] - tri[0, 1]) + nz * (seg[i, 1, 2] - tri[0, 2]))
-        if sp * sq <= 0.0 or not nn > 0.0:
-            return -math.inf
-        return min(abs(sp), abs(sq)) / nn - W[W_RAD + i] - W[W_RAD + j]
-    if _kind(i) == PLATE:                               # plate against plate: either's vertices by the other's plane
-        tri = W[W_TRI:W_TRI + 18].reshape((2, 3, 3))
-        return max(_plane_bound(tri[i - PLATFORM], tri[j - PLATFORM]),
-                   _plane_bound(tri[j - PLATFORM], tri[i - PLATFORM])) - W[W_RAD + i] - W[W_RAD + j]
-    if _kind(j) == BOX:                                 # the box's bounding sphere against the segment
-        c0, c1, c2 = W[W_BOX_C], W[W_BOX_C + 1], W[W_BOX_C + 2]
-        px, py, pz = seg[i, 0, 0], seg[i, 0, 1], seg[i, 0, 2]
-        dx, dy, dz = seg[i, 1, 0] - px, seg[i, 1, 1] - py, seg[i, 1, 2] - pz
-        dd = dx * dx + dy * dy + dz * dz
-        t = 0.0 if dd <= 0.0 else min(max(((c0 - px) * dx + (c1 - py) * dy + (c2 - pz) * dz) / dd, 0.0), 1.0)
-        h0, h1, h2 = W[W_BOX_H], W[W_BOX_H + 1], W[W_BOX_H + 2]
-        return (math.sqrt((px + t * dx - c0) ** 2 + (py + t * dy - c1) ** 2 + (pz + t * dz - c2) ** 2)
-                - math.sqrt(h0 * h0 + h1 * h1 + h2 * h2) - W[W_RAD + i])
-    return -math.inf
+def _side(W, k, x, y, z):
+    """The signed distance of point (x, y, z) to plate k's mid-plane (0: platform, 1: base)."""
+    at = W_PLANE + 4 * k
+    return W[at] * x + W[at + 1] * y + W[at + 2] * z - W[at + 3]
 
 
 @kernel
-def _plane_bound(T, P):
-    """The least distance of triangle T's vertices to triangle P's plane when all lie on one side of it, else
-    -inf: a lower bound of the triangles' distance."""
-    abx, aby, abz = P[1, 0] - P[0, 0], P[1, 1] - P[0, 1], P[1, 2] - P[0, 2]
-    acx, acy, acz = P[2, 0] - P[0, 0], P[2, 1] - P[0, 1], P[2, 2] - P[0, 2]
-    nx, ny, nz = aby * acz - abz * acy, abz * acx - abx * acz, abx * acy - aby * acx
-    nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-    if not nn > 0.0:
+def _lower_bound(W, i, j):
+    """A cheap lower bound of pair (i, j)'s distance, to skip pairs that cannot be the closest: capsules against a
+    plate, by the plate's plane; plates by each other's plane; against the part, by its bounding sphere; -inf where
+    there is none (capsule pairs are always computed: cheaper than any bound)."""
+    kj = _kind(j)
+    if kj == CAPSULE:
         return -math.inf
-    lo, hi = math.inf, -math.inf
-    for k in range(3):
-        s = (nx * (T[k, 0] - P[0, 0]) + ny * (T[k, 1] - P[0, 1]) + nz * (T[k, 2] - P[0, 2])) / nn
-        lo, hi = min(lo, s), max(hi, s)
-    if lo > 0.0:
-        return lo
-    if hi < 0.0:
-        return -hi
-    return -math.inf
+    if kj == PLATE and _kind(i) == CAPSULE:
+        a = W_SEG + 6 * i
+        k = j - PLATFORM
+        sp, sq = _side(W, k, W[a], W[a + 1], W[a + 2]), _side(W, k, W[a + 3], W[a + 4], W[a + 5])
+        if not sp * sq > 0.0:
+            return -math.inf
+        return min(abs(sp), abs(sq)) - W[W_RAD + i] - W[W_RAD + j]
+    if kj == PLATE:                                     # plate against plate: either's vertices by the other's plane
+        best = -math.inf
+        for k in range(2):
+            lo, hi = math.inf, -math.inf
+            for v in range(3):
+                at = W_TRI + 9 * (1 - k) + 3 * v
+                s = _side(W, k, W[at], W[at + 1], W[at + 2])
+                lo, hi = min(lo, s), max(hi, s)
+            if lo > 0.0:
+                best = max(best, lo)
+            elif hi < 0.0:
+                best = max(best, -hi)
+        return best - W[W_RAD + i] - W[W_RAD + j]
+    # the box's bounding sphere against the segment
+    a = W_SEG + 6 * i
+    c0, c1, c2 = W[W_BOX_C], W[W_BOX_C + 1], W[W_BOX_C + 2]
+    px, py, pz = W[a], W[a + 1], W[a + 2]
+    dx, dy, dz = W[a + 3] - px, W[a + 4] - py, W[a + 5] - pz
+    dd = dx * dx + dy * dy + dz * dz
+    t = 0.0 if dd <= 0.0 else min(max(((c0 - px) * dx + (c1 - py) * dy + (c2 - pz) * dz) / dd, 0.0), 1.0)
+    h0, h1, h2 = W[W_BOX_H], W[W_BOX_H + 1], W[W_BOX_H + 2]
+    return (math.sqrt((px + t * dx - c0) ** 2 + (py + t * dy - c1) ** 2 + (pz + t * dz - c2) ** 2)
+            - math.sqrt(h0 * h0 + h1 * h1 + h2 * h2) - W[W_RAD + i])
 
 
 @kernel
@@ -293,6 +295,7 @@ def clearance_into(G, q, B, pairs, W, out, pair_out):
     status = place_bodies(G, q, B, W)
     every = len(pair_out) == len(pairs)
     best, nbest = math.inf, -1
+    x1 = y1 = z1 = x2 = y2 = z2 = 0.0                  # the best non-capsule pair's points (computed with it)
     for n in range(len(pairs)):
         i, j = pairs[n, 0], pairs[n, 1]
         if _kind(j) == CAPSULE:
@@ -300,16 +303,18 @@ def clearance_into(G, q, B, pairs, W, out, pair_out):
         elif not every and _lower_bound(W, i, j) >= best:
             continue
         else:
-            d = pair_distance(B, W, i, j)[0]
+            d, a1, b1, c1, a2, b2, c2 = pair_distance(B, W, i, j)
+            if d < best:
+                x1, y1, z1, x2, y2, z2 = a1, b1, c1, a2, b2, c2
         if every:
             pair_out[n] = d
         if d < best:
             best, nbest = d, n
     out[OUT_DISTANCE], out[OUT_PAIR] = best, nbest
-    if nbest >= 0:
+    if nbest >= 0 and _kind(pairs[nbest, 1]) == CAPSULE:   # a capsule pair: its points now, once
         d, x1, y1, z1, x2, y2, z2 = pair_distance(B, W, pairs[nbest, 0], pairs[nbest, 1])
-        out[OUT_P1], out[OUT_P1 + 1], out[OUT_P1 + 2] = x1, y1, z1
-        out[OUT_P2], out[OUT_P2 + 1], out[OUT_P2 + 2] = x2, y2, z2
+    out[OUT_P1], out[OUT_P1 + 1], out[OUT_P1 + 2] = x1, y1, z1
+    out[OUT_P2], out[OUT_P2 + 1], out[OUT_P2 + 2] = x2, y2, z2
     return status
 
 

@@ -130,18 +130,8 @@ def point_triangle(px, py, pz, a, b, c):
 
 
 @kernel
-def _crossing(p, q, a, b, c):
-    """(crosses, x, y, z): whether segment p-q passes through the triangle's interior or boundary, and where."""
-    abx, aby, abz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-    acx, acy, acz = c[0] - a[0], c[1] - a[1], c[2] - a[2]
-    nx, ny, nz = aby * acz - abz * acy, abz * acx - abx * acz, abx * acy - aby * acx
-    sp = nx * (p[0] - a[0]) + ny * (p[1] - a[1]) + nz * (p[2] - a[2])
-    sq = nx * (q[0] - a[0]) + ny * (q[1] - a[1]) + nz * (q[2] - a[2])
-    if sp * sq > 0.0 or sp == sq:                   # one side, or in the plane (the edges and end points decide)
-        return False, 0.0, 0.0, 0.0
-    u = sp / (sp - sq)
-    x, y, z = p[0] + u * (q[0] - p[0]), p[1] + u * (q[1] - p[1]), p[2] + u * (q[2] - p[2])
-    # inside: the three edge normals agree in sign with n
+def _inside(nx, ny, nz, a, b, c, x, y, z):
+    """Whether point (x, y, z) of the triangle's plane lies in triangle (a, b, c) of normal n (edges included)."""
     s0 = nx * ((b[1] - a[1]) * (z - a[2]) - (b[2] - a[2]) * (y - a[1])) \
         + ny * ((b[2] - a[2]) * (x - a[0]) - (b[0] - a[0]) * (z - a[2])) \
         + nz * ((b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]))
@@ -151,15 +141,35 @@ def _crossing(p, q, a, b, c):
     s2 = nx * ((a[1] - c[1]) * (z - c[2]) - (a[2] - c[2]) * (y - c[1])) \
         + ny * ((a[2] - c[2]) * (x - c[0]) - (a[0] - c[0]) * (z - c[2])) \
         + nz * ((a[0] - c[0]) * (y - c[1]) - (a[1] - c[1]) * (x - c[0]))
-    return s0 >= 0.0 and s1 >= 0.0 and s2 >= 0.0, x, y, z
+    return s0 >= 0.0 and s1 >= 0.0 and s2 >= 0.0
 
 
 @kernel
 def segment_triangle(p, q, a, b, c):
-    """(squared distance, segment point xyz, triangle point xyz) of segment p-q and triangle (a, b, c)."""
-    crosses, x, y, z = _crossing(p, q, a, b, c)
-    if crosses:
-        return 0.0, x, y, z, x, y, z
+    """(squared distance, segment point xyz, triangle point xyz) of segment p-q and triangle (a, b, c).
+
+    Through the plane: zero where the crossing point lies in the triangle. On one side of it: when the end point
+    nearer the plane projects into the triangle, that projection is the answer (every other point of the segment
+    is farther from the plane, hence from the triangle); else the least of the end points against the triangle and
+    the segment against the three edges."""
+    abx, aby, abz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    acx, acy, acz = c[0] - a[0], c[1] - a[1], c[2] - a[2]
+    nx, ny, nz = aby * acz - abz * acy, abz * acx - abx * acz, abx * acy - aby * acx
+    nn = nx * nx + ny * ny + nz * nz
+    sp = nx * (p[0] - a[0]) + ny * (p[1] - a[1]) + nz * (p[2] - a[2])
+    sq = nx * (q[0] - a[0]) + ny * (q[1] - a[1]) + nz * (q[2] - a[2])
+    if nn > 0.0 and sp != sq:
+        if sp * sq <= 0.0:                              # through the plane (or touching it)
+            u = sp / (sp - sq)
+            x, y, z = p[0] + u * (q[0] - p[0]), p[1] + u * (q[1] - p[1]), p[2] + u * (q[2] - p[2])
+            if _inside(nx, ny, nz, a, b, c, x, y, z):
+                return 0.0, x, y, z, x, y, z
+        else:                                           # one side: the nearer end point's foot
+            e, se = (p, sp) if abs(sp) <= abs(sq) else (q, sq)
+            f = se / nn
+            x, y, z = e[0] - f * nx, e[1] - f * ny, e[2] - f * nz
+            if _inside(nx, ny, nz, a, b, c, x, y, z):
+                return se * f, e[0], e[1], e[2], x, y, z
     best = math.inf
     s1x = s1y = s1z = s2x = s2y = s2z = 0.0
     for k in range(2):                                  # the end points against the triangle
