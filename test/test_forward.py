@@ -7,6 +7,8 @@ from upu5dof_ros.core.errors import LegLengthError, NonFiniteInputError, PoseDom
 from upu5dof_ros.core.forward import MAX_SOLUTIONS, eliminant_values, forward_displacement
 from upu5dof_ros.core.motion import track_motion
 from upu5dof_ros.core.inverse import actuator_positions
+from upu5dof_ros.core.geometry import Geometry
+from upu5dof_ros.core.kernels import JIT
 
 pytestmark = pytest.mark.core
 
@@ -138,3 +140,28 @@ def test_batch_equals_scalar():
     for k in range(len(act)):
         np.testing.assert_allclose(batch.solutions(k), forward_displacement(GEOM, act[k]).solutions(), atol=1e-12)
     assert forward_displacement(GEOM, actuator_positions(GEOM, Q_STAR)).count == 2
+
+
+def test_regression_beta_and_lambda_at_zero_keep_the_upright_mode():
+    """Regression (found by the machining work): at beta = lambda = 0 the mode and its mirror through the base share
+    beta, legs 1 and 3 are dependent in theta there and Cramer's rule gave no theta: FK returned only the mirror
+    (Zo < 0), or nothing upright. Every pose q must be among the modes of its own actuators."""
+    rng = np.random.default_rng(29)
+    geom = Geometry()
+    small = [0.0, 1e-12, 1e-10, 1e-8, 1e-6, 1e-5]
+    cases = [np.array([0.13768733, 0.0, 0.0, 0.0, 1.1])]
+    for _ in range(300 if JIT else 30):
+        q = np.array([rng.uniform(-0.55, 0.55), rng.choice(small), rng.choice(small), rng.uniform(-0.3, 0.3),
+                      rng.uniform(0.9, 1.3)])
+        if abs(q[0]) > 1e-3:                                   # off the singular slice alpha = lambda = 0
+            cases.append(q)
+    for q in cases:
+        modes = forward_displacement(geom, actuator_positions(geom, q)).solutions()
+        assert len(modes) and np.abs(modes - q).max(axis=1).min() < 1e-7, q.tolist()
+
+
+def test_the_kernel_cache_key_covers_the_constants_the_kernels_read():
+    """Regression: a changed constant (FK_DEPENDENT) kept its old value in the compiled cache, whose key hashed only
+    the kernels' own files."""
+    from upu5dof_ros.core.kernels import jit
+    assert any(p.name == "constants.py" and p.parent.name == "core" for p in jit.KERNEL_SOURCES)

@@ -31,6 +31,9 @@ CONTINUUM_TOL = 1e-11
 FK_NEWTON_ACCEPT = 1e-9
 FK_NEWTON_STOP = 1e-14
 FK_NEWTON_ITERATIONS = 8
+#: |det| of the legs 1, 3 system below this times (b^2 + d^2) at a root: the two legs are (nearly) dependent there
+#: and the roots of leg 1's own equation are tried as well (core.kernels.forward).
+FK_DEPENDENT = 1e-2
 #: Two polished solutions closer than this (max |dq|) are the same mode.
 SAME_MODE = 1e-7
 

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..constants import (CIRCLE_TOL, CONTINUUM_TOL, FK_CONTINUUM, FK_NEWTON_ACCEPT, FK_NEWTON_ITERATIONS,
+from ..constants import (CIRCLE_TOL, CONTINUUM_TOL, FK_CONTINUUM, FK_DEPENDENT, FK_NEWTON_ACCEPT, FK_NEWTON_ITERATIONS,
                          FK_NEWTON_STOP, FK_NONE, FK_OK, FK_SAMPLES, HALF_PI_DOMAIN, MAX_SOLUTIONS, ROUND_TRIP_TOL,
                          SAME_MODE)
 from .equations import pose_scratch, pose_distance, pose_terms
@@ -210,56 +210,75 @@ def forward_modes(G, act, out_q, out_upright):
             kscale = max(kscale, abs(C[n, j]))
     R, o, e, a, legs, delta, line = pose_scratch()
     q = np.empty(5)
+    thetas = np.empty(3)
     leg_scale = max(1.0, act[0], act[1], act[2])
     count = 0
     for k in range(nroots):
         z = roots[k]
         if not abs(abs(z) - 1.0) < CIRCLE_TOL:
             continue
-        beta = math.atan2(z.imag, z.real)
-        nc, ns, det = _cramer(C, math.cos(beta), math.sin(beta))
+        beta0 = math.atan2(z.imag, z.real)
+        cb0, sb0 = math.cos(beta0), math.sin(beta0)
+        nc, ns, det = _cramer(C, cb0, sb0)
         sign = 1.0 if det >= 0.0 else -1.0
-        theta = math.atan2(sign * ns, sign * nc)                   # cos = nc/det, sin = ns/det
-        beta, theta, res = _newton(C, beta, theta, FK_NEWTON_STOP * kscale)
-        if not res <= FK_NEWTON_ACCEPT * kscale:
-            continue
-        beta = math.atan2(math.sin(beta), math.cos(beta))
-        theta = math.atan2(math.sin(theta), math.cos(theta))
-        # q from (beta, theta): o - A2 = rho u + h Z with o = a2 - e y(beta)
-        rho = act[1] * math.cos(theta) - G[G_e] * math.cos(beta)
-        q[0], q[1], q[2] = act[3], beta, act[4]
-        q[3] = G[G_E] + math.cos(act[3]) * rho
-        q[4] = act[1] * math.sin(theta) - G[G_e] * math.sin(beta)
-        if abs(math.cos(beta)) < 1e-12:                            # R4 || R1: Q (and so J) undefined
-            continue
-        pose_terms(G, q, R, o, e, a, legs, delta, line)            # round trip: r_i(q) must give the legs back
-        err = max(abs(legs[0] - act[0]), abs(legs[1] - act[1]), abs(legs[2] - act[2]))
-        if not err <= ROUND_TRIP_TOL * leg_scale:
-            continue
-        same = False
-        for s in range(count):
-            d = 0.0
-            for j in range(5):
-                d = max(d, abs(out_q[s, j] - q[j]))
-            if d < SAME_MODE:
-                same = True
-        if same or count == MAX_SOLUTIONS:
-            continue
-        pos = count                                                # insertion sort by beta
-        while pos > 0 and out_q[pos - 1, 1] > beta:
-            for j in range(5):
-                out_q[pos, j] = out_q[pos - 1, j]
-            out_upright[pos] = out_upright[pos - 1]
-            pos -= 1
-        for j in range(5):
-            out_q[pos, j] = q[j]
-        out_upright[pos] = abs(beta) < HALF_PI_DOMAIN
-        count += 1
+        thetas[0] = math.atan2(sign * ns, sign * nc)               # cos = nc/det, sin = ns/det
+        ntheta = 1
+        # legs 1 and 3 dependent there (det ~ 0: e.g. beta = lambda = 0, where the mode and its mirror through the
+        # base share beta): Cramer gives no theta, so each root of leg 1's own equation a + b cos + d sin = 0 is tried
+        a1, b1, d1 = _abd(C, 0, cb0, sb0)
+        bd = math.hypot(b1, d1)
+        if abs(det) <= FK_DEPENDENT * max(bd * bd, 1e-300) and bd > 0.0 and abs(a1) <= bd:
+            base, half = math.atan2(d1, b1), math.acos(max(-1.0, min(1.0, -a1 / bd)))
+            thetas[1], thetas[2] = base + half, base - half
+            ntheta = 3
+        for it in range(ntheta):
+            beta, theta, res = _newton(C, beta0, thetas[it], FK_NEWTON_STOP * kscale)
+            if not res <= FK_NEWTON_ACCEPT * kscale:
+                continue
+            count = _keep_mode(G, act, beta, theta, leg_scale, q, R, o, e, a, legs, delta, line, out_q,
+                               out_upright, count)
     for s in range(count, MAX_SOLUTIONS):
         for j in range(5):
             out_q[s, j] = 0.0
         out_upright[s] = False
     return (FK_OK if count > 0 else FK_NONE), count
+
+
+@kernel
+def _keep_mode(G, act, beta, theta, leg_scale, q, R, o, e, a, legs, delta, line, out_q, out_upright, count):
+    """Add the mode of a polished (beta, theta) to out_q (sorted by beta) when it passes the inverse-displacement
+    round trip and is not one already there; returns the new count."""
+    beta = math.atan2(math.sin(beta), math.cos(beta))
+    theta = math.atan2(math.sin(theta), math.cos(theta))
+    # q from (beta, theta): o - A2 = rho u + h Z with o = a2 - e y(beta)
+    rho = act[1] * math.cos(theta) - G[G_e] * math.cos(beta)
+    q[0], q[1], q[2] = act[3], beta, act[4]
+    q[3] = G[G_E] + math.cos(act[3]) * rho
+    q[4] = act[1] * math.sin(theta) - G[G_e] * math.sin(beta)
+    if abs(math.cos(beta)) < 1e-12:                            # R4 || R1: Q (and so J) undefined
+        return count
+    pose_terms(G, q, R, o, e, a, legs, delta, line)            # round trip: r_i(q) must give the legs back
+    err = max(abs(legs[0] - act[0]), abs(legs[1] - act[1]), abs(legs[2] - act[2]))
+    if not err <= ROUND_TRIP_TOL * leg_scale:
+        return count
+    for s in range(count):
+        d = 0.0
+        for j in range(5):
+            d = max(d, abs(out_q[s, j] - q[j]))
+        if d < SAME_MODE:
+            return count
+    if count == MAX_SOLUTIONS:
+        return count
+    pos = count                                                # insertion sort by beta
+    while pos > 0 and out_q[pos - 1, 1] > beta:
+        for j in range(5):
+            out_q[pos, j] = out_q[pos - 1, j]
+        out_upright[pos] = out_upright[pos - 1]
+        pos -= 1
+    for j in range(5):
+        out_q[pos, j] = q[j]
+    out_upright[pos] = abs(beta) < HALF_PI_DOMAIN
+    return count + 1
 
 
 @kernel

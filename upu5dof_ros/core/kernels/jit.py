@@ -28,10 +28,12 @@ except ImportError:            # numba missing or turned off: the interpreted pa
     prange = range
 
 
-#: Every file whose kernels are compiled: numba's cache checks only the decorated function's own file, so a change
-#: in a kernel it calls (in another file) would leave a stale compiled caller. The cache folder is therefore named
-#: after a digest of all of them: any change starts a fresh cache.
-KERNEL_SOURCES = sorted(Path(__file__).resolve().parent.glob("*.py"))
+#: Every file whose kernels are compiled, and core/constants.py whose numbers they read as compile-time globals:
+#: numba's cache checks only the decorated function's own file, so a change in a kernel it calls (in another file)
+#: or in a constant would leave a stale compiled caller (a changed FK tolerance kept its old value in the cache).
+#: The cache folder is therefore named after a digest of all of them: any change starts a fresh cache.
+KERNEL_SOURCES = sorted([*Path(__file__).resolve().parent.glob("*.py"),
+                         Path(__file__).resolve().parent.parent / "constants.py"])
 
 
 def _cache_dir() -> str:
