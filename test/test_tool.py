@@ -72,6 +72,10 @@ def test_tool_forward_finds_the_mode_of_the_pose_over_every_assembly_mode():
         assert np.allclose(best.q, q, atol=1e-9)
         for m in modes:                                    # every mode's tip and axis is its pose's
             assert np.allclose((m.tip, m.axis), tip_axis(m.q, tool), atol=1e-12)
+        every = tool_forward(GEOM, tool, actuator_positions(GEOM, q), upright_only=False)   # flipped ones too
+        assert len(every) >= len(modes)
+        for m in every:
+            assert np.allclose((m.tip, m.axis), tip_axis(m.q, tool), atol=1e-12)
 
 
 @pytest.mark.parametrize("tool", tools(), ids=["default", "below", "off-axis"])

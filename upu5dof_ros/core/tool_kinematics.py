@@ -150,10 +150,12 @@ class ToolMode:
 def tool_forward(geom: Geometry, tool: Tool, actuators: ArrayLike, upright_only: bool = True) -> List[ToolMode]:
     """The tip and axis of every assembly mode of actuators (5,) = (r1, r2, r3, alpha, lambda) (core.forward)."""
     modes = forward_displacement(geom, actuators).solutions(upright_only=upright_only)
+    d, a = np.asarray(tool.offset), np.asarray(tool.axis)
     out = []
-    for q in modes:
-        p, n = tool_pose(geom, tool, q)
-        out.append(ToolMode(q=q, tip=p, axis=n))
+    for q in modes:                    # a flipped mode (|beta| >= 90 deg) is outside validate_q's domain: direct
+        R = rotation_matrix(q[0], q[1], q[2])
+        o = np.array([(geom.E - q[3]) * math.tan(q[0]), q[3], q[4]])
+        out.append(ToolMode(q=q, tip=o + R @ d, axis=R @ a))
     return out
 
 
