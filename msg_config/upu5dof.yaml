@@ -23,6 +23,7 @@
       actuator_jerk: [10.0, 10.0, 10.0, 20.0, 20.0]       # m/s^3, rad/s^3
       check_clearance: true       # refuse motion closer than min_clearance between two bodies (docs/clearance.md)
       min_clearance: 0.005        # m
+      following_error: [0.005, 0.005, 0.005, 0.02, 0.02]  # m, rad: |actuator/setpoint - joint_states| -> ERROR
     bodies:                       # the clearance model's bodies (docs/clearance.md), m; also the URDF's shapes
       cylinder_radius: 0.03       # each SPS leg's cylinder: a capsule from A_i along the leg
       cylinder_length: 0.75
@@ -49,8 +50,10 @@
       rate: 1000.0                # Hz: points per second of a planned trajectory (upu5dof plan, target/path)
     motion:
       online_filter: none         # none | ruckig: streamed set-points through Ruckig within the drives' limits
-      rate: 1000.0                # Hz: the online filter's command rate
-    servo:                        # jogging: target/twist alone moves the platform (docs/jogging.md)
+      rate: 1000.0                # Hz: the online filter's command rate (and a stop's braking set-points)
+      input_timeout: 0.0          # s: a target stream that stops this long brings a stop (until ~/reset); 0 = off
+      stop_on_following_error: false   # forward node: beyond limits.following_error, publish emergency_stop true
+    servo:                        # jogging by target/twist or target/actuator_jog (docs/jogging.md)
       enabled: false
       rate: 100.0                 # Hz: set-points while jogging
       timeout: 0.2                # s: a twist older than this stops the jog (within the acceleration limits)
@@ -97,6 +100,10 @@
       external_wrench: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]        # N, N m at o, until target/wrench arrives
       publish_clock: false        # /clock and stamps in simulated time (read-only); false: the node's clock
       real_time_factor: 1.0       # 0 = as fast as possible
+    stiffness:                    # lumped springs (docs/stiffness.md; upu5dof stiffness)
+      leg_axial: [1.0e+8, 1.0e+8, 1.0e+8]   # N/m: r1 r2 r3, drive and screw (roller-screw cylinders)
+      rotary: [1.0e+7, 1.0e+7]              # N m/rad: the alpha and lambda drives (geared)
+      constraint: 2.0e+8                    # N/m: the UPU leg along its constraint force line (Fc's line)
     calibration:                  # the built machine's geometric errors (docs/calibration.md); all zero = nominal
       r1_axis:                    # R1 (alpha motor), nominal Z through A_2
         tilt: [0.0, 0.0]          # rad, rotation vector components about x, y

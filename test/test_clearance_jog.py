@@ -123,7 +123,10 @@ def test_a_jog_away_is_not_slowed_even_below_min_clearance():
 def h():
     from upu5dof_ros.nodes.inverse_node import InverseNode
     rclpy.init()
+    # 'project': the streamed twist, admissible at NEAR, is off the constraint at the poses the jog moves through
+    # (checked at the present set-point under the node's constraint_policy, docs/jogging.md)
     node = InverseNode(parameter_overrides=[Parameter("servo.enabled", value=True),
+                                            Parameter("constraint_policy", value="project"),
                                             Parameter("bodies.spindle_length", value=0.45),
                                             Parameter("bodies.spindle_radius", value=0.08)])
     harness = Harness(node)

@@ -34,7 +34,7 @@ def cli(*args):
 
 
 @pytest.mark.parametrize("system, plugin", [("mock", "mock_components/GenericSystem"),
-                                            ("topic", "topic_based_ros2_control/TopicBasedSystem")])
+                                            ("topic", "joint_state_topic_hardware_interface/JointStateTopicSystem")])
 def test_ros2_control_block_and_joint_limits(system, plugin):
     settings = load_settings()
     out = cli("urdf", "--ros2-control", system)

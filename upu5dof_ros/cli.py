@@ -3,7 +3,10 @@
 Exit status 0 on success, 2 on invalid input (one line on stderr). Non-finite numbers never reach the JSON:
 what cannot be computed (efforts at a singular pose, ...) is null, with the reason in `warnings`. `inverse` and
 `forward` give each pose's clearance (core.clearance: the closest pair of bodies, base frame); below
-limits.min_clearance (with limits.check_clearance) it is a warning, like a pose outside the limits.
+limits.min_clearance (with limits.check_clearance) it is a warning, like a pose outside the limits. `forward`
+lists the modes upright with the platform above the base first (cli_modes), each with `above_base` (Zo > 0),
+`floor_standing` the indices of those a floor-standing machine can reach, and a warning for an upright mode below
+the base; on the calibrated machine (cli_calibrate) the same, at each mode's equivalent nominal pose.
 """
 from __future__ import annotations
 
@@ -21,10 +24,13 @@ import yaml
 from .cli_calibrate import (add_calibrate_parser, calibrate_command, calibrated_forward_report,
                             calibrated_inverse_report, print_calibrate_table, print_calibrated_table)
 from .cli_design import add_design_parser, design_command, print_design_table
+from .cli_machine import add_machine_parser, machine_command, print_machine_table
+from .cli_stiffness import add_stiffness_parser, print_stiffness_table, stiffness_command
+from .cli_modes import describe_clearance, floor_order, floor_standing, judge, pose_clearance, summary
 from .cli_plan import add_plan_parser, plan_command, print_plan_table
 from .cli_record import add_record_parsers, plot_command, print_plot_table, print_record_table, record_command
 from .config import Settings, load_settings
-from .core.clearance import Clearance, ClearanceModel, collision_reason
+from .core.clearance import ClearanceModel
 from .core.errors import Upu5dofError
 from .core.solve import solve_inverse, solve_pose
 from .core.motion import forward_modes
@@ -51,17 +57,6 @@ def _limit_warnings(settings: Settings, q: np.ndarray, legs: np.ndarray, cond: f
     return settings.limits.verdict(q, legs, cond)
 
 
-def _clearance(model: ClearanceModel, settings: Settings, q: np.ndarray) -> tuple[Optional[dict], list[str]]:
-    """(the pose's Clearance.as_dict() or None, warnings): a warning naming the pair when the clearance is below
-    limits.min_clearance (with limits.check_clearance), or why it cannot be computed (then None)."""
-    try:
-        c = model.clearance(q)
-    except Upu5dofError as exc:            # a zero-length leg, a flipped pose (|beta| >= 90 deg)
-        return None, [f"clearance not computed: {' '.join(str(exc).split())}"]
-    below = settings.check_clearance and not c.distance >= settings.min_clearance
-    return c.as_dict(), [collision_reason(c, settings.min_clearance)] if below else []
-
-
 def inverse_report(settings: Settings, q: Optional[Sequence[float]], twist=None, accel=None, wrench=None,
                    project: bool = False, pose: Optional[Sequence[float]] = None) -> dict:
     """The JSON-able result of `upu5dof inverse` (pose parameters q, or a 6-D pose: position + quaternion xyzw)."""
@@ -76,7 +71,8 @@ def inverse_report(settings: Settings, q: Optional[Sequence[float]], twist=None,
         s = solve_inverse(settings.geometry, q, twist, accel, wrench, policy=policy,
                           twist_tolerance=settings.constraint_tolerance,
                           accel_tolerance=settings.constraint_tolerance, mass=mass)
-    clearance, clear_warnings = _clearance(ClearanceModel(settings.geometry, settings.bodies), settings, s.ik.q)
+    clearance, clear_warnings = pose_clearance(ClearanceModel(settings.geometry, settings.bodies), settings,
+                                               s.ik.q)
     warnings = list(s.notes) + _limit_warnings(settings, s.ik.q, s.ik.legs, s.condition) + clear_warnings
     if dynamic:
         warnings.append(MASSLESS_ROD_LOADS)
@@ -107,7 +103,7 @@ MASSLESS_ROD_LOADS = ("with a mass model, Tc, Tb and the rod loads treat the leg
 
 
 def forward_report(settings: Settings, actuators: Sequence[float], rates=None, accels=None) -> dict:
-    """The JSON-able result of `upu5dof forward`."""
+    """The JSON-able result of `upu5dof forward`: the modes upright and above the base first (cli_modes)."""
     status, modes, outside = forward_modes(settings.geometry, actuators, rates, accels)
     warnings: list[str] = []
     if status == "continuum":
@@ -118,32 +114,26 @@ def forward_report(settings: Settings, actuators: Sequence[float], rates=None, a
     sols = []
     legs = np.asarray(actuators[:3], dtype=float)    # every mode reproduces them (FK round trip, 1e-9 m)
     model = ClearanceModel(settings.geometry, settings.bodies)
-    for k, m in enumerate(modes):
-        w = _limit_warnings(settings, m.q, legs, m.condition)
-        clearance, clear_warnings = _clearance(model, settings, m.q)
-        warnings += [f"solution {k}: {x}" for x in w + m.notes + clear_warnings]
-        entry = {"q": m.q, "upright": m.upright, "position": m.position, "quaternion_xyzw": m.quaternion,
-                 "condition_number": m.condition, "within_limits": not w, "clearance": clearance}
+    for k, i in enumerate(floor_order([m.upright for m in modes], [m.q[4] > 0.0 for m in modes])):
+        m = modes[i]
+        v = judge(settings, model, m.q, legs, m.condition, m.notes, m.upright)
+        warnings += [f"solution {k}: {x}" for x in v.warnings]
+        entry = {"q": m.q, "upright": m.upright, "above_base": v.above_base, "position": m.position,
+                 "quaternion_xyzw": m.quaternion, "condition_number": m.condition, "within_limits": v.within_limits,
+                 "clearance": v.clearance}
         if rates is not None:
             entry["twist"] = m.twist
         if accels is not None:
             entry["accel"] = m.accel
         sols.append(entry)
     return {"status": status, "actuators": {"names": list(settings.joint_names), "position": list(actuators)},
-            "solutions": sols, "warnings": warnings}
+            "solutions": sols, "floor_standing": floor_standing(sols), "warnings": warnings}
 
 
 def _fmt(v: Any, width: int = 12) -> str:
     if v is None:
         return "null".rjust(width)
     return " ".join(f"{x:>{width}.6g}" for x in np.atleast_1d(v))
-
-
-def _describe(clearance: Optional[dict]) -> str:
-    """Clearance.describe() of a JSON clearance (or why there is none)."""
-    if clearance is None:
-        return "not computed (see the warnings)"
-    return Clearance(clearance["distance"], tuple(clearance["pair"]), np.asarray(clearance["points"])).describe()
 
 
 def print_inverse_table(r: dict) -> None:
@@ -163,7 +153,7 @@ def print_inverse_table(r: dict) -> None:
     print(f"Tc (Eq. 12c) [N m]: {c['Tc']}   Tb = Fc r2 [N m]: {c['Tb']}   rod torsion [N m]: {c['rod_torsion']}")
     print(f"bending moment at a2 / A2 [N m]: {c['bending_moment_platform']} / {c['bending_moment_base']}")
     print(f"det J: {r['det_j']:.6g}   condition number (unit-free): {r['condition_number']:.6g}")
-    print("clearance:", _describe(r["clearance"]))
+    print("clearance:", describe_clearance(r["clearance"]))
     if r.get("dynamics"):
         d = r["dynamics"]
         print(f"{'effort':>9} {'total':>12} {'static':>12} {'gravity':>12} {'inertial':>12}")
@@ -176,16 +166,18 @@ def print_inverse_table(r: dict) -> None:
 
 
 def print_forward_table(r: dict) -> None:
-    print(f"status: {r['status']}, {len(r['solutions'])} assembly mode(s)")
+    print(f"status: {r['status']}, {len(r['solutions'])} assembly mode(s), upright above the base first")
     for k, s in enumerate(r["solutions"]):
-        print(f"[{k}] q (alpha, beta, lambda [rad], Yo, Zo [m]):", _fmt(s["q"]),
-              "" if s["upright"] else " (flipped: |beta| >= 90 deg)")
+        note = " (flipped: |beta| >= 90 deg)" if not s["upright"] else "" if s["above_base"] else " (below the base)"
+        print(f"[{k}] q (alpha, beta, lambda [rad], Yo, Zo [m]):", _fmt(s["q"]) + note)
         print("    position [m]:", _fmt(s["position"]), "  quaternion xyzw:", _fmt(s["quaternion_xyzw"]))
         if "twist" in s:
             print("    twist [m/s, rad/s]:", _fmt(s["twist"]))
         if "accel" in s:
             print("    accel [m/s2, rad/s2]:", _fmt(s["accel"]))
-        print("    clearance:", _describe(s["clearance"]))
+        print("    clearance:", describe_clearance(s["clearance"]))
+    if r["solutions"]:
+        print(summary(r))
     for w in r["warnings"]:
         print("warning:", w)
 
@@ -228,17 +220,23 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--out", required=True, help="output folder")
     urd = sub.add_parser("urdf", help="print a URDF of the mechanism (a tree; see upu5dof_ros.description)")
     urd.add_argument("--ros2-control", choices=("mock", "topic"),
-                     help="add a <ros2_control> block: mock_components/GenericSystem, or "
-                          "topic_based_ros2_control/TopicBasedSystem on sim/joint_commands and sim/joint_states")
-    urd.add_argument("--prefix", default="", help="prefix every joint and link (and both frames): one of several "
-                                                  "machines in one TF tree; give the nodes the same names")
+                     help="add a <ros2_control> block: mock_components/GenericSystem, or joint_state_topic_hardware_"
+                          "interface/JointStateTopicSystem on [/NS]/sim/joint_commands and [/NS]/sim/joint_states")
+    ctl = sub.add_parser("controllers", help="print the ros2_control controllers file (msg_config/"
+                         "ros2_controllers.yaml) for the URDF's joints")
+    for s in (urd, ctl):
+        s.add_argument("--prefix", default="", help="prefix every joint and link (and both frames, the robot's and "
+                       "the ros2_control names; the hardware topics and controller nodes go in the namespace /NS: "
+                       "the prefix without its trailing '_'): one of several machines in one TF tree")
     pln = add_plan_parser(sub)
+    mch = add_machine_parser(sub)
     add_record_parsers(sub)          # record, plot: with their own --config and --json
     dsg = add_design_parser(sub)
     cal = add_calibrate_parser(sub)
-    for s in (inv, fwd, wsp, rep, urd, pln, dsg, cal):
+    add_stiffness_parser(sub)        # stiffness: with its own --config and --json
+    for s in (inv, fwd, wsp, rep, urd, ctl, pln, dsg, cal, mch):
         s.add_argument("--config", help="ROS 2 parameter file (default: built-in = msg_config/upu5dof.yaml)")
-    for s in (inv, fwd, wsp, rep, pln, dsg, cal):
+    for s in (inv, fwd, wsp, rep, pln, dsg, cal, mch):
         s.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
@@ -297,11 +295,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         settings = load_settings(args.config, node_names=("upu5dof_inverse", "upu5dof_forward"))
-        if args.command == "urdf":
+        if args.command in ("urdf", "controllers"):
+            from .controllers import controllers_yaml
             from .description import prefixed, urdf
             if args.prefix and not all(c.isalnum() or c in "_/" for c in args.prefix):
                 raise ValueError(f"--prefix must be letters, digits, '_' or '/', got {args.prefix!r}")
-            sys.stdout.write(urdf(prefixed(settings, args.prefix) if args.prefix else settings, args.ros2_control))
+            machine = prefixed(settings, args.prefix) if args.prefix else settings
+            sys.stdout.write(controllers_yaml(machine) if args.command == "controllers"
+                             else urdf(machine, args.ros2_control))
             return 0
         # --project, or constraint_policy: project in --config (the nodes' parameter), projects off-constraint input
         project = getattr(args, "project", False) or settings.constraint_policy == POLICY_PROJECT
@@ -324,9 +325,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         elif args.command == "calibrate":
             report = calibrate_command(args, settings)
             printer = print_calibrate_table
+        elif args.command == "stiffness":
+            report = stiffness_command(args, settings)
+            printer = print_stiffness_table
         elif args.command == "workspace":
             report = workspace_command(args, settings)
             printer = print_workspace_table
+        elif args.command == "machine":
+            report = machine_command(args, settings)
+            printer = print_machine_table
         elif args.command == "plan":
             report = plan_command(args, settings)
             printer = lambda r: print_plan_table(r, settings, args.plot)  # noqa: E731

@@ -12,10 +12,13 @@ from typing import Optional, Sequence
 import numpy as np
 import yaml
 
+from .cli_modes import (NO_EQUIVALENT, Verdict, below_base, describe_clearance, equivalent_modes, floor_order,
+                        floor_standing, judge, summary)
 from .config import Settings, read_yaml_file
 from .core.calibration import parameters as table
 from .core.calibration.measurements import measurements_document, read_measurements, reading_violations
 from .core.calibration.model import CLOSURE_SINGULAR, CalibratedModel, CalibrationError
+from .core.clearance import ClearanceModel
 from .core.errors import ConfigError
 from .core.pose import POLICY_PROJECT, POLICY_REJECT
 
@@ -125,20 +128,34 @@ def print_calibrate_table(r: dict) -> None:
 
 
 def calibrated_forward_report(settings: Settings, actuators: Sequence[float], rates=None) -> dict:
-    """`upu5dof forward` on the calibrated machine: every mode's measured frame."""
+    """`upu5dof forward` on the calibrated machine: every mode's measured frame, listed and judged as on the nominal
+    machine (cli_modes: upright above the base first; the limits, condition and clearance at the mode's equivalent
+    nominal pose, `equivalent_q`; the readings' limits only where it has none)."""
     model = settings.calibration
     modes = model.forward(actuators)
-    warnings = [f"outside limits: {v}" for v in reading_violations(settings.limits, actuators)]
-    sols = []
-    for k in range(modes.count):
+    equivalents = equivalent_modes(settings, actuators, modes.passive)
+    above = [bool((eq.q[4] if eq is not None else modes.position[k][2]) > 0.0) for k, eq in enumerate(equivalents)]
+    legs = np.asarray(actuators[:3], dtype=float)
+    clearance_model = ClearanceModel(settings.geometry, settings.bodies)
+    sols, warnings = [], []
+    for n, k in enumerate(floor_order([bool(u) for u in modes.upright], above)):
+        eq, upright = equivalents[k], bool(modes.upright[k])
+        if eq is None:
+            reasons = [f"outside limits: {v}" for v in reading_violations(settings.limits, actuators)]
+            base = [] if above[k] or not upright else [below_base(float(modes.position[k][2]))]
+            v = Verdict(not reasons, above[k], None, reasons + [NO_EQUIVALENT] + base)
+        else:
+            v = judge(settings, clearance_model, eq.q, legs, eq.condition, (), upright)
+        warnings += [f"solution {n}: {x}" for x in v.warnings]
         entry = {"position": modes.position[k], "quaternion_xyzw": modes.quaternion[k], "passive": modes.passive[k],
-                 "upright": bool(modes.upright[k])}
+                 "upright": upright, "above_base": v.above_base, "within_limits": v.within_limits,
+                 "clearance": v.clearance, "equivalent_q": None if eq is None else eq.q}
         if rates is not None:
             entry["twist"] = model.actuator_jacobian(actuators, modes.passive[k]) @ np.asarray(rates, float)
         sols.append(entry)
     return {"status": modes.status if modes.count else "no_solution", "calibrated": True,
             "actuators": {"names": list(settings.joint_names), "position": list(actuators)},
-            "solutions": sols, "warnings": warnings}
+            "solutions": sols, "floor_standing": floor_standing(sols), "warnings": warnings}
 
 
 def calibrated_inverse_report(settings: Settings, pose: Sequence[float], twist=None, wrench=None,
@@ -174,9 +191,13 @@ def print_calibrated_table(r: dict) -> None:
     if "solutions" in r:
         print(f"status: {r['status']}, {len(r['solutions'])} assembly mode(s) of the calibrated machine")
         for k, s in enumerate(r["solutions"]):
+            note = " (flipped: from a nominal mode with |beta| >= 90 deg)" if not s["upright"] else \
+                "" if s["above_base"] else " (below the base)"
             print(f"[{k}] measured frame position [m]:", " ".join(f"{x:.9g}" for x in s["position"]),
-                  "  quaternion xyzw:", " ".join(f"{x:.9g}" for x in s["quaternion_xyzw"]),
-                  "" if s["upright"] else " (flipped: from a nominal mode with |beta| >= 90 deg)")
+                  "  quaternion xyzw:", " ".join(f"{x:.9g}" for x in s["quaternion_xyzw"]) + note)
+            print("    clearance (at the equivalent nominal pose):", describe_clearance(s["clearance"]))
+        if r["solutions"]:
+            print(summary(r))
     else:
         p, a = r["pose"], r["actuators"]
         print("calibrated IK: measured frame at", " ".join(f"{x:.9g}" for x in p["position"]), "quaternion xyzw",

@@ -21,6 +21,8 @@ from .core.files import NumberLoader, read_yaml_file
 from .core.geometry import Geometry, Limits
 from .core.mass import PARAMETER_OF, MassModel
 from .core.pose import POLICIES
+from .core.stiffness import PARAMETER_OF as STIFFNESS_PARAMETER_OF
+from .core.stiffness import StiffnessModel
 from .core.tool import Tool, Workpiece
 from .parameter_table import (CONTROLLER_COMMANDS, CONTROLLER_FIELDS, ONLINE_FILTERS, PARAMETERS,  # noqa: F401
                               SIM_INTERFACES, SPEC_BY_NAME, ParameterSpec)
@@ -91,6 +93,31 @@ class Settings:
     min_clearance: float = 0.005
     #: The calibrated machine (calibration.* parameters), None when they are all zero (the nominal kinematics).
     calibration: Optional[CalibratedModel] = None
+    #: The lumped springs of the stiffness model (stiffness.*; core.stiffness).
+    stiffness: StiffnessModel = field(default_factory=StiffnessModel)
+    #: The stop and the following-error check (motion.input_timeout, limits.following_error, ...; nodes.stop).
+    stop: "StopSettings" = field(default_factory=lambda: StopSettings())
+
+
+@dataclass(frozen=True)
+class StopSettings:
+    """motion.input_timeout (s, 0 = off), limits.following_error (5 values: m m m rad rad) and
+    motion.stop_on_following_error."""
+
+    input_timeout: float = 0.0
+    following_error: Tuple[float, ...] = (0.005, 0.005, 0.005, 0.02, 0.02)
+    stop_on_following_error: bool = False
+
+
+def stop_settings(values: Mapping[str, Any]) -> StopSettings:
+    """StopSettings of the parameters (ConfigError unless limits.following_error is 5 positive finite numbers)."""
+    x = values["limits.following_error"]
+    if not isinstance(x, (list, tuple)) or len(x) != 5 or any(
+            isinstance(e, bool) or not isinstance(e, (int, float)) or not 1e-9 <= e <= 1e6 for e in x):
+        raise ConfigError(f"limits.following_error must be 5 numbers in [1e-09, 1e+06] (r1 r2 r3 in m, alpha lambda "
+                          f"in rad), got {x!r}")
+    return StopSettings(float(values["motion.input_timeout"]), tuple(float(e) for e in x),
+                        bool(values["motion.stop_on_following_error"]))
 
 
 @dataclass(frozen=True)
@@ -241,7 +268,8 @@ def settings_from_values(values: Mapping[str, Any]) -> Settings:
                                         clearance_slowdown=float(v["servo.clearance_slowdown"])),
                     bodies=bodies_from_values(v), check_clearance=bool(v["limits.check_clearance"]),
                     min_clearance=float(v["limits.min_clearance"]),
-                    calibration=calibration_model(geometry, v))
+                    calibration=calibration_model(geometry, v), stop=stop_settings(v),
+                    stiffness=StiffnessModel(**{f: v[name] for f, name in STIFFNESS_PARAMETER_OF.items()}))
 
 
 def bodies_from_values(values: Mapping[str, Any]) -> Bodies:

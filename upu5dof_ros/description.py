@@ -17,9 +17,9 @@ plates as the discs through their joints (URDF has no triangle; the platform's a
 z = 0), the tool and the spindle on the platform link along tool.axis from the tip, and the part's box as a fixed
 link `workpiece` on the base when workpiece.size is set; a body of zero radius or length has no shape. With a mass
 model they carry inertials (the platform's from dynamics.platform_*, each leg's cylinder and rod from
-dynamics.leg.*). description.prefix prefixes the passive joints
-and the inner links; `prefixed` gives the settings of one of several machines (every name prefixed).
-"""
+dynamics.leg.*). description.prefix prefixes the passive joints, the inner links, the robot's and the ros2_control
+system's names, and puts the hardware's topics in the machine's namespace (hardware_namespace); `prefixed` gives
+the settings of one of several machines (every name prefixed)."""
 from __future__ import annotations
 
 import math
@@ -199,32 +199,58 @@ def _joint(name: str, kind: str, parent: str, child: str, origin: str, axis=None
     return "\n".join(body + ["  </joint>"])
 
 
-#: ros2_control hardware of `urdf(..., ros2_control=...)`: the plugin and its parameters.
+#: ros2_control hardware of `urdf(..., ros2_control=...)`: the plugin and its parameters ({ns}: the machine's
+#: namespace, hardware_namespace). 'topic' is ros-controls/topic_based_hardware_interfaces' plugin as Jazzy ships it
+#: (the PickNik name topic_based_ros2_control/TopicBasedSystem survives there only as a deprecated alias); its
+#: write() skips a command whose summed |command - state| is <= trigger_joint_command_threshold (default 1e-5),
+#: and -1 (its README: "set to -1 to always send") sends every one, so a small step is never dropped.
 ROS2_CONTROL_SYSTEMS = {
     "mock": ("mock_components/GenericSystem", {"calculate_dynamics": "true"}),
-    "topic": ("topic_based_ros2_control/TopicBasedSystem",
-              {"joint_commands_topic": "/sim/joint_commands", "joint_states_topic": "/sim/joint_states",
-               "sum_wrapped_joint_states": "false"}),
+    "topic": ("joint_state_topic_hardware_interface/JointStateTopicSystem",
+              {"joint_commands_topic": "{ns}/sim/joint_commands", "joint_states_topic": "{ns}/sim/joint_states",
+               "trigger_joint_command_threshold": "-1", "sum_wrapped_joint_states": "false"}),
 }
+#: The robot's and the ros2_control system's name (description.prefix goes in front).
+ROBOT_NAME = "upu5dof"
+
+
+def hardware_namespace(prefix: str) -> str:
+    """The ROS namespace of the machine with description.prefix `prefix`: '' without one, else '/' + the prefix
+    without its trailing '_' and '/' ('m1_' -> '/m1', 'cell/m2_' -> '/cell/m2'). Its hardware topics are
+    <namespace>/sim/joint_commands and <namespace>/sim/joint_states: the simulator (or a driver) run with
+    `-r __ns:=<namespace>` meets them with its relative sim/ names. ValueError when that is no ROS namespace."""
+    if not prefix:
+        return ""
+    name = prefix.strip("/").rstrip("_/")
+    tokens = name.split("/")
+    if any(not t or t[0].isdigit() or not all(c.isalnum() or c == "_" for c in t) or not t.isascii()
+           for t in tokens):
+        raise ValueError(f"description prefix {prefix!r} gives no valid ROS namespace ('/{name}': tokens of "
+                         "letters, digits and '_', not starting with a digit)")
+    return "/" + name
 
 
 def ros2_control_block(settings: Settings, system: str) -> str:
     """The <ros2_control> block: the five actuated joints with position and velocity command interfaces and
     position, velocity and effort states; `system` is a key of ROS2_CONTROL_SYSTEMS ('topic': the simulator
-    behind topic_based_ros2_control, see README)."""
+    behind joint_state_topic_hardware_interface, docs/nodes.md). Its name is description.prefix + ROBOT_NAME and a
+    prefixed machine's hardware topics are in its namespace (hardware_namespace)."""
     if system not in ROS2_CONTROL_SYSTEMS:
         raise ValueError(f"ros2_control system must be one of {sorted(ROS2_CONTROL_SYSTEMS)}, got {system!r}")
     plugin, params = ROS2_CONTROL_SYSTEMS[system]
-    lines = ['  <ros2_control name="upu5dof" type="system">', "    <hardware>", f"      <plugin>{plugin}</plugin>"]
-    lines += [f'      <param name="{k}">{v}</param>' for k, v in params.items()]
+    ns = hardware_namespace(settings.description_prefix)
+    lines = [f'  <ros2_control name="{settings.description_prefix}{ROBOT_NAME}" type="system">', "    <hardware>",
+             f"      <plugin>{plugin}</plugin>"]
+    lines += [f'      <param name="{k}">{v.format(ns=ns)}</param>' for k, v in params.items()]
     lines.append("    </hardware>")
     lower, upper = _position_limits(settings)
+    home = _home_values(settings)
     for k, name in enumerate(settings.joint_names):
         lines += [f'    <joint name="{name}">',
                   f'      <command_interface name="position"><param name="min">{lower[k]!r}</param>'
                   f'<param name="max">{upper[k]!r}</param></command_interface>',
                   '      <command_interface name="velocity"/>',
-                  f'      <state_interface name="position"><param name="initial_value">{_home_values(settings)[k]!r}'
+                  f'      <state_interface name="position"><param name="initial_value">{home[k]!r}'
                   '</param></state_interface>',
                   '      <state_interface name="velocity"/>', '      <state_interface name="effort"/>',
                   "    </joint>"]
@@ -266,7 +292,7 @@ def urdf(settings: Settings, ros2_control: Optional[str] = None) -> str:
     ut, ua = mass.upper_inertia
     lower_body = _inertial(mass.lower_mass, (0, 0, mass.lower_com), (lt, lt, la, 0, 0, 0))
     upper_body = _inertial(mass.upper_mass, (0, 0, -mass.upper_com), (ut, ut, ua, 0, 0, 0))
-    parts: List[str] = ['<?xml version="1.0"?>', '<robot name="upu5dof">',
+    parts: List[str] = ['<?xml version="1.0"?>', f'<robot name="{p}{ROBOT_NAME}">',
                         _link(base, _cylinder(g.E, tb, -0.5 * tb, grey))]
     A, am = g.base_joints, g.platform_joints
     # the UPU leg (leg 2): nominal, or the calibrated machine's identified joints (calibrated_chain)

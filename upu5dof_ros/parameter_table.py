@@ -53,8 +53,9 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("constraint_policy", "reject", "off-constraint pose/twist/accel targets: 'reject' or 'project'",
                   choices=POLICIES),
     ParameterSpec("constraint_tolerance", 1e-6, "accepted 5-DoF constraint residual (m, m/s, m/s^2)", 0.0, 1.0),
-    ParameterSpec("input_timeout", 0.5, "age (s) after which the latest twist/accel/wrench counts as zero",
-                  0.0, 3600.0),
+    ParameterSpec("input_timeout", 0.5, "age (s) after which the latest twist/accel/wrench counts as zero (and the "
+                  "online filter brakes to rest; the forward node's following-error check ignores an older "
+                  "actuator/setpoint)", 0.0, 3600.0),
     ParameterSpec("home", [0.15, 0.0, 0.2, 0.0, 1.1], "home pose [alpha, beta, lambda, Yo, Zo] (rad, rad, rad, m, m)"),
     ParameterSpec("max_branch_jump", 0.2, "largest pose change between FK updates before it is a branch jump "
                   "(unit-free: rad, and m divided by the platform radius e)", 0.0, 100.0),
@@ -83,12 +84,22 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("motion.online_filter", "none", "streamed set-points: 'none' (each solved target is commanded as "
                   "it arrives) or 'ruckig' (commands on a timer at motion.rate, each Ruckig's next state towards the "
                   "latest target within limits.actuator_velocity, _acceleration and _jerk)", choices=ONLINE_FILTERS),
-    ParameterSpec("motion.rate", 1000.0, "rate (Hz) of the online filter's commands", 1.0, 10000.0),
-    ParameterSpec("servo.enabled", False, "jogging: target/twist alone moves the platform from the current set-point "
-                  "(docs/jogging.md)"),
+    ParameterSpec("motion.rate", 1000.0, "rate (Hz) of the online filter's commands and of a stop's braking "
+                  "set-points", 1.0, 10000.0),
+    # The stop (docs/nodes.md "Stop and following error"): latched until the inverse node's ~/reset.
+    ParameterSpec("motion.input_timeout", 0.0, "inverse node: a stream of targets (target/pose, one-point "
+                  "target/trajectory: two within this time) that stops arriving for this long (s) brings a stop, "
+                  "latched until ~/reset; 0: off (a stream may just end)", 0.0, 3600.0),
+    ParameterSpec("limits.following_error", [0.005, 0.005, 0.005, 0.02, 0.02], "forward node: largest |set-point - "
+                  "measured| (actuator/setpoint against joint_states): r1 r2 r3 (m), alpha lambda (rad); beyond it, "
+                  "ERROR on /diagnostics", 1e-9, 1e6),
+    ParameterSpec("motion.stop_on_following_error", False, "forward node: a following error beyond "
+                  "limits.following_error also requests a stop (std_msgs/Bool true on emergency_stop)"),
+    ParameterSpec("servo.enabled", False, "jogging: target/twist (base or platform frame) or target/actuator_jog "
+                  "alone moves the platform from the current set-point; its state on servo/status (docs/jogging.md)"),
     ParameterSpec("servo.rate", 100.0, "rate (Hz) of the jog's set-points", 1.0, 2000.0),
-    ParameterSpec("servo.timeout", 0.2, "age (s) of the latest target/twist after which the jog stops (within the "
-                  "acceleration limits)", 0.001, 60.0),
+    ParameterSpec("servo.timeout", 0.2, "age (s) of the latest jog command (target/twist, target/actuator_jog) "
+                  "after which the jog stops (within the acceleration limits)", 0.001, 60.0),
     ParameterSpec("servo.slowdown_condition", 200.0, "condition number from which the jog slows down (to a stop at "
                   "limits.max_condition)", 1.0, 1e12),
     ParameterSpec("servo.clearance_slowdown", 0.05, "clearance (m) from which the jog slows down (to a stop before "
@@ -173,6 +184,16 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
                   read_only=True),
     ParameterSpec("sim.real_time_factor", 1.0, "simulated seconds per wall second; 0 = as fast as possible",
                   0.0, 1000.0),
+    # The stiffness model (core.stiffness; docs/stiffness.md): lumped springs on the joint coordinates of J's rows.
+    ParameterSpec("stiffness.leg_axial", [1.0e8, 1.0e8, 1.0e8], "axial stiffness (N/m) of each leg's drive and "
+                  "screw, r1 r2 r3: a roller-screw cylinder of ~1 m (screw E A / L ~ 2e8 N/m in series with its nut, "
+                  "bearings and joints)", 1.0, 1e15),
+    ParameterSpec("stiffness.rotary", [1.0e7, 1.0e7], "torsional stiffness (N m/rad) of the alpha and lambda drives: "
+                  "a large precision reducer (RV/cycloidal class) with its output bearing", 1.0, 1e15),
+    ParameterSpec("stiffness.constraint", 2.0e8, "the UPU leg's stiffness (N/m) along its constraint force line "
+                  "(Fc along c through Q, the direction the drives do not control): its bending under Fc, a ~1.1 m "
+                  "steel leg of ~0.28 m section, and its joints; a rigid part is a large number, 0 or inf are "
+                  "refused", 1.0, 1e15),
     # The built machine's geometric errors (docs/calibration.md; `upu5dof calibrate` writes them): all zero is the
     # nominal machine, and then every result is the nominal one, bit for bit.
     *(ParameterSpec(f"calibration.{g.name}", [0.0] * g.size, f"{g.description} ({g.unit})", -1.0, 1.0)

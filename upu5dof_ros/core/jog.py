@@ -21,13 +21,16 @@ d_min = limits.min_clearance), so the jog slows down through that band to a stop
 away is not slowed. A step whose pose would still be below d_min, and not farther from the collision than the
 present one, is not taken: the pose is held, at rest (`limited` ("hold", "clearance"), `collision` the refused
 pose's Clearance, naming the pair).
+
+What the jog follows (a twist in the base or the platform frame, actuator rates) is turned into the base-frame twist
+by core.jog_command. `jog_state` names the jogger's state after a step (JOG_STATES, published on servo/status).
 """
 from __future__ import annotations
 
 import functools
 import math
 from dataclasses import dataclass, replace
-from typing import Optional, Tuple
+from typing import Callable, Optional, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,6 +46,16 @@ from .kernels import layout
 #: What bound a step, by the kernel's bits.
 LIMITED_BY = ((layout.JOG_VELOCITY, "velocity"), (layout.JOG_CONDITION, "condition"),
               (layout.JOG_LIMIT, "stroke/angle limit"), (layout.JOG_ACCELERATION, "acceleration"))
+
+#: The jogger's states (servo/status; docs/jogging.md says what each means): the one vocabulary (`jog_state`).
+JOG_STATES = ("stopped", "moving", "slowing_velocity", "slowing_condition", "slowing_limit", "slowing_clearance",
+              "halted_singularity", "halted_limit", "halted_clearance", "hold", "timeout", "refused")
+#: A jog asked to move, slowed by a limit, whose rates are all below this share of their velocity limits is halted.
+HALTED_SHARE = 1e-3
+#: What slows a step (its `limited` name), most binding first, with the state while slowing and when halted.
+_SLOWED = (("clearance", "slowing_clearance", "halted_clearance"), ("stroke/angle limit", "slowing_limit",
+                                                                     "halted_limit"),
+           ("condition", "slowing_condition", "halted_singularity"), ("velocity", "slowing_velocity", None))
 
 
 @dataclass(frozen=True)
@@ -99,12 +112,24 @@ def _bounds(limits: Limits, drives: ActuatorLimits):
 def jog_step(limits: Limits, drives: ActuatorLimits, q: NDArray[np.float64], J: NDArray[np.float64],
              actuators: NDArray[np.float64], condition: float, previous_rates: NDArray[np.float64],
              twist: Optional[NDArray[np.float64]], dt: float, slowdown_condition: float,
-             clearance: Optional[JogClearance] = None) -> JogStep:
+             clearance: Optional[JogClearance] = None,
+             exact: Optional[Callable[[NDArray[np.float64], NDArray[np.float64]],
+                                      Tuple[NDArray[np.float64], NDArray[np.float64]]]] = None) -> JogStep:
     """The next servo period from pose q (with J, actuator positions and condition number at q) towards `twist`
     (None: stop), the previous commanded actuator rates given (one kernel call, core.kernels.jog; with `clearance`
-    at most two, and two or three clearance calls). See the module docstring."""
+    at most two, and two or three clearance calls). `exact(q_next, rates)` -> (q, twist): the kernel's next pose
+    and twist corrected (an actuator jog: core.jog_command.actuator_step), before the clearance is measured. See
+    the module docstring."""
     args = (limits, drives, q, J, actuators, condition, previous_rates)
-    step = _kernel_step(*args, twist, dt, slowdown_condition)
+
+    def _kernel(V: Optional[NDArray[np.float64]]) -> JogStep:
+        s = _kernel_step(*args, V, dt, slowdown_condition)
+        if exact is None:
+            return s
+        q_next, V = exact(s.q, s.rates)
+        return replace(s, q=q_next, twist=V)
+
+    step = _kernel(twist)
     if clearance is None:
         return step
     distance = clearance.model.distance
@@ -113,7 +138,7 @@ def jog_step(limits: Limits, drives: ActuatorLimits, q: NDArray[np.float64], J: 
     if twist is not None and d_next < d_now:               # closing in: slowed down through the band
         scale = clearance_scale(d_now, clearance.min_clearance, clearance.slowdown)
         if scale < 1.0:
-            step = _kernel_step(*args, np.asarray(twist, dtype=float) * scale, dt, slowdown_condition)
+            step = _kernel(np.asarray(twist, dtype=float) * scale)
             d_next, limited = distance(step.q), step.limited + ("clearance",)
     if not d_next >= clearance.min_clearance and not d_next > d_now:
         return JogStep(np.array(q, dtype=float), np.zeros(6), np.zeros(5), ("hold", "clearance"), d_now,
@@ -133,6 +158,24 @@ def _kernel_step(limits: Limits, drives: ActuatorLimits, q: NDArray[np.float64],
                           float(dt), float(slowdown_condition), float(limits.max_condition), lower, upper,
                           beta[0], beta[1], v_lim, a_lim, LIMIT_MARGIN, BRAKING_SLACK, q_out, V_out, rates)
     return JogStep(q_out, V_out, rates, tuple(name for bit, name in LIMITED_BY if flags & bit))
+
+
+def jog_state(limited: Tuple[str, ...], rates: NDArray[np.float64], velocity_limits: NDArray[np.float64],
+              commanded: bool, refused: bool = False) -> str:
+    """The jogger's state (one of JOG_STATES) after a step that bound by `limited` and commanded `rates`:
+    `commanded`, a command within servo.timeout was followed; `refused`, the latest command was refused."""
+    moving = bool(np.any(rates))
+    if refused:
+        return "refused"
+    if not commanded:
+        return "timeout" if moving else "stopped"
+    if "hold" in limited:
+        return "hold"
+    share = float(np.max(np.abs(rates) / velocity_limits))
+    for name, slowing, halted in _SLOWED:
+        if name in limited:
+            return halted if halted is not None and share < HALTED_SHARE else slowing
+    return "moving" if moving else "stopped"
 
 
 def held(q: NDArray[np.float64], clearance: float = math.nan) -> JogStep:

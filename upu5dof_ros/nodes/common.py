@@ -147,7 +147,11 @@ class Upu5dofNode(Node):
         return ""
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        what = self.on_reset()
+        try:
+            what = self.on_reset()
+        except InputRejected as exc:                     # not now (the inverse node while a stop is braking)
+            response.success, response.message = False, str(exc)
+            return response
         self.status.reset()
         response.success, response.message = True, f"reset: counters{', ' + what if what else ''}"
         self.publish_diagnostics()

@@ -21,6 +21,7 @@ from . import outputs, qos
 from .cdr import CdrError, PoseStampedWriter, read_joint_state
 from ..description import calibrated_joint_values, joint_values, platform_joint_names
 from .common import Upu5dofNode
+from .following import FollowingMonitor
 from .publishers import create_publishers
 from .tf_output import TfOutput
 from .runner import run_node
@@ -40,6 +41,7 @@ class ForwardNode(Upu5dofNode):
         self.subscribe(JointTrajectory, "actuator/trajectory", self._on_trajectory, qos.PLAN_IN)
         create_publishers(self, self.node_name)          # nodes.publishers: the topics and QoS
         self.tf = TfOutput(self)
+        self.following = FollowingMonitor(self)          # actuator/setpoint against joint_states (nodes/following.py)
         # preallocated streamed outputs (platform/pose is written as bytes): per message only stamp and numbers change
         self._state_msgs = (TwistStamped(), AccelStamped())
         self._joints_msg = JointState(name=list(platform_joint_names(self.settings)))
@@ -50,10 +52,12 @@ class ForwardNode(Upu5dofNode):
         self._joints_msg.name = list(platform_joint_names(settings))
         self._pose_writer = PoseStampedWriter(settings.base_frame)
         self.tf.configure(settings.tf_publish)
+        self.following.configure(settings)
 
     def on_reset(self) -> str:
         self.tracker.reset()
         self.plan_tracker.reset()
+        self.following.clear()
         return "assembly-mode tracking (next solution is the one nearest `home`)"
 
     # -- joint_states ---------------------------------------------------------------------------------------
@@ -66,6 +70,7 @@ class ForwardNode(Upu5dofNode):
         positions, velocities, notes = m.joint_state(msg, self.settings.joint_names)
         tracked = self.tracker.update(positions, velocities)
         self._publish_state(Time(sec=msg.stamp[0], nanosec=msg.stamp[1]), tracked, positions)
+        self.following.check(positions, msg.stamp)
         self.status.accept(time.perf_counter() - t0, notes + self._flags(tracked, positions),
                            lambda: self._values(tracked))
 

@@ -13,6 +13,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import AccelStamped, PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Path
 from numpy.typing import NDArray
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -27,7 +28,8 @@ from .cdr import CdrError, read_pose_stamped
 from .clearance_guard import ClearanceGuard
 from .online import AT_REST, BRAKING, OnlineFilter
 from .paths import PathPlanner, path_waypoints
-from .servo import Jogger
+from .servo import JogInput, JogStatus, Jogger
+from .stop import StopSupervisor
 from .plans import PlanJob
 from .targets import check_magnitude, solve_target, solver_for
 
@@ -61,6 +63,7 @@ class InverseNode(Upu5dofNode):
             self.subscribe(msg_type, f"target/{kind}", self._storing(kind, read), qos.STREAM_IN)
         self.subscribe(MultiDOFJointTrajectory, "target/trajectory", self._on_trajectory, qos.PLAN_IN, raw=True)
         self.subscribe(Path, "target/path", self._on_path, qos.PLAN_IN)
+        self.subscribe(JointState, "target/actuator_jog", self._on_actuator_jog, qos.STREAM_IN)   # servo.enabled
         create_publishers(self, self.node_name)          # nodes.publishers: the topics and QoS
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.stream = outputs.StreamOutputs(self.settings)
@@ -78,8 +81,11 @@ class InverseNode(Upu5dofNode):
         self.online_timer = None
         self._configure_online(self.settings)
         self.jogger = Jogger()                            # servo.enabled: target/twist alone moves the platform
+        self.jog_input = JogInput()                       # ... or target/actuator_jog (nodes/servo.py)
+        self.jog_status = JogStatus(self.servo_status_pub)
         self.servo_timer = None
         self._configure_servo(self.settings)
+        self.stop = StopSupervisor(self)                  # emergency_stop, ~/stop, motion.input_timeout (nodes/stop.py)
 
     def _configure_servo(self, settings) -> None:
         """Start, retime or stop the jog's timer at servo.rate."""
@@ -90,14 +96,17 @@ class InverseNode(Upu5dofNode):
             self.servo_timer = None
         if settings.servo.enabled and self.servo_timer is None:
             self.servo_timer = self.create_timer(period_ns * 1e-9, lambda: self.guarded("servo", self._servo_tick))
+        if not settings.servo.enabled or self.jog_status.state is None:
+            self.jog_status.update("stopped")
 
     def _servo_tick(self) -> None:
         t0 = time.perf_counter()
-        value, received = self._latest.get("twist", (None, None))
-        fresh = received is not None and 0.0 <= self.now_s() - received <= self.settings.servo.timeout
+        command = self.jog_input.fresh(self.now_s(), self.settings.servo.timeout)
         motion, _, _ = self._motion()
-        sol = self.jogger.step(self.settings, self.solver, self._last_q, value if fresh else None, motion["wrench"],
+        sol = self.jogger.step(self.settings, self.solver, self._last_q, command, motion["wrench"],
                                self.clearance.jog)
+        state = self.jogger.state(self.settings, self.jog_input.refused is not None)
+        self.jog_status.update(state)                   # servo/status, when it changes
         if sol is None or not self.enabled:
             return
         self._last_q = sol.q
@@ -108,13 +117,14 @@ class InverseNode(Upu5dofNode):
             sec, nanosec = divmod(self.get_clock().now().nanoseconds, 1_000_000_000)
             self.command_pub.publish(self.stream.command_bytes((sec, nanosec), sol))
             self._publish_setpoint(Time(sec=sec, nanosec=nanosec), sol, None if math.isnan(d) else d)
-        flags = []
+        flags = list(command.notes) if command is not None else []      # a projected twist (WARN)
         if self.jogger.collision is not None:           # a step that came too close was not taken
             flags.append(f"jog held: {self.clearance.reason(self.jogger.collision)}")
-            self.get_logger().warning(flags[0], throttle_duration_sec=1.0)
+        if flags:
+            self.get_logger().warning(flags[-1], throttle_duration_sec=1.0)
         notes = (f"jog slowed by: {', '.join(self.jogger.limited)}",) if self.jogger.limited else ()
-        self.status.accept(time.perf_counter() - t0, flags, lambda: {**self._values(sol), "jog": "moving" if
-                           not self.jogger.at_rest else "at rest"}, notes)
+        self.status.accept(time.perf_counter() - t0, flags + list(notes) if flags else flags,
+                           lambda: {**self._values(sol), "jog": state}, notes)
 
     def _configure_online(self, settings) -> None:
         """Start, retune or stop the online filter and its timer at motion.rate (the drives' state is kept)."""
@@ -144,6 +154,8 @@ class InverseNode(Upu5dofNode):
     def reject(self, reason: str) -> None:
         if self.online is not None and reason.startswith(("target/pose", "target/trajectory")):
             self.online.refuse()                         # a refused streamed target: the drives brake to rest
+        if self.settings.servo.enabled and reason.startswith(("target/twist", "target/actuator_jog")):
+            self.jog_input.refuse(reason)                # a refused jog command stops the jog (nodes/servo.py)
         super().reject(reason)
 
     def destroy_node(self) -> None:
@@ -156,6 +168,7 @@ class InverseNode(Upu5dofNode):
         self.clearance.configure(settings)               # bodies.*, tool.*, workpiece.*, limits.*, geometry
         self._configure_online(settings)
         self._configure_servo(settings)
+        self.stop.configure(settings)
 
     # -- inputs -------------------------------------------------------------------------------------------
     def _storing(self, kind: str, read):
@@ -163,9 +176,18 @@ class InverseNode(Upu5dofNode):
         return lambda msg: self._store(kind, msg.header, read(msg))
 
     def _store(self, kind: str, header, value: NDArray[np.float64]) -> None:
-        m.check_frame(header.frame_id, self.settings.base_frame, f"target/{kind}")
-        check_magnitude(self.settings, kind, value, f"target/{kind}")
+        self.stop.admit(f"target/{kind}")                 # every target/* input is refused while stopped
+        if kind == "twist" and self.settings.servo.enabled:   # a jog: base or platform frame, policy (nodes/servo.py)
+            value = self.jog_input.take_twist(self.settings, self.jogger, header.frame_id, value, self._last_q,
+                                              self.now_s())
+        else:
+            m.check_frame(header.frame_id, self.settings.base_frame, f"target/{kind}")
+            check_magnitude(self.settings, kind, value, f"target/{kind}")
         self._latest[kind] = (np.array(value, dtype=float), self.now_s())
+
+    def _on_actuator_jog(self, msg: JointState) -> None:
+        self.stop.admit("target/actuator_jog")
+        self.jog_input.take_actuators(self.settings, msg, self.now_s())
 
     def _motion(self) -> Tuple[Dict[str, Optional[NDArray[np.float64]]], list[str], Tuple[str, ...]]:
         """The latest twist, accel and wrench received within input_timeout (else None), the flags of those that
@@ -187,6 +209,7 @@ class InverseNode(Upu5dofNode):
 
     def _on_pose(self, data: bytes) -> None:
         t0 = time.perf_counter()
+        self.stop.admit("target/pose", True)               # (and the arrival, for motion.input_timeout)
         try:
             (sec, nanosec), frame, position, orientation = read_pose_stamped(data)
         except CdrError as exc:
@@ -243,6 +266,7 @@ class InverseNode(Upu5dofNode):
     def _on_trajectory(self, data: bytes) -> None:
         """Check the plan's header, then solve it a chunk per executor turn (streamed set-points go between); a
         newer plan replaces one still being solved, as a controller replaces its trajectory."""
+        self.stop.admit("target/trajectory", data)
         if self.plan is not None:
             self._end_plan()
             self.reject("target/trajectory: a plan still being solved was replaced by a newer one")
@@ -285,6 +309,7 @@ class InverseNode(Upu5dofNode):
     def _on_path(self, msg: Path) -> None:
         """Read the path's poses as target/pose reads them, then plan it in the worker process (a newer path
         replaces one still being planned); _collect_path publishes the result."""
+        self.stop.admit("target/path", False)
         if self.paths.busy:
             self.reject("target/path: a path still being planned was replaced by a newer one")
         waypoints = path_waypoints(self.settings, self.solver, msg, self._last_q)
@@ -347,6 +372,7 @@ class InverseNode(Upu5dofNode):
         return response
 
     def on_reset(self) -> str:
+        stop = self.stop.reset()                          # InputRejected while a stop is still braking
         self._latest.clear()
         self._end_plan()
         self.paths.cancel()
@@ -354,8 +380,9 @@ class InverseNode(Upu5dofNode):
         self._last_q = None
         if self.online is not None:
             self.online.stop()
-        self.jogger = Jogger()
-        return "stored twist/accel/wrench, the plan being solved, the path being planned, the path start"
+        self.jogger, self.jog_input = Jogger(), JogInput()
+        return "stored twist/accel/wrench, the plan being solved, the path being planned, the path start" + (
+            f", {stop}" if stop else "")
 
 
 def main(args=None) -> int:

@@ -68,3 +68,9 @@ class OnlineFilter:
     def stop(self) -> None:
         """Forget the stream (the node's ~/reset): the drives are brought to rest from where they are."""
         self.refused = True
+
+    def hold(self, position) -> None:
+        """A stop (nodes.stop) brought the drives to rest at `position`: at rest there, nothing to send, and the
+        next accepted target is followed from there."""
+        self.limiter.reset(position)
+        self.mode, self.why, self.refused = AT_REST, "stopped", True

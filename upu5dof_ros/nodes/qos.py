@@ -12,6 +12,10 @@ PLAN_IN = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Reli
                      durability=DurabilityPolicy.VOLATILE)
 OUT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                  durability=DurabilityPolicy.VOLATILE)
+#: A state published when it changes (servo/status): latched, so that a late subscriber gets the present one (the
+#: last of the latest ten; depth 10 so that a subscriber that is a little behind misses no change).
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: A plan's outputs (actuator/command, controller/joint_trajectory) go through publishers of their own on the same
 #: topics: in the streamed publishers' depth-10 history, ten 1 kHz set-points would replace a large plan sample
 #: before the middleware had delivered all of its fragments.

@@ -15,6 +15,9 @@ class NodeStatus:
     """Counts and the state of the last input; `level()` is ERROR after a rejection, WARN with flags, else OK."""
 
     def __init__(self) -> None:
+        #: A supervisor's state (the inverse node's stop, the forward node's following error), asked when diagnostics
+        #: are published: () -> (alarm text or None, values). An alarm makes the level ERROR with that message.
+        self.supervision: Optional[Callable[[], tuple[Optional[str], Dict[str, object]]]] = None
         self.reset()
 
     def reset(self) -> None:
@@ -51,7 +54,11 @@ class NodeStatus:
 
     def summary(self, disabled_reason: Optional[str] = None) -> tuple[str, str, Dict[str, object]]:
         """(level, message, values) for a DiagnosticStatus."""
-        if disabled_reason:
+        alarm, supervised = self.supervision() if self.supervision is not None else (None, {})
+        if alarm:                                # with the last rejection unless that says the same
+            level, msg = "ERROR", alarm if self.last_ok or alarm in self.last_rejection else \
+                f"{alarm}; rejected: {self.last_rejection}"
+        elif disabled_reason:
             level, msg = "WARN", disabled_reason
         elif not self.last_ok:
             level, msg = "ERROR", f"rejected: {self.last_rejection}"
@@ -62,6 +69,6 @@ class NodeStatus:
         else:
             level, msg = "OK", "; ".join(("ok", *self.notes))
         extra = self.values() if callable(self.values) else self.values
-        values = {**extra, "accepted": self.accepted, "rejected": self.rejected,
+        values = {**extra, **supervised, "accepted": self.accepted, "rejected": self.rejected,
                   "last_rejection": self.last_rejection, "rate_hz": self.rate_hz(), "compute_time_us": self.compute_us}
         return level, msg, values

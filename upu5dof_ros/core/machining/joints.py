@@ -1,0 +1,153 @@
+"""The machining path in joint space: q and the actuators (r1 r2 r3 alpha lambda) at any s, with their first three
+derivatives along s by five-point finite differences of the exact path (each run's pieces extended beyond its
+ends, so a stop's kink is never differenced across).
+
+The pose of a tip and an axis is core.tool_kinematics.tool_inverse's; for the usual mount (the tip on the tool
+axis through o, the default) its closed form is evaluated here over whole batches (the same formulas: o = p - h n,
+alpha = atan(Xo / (E - Yo)), lambda from the x component of Rz(-alpha) n, beta from its y, z), and checked against
+tool_inverse in test_machining.py. Any other mount, and every point this batch cannot solve, goes through
+tool_inverse itself, which then gives the refusal's reason (ToolPoseError).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..constants import HALF_PI_DOMAIN
+from ..geometry import Geometry
+from ..inverse import inverse_displacement
+from ..tool import Tool, Workpiece
+from ..tool_kinematics import tool_inverse
+from .path import MachiningPath
+
+#: The largest finite-difference step along s (m): small against the pieces, large against rounding (the third
+#: derivative's rounding error is ~1e-16 / h^3 relative).
+STEP_MAX = 2e-5
+#: The step is at most this fraction of the piece (and its neighbours) it is taken on.
+STEP_FRACTION = 1.0 / 16.0
+#: Pieces shorter than this (m) neither set a step nor get grid points: blends that (almost) meet leave such
+#: straights, parts of a C2 curve that the stencils may cross.
+MIN_SPAN = 1e-6
+_OFFSETS = np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
+
+
+def _wrap(x):
+    return np.arctan2(np.sin(x), np.cos(x))
+
+
+def tool_inverse_batch(geom: Geometry, tool: Tool, tips: NDArray[np.float64], axes: NDArray[np.float64],
+                       part: Workpiece) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """(q (n, 5), ok (n,)) for tips and unit axes (n, 3) in the part frame: tool_inverse's closed form for a tip
+    on the tool axis (ok False where it has no pose: those rows are NaN), tool_inverse row by row otherwise."""
+    Rw, tw = part.rotation, np.asarray(part.position)
+    p, n = tips @ Rw.T + tw, axes @ Rw.T
+    d, a = np.asarray(tool.offset), np.asarray(tool.axis)
+    h = float(d @ a)
+    q = np.full((len(p), 5), np.nan)
+    if np.linalg.norm(d - h * a) > 1e-15:
+        ok = np.zeros(len(p), dtype=bool)
+        for i in range(len(p)):
+            try:
+                q[i] = tool_inverse(geom, tool, p[i], n[i])
+                ok[i] = True
+            except Exception:           # the caller asks tool_inverse again for the reason
+                pass
+        return q, ok
+    o = p - h * n
+    den = geom.E - o[:, 1]
+    ok = np.abs(den) > 1e-12 * geom.E
+    alpha = np.arctan(o[:, 0] / np.where(ok, den, 1.0))
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    m = np.column_stack([ca * n[:, 0] + sa * n[:, 1], -sa * n[:, 0] + ca * n[:, 1], n[:, 2]])
+    rho, phi = np.hypot(a[0], a[2]), np.arctan2(a[2], a[0])
+    ok &= (rho > 0) & (np.abs(m[:, 0]) <= rho * (1 + 1e-12))
+    c = np.clip(m[:, 0] / max(rho, 1e-300), -1.0, 1.0)
+    best_b, best_l, best_cost = np.full(len(p), np.nan), np.full(len(p), np.nan), np.full(len(p), np.inf)
+    for sign in (1.0, -1.0):
+        lam = _wrap(phi + sign * np.arccos(c))
+        uy, uz = a[1], -a[0] * np.sin(lam) + a[2] * np.cos(lam)
+        beta = _wrap(np.arctan2(m[:, 2], m[:, 1]) - np.arctan2(uz, uy))
+        good = (np.abs(lam) < HALF_PI_DOMAIN) & (np.abs(beta) < HALF_PI_DOMAIN)
+        cost = np.where(good, np.abs(beta) + np.abs(lam), np.inf)
+        take = cost < best_cost
+        best_b, best_l, best_cost = (np.where(take, beta, best_b), np.where(take, lam, best_l),
+                                     np.where(take, cost, best_cost))
+    ok &= np.isfinite(best_cost)
+    q[ok] = np.column_stack([alpha, best_b, best_l, o[:, 1], o[:, 2]])[ok]
+    return q, ok
+
+
+def first_unreachable(geom: Geometry, tool: Tool, part: Workpiece, tips, axes, ok) -> tuple[int, str]:
+    """(index, reason) of the first row the batch could not solve: tool_inverse's ToolPoseError text."""
+    i = int(np.flatnonzero(~ok)[0])
+    try:
+        tool_inverse(geom, tool, tips[i], axes[i], part)
+    except Exception as exc:            # ToolPoseError, or an input error on a degenerate axis
+        return i, " ".join(str(exc).split())
+    return i, "the tool pose has no solution here"
+
+
+@dataclass(frozen=True)
+class JointSamples:
+    """At path parameters s (n,): the tip and axis (part frame), q and the actuators with d/ds, d2/ds2, d3/ds3;
+    `ok` False where a stencil point has no pose (then the rows are NaN)."""
+
+    s: NDArray[np.float64]
+    piece: NDArray[np.int64]
+    tip: NDArray[np.float64]
+    axis: NDArray[np.float64]
+    q: NDArray[np.float64]
+    dq: NDArray[np.float64]
+    ddq: NDArray[np.float64]
+    act: NDArray[np.float64]
+    A: NDArray[np.float64]
+    B: NDArray[np.float64]
+    C: NDArray[np.float64]
+    dtip: NDArray[np.float64]         # |d tip / ds| (n,)
+    ok: NDArray[np.bool_]
+    bad_tip: NDArray[np.float64]      # the stencil points without a pose (for the refusal's reason)
+    bad_axis: NDArray[np.float64]
+
+
+def piece_steps(path: MachiningPath) -> NDArray[np.float64]:
+    """The finite-difference step of each piece: STEP_MAX, or a fraction of it and of its run neighbours."""
+    span = np.maximum(path.s1 - path.s0, 0.0)
+    span = np.where(span > MIN_SPAN, span, np.inf)
+    h = np.minimum(STEP_MAX, STEP_FRACTION * span)
+    left, right = np.roll(h, 1), np.roll(h, -1)
+    same_left = np.concatenate([[False], path.run[1:] == path.run[:-1]])
+    same_right = np.concatenate([path.run[:-1] == path.run[1:], [False]])
+    h = np.minimum(h, np.where(same_left, left, np.inf))
+    return np.minimum(h, np.where(same_right, right, np.inf))
+
+
+def joint_samples(geom: Geometry, tool: Tool, part: Workpiece, path: MachiningPath, s: NDArray[np.float64],
+                  piece: NDArray[np.int64], steps: NDArray[np.float64] | None = None) -> JointSamples:
+    """JointSamples at s on the given pieces (each evaluated within its run)."""
+    s = np.asarray(s, dtype=np.float64)
+    steps = piece_steps(path) if steps is None else steps
+    h = steps[piece]
+    run = path.run[piece]
+    S = s[None, :] + _OFFSETS[:, None] * h[None, :]               # (5, n)
+    pc = path.piece_at(S.ravel(), np.tile(run, 5))
+    tips, axes = path.evaluate(S.ravel(), pc)
+    q, ok = tool_inverse_batch(geom, tool, tips, axes, part)
+    good = ok.reshape(5, -1).all(axis=0)
+    act = np.full((len(q), 5), np.nan)
+    okr = np.tile(good, 5)
+    if np.any(okr):
+        act[okr] = inverse_displacement(geom, q[okr], check_legs=False).actuators
+    Q, T, X = q.reshape(5, -1, 5), tips.reshape(5, -1, 3), act.reshape(5, -1, 5)
+    hh = h[:, None]
+    d1 = lambda F: (F[0] - 8 * F[1] + 8 * F[3] - F[4]) / (12 * hh)                       # noqa: E731
+    d2 = lambda F: (-F[0] + 16 * F[1] - 30 * F[2] + 16 * F[3] - F[4]) / (12 * hh**2)      # noqa: E731
+    d3 = lambda F: (-F[0] + 2 * F[1] - 2 * F[3] + F[4]) / (2 * hh**3)                     # noqa: E731
+    Qu = Q.copy()
+    Qu[..., [0, 1, 2]] = Q[2][None, :, [0, 1, 2]] + _wrap(Q[..., [0, 1, 2]] - Q[2][None, :, [0, 1, 2]])
+    bad = ~ok.reshape(5, -1)
+    return JointSamples(s=s, piece=piece, tip=T[2], axis=axes.reshape(5, -1, 3)[2], q=Q[2], dq=d1(Qu),
+                        ddq=d2(Qu), act=X[2], A=d1(X), B=d2(X), C=d3(X), dtip=np.linalg.norm(d1(T), axis=1),
+                        ok=good, bad_tip=tips.reshape(5, -1, 3).transpose(1, 0, 2)[bad.T],
+                        bad_axis=axes.reshape(5, -1, 3).transpose(1, 0, 2)[bad.T])
