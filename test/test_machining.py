@@ -195,3 +195,27 @@ def test_cli_functions_report_and_bad_lines(settings, tmp_path, capsys):
         machine_command(parser.parse_args(["machine", str(bad)]), settings)
     with pytest.raises(ProgramError, match="rate"):
         machine_command(parser.parse_args(["machine", str(prog), "--rate", "0"]), settings)
+
+
+def test_the_tip_deflection_under_the_wrench_is_the_stiffness_of_each_pose(settings, tmp_path):
+    """upu5dof machine --wrench reports the largest tip deflection along the program (issue 30): against
+    core.stiffness.stiffness of single poses (not the batch the command uses) under the wrench turned from the part
+    frame into the base frame by hand (the default part frame: half a turn about x, (x, y, z) -> (x, -y, -z)); a
+    deflection beyond the tolerance is warned about; none without a wrench."""
+    from upu5dof_ros.core.stiffness import stiffness
+    parser = argparse.ArgumentParser()
+    add_machine_parser(parser.add_subparsers(dest="command"))
+    prog = tmp_path / "dense.apt"
+    prog.write_text(_dense(30))
+    F_part = np.array([200.0, -100.0, -500.0, 0.0, 0.0, 5.0])
+    report = machine_command(parser.parse_args(["machine", str(prog), "--rate", "200", "--wrench",
+                                                *map(str, F_part)]), settings)
+    assert np.allclose(settings.bodies.workpiece.rotation, np.diag([1.0, -1.0, -1.0]))
+    W = F_part * [1, -1, -1, 1, -1, -1]
+    q = np.asarray(report["samples"]["q"])
+    direct = [np.linalg.norm(stiffness(settings.geometry, settings.stiffness, settings.bodies.tool, qk, W,
+                                       mass=settings.mass).deflection[:3]) for qk in q]
+    assert report["max_deflection"] == pytest.approx(max(direct), rel=1e-9)
+    assert ("beyond the contour tolerance" in " ".join(report["warnings"])) == (max(direct) > 1e-5)
+    quiet = machine_command(parser.parse_args(["machine", str(prog), "--rate", "200"]), settings)
+    assert quiet["max_deflection"] is None and quiet["max_deflection_rotation"] is None

@@ -57,9 +57,35 @@ def machine_command(args: argparse.Namespace, settings: Settings) -> dict:
                           "tool_position": smp.tool_position, "tool_axis": smp.tool_axis, "feed": smp.feed,
                           "limit": smp.limit, "contour_error": smp.contour_error}}
     report["feed_bound_s"] = _feed_bound(program)
+    report.update(tip_deflection(settings, smp.q, args.wrench))
+    if report["max_deflection"] is not None and report["max_deflection"] > args.tolerance:
+        report["warnings"].append(f"the tip deflects up to {report['max_deflection'] * 1e6:.3g} um under --wrench "
+                                  f"(stiffness.*, docs/stiffness.md), beyond the contour tolerance "
+                                  f"{args.tolerance * 1e6:.3g} um")
     if args.plot:
         machine_figure(report, settings, Path(args.plot))
     return report
+
+
+#: The tip's deflection is evaluated on at most this many samples, evenly spaced (it varies with the pose only).
+DEFLECTION_SAMPLES = 20000
+
+
+def tip_deflection(settings: Settings, q: np.ndarray, wrench) -> dict:
+    """{"max_deflection": m, "max_deflection_rotation": rad} of the tip along the samples' poses q (N, 5) under the
+    process load `wrench` (F, T at the tip, part frame; core.stiffness with the mass model's preload), both None
+    without a wrench."""
+    if wrench is None:
+        return {"max_deflection": None, "max_deflection_rotation": None}
+    from .core.stiffness import stiffness_batch
+    R = np.asarray(settings.bodies.workpiece.rotation)
+    W = np.concatenate([R @ np.asarray(wrench[:3], float), R @ np.asarray(wrench[3:], float)])   # base frame
+    pick = np.unique(np.linspace(0, len(q) - 1, min(len(q), DEFLECTION_SAMPLES)).round().astype(int))
+    batch = stiffness_batch(settings.geometry, settings.stiffness, settings.bodies.tool, np.asarray(q)[pick], W,
+                            mass=settings.mass)
+    d = batch.deflection
+    return {"max_deflection": float(np.nanmax(np.linalg.norm(d[:, :3], axis=1))),
+            "max_deflection_rotation": float(np.nanmax(np.linalg.norm(d[:, 3:], axis=1)))}
 
 
 def _feed_bound(program) -> float:
@@ -80,6 +106,9 @@ def print_machine_table(report: dict) -> None:
           f"peak {np.max(feed) * 6e4:.0f} mm/min")
     print(f"contour error: {report['max_contour_error'] * 1e6:.2f} um, axis error: "
           f"{report['max_axis_error'] * 1e3:.3f} mrad")
+    if report.get("max_deflection") is not None:
+        print(f"tip deflection under --wrench: up to {report['max_deflection'] * 1e6:.3g} um, "
+              f"{report['max_deflection_rotation'] * 1e3:.3g} mrad")
     print("limited by:")
     share = Counter()
     for name, d in zip(smp["limit"], dt):
