@@ -24,6 +24,7 @@ from .common import Upu5dofNode
 from .following import FollowingMonitor
 from .publishers import create_publishers
 from .tf_output import TfOutput
+from .tool_outputs import ToolPoseOutput
 from .runner import run_node
 from ..core.motion import TrackedMotion
 from .tracking import BranchTracker
@@ -41,6 +42,7 @@ class ForwardNode(Upu5dofNode):
         self.subscribe(JointTrajectory, "actuator/trajectory", self._on_trajectory, qos.PLAN_IN)
         create_publishers(self, self.node_name)          # nodes.publishers: the topics and QoS
         self.tf = TfOutput(self)
+        self.tool_output = ToolPoseOutput(self)          # tool/pose, the workpiece and tool frames (tool_outputs.py)
         self.following = FollowingMonitor(self)          # actuator/setpoint against joint_states (nodes/following.py)
         # preallocated streamed outputs (platform/pose is written as bytes): per message only stamp and numbers change
         self._state_msgs = (TwistStamped(), AccelStamped())
@@ -52,6 +54,7 @@ class ForwardNode(Upu5dofNode):
         self._joints_msg.name = list(platform_joint_names(settings))
         self._pose_writer = PoseStampedWriter(settings.base_frame)
         self.tf.configure(settings.tf_publish)
+        self.tool_output.configure(settings)
         self.following.configure(settings)
 
     def on_reset(self) -> str:
@@ -98,6 +101,7 @@ class ForwardNode(Upu5dofNode):
             self._joints_msg.position = m.floats(list(values.values()))
             self.joints_pub.publish(self._joints_msg)
         self.tf.send(stamp, mode.position, mode.quaternion)
+        self.tool_output.send(stamp, mode.position, mode.quaternion)
         if self.markers_due():
             ik = inverse_displacement(self.settings.geometry, mode.q)
             self.marker_pub.publish(outputs.machine_markers(self.header(stamp), self.settings.geometry.base_joints,

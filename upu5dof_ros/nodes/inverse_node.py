@@ -32,6 +32,7 @@ from .servo import JogInput, JogStatus, Jogger
 from .stop import StopSupervisor
 from .plans import PlanJob
 from .targets import check_magnitude, solve_target, solver_for
+from .tool_outputs import DeflectionOutput
 
 MOTION_INPUTS = ("twist", "accel", "wrench")
 #: The flag (WARN) for a motion input that was streaming and stopped: none within input_timeout.
@@ -70,6 +71,7 @@ class InverseNode(Upu5dofNode):
         self.solver = solver_for(self.settings)
         self.clearance = ClearanceGuard(self.settings)     # one clearance model: every commanded pose is checked
         self._clearance_msg = Float64()
+        self.deflection = DeflectionOutput(self)          # tool/deflection under target/wrench (tool_outputs.py)
         self.plan: Optional[PlanJob] = None               # a target/trajectory being solved, chunk by chunk
         self.plan_timer = self.create_timer(PLAN_PERIOD, lambda: self.guarded("target/trajectory", self._advance_plan))
         self.plan_timer.cancel()
@@ -249,6 +251,7 @@ class InverseNode(Upu5dofNode):
             if math.isfinite(d):
                 self._clearance_msg.data = d
                 self.clearance_pub.publish(self._clearance_msg)
+        self.deflection.send(stamp, sol)
         if self.markers_due():
             c = self.clearance.clearance(sol.q)
             mark = outputs.clearance_marker(self.header(stamp), c, self.clearance.min_clearance,

@@ -20,12 +20,14 @@ PUBLISHERS = (
     ("upu5dof_inverse", "plan_controller_pub", JointTrajectory, "controller/joint_trajectory", qos.PLAN_OUT),
     ("upu5dof_inverse", "clearance_pub", Float64, "platform/clearance", qos.OUT),
     ("upu5dof_inverse", "servo_status_pub", String, "servo/status", qos.LATCHED),
+    ("upu5dof_inverse", "deflection_pub", TwistStamped, "tool/deflection", qos.OUT),   # nodes.tool_outputs
     ("upu5dof_forward", "pose_pub", PoseStamped, "platform/pose", qos.OUT),
     ("upu5dof_forward", "twist_pub", TwistStamped, "platform/twist", qos.OUT),
     ("upu5dof_forward", "accel_pub", AccelStamped, "platform/accel", qos.OUT),
     ("upu5dof_forward", "traj_pub", MultiDOFJointTrajectory, "platform/trajectory", qos.OUT),
     ("upu5dof_forward", "modes_pub", PoseArray, "platform/assembly_modes", qos.OUT),
     ("upu5dof_forward", "joints_pub", JointState, "platform/joint_states", qos.OUT),
+    ("upu5dof_forward", "tool_pose_pub", PoseStamped, "tool/pose", qos.OUT),           # nodes.tool_outputs
     ("upu5dof_forward", "stop_pub", Bool, "emergency_stop", qos.OUT),       # motion.stop_on_following_error
     ("upu5dof_sim", "joints_pub", JointState, "joint_states", qos.OUT),
     ("upu5dof_sim", "platform_pub", JointState, "platform/joint_states", qos.OUT),
