@@ -13,6 +13,7 @@ from upu5dof_ros.analysis.report import write_report
 from upu5dof_ros.config import load_settings
 from upu5dof_ros.core.geometry import Geometry, Limits
 from upu5dof_ros.core.inverse import actuator_positions, inverse_displacement
+from upu5dof_ros.core.stiffness import stiffness
 
 SETTINGS = load_settings()
 LIM = SETTINGS.limits
@@ -167,11 +168,16 @@ def test_report_small(tmp_path):
     assert data["volume_m3"] == pytest.approx(summary["volume_m3"]) and data["volume_m3"] > 0.3
     assert data["trajectory_extremes"]["forward_velocity_round_trip_error"] < 1e-9
     for name in ("workspace_3d", "workspace_views", "maps_top", "maps_front", "trajectory", "dynamics",
-                 "clearance_map"):
+                 "clearance_map", "stiffness_map"):
         assert (tmp_path / f"{name}.png").stat().st_size > 10_000
     c = data["clearance_usable"]                              # test_clearance_cli checks the map's values
     assert "Clearance over the usable workspace" in text and c["cells"] > 0 and len(c["pair"]) == 2
     assert np.isfinite(c["min_m"]) and f"{c['min_m'] * 1e3:.1f} mm between {c['pair'][0]}" in text
+    k = data["stiffness_usable"]                              # test_stiffness_map checks the map's values
+    assert "Tool-tip stiffness over the usable workspace" in text and k["cells"] == c["cells"]
+    one = stiffness(SETTINGS.geometry, SETTINGS.stiffness, SETTINGS.bodies.tool, k["q"])  # its witness, one pose
+    assert k["min_N_per_um"] == pytest.approx(one.min_translational_stiffness * 1e-6, rel=1e-9)
+    assert k["median_N_per_um"] > k["min_N_per_um"] and f"**{k['min_N_per_um']:.3g} N/um**" in text
     d = data["dynamics"]                                      # no masses configured: the shipped example is used
     assert "EXAMPLE" in d["mass_model"] and "Inverse dynamics along the example trajectory" in text
     # without the mass model the efforts are the statics of the trajectory study (another path: core.statics)

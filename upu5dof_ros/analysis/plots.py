@@ -1,6 +1,6 @@
 """Figures (matplotlib, headless Agg backend): W in 3-D and in the paper's front/top/side views (Fig. 4 b-d),
-conditioning maps over slices, the clearance map, and the example trajectory (Fig. 5 a-h). One PNG per figure,
-axes with units."""
+conditioning maps over slices, the clearance and stiffness maps, and the example trajectory (Fig. 5 a-h). One PNG
+per figure, axes with units."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -10,9 +10,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap, TwoSlopeNorm  # noqa: E402
+from matplotlib.colors import ListedColormap, LogNorm, TwoSlopeNorm  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
+from ..core.stiffness import N_PER_UM  # noqa: E402
 from .figures import save_figure  # noqa: E402
 from .workspace import Grid, dilate  # noqa: E402
 
@@ -214,3 +215,38 @@ def clearance_map(cmap, out: Path, label: str, min_clearance: float) -> Path:
     fig.suptitle(f"Clearance over {label} at the witness poses (h = {g.h * 100:.0f} cm): smallest "
                  + ("-" if worst is None else worst.describe()))
     return _save(fig, out, "clearance_map.png")
+
+
+def stiffness_map(smap, out: Path, label: str) -> Path:
+    """The smallest translational stiffness at the tool tip (N/um, log colour scale) over Y (front view, X-Z) and
+    over Z (top view, X-Y) of the cells of an analysis.stiffness_map.StiffnessMap, and its distribution."""
+    g = smap.grid
+    v = smap.values / N_PER_UM
+    norm = LogNorm(v.min(), max(v.max(), 1.001 * v.min())) if len(v) else None
+    ticks = np.geomspace(norm.vmin, norm.vmax, 6) if len(v) else None
+    fig, axes = plt.subplots(1, 3, figsize=(17, 4.8))
+    for ax, (along, u, w, title, xl, yl) in zip(axes, ((1, g.x, g.z, "front view: min over Y", "X (m)", "Z (m)"),
+                                                       (2, g.x, g.y, "top view: min over Z", "X (m)", "Y (m)"))):
+        im = ax.imshow(smap.projection(along).T / N_PER_UM, origin="lower", extent=[u[0], u[-1], w[0], w[-1]],
+                       cmap="viridis", norm=norm, aspect="equal")
+        bar = fig.colorbar(im, ax=ax, shrink=0.85, label="stiffness (N/um)")
+        if ticks is not None:
+            bar.set_ticks(ticks, labels=[f"{t:.3g}" for t in ticks])
+        ax.set_title(title)
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+    if len(v):
+        axes[2].hist(v, bins=np.geomspace(v.min(), max(v.max(), 1.001 * v.min()), 60), color="tab:blue")
+        axes[2].axvline(np.median(v), color="k", ls="--", label=f"median {np.median(v):.3g} N/um")
+        axes[2].set_xscale("log")
+        axes[2].set_xticks(ticks, labels=[f"{t:.3g}" for t in ticks])
+        axes[2].minorticks_off()
+        axes[2].legend(fontsize=8, loc="upper right")
+    axes[2].set_title("the cells' smallest tip stiffness")
+    axes[2].set_xlabel("min translational stiffness (N/um)")
+    axes[2].set_ylabel("cells")
+    worst = "-" if smap.worst is None else \
+        f"{smap.worst / N_PER_UM:.3g} N/um at position {np.round(smap.worst_position, 3).tolist()} m"
+    fig.suptitle(f"Tool-tip stiffness (no load) over {label} at the witness poses (h = {g.h * 100:.0f} cm): "
+                 f"smallest {worst}")
+    return _save(fig, out, "stiffness_map.png")

@@ -1,6 +1,6 @@
 """`upu5dof report`: volumes (reachable, usable), symmetry check, singular set, conditioning maps, the clearance
-over the usable workspace and the example-trajectory extremes for a configuration, as Markdown + PNG figures +
-JSON."""
+and the tool tip's stiffness over the usable workspace and the example-trajectory extremes for a configuration, as
+Markdown + PNG figures + JSON."""
 from __future__ import annotations
 
 import json
@@ -18,6 +18,7 @@ from . import design, plots
 from .clearance_map import clearance_map
 from . import workspace as ws
 from .construction import paper_surfaces
+from .stiffness_map import stiffness_map
 from .trajectory import dynamics_extremes, dynamics_study, extremes, trajectory_study
 
 USABLE_THRESHOLDS = (100.0, 1000.0)
@@ -64,10 +65,15 @@ def write_report(settings: Settings, out: Path, progress: Optional[Callable] = N
     figures = {"workspace_3d": plots.workspace_3d(study.grids[-1], out),
                "workspace_views": plots.workspace_views(study.grids[-1], out)}
     # the clearance over the usable workspace (condition <= limits.max_condition) at the cells' witness poses
-    cmap = clearance_map(g, settings.bodies, grid_usable, grid_usable.inside & (cond <= lim.max_condition))
+    usable_cells = grid_usable.inside & (cond <= lim.max_condition)
+    usable_label = f"the usable workspace (condition <= {lim.max_condition:g})"
+    cmap = clearance_map(g, settings.bodies, grid_usable, usable_cells)
     summary["clearance_usable"] = {"max_condition": lim.max_condition, **cmap.summary()}
-    figures["clearance_map"] = plots.clearance_map(cmap, out, f"the usable workspace (condition <= "
-                                                              f"{lim.max_condition:g})", settings.min_clearance)
+    figures["clearance_map"] = plots.clearance_map(cmap, out, usable_label, settings.min_clearance)
+    # the tool tip's stiffness (no load) at the same witness poses
+    smap = stiffness_map(g, settings.stiffness, settings.bodies.tool, grid_usable, usable_cells)
+    summary["stiffness_usable"] = {"max_condition": lim.max_condition, **smap.summary()}
+    figures["stiffness_map"] = plots.stiffness_map(smap, out, usable_label)
     home = settings.home
     e = study.extents
     h = resolutions[-1]
@@ -127,6 +133,23 @@ def _clearance_text(c: dict) -> str:
                       "* clearance_map.png: the smallest clearance over Y and over Z, and the closest pair's class"])
 
 
+def _stiffness_text(k: dict) -> str:
+    """The report's stiffness bullets: the smallest and the median tip stiffness over the usable cells, and where."""
+    head = (f"* {k['cells']} usable cells (condition <= {k['max_condition']:g}, grid {k['grid_h_m'] * 100:.0f} cm), "
+            f"each at its witness pose, as for the clearance; {k['singular']} witnesses singular (left out)")
+    if k["min_N_per_um"] is None:
+        return head + ": none"
+    q = ", ".join(f"{x:.3f}" for x in k["q"])
+    p = ", ".join(f"{x:.3f}" for x in k["position"])
+    u = ", ".join(f"{x:.3f}" for x in k["weakest_direction"])
+    return "\n".join([head, f"* Smallest translational stiffness at the tool tip: **{k['min_N_per_um']:.3g} N/um** "
+                            f"along ({u}) at o = ({p}) m, q = [{q}]",
+                      f"* Median over the usable cells: **{k['median_N_per_um']:.3g} N/um**",
+                      "* stiffness_map.png: the smallest over Y and over Z (N/um, log scale) and the cells' "
+                      "distribution. The figure is min_translational_stiffness (no load; the smallest eigenvalue "
+                      "of K_tool's translational block, the platform's turning held)"])
+
+
 def _dynamics_table(d: dict) -> str:
     """Markdown table: largest |effort| without and with the mass model, and the mass model's share."""
     names = ("Fa1 (N)", "Fa2 (N)", "Fa3 (N)", "T_alpha (N m)", "T_lambda (N m)", "Fc (N)")
@@ -180,7 +203,11 @@ W itself comes from the exact membership test. See construction.png.
 
 ## Clearance over the usable workspace (the body model, docs/clearance.md)
 
-""" + _clearance_text(s["clearance_usable"]) + f"""
+""" + _clearance_text(s["clearance_usable"]) + """
+
+## Tool-tip stiffness over the usable workspace (the lumped-spring model, docs/stiffness.md)
+
+""" + _stiffness_text(s["stiffness_usable"]) + f"""
 
 ## Example trajectory (demo trajectory, 10 s, paper's load F = (-20, 30, 60) kN, T = (-300, -300, 1000) N m)
 

@@ -15,14 +15,17 @@ raises: an error is a design with status `failed` and the error in `reason`.
 * peak_effort     the largest |Fa_i| (N, Eq. 12b) over the task's poses under its load (the paper's by default)
 * min_clearance   the smallest clearance (m, core.clearance with the design's bodies) over the usable_volume's
                   cells, each at its witness pose (the membership test's first feasible orientation); to maximise
+* stiffness       the smallest translational stiffness at the tool tip (N/m, no load: core.stiffness's
+                  min_translational_stiffness with the design's stiffness.* and tool.*) over the same cells at the
+                  same witness poses (analysis.stiffness_map, the report's map); to maximise
 
 The constraint `clearance` (m) filters the workspace as `upu5dof workspace --clearance` does (a cell counts when its
 witness pose is that clear; core.membership) and holds the task's poses to it.
 A design is `infeasible` when its workspace under the constraints is empty, or when a task pose is outside its
-limits or constraints or has a condition number above limits.max_condition, or when min_clearance is asked for and
-no cell is usable. Without workspace objectives the workspace is not computed (a design that reaches every task
-pose has a non-empty workspace); without any objective only the parameters are validated (what the overhead
-benchmark measures).
+limits or constraints or has a condition number above limits.max_condition, or when min_clearance or stiffness is
+asked for and no cell is usable. Without workspace objectives the workspace is not computed (a design that reaches
+every task pose has a non-empty workspace); without any objective only the parameters are validated (what the
+overhead benchmark measures).
 """
 from __future__ import annotations
 
@@ -36,7 +39,9 @@ import numpy as np
 #: Environment variable of a worker process: the numba threads its tasks use (set by the LocalCluster to
 #: cores / workers; unset: numba's own default, NUMBA_NUM_THREADS or every core).
 THREADS_ENV = "UPU5DOF_NUMBA_THREADS"
-WORKSPACE_OBJECTIVES = ("volume", "usable_volume", "mean_condition", "min_clearance")
+WORKSPACE_OBJECTIVES = ("volume", "usable_volume", "mean_condition", "min_clearance", "stiffness")
+#: The objectives over the usable cells (they need usable_cells' flags).
+USABLE_OBJECTIVES = ("usable_volume", "min_clearance", "stiffness")
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,16 @@ def min_clearance(geom, bodies, grid, flags) -> Optional[float]:
     from ..core.clearance import clearance_batch
     q = grid.witness[grid.inside][flags]
     return float(np.min(clearance_batch(geom, bodies, q).distance)) if len(q) else None
+
+
+def min_stiffness(settings, grid, flags) -> Optional[float]:
+    """The smallest translational stiffness at the tool tip (N/m, no load) over the cells of grid.inside whose
+    `flags` are set, at their witness poses (analysis.stiffness_map: singular witnesses left out); None when no cell
+    is flagged (or every flagged witness is singular)."""
+    from ..analysis.stiffness_map import stiffness_map
+    mask = grid.inside.copy()
+    mask[grid.inside] = flags
+    return stiffness_map(settings.geometry, settings.stiffness, settings.bodies.tool, grid, mask).worst
 
 
 def mean_condition(geom, limits, grid, options) -> float:
@@ -176,12 +191,13 @@ def evaluate_design(values: Mapping[str, float], job: EvaluationJob) -> Dict[str
                 return done("infeasible", "empty workspace under the constraints")
             geom, lim, fine = settings.geometry, settings.limits, study.grids[-1]
             flags = None
-            if "usable_volume" in job.objectives or "min_clearance" in job.objectives:
+            if any(name in job.objectives for name in USABLE_OBJECTIVES):
                 flags = usable_cells(geom, lim, fine, lim.max_condition, options)
             values_of = {"volume": lambda: summary["volume_m3"],
                          "usable_volume": lambda: usable_volume(geom, lim, fine, lim.max_condition, options, flags),
                          "mean_condition": lambda: mean_condition(geom, lim, study.grids[0], options),
-                         "min_clearance": lambda: min_clearance(geom, settings.bodies, fine, flags)}
+                         "min_clearance": lambda: min_clearance(geom, settings.bodies, fine, flags),
+                         "stiffness": lambda: min_stiffness(settings, fine, flags)}
             for name in WORKSPACE_OBJECTIVES:
                 if name in job.objectives:
                     value = values_of[name]()
@@ -189,9 +205,11 @@ def evaluate_design(values: Mapping[str, float], job: EvaluationJob) -> Dict[str
             if out.get("mean_condition") == float("inf"):
                 return done("infeasible", "no workspace cell has a sampled feasible orientation (mean_condition "
                                           "undefined)")
-            if "min_clearance" in job.objectives and out["min_clearance"] is None:
-                return done("infeasible", "no usable workspace cell (condition <= limits.max_condition): "
-                                          "min_clearance undefined")
+            for name in ("min_clearance", "stiffness"):
+                if name in job.objectives and out[name] is None:
+                    return done("infeasible", "no usable workspace cell (condition <= limits.max_condition)"
+                                              + (" with a regular witness pose" if name == "stiffness" else "")
+                                              + f": {name} undefined")
         return done("ok")
     except Exception as exc:                     # noqa: BLE001  (a failed design is a result, the sweep goes on)
         return done("failed", f"{type(exc).__name__}: {exc}")

@@ -15,7 +15,7 @@ from ..analysis.figures import save_figure  # noqa: E402
 from .spec import DesignSpec  # noqa: E402
 
 UNITS = {"volume": "m$^3$", "usable_volume": "m$^3$", "mean_condition": "unit-free", "peak_effort": "N",
-         "min_clearance": "m"}
+         "min_clearance": "m", "stiffness": "N/m"}
 
 
 def _label(name: str, sense: str) -> str:

@@ -5,6 +5,7 @@ variables:                       # any float parameter of config.PARAMETERS, wit
   geometry.base_side: [0.8, 1.4]
 objectives:                      # each max or min (any of OBJECTIVES)
   volume: max
+  stiffness: max                 # N/m: the smallest tip stiffness over the usable workspace
 constraints:                     # restrict the workspace as `upu5dof workspace` does (CONSTRAINTS)
   min_leg_distance: 0.05         # m  (--min-leg-distance: the leg axes only)
   angle_limit: 1.0472            # rad (--angle-limit)
@@ -33,7 +34,7 @@ from ..core.errors import Upu5dofError
 from ..core.trajectories import PAPER_WRENCH, demo_trajectory
 
 #: Objectives a spec may name (docs/design.md defines each).
-OBJECTIVES = ("volume", "usable_volume", "mean_condition", "peak_effort", "min_clearance")
+OBJECTIVES = ("volume", "usable_volume", "mean_condition", "peak_effort", "min_clearance", "stiffness")
 #: Constraints a spec may name: the `upu5dof workspace` option each one is.
 CONSTRAINTS = {"min_leg_distance": "--min-leg-distance", "angle_limit": "--angle-limit", "clearance": "--clearance"}
 METHODS = ("nsga2", "grid")
