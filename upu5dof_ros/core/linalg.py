@@ -12,7 +12,11 @@ from .validation import first_bad
 
 
 def hat(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Skew-symmetric matrices (..., 3, 3) with hat(a) @ b = a x b (Eq. 13)."""
+    """Skew-symmetric matrices (..., 3, 3) with hat(a) @ b = a x b (Eq. 13); one vector (3,) is built in one call
+    (six indexed writes cost more than the matrix itself on a per-pose path)."""
+    if v.shape == (3,):
+        x, y, z = v.tolist()
+        return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
     H = np.zeros(v.shape[:-1] + (3, 3))
     H[..., 0, 1], H[..., 0, 2] = -v[..., 2], v[..., 1]
     H[..., 1, 0], H[..., 1, 2] = v[..., 2], -v[..., 0]

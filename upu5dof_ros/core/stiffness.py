@@ -137,12 +137,6 @@ def _t(X: NDArray[np.float64]) -> NDArray[np.float64]:
     return X.swapaxes(-1, -2)
 
 
-def _hat3(r: NDArray[np.float64]) -> NDArray[np.float64]:
-    """hat(r) of one vector, built in one call (linalg.hat's cost is its six indexed writes)."""
-    x, y, z = r.tolist()
-    return np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
-
-
 def tip_map(r: NDArray[np.float64]) -> NDArray[np.float64]:
     """A^-1 (..., 6, 6) = [[I, [r]x], [0, I]]: a twist at the tip p = o + r -> the same twist at o."""
     Ainv = np.zeros(r.shape[:-1] + (6, 6))
@@ -257,7 +251,7 @@ def figures(geom, model: StiffnessModel, tool: Tool, q, J, R, s, legs, wrench=No
     k = model.k[:, None]
     r = R @ np.asarray(tool.offset)
     Jt = J.copy()                                                 # J A^-1: the coordinates' rates per tip twist
-    Jt[..., 3:6] += J[..., 0:3] @ (_hat3(r) if r.ndim == 1 else hat(r))
+    Jt[..., 3:6] += J[..., 0:3] @ hat(r)
     K_o = _t(J) @ (k * J)
     if wrench is None and preload is None:
         Jt_inv = np.linalg.inv(Jt)                                # C_tool = Jt^-1 diag(1/k) Jt^-T
