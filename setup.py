@@ -28,6 +28,8 @@ setup(
         (f"share/{package_name}/urdf", glob("urdf/*.urdf")),
         (f"share/{package_name}/rviz", glob("rviz/*.rviz")),
         (f"share/{package_name}/launch", glob("launch/*.launch.py")),
+        # the shipped CAM programs (upu5dof_launch --machine NAME finds them here in an install)
+        (f"share/{package_name}/programs", glob("docs/programs/*.apt")),
     ],
     install_requires=requirements("requirements.txt"),
     # colcon test runs pytest (not unittest) when the test extra names it
@@ -46,6 +48,7 @@ setup(
             "upu5dof_launch = upu5dof_ros.launch:main",
             "upu5dof_demo = upu5dof_ros.nodes.demo_node:main",
             "upu5dof_demo_plan = upu5dof_ros.nodes.demo_plan:main",
+            "upu5dof_demo_machine = upu5dof_ros.nodes.demo_machine:main",
             "upu5dof_sim = upu5dof_ros.nodes.sim_node:main",
         ],
     },

@@ -1,4 +1,4 @@
-"""Issue 19: the cost per pose of the calibrated machine against the nominal one, side by side in one run.
+"""Calibration: the cost per pose of the calibrated machine against the nominal one, side by side in one run.
 
 - FK, one reading vector, every mode: core.forward.forward_displacement vs CalibratedModel.forward;
 - the forward node's per-message work: nodes.tracking.BranchTracker.update (nominal tracking; with calibration also

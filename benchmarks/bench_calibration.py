@@ -1,4 +1,4 @@
-"""Issue 19's accuracy table: calibrate simulated machines (test/machine_truth.py: independent of the package's
+"""The calibration accuracy table: calibrate simulated machines (test/machine_truth.py: independent of the package's
 model; errors of ~1 mm and 0.1 deg) from noisy measured poses with `upu5dof calibrate`, then judge the result on
 held-out poses against the noise-free truth. Also: suggested (D-optimal) against random pose sets.
 

@@ -1,4 +1,4 @@
-"""Issue 19: how far the held-out forward error of bench_calibration.py's 60-pose calibrations is from what the
+"""Calibration: how far the held-out forward error of bench_calibration.py's 60-pose calibrations is from what the
 measurements can give at all. For the same machines, held-out poses and measurements as bench_calibration.py (the
 same seeds and draws), the calibration in process (core.calibration.identify, what `upu5dof calibrate` runs), and
 for each held-out pose the Cramer-Rao expectation of its squared position error, trace(J_p Cov J_p^T) (J_p: the

@@ -1,4 +1,4 @@
-"""The clearance model's cost (issue 27): our compiled model per pose against coal (hpp-fcl's successor) on the
+"""The clearance model's cost: our compiled model per pose against coal (hpp-fcl's successor) on the
 same pairs and the same poses, and the workspace with clearance against the axes-only proxy.
 
 1. Per pose, every checked pair of the default bodies with a part box, on random poses inside the limits:
@@ -181,7 +181,7 @@ def main() -> None:
     args = ap.parse_args()
     settings = load_settings(default_params_file())
     proxy = 2.0 * settings.bodies.cylinder_radius if args.min_leg_distance is None else args.min_leg_distance
-    threshold = settings.min_clearance if args.clearance is None else args.clearance
+    threshold = settings.limits_min_clearance if args.clearance is None else args.clearance
     out = {"backend": backend(), "per_pose": per_pose_rows(settings, args.poses, args.repeat),
            "workspace": workspace_rows(settings, args.h, proxy, threshold)}
     write_json("clearance", out)

@@ -3,7 +3,7 @@
 Runs the launcher for --duration s, once as it is and once beside --hogs busy-loop processes (each a pure Python
 `while True` for the length of the run), and reads the demo's once-a-second lines: the largest position and
 orientation error of the forward node's pose against the demo trajectory, after the first --settle simulated
-seconds. The loop's error comes from set-points that miss a simulation batch (README "upu5dof_sim"), so a busy
+seconds. The loop's error comes from set-points that miss a simulation batch (docs/simulator.md), so a busy
 machine shows it directly.
 
 Run: .venv/bin/python benchmarks/bench_closed_loop.py [--duration 14] [--hogs 2] [--settle 3]

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(ROOT), str(ROOT / "test")]          # test/reference_model.py: the numpy J A + b
 from benchmarks._common import median_time, print_table, write_json  # noqa: E402
 from upu5dof_ros.core.acceleration import velocity_bias_direct  # noqa: E402
-from upu5dof_ros.core.reference import inverse_acceleration  # noqa: E402
 from upu5dof_ros.core.forward import forward_displacement
 from upu5dof_ros.core.motion import track_motion  # noqa: E402
 from upu5dof_ros.core.geometry import Geometry  # noqa: E402
@@ -28,6 +28,7 @@ from upu5dof_ros.core.jacobian import constraint_line, jacobian  # noqa: E402
 from upu5dof_ros.core.kernels import backend  # noqa: E402
 from upu5dof_ros.core.rates import twist_from_rates  # noqa: E402
 from upu5dof_ros.core.solve import solve_inverse, solve_inverse_batch  # noqa: E402
+from reference_model import inverse_acceleration  # noqa: E402
 from upu5dof_ros.core.statics import actuator_efforts  # noqa: E402
 
 GEOM = Geometry()
@@ -43,8 +44,8 @@ def poses(n: int, seed: int = 0) -> np.ndarray:
 def full_chain(q: np.ndarray, V: np.ndarray, A: np.ndarray) -> np.ndarray:
     """IK + J + statics + V^T H V (vector form) + inverse acceleration: the work behind one inverse-node output."""
     ik = inverse_displacement(GEOM, q)
-    line = constraint_line(GEOM, ik)
-    J = jacobian(GEOM, ik)
+    line = constraint_line(ik)
+    J = jacobian(ik)
     f = actuator_efforts(J, WRENCH)
     a_in = inverse_acceleration(J, velocity_bias_direct(GEOM, ik, line, V), A)
     return f + a_in
@@ -71,11 +72,11 @@ def compiled_reference(n: int) -> dict:
     W = np.broadcast_to(WRENCH, (n, 6)).copy()
     legs, J, f, bias = cr.run(GEOM, q, V, W)                       # also compiles
     ik = inverse_displacement(GEOM, q)
-    Jc = jacobian(GEOM, ik)
+    Jc = jacobian(ik)
     fc = actuator_efforts(Jc, WRENCH)
     assert np.abs(legs - ik.legs).max() < 1e-12 and np.abs(J - Jc).max() < 1e-12
     assert (np.abs(f - fc) / np.abs(fc).max(1, keepdims=True)).max() < 1e-9
-    assert np.abs(bias - velocity_bias_direct(GEOM, ik, constraint_line(GEOM, ik), V)).max() < 1e-12
+    assert np.abs(bias - velocity_bias_direct(GEOM, ik, constraint_line(ik), V)).max() < 1e-12
     t_ref = median_time(lambda: cr.run(GEOM, q, V, W), repeat=3)
     rows, out = ([["numba reference (one fused loop, 1 thread)", t_ref, t_ref / n * 1e6, 1.0]],
                  {"reference_s": t_ref})

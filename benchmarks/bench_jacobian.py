@@ -63,13 +63,13 @@ def fd_jacobian(q, h=1e-6):
 def main() -> None:
     n = 10_000
     q = poses(n, 7)
-    Ja = jacobian(GEOM, inverse_displacement(GEOM, q))
+    Ja = jacobian(inverse_displacement(GEOM, q))
     Jf = fd_jacobian(q)
     err = np.abs(Jf - Ja).max(axis=(-1, -2))
-    t_an_batch = median_time(lambda: jacobian(GEOM, inverse_displacement(GEOM, q)), repeat=3) / n
+    t_an_batch = median_time(lambda: jacobian(inverse_displacement(GEOM, q)), repeat=3) / n
     t_fd_batch = median_time(lambda: fd_jacobian(q), repeat=3) / n
     m = 300
-    t_an_one = median_time(lambda: [jacobian(GEOM, inverse_displacement(GEOM, x)) for x in q[:m]], repeat=3) / m
+    t_an_one = median_time(lambda: [jacobian(inverse_displacement(GEOM, x)) for x in q[:m]], repeat=3) / m
     t_fd_one = median_time(lambda: [fd_jacobian(x) for x in q[:m]], repeat=3) / m
     rows = [["analytic, batch", t_an_batch * 1e6, "-"], ["central FD (h = 1e-6), batch", t_fd_batch * 1e6,
                                                         f"{np.median(err):.1e} median, {err.max():.1e} max"],

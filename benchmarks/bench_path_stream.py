@@ -1,4 +1,4 @@
-"""Streamed set-points while the inverse node plans a target/path (issue 20: delayed by at most 50 ms).
+"""Streamed set-points while the inverse node plans a target/path (the goal: delayed by at most 50 ms).
 
 The inverse node runs as its own process. This script streams target/pose at --rate Hz for --duration s and, every
 --every s, sends a 6-waypoint target/path (docs/plan_example.yaml, its load as target/wrench). Each pose's delay is

@@ -1,4 +1,4 @@
-"""Streamed set-point latency while the inverse node solves a 10 000-point target/trajectory (issue 9 item 12).
+"""Streamed set-point latency while the inverse node solves a 10 000-point target/trajectory.
 
 The inverse node runs as its own process. The driver streams poses at --rate for --duration seconds and, half-way,
 publishes one --points-point plan. It reports the latency of the streamed commands in the quiet first half and

@@ -40,7 +40,7 @@ def main() -> None:
         j = Jogger()
         q = None
         for _ in range(args.steps):
-            sol = j.step(settings, solver, q, twist, wrench)
+            sol = j.step(settings, q, twist, wrench)
             q = sol.q
 
     qs = np.array(settings.home) + np.zeros((args.steps, 5))

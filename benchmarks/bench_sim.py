@@ -1,4 +1,4 @@
-"""The simulator's speed and its real-time behaviour (issue 11's numbers), on one core.
+"""The simulator's speed and its real-time behaviour, on one core.
 
 1. Core: Simulator.step at 1 kHz (RK4, position servo with feed-forward along the demo trajectory), steps per
    second of wall time = the real-time factor it could reach.

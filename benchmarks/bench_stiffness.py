@@ -1,4 +1,4 @@
-"""Stiffness (core.stiffness, issue 30): one pose's K and tip figures per call, and the batch map per pose.
+"""Stiffness (core.stiffness): one pose's K and tip figures per call, and the batch map per pose.
 
 Rows: solve_inverse alone (the chain every path starts from), stiffness_at on a solved pose (the stiffness part:
 K at o and at the tip, C_tool, the weakest direction; goal <= 10 us), stiffness() in one call (chain + figures),

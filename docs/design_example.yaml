@@ -1,6 +1,6 @@
 # A design sweep around the paper's prototype for `upu5dof design` (docs/design.md): 3 x 3 x 3 = 27 designs.
 #   .venv/bin/upu5dof design docs/design_example.yaml --out design_out/
-variables:                       # float parameters of the table (README "Parameters"), each [min, max]
+variables:                       # float parameters of the table (docs/parameters.md), each [min, max]
   geometry.base_side: [0.9, 1.1]         # L (m); the prototype's 1.0
   geometry.platform_side: [0.5, 0.7]     # l (m); 0.6
   limits.leg_max: [1.25, 1.35]           # r_max (m); 1.3

@@ -12,11 +12,11 @@
       alpha: [-0.6, 0.6]    # rad
       beta: [-0.6, 0.6]     # rad
       lambda: [-0.6, 0.6]   # rad
-      max_condition: 1000.0 # unit-free condition number of J (see README)
+      max_condition: 1000.0 # unit-free condition number of J (docs/parameters.md)
       max_speed: 100.0      # m/s: largest |v| + e |omega| of a target twist (e = platform radius)
       max_acceleration: 1.0e+4  # m/s^2: largest |a| + e |omega_dot| of a target acceleration
       max_wrench: 1.0e+7    # N: largest |F| + |T| / e of a target wrench
-      # The drives, r1 r2 r3 then alpha lambda (docs/planning.md "Limits"); 1e6 and up = no limit in practice.
+      # The drives, r1 r2 r3 then alpha lambda (docs/planning.md "The limits"); 1e6 and up = no limit in practice.
       actuator_velocity: [0.2, 0.2, 0.2, 0.5, 0.5]        # m/s (electric cylinders), rad/s
       actuator_acceleration: [1.0, 1.0, 1.0, 2.0, 2.0]    # m/s^2, rad/s^2
       actuator_effort: [8.0e+5, 8.0e+5, 8.0e+5, 2.0e+5, 5.0e+5]   # N, N m: the demo with the paper's load fits
@@ -73,11 +73,11 @@
     tf:
       publish: true               # forward node: base_frame -> platform on /tf (false with robot_state_publisher)
     max_trajectory_points: 10000  # largest target/trajectory accepted
-    controller:                   # outputs for ros2_control (README: "Driving ros2_control controllers")
+    controller:                   # outputs for ros2_control (docs/nodes.md "Driving ros2_control controllers")
       fields: [positions]         # controller/joint_trajectory: any of positions, velocities, accelerations, effort
       time_from_start: 0.02       # s, of a streamed set-point (header stamp 0 = start now)
       commands: positions         # controller/commands (Float64MultiArray): positions | velocities | effort
-    dynamics:                     # mass model (README "Inverse dynamics"); all masses 0 = statics (Eq. 12b)
+    dynamics:                     # mass model (docs/dynamics.md); all masses 0 = statics (Eq. 12b)
       gravity: [0.0, 0.0, -9.81]  # m/s^2, base frame
       platform:
         mass: 0.0                 # kg
@@ -90,11 +90,11 @@
         upper_mass: 0.0           # kg, the piston rod, hinged at a_i
         upper_com: 0.0            # m, from a_i towards A_i
         upper_inertia: [0.0, 0.0] # kg m^2: transverse, axial
-    sim:                          # the simulated machine, upu5dof_sim (README "Simulator")
+    sim:                          # the simulated machine, upu5dof_sim (docs/simulator.md)
       rate: 1000.0                # Hz, fixed-step RK4
       publish_rate: 100.0         # Hz (simulated time): joint_states, /clock, markers
       command_interface: position # position | velocity | effort
-      kp: [1.3e+7, 1.3e+7, 1.3e+7, 2.05e+7, 1.8e+6]  # N/m, N m/rad (see README "Simulator")
+      kp: [1.3e+7, 1.3e+7, 1.3e+7, 2.05e+7, 1.8e+6]  # N/m, N m/rad (see docs/simulator.md)
       kd: [8000.0, 8000.0, 8000.0, 1.2e+4, 1200.0]   # N s/m, N m s/rad (RK4-stable at 1 kHz)
       # (the drives saturate at limits.actuator_effort)
       external_wrench: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]        # N, N m at o, until target/wrench arrives

@@ -39,9 +39,10 @@ if [ "${UPU5DOF_TEST_DEPS:-0}" = 1 ]; then
     echo "$TEST_WANT" > "$TEST_STAMP"
   fi
 fi
-# The package itself, non-editable (an editable install drops data_files: see README), reinstalled only when its
-# files changed; then its kernels are compiled once into the installed copy's numba cache (about a minute), so that
-# the first node start is not the one that pays for it.
+# The package itself, non-editable (an editable install drops data_files: see docs/dependencies.md), reinstalled
+# only when its files changed; then its kernels are compiled once into the installed copy's numba cache (how long:
+# docs/dynamics.md "Compiled kernels, and the same code without a compiler"), so that the first node start is not
+# the one that pays for it.
 PKG_WANT="$(cd "$ROOT" && cat setup.py setup.cfg package.xml requirements.txt requirements-test.txt \
   $(find upu5dof_ros msg_config resource -type f -not -path '*/__pycache__/*' | sort) | sha256sum | cut -d' ' -f1)"
 if [ "$(cat "$VENV/.package.sha" 2>/dev/null || true)" != "$PKG_WANT" ]; then

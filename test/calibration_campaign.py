@@ -1,4 +1,4 @@
-"""A simulated measurement campaign on an independent true machine (test/machine_truth.py), for issue 19's tests
+"""A simulated measurement campaign on an independent true machine (test/machine_truth.py), for the calibration tests
 and benchmarks/bench_calibration.py: a built machine with errors, the poses a tracker would measure (with noise,
 optionally position-only or with gross outliers) and held-out poses to judge a calibration by.
 

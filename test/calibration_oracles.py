@@ -1,4 +1,4 @@
-"""Oracles and fixtures shared by test_calibration.py and test_calibration_identify.py (issue 19): poses away
+"""Oracles and fixtures shared by test_calibration.py and test_calibration_identify.py: poses away
 from singularities and folds, readings, random error vectors, the independent true machine (machine_truth) built
 from a packed calibrated model, and pose comparisons."""
 from pathlib import Path

@@ -1,9 +1,9 @@
 """An independent energy model of the seven bodies, for the inverse-dynamics tests.
 
 Positions and orientations come from the geometry alone (elementary rotations, Eq. 3's joint layout, Eq. 4c);
-velocities are finite differences of them. Nothing here calls core.dynamics or core.kernels. The conventions are the
-README's: leg bodies are axisymmetric; the SPS legs do not spin about their axis (omega = u x u_dot); the UPU leg's
-orientation is Rz(alpha) Rx(theta), theta the tilt of the leg in the plane normal to c = Rz(alpha) x.
+velocities are finite differences of them. Nothing here calls core.dynamics or core.kernels. The conventions are
+docs/dynamics.md's: leg bodies are axisymmetric; the SPS legs do not spin about their axis (omega = u x u_dot); the
+UPU leg's orientation is Rz(alpha) Rx(theta), theta the tilt of the leg in the plane normal to c = Rz(alpha) x.
 """
 from __future__ import annotations
 

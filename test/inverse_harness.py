@@ -1,5 +1,5 @@
 """The inverse node's test harness: one InverseNode per test module through real DDS, and the message helpers
-the inverse-node tests share (test_inverse_node.py, test_inverse_plans.py)."""
+the inverse-node tests share (test_inverse_node.py, test_inverse_plans.py, test_tool_path.py)."""
 
 import numpy as np
 import pytest

@@ -13,7 +13,6 @@ import sys
 import numpy as np
 
 from upu5dof_ros.core.acceleration import velocity_bias_direct
-from upu5dof_ros.core.reference import inverse_acceleration, project_acceleration
 from upu5dof_ros.core.dynamics import MassModel, actuator_dynamics, inverse_dynamics
 from upu5dof_ros.core.forward import forward_displacement
 from upu5dof_ros.core.motion import track_motion
@@ -24,6 +23,7 @@ from upu5dof_ros.core.singularity import condition_number
 from upu5dof_ros.core.solve import solve_inverse, solve_inverse_batch
 from upu5dof_ros.core.motion import forward_modes, mode_motion
 from upu5dof_ros.core.statics import actuator_efforts
+from reference_model import inverse_acceleration, project_acceleration
 
 #: (L, l): the prototype, a large base with a small platform, and a small machine (metres).
 GEOMETRIES = ((1.0, 0.6), (2.0, 0.5), (0.3, 0.25))
@@ -56,8 +56,8 @@ def evaluate(geom: Geometry, seed: int = 7) -> dict:
     out: dict = {"q": q}
     # batch path, projection as the policy 'project' does it
     ik = inverse_displacement(geom, q)
-    line = constraint_line(geom, ik)
-    J = jacobian(geom, ik)
+    line = constraint_line(ik)
+    J = jacobian(ik)
     Vp = project_twist(J, V)
     bias = velocity_bias_direct(geom, ik, line, Vp)
     Ap = project_acceleration(J, bias, A)

@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 from helpers import GEOM, QD_STAR, QDD_STAR, Q_STAR, Trajectory, random_poses
+from reference_model import (acceleration_residual, constraint_hessian, hessian, inverse_acceleration,
+                             project_acceleration, velocity_bias)
 
 from upu5dof_ros.core.acceleration import forward_acceleration, velocity_bias_direct
-from upu5dof_ros.core.reference import (acceleration_residual, constraint_hessian, hessian, inverse_acceleration,
-                                        project_acceleration, velocity_bias)
 from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import constraint_line, jacobian
 from upu5dof_ros.core.linalg import hat
@@ -15,8 +15,8 @@ pytestmark = pytest.mark.core
 
 def parts(q):
     ik = inverse_displacement(GEOM, q)
-    line = constraint_line(GEOM, ik)
-    return ik, line, jacobian(GEOM, ik), hessian(GEOM, ik, line)
+    line = constraint_line(ik)
+    return ik, line, jacobian(ik), hessian(GEOM, ik, line)
 
 
 def trajectories(seed, n):
@@ -109,7 +109,7 @@ def test_batch_equals_loop():
     q = random_poses(rng, 100)
     V = rng.normal(size=(100, 6))
     ik = inverse_displacement(GEOM, q)
-    line = constraint_line(GEOM, ik)
+    line = constraint_line(ik)
     Hb = hessian(GEOM, ik, line)
     biases = velocity_bias(Hb, V)
     for k in range(len(q)):
@@ -122,6 +122,6 @@ def test_direct_bias_equals_hessian_quadratic_form():
     q = random_poses(rng, 500)
     V = rng.normal(size=(500, 6))
     ik = inverse_displacement(GEOM, q)
-    line = constraint_line(GEOM, ik)
+    line = constraint_line(ik)
     np.testing.assert_allclose(velocity_bias_direct(GEOM, ik, line, V), velocity_bias(hessian(GEOM, ik, line), V),
                                rtol=1e-12, atol=1e-12)

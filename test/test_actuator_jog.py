@@ -1,4 +1,4 @@
-"""Joint-space jogging (issue 29 item 9): actuator rates in a sensor_msgs/JointState's velocity field on
+"""Joint-space jogging: actuator rates in a sensor_msgs/JointState's velocity field on
 target/actuator_jog, by joint name in any order (the actuators not named at rate 0), jogged within the same limits as
 a twist (V = J^-1 [w; 0] into core.jog's step: uniform velocity scaling, stroke/angle braking, the acceleration
 ramp, the conditioning and the clearance slowdown) with the same servo.timeout; unknown names, NaN and other bad
@@ -40,7 +40,7 @@ def test_actuator_rates_become_the_twist_that_moves_the_actuators_so():
 def run(command, steps, settings=SETTINGS, start=None, clearance=None):
     jogger, q, out = Jogger(), start, []
     for _ in range(steps):
-        q = jogger.step(settings, None, q, command, None, clearance).q
+        q = jogger.step(settings, q, command, None, clearance).q
         out.append((q, jogger.rates.copy()))
     return np.array([o[0] for o in out]), np.array([o[1] for o in out])
 
@@ -85,12 +85,12 @@ def test_the_actuator_jog_stops_at_the_stroke_and_before_a_collision():
     towards = twist_from_rates(GEOM, near, (p1 - near) / np.abs(p1 - near).max() * 0.3)
     w = (solve_inverse(GEOM, near).J @ towards)[:5]
     model = ClearanceModel(GEOM, fat)
-    rule = JogClearance(model, SETTINGS.min_clearance, SETTINGS.servo.clearance_slowdown)
+    rule = JogClearance(model, SETTINGS.limits_min_clearance, SETTINGS.servo.clearance_slowdown)
     q, rates = run(JogCommand("actuators", w), 300 if JIT else 60, start=near, clearance=rule)
     d = np.array([model.distance(x) for x in q])
-    assert d.min() >= SETTINGS.min_clearance and d[0] > d[-1]
+    assert d.min() >= SETTINGS.limits_min_clearance and d[0] > d[-1]
     if JIT:
-        assert d[-1] - SETTINGS.min_clearance < 1e-4 and np.abs(rates[-1]).max() < 1e-4
+        assert d[-1] - SETTINGS.limits_min_clearance < 1e-4 and np.abs(rates[-1]).max() < 1e-4
 
 
 @pytest.mark.parametrize("fields, reason", [

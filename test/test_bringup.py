@@ -1,4 +1,4 @@
-"""launch/bringup.launch.py (issue 29 item 1): the machine behind ros2_control as Jazzy starts it.
+"""launch/bringup.launch.py: the machine behind ros2_control as Jazzy starts it.
 
 launch, launch_ros, controller_manager, the topic hardware plugin and robot_state_publisher are not on PyPI, so the
 launch file runs against stand-ins of launch and launch_ros (test_launch's) and what it builds is checked against

@@ -1,4 +1,4 @@
-"""Issue 19's calibrated kinematics (core/calibration) against oracles that do not come from it.
+"""The calibrated kinematics (core/calibration) against oracles that do not come from it.
 
 - All zero is the nominal machine: the calibrated FK and IK equal the package's closed forms; a configuration
   without calibration.* takes the nominal code path (no model at all).

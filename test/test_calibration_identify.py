@@ -1,4 +1,4 @@
-"""Issue 19's identification, MEASUREMENTS.yaml and `upu5dof calibrate`, against oracles that do not come from them
+"""Calibration: identification, MEASUREMENTS.yaml and `upu5dof calibrate`, against oracles that do not come from them
 (sections 5-8; sections 1-4, the calibrated kinematics, are in test_calibration.py).
 
 5. The reported covariance is honest: with a truth inside the identifiable subspace and Gaussian noise of the

@@ -1,4 +1,4 @@
-"""Issue 19: both nodes on a calibrated machine, through real DDS, started with a parameter file that
+"""Calibration: both nodes on a calibrated machine, through real DDS, started with a parameter file that
 `upu5dof calibrate` wrote (the calibration.* block): upu5dof_forward publishes the calibrated machine's measured
 frame and the calibrated URDF's joint values; upu5dof_inverse commands the readings that put the measured frame at
 a target pose, refuses a pose off the calibrated 5-D pose set under 'reject' and projects it under 'project'.

@@ -1,4 +1,4 @@
-"""Regression tests for what a review of issue 19's code found (2026-12-23), one per bug."""
+"""Regression tests for what a review of the calibration code found (2026-12-23), one per bug."""
 import pickle
 
 import numpy as np

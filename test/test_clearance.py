@@ -1,8 +1,8 @@
-"""The clearance model (core.clearance over kernels.distance) against independent oracles (clearance_oracles):
-every primitive distance against exact face enumeration and sampled scipy minimisation, the whole model against
-coal on random poses and random bodies, the pair table against issue 27's rules written out by hand, one colliding
-pose per pair class with its depth derived on paper, the checks built on it (first_below, check, plan_path) and
-bad bodies."""
+"""The clearance model (core.clearance over kernels.distance) against independent oracles (clearance_oracles): every
+primitive distance against exact face enumeration and sampled scipy minimisation, the whole model against coal on random
+poses and random bodies, the pair table against the pair rules (docs/clearance.md "The pairs") written out by hand, one
+colliding pose per pair class with its depth derived on paper, the checks built on it (first_below, check, plan_path)
+and bad bodies."""
 import numpy as np
 import pytest
 from clearance_oracles import (CoalScene, box_depth_sampled, capsule_box, hull_distance, motions, moved,
@@ -262,7 +262,7 @@ def test_batch_equals_single_poses():
     assert clearance_batch(G, bodies, np.zeros((0, 5))).distance.shape == (0,)
 
 
-# -- the pair table, by hand from issue 27's rules -----------------------------------------------------------------
+# -- the pair table, by hand from the pair rules (docs/clearance.md "The pairs") ----------------------------------
 
 LEGS = [f"r{i}_{part}" for i in (1, 2, 3) for part in ("cylinder", "rod")]
 #: Every pair of bodies not joined by a joint: the legs' parts with each other except a leg's own cylinder and rod;

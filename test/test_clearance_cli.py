@@ -1,4 +1,4 @@
-"""The clearance model on the command line (issue 27): `inverse` and `forward` report each pose's clearance (checked
+"""The clearance model on the command line: `inverse` and `forward` report each pose's clearance (checked
 against coal through the independent oracles of clearance_oracles) and warn below limits.min_clearance like a pose
 outside the limits; `plan` refuses a path through a collision at its first s; `workspace --clearance` is the
 workspace filtered at the witness poses; the report's clearance map; `design`'s clearance constraint and
@@ -79,7 +79,7 @@ def test_inverse_reports_the_clearance_its_pair_and_points(capsys):
         assert_clearance(c, settings, q)
         p1, p2 = np.array(c["points"])
         assert np.linalg.norm(p1 - p2) == pytest.approx(abs(c["distance"]), abs=1e-9)   # base frame, on the bodies
-        assert c["distance"] > settings.min_clearance and not any("clearance" in w for w in r["warnings"])
+        assert c["distance"] > settings.limits_min_clearance and not any("clearance" in w for w in r["warnings"])
     c = run_json(capsys, "inverse", "--q", *HOME)["clearance"]
     code, out, _ = run(capsys, "inverse", "--q", *HOME)
     assert code == 0 and f"\nclearance: {c['distance'] * 1e3:.3f} mm between {c['pair'][0]} and {c['pair'][1]}\n" in out
@@ -156,12 +156,12 @@ def test_plan_through_a_collision_is_refused_at_its_first_s(capsys, tmp_path):
     scene = CoalScene(settings.geometry, settings.bodies)
     placed = scene.update(path.q(s))
     d = scene.distance(body, "spindle")[0]
-    assert d == pytest.approx(reported, abs=2e-6) and d < settings.min_clearance
+    assert d == pytest.approx(reported, abs=2e-6) and d < settings.limits_min_clearance
     a, b = placed[body], placed["spindle"]
     brute = np.sqrt(segment_segment_brute(a.core[0], a.core[1], b.core[0], b.core[1])) - a.radius - b.radius
     assert brute == pytest.approx(d, abs=1e-6)
     for x in np.linspace(0.0, s - 0.05, 25):                        # clear before it
-        assert coal_clearance(settings, path.q(x))[0] >= settings.min_clearance
+        assert coal_clearance(settings, path.q(x))[0] >= settings.limits_min_clearance
     off = config(tmp_path, "off.yaml", bodies={"spindle_radius": 0.3, "spindle_length": 0.45},
                  limits={"check_clearance": False})
     assert run(capsys, "plan", example, "--config", off, "--json")[0] == 0
@@ -234,7 +234,7 @@ def test_clearance_map_of_the_usable_workspace(long_spindle, tmp_path):
     assert summary["cells"] == int(mask.sum()) and summary["pair"] == list(cmap.worst.pair)
     assert sum(summary["pair_classes"].values()) == pytest.approx(1.0)
     assert pair_class(("r1_cylinder", "spindle")) == "cylinder-spindle" == pair_class(("r3_cylinder", "spindle"))
-    img = mpimg.imread(plots.clearance_map(cmap, tmp_path, "the usable workspace", s.min_clearance))
+    img = mpimg.imread(plots.clearance_map(cmap, tmp_path, "the usable workspace", s.limits_min_clearance))
     assert img.shape[0] > 200 and img.std() > 0.01
 
 

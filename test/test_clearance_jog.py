@@ -1,4 +1,4 @@
-"""Jogging near a collision (issue 27, MoveIt Servo's collision check): core.jog slows a jog that closes in on
+"""Jogging near a collision (MoveIt Servo's collision check): core.jog slows a jog that closes in on
 another body through servo.clearance_slowdown to a stop at limits.min_clearance, never below it, holds a step that
 would still cross it (naming the pair), and does not slow a jog away from it; through the inverse node, the jog's
 set-points on platform/clearance do the same. The collision is built with a long, fat spindle (as in
@@ -26,7 +26,7 @@ from upu5dof_ros.nodes.messages import fill_pose, fill_twist
 
 SETTINGS = load_settings()
 LIM, DRIVES, DT = SETTINGS.limits, SETTINGS.actuator_limits, 1.0 / SETTINGS.servo.rate
-D_MIN, D_SLOW = SETTINGS.min_clearance, SETTINGS.servo.clearance_slowdown
+D_MIN, D_SLOW = SETTINGS.limits_min_clearance, SETTINGS.servo.clearance_slowdown
 FAT = dataclasses.replace(SETTINGS.bodies, spindle_length=0.45, spindle_radius=0.08)
 HOME = np.array(SETTINGS.home)
 P1 = np.array([0.455, -0.294, -0.329, -0.239, 1.078])

@@ -1,4 +1,4 @@
-"""limits.min_clearance in the nodes through real DDS (issue 27): the inverse node refuses a target, a trajectory
+"""limits.min_clearance in the nodes through real DDS: the inverse node refuses a target, a trajectory
 point and a path whose clearance is below it (log + /diagnostics naming the pair, no command on any output),
 publishes platform/clearance for what it commands, accepts everything with limits.check_clearance false, rebuilds
 its model on a parameter change; the simulator stops at bodies that interpenetrate. The collisions are built with a

@@ -1,8 +1,8 @@
 """As a ROS user builds it: `colcon build` and `colcon test` in a workspace (colcon from PyPI, requirements.txt).
 
-Regression (issue 9 item 5): `colcon test` fell back to unittest and reported 0 tests; setup.py's test extra names
+Regression: `colcon test` fell back to unittest and reported 0 tests; setup.py's test extra names
 pytest now, so colcon runs the suite with pytest. Here a quick subset of it, in a temporary workspace.
-And the dependencies colcon reads (issue 29 item 12): package.xml's keys, launch and launch_ros among them; setup.py's
+And the dependencies colcon reads: package.xml's keys, launch and launch_ros among them; setup.py's
 install_requires (PyPI names, the runtime set) do not leak into colcon's dependency graph.
 """
 import os

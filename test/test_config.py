@@ -50,7 +50,7 @@ def test_node_sections_override_and_unknown_names_refused(tmp_path):
 
 
 def test_params_file_found_through_the_ament_index(tmp_path, monkeypatch):
-    """Regression (issue 9 item 7): after a colcon install the launcher looked only under sys.prefix; the package's
+    """Regression: after a colcon install the launcher looked only under sys.prefix; the package's
     share folder comes from the ament index (AMENT_PREFIX_PATH of a sourced workspace)."""
     from upu5dof_ros.config import params_file_candidates
     prefix = tmp_path / "install" / "upu5dof_ros"
@@ -92,7 +92,7 @@ def test_dynamics_example_is_the_steel_parts_its_comments_describe():
     ("motion.online_filter", "kalman", "motion.online_filter"),
 ])
 def test_settings_jtc_would_reject_are_refused(name, value, match):
-    """Regression (issue 18): controller.fields [effort] (JTC rejects every such point) and
+    """Regression: controller.fields [effort] (JTC rejects every such point) and
     controller.time_from_start 0 (every set-point a step) were accepted."""
     from upu5dof_ros.config import settings_from_values
     with pytest.raises(Exception, match=match):

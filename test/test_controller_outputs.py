@@ -49,7 +49,7 @@ def streamed(h, topic, msg_type, twist=None):
 
 
 def test_actuator_command_is_refused_by_jtc_but_controller_trajectory_is_accepted(h):
-    """Regression (issue 9 item 1): actuator/command ends in the past (past stamp, time_from_start 0) and carries
+    """Regression: actuator/command ends in the past (past stamp, time_from_start 0) and carries
     effort, so a JTC refuses it; controller/joint_trajectory with the defaults is accepted: stamp 0, positions only,
     time_from_start = controller.time_from_start."""
     V = Trajectory(GEOM, HOME, QD, QDD).twist()
@@ -70,7 +70,8 @@ def test_actuator_command_is_refused_by_jtc_but_controller_trajectory_is_accepte
 
 def test_streamed_velocities_need_nonzero_end_velocity_allowed(h, params):
     """With velocities selected a moving set-point is refused by a default JTC and accepted with
-    allow_nonzero_velocity_at_trajectory_end: true (README); the rates are J V (finite differences)."""
+    allow_nonzero_velocity_at_trajectory_end: true (docs/nodes.md "Driving ros2_control controllers"); the rates are
+    J V (finite differences)."""
     params(controller__fields=["positions", "velocities"], controller__time_from_start=0.5)
     tr = Trajectory(GEOM, HOME, QD, QDD)
     out = streamed(h, "controller/joint_trajectory", JointTrajectory, tr.twist())

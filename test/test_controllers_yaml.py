@@ -1,4 +1,4 @@
-"""msg_config/ros2_controllers.yaml (issue 29 item 3): generated from the URDF's joint names (upu5dof_ros.controllers,
+"""msg_config/ros2_controllers.yaml: generated from the URDF's joint names (upu5dof_ros.controllers,
 `upu5dof controllers`), the shipped file equal to the generator's output, every key it sets one that the Jazzy
 controller declares, per-joint path and goal tolerances, prefixed names, a forward_position_controller example.
 

@@ -83,7 +83,7 @@ def test_rviz_config_shows_the_nodes_topics():
     assert manager["Global Options"]["Fixed Frame"] == defaults()["base_frame"]
     topics = {d["Class"].split("/")[-1]: d.get("Topic", d.get("Description Topic", {})).get("Value")
               for d in manager["Displays"]}
-    # relative names (issue 18): rviz2 in a namespace (-r __ns:=/robot1) shows that machine's topics
+    # relative names: rviz2 in a namespace (-r __ns:=/robot1) shows that machine's topics
     assert topics["RobotModel"] == "robot_description"
     assert topics["MarkerArray"] == "markers" and topics["Wrench"] == "constraint/wrench"
 

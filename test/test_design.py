@@ -193,6 +193,19 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def wait_for_port(port: int, timeout: float = 60.0) -> None:
+    """Until something listens on 127.0.0.1:port (a scheduler started on a busy machine takes seconds)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=1.0):
+                return
+        except OSError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.1)
+
+
 def descendants(*procs):
     out = []
     for p in procs:
@@ -259,6 +272,7 @@ def test_same_results_on_1_and_2_workers_and_on_a_separately_started_scheduler(g
                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     procs = [workers, sched]
     try:
+        wait_for_port(port)                          # then the command's own 5 s connect timeout applies
         address = f"tcp://127.0.0.1:{port}"
         far = sweep(capsys, spec, tmp_path / "far", "--scheduler", address, "--workers", "2")
         assert far["workers"] == 2

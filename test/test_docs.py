@@ -1,4 +1,4 @@
-"""The documentation stays true (issue 17): docs/parameters.md is the generator's output, the README is a front
+"""The documentation stays true: docs/parameters.md is the generator's output, the README is a front
 door of at most 12 KB whose Quick start has exactly its two commands, and every relative link of the README and of
 docs/*.md reaches a file (and, for an anchor into a Markdown file, a heading of that slug)."""
 import re

@@ -1,7 +1,7 @@
 """Inverse dynamics against an external engine: Pinocchio's recursive Newton-Euler on the URDF tree of
 `upu5dof urdf`, closed at the two SPS ball joints by point constraints, solved for the five actuator efforts and the
 two closure forces. Fc is the force along c that the UPU rod passes through R3 to the platform (Pinocchio's joint
-force of upu_r3 once the closure forces are applied), the force of the README's virtual slide."""
+force of upu_r3 once the closure forces are applied), the force of docs/dynamics.md's virtual slide."""
 from dataclasses import replace
 from pathlib import Path
 

@@ -1,4 +1,4 @@
-"""The forward node's following error (issue 29 item 5): measured joint_states against the inverse node's
+"""The forward node's following error: measured joint_states against the inverse node's
 actuator/setpoint, joints matched by name, the set-point in effect at the measurement's stamp; beyond
 limits.following_error ERROR on /diagnostics naming the actuator and its error, and with
 motion.stop_on_following_error a stop request on emergency_stop, which the inverse node latches."""

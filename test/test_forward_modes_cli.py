@@ -1,4 +1,4 @@
-"""`upu5dof forward` (issue 29 item 14): the modes upright and above the base first, which of them a floor-standing
+"""`upu5dof forward`: the modes upright and above the base first, which of them a floor-standing
 machine can reach (upright, the platform above the base: Zo > 0), and the same warnings on the calibrated machine
 (limits, condition and clearance at each mode's equivalent nominal pose) as on the nominal one."""
 import json

@@ -95,7 +95,7 @@ def test_joint_state_gives_pose_twist_and_all_modes(h):
 
 
 def test_nan_velocities_from_joint_state_broadcaster_give_the_pose_without_a_twist(h):
-    """Regression (issue 9): position-only hardware makes joint_state_broadcaster send NaN velocities and efforts;
+    """Regression: position-only hardware makes joint_state_broadcaster send NaN velocities and efforts;
     the whole message was refused. Now the pose is published, the twist left out, and diagnostics say why."""
     twists, diags = h.collect(TwistStamped, "platform/twist"), h.collect(DiagnosticArray, "/diagnostics")
     n_t = len(twists)
@@ -196,7 +196,7 @@ def test_self_test_service_passes(h):
 def test_platform_joint_states_draw_a_closed_mechanism(h):
     """platform/joint_states carries every URDF joint; loaded with yourdfpy (independent of the package), the
     printed URDF at those values puts each SPS rod end on its platform ball joint (1e-9 m) and the platform link
-    at platform/pose: what robot_state_publisher will draw (issue 9 item 3)."""
+    at platform/pose: what robot_state_publisher will draw."""
     import io
 
     yourdfpy = pytest.importorskip("yourdfpy")

@@ -48,7 +48,7 @@ def test_pose_with_twist_accel_wrench_gives_every_output(h):
     js = setp[-1]
     assert js.header.stamp.sec == 42 and list(js.name) == cmd.joint_names
     np.testing.assert_allclose(js.position, p.positions)
-    # in platform_frame (RViz draws it at o), platform axes, about o (issue 18: it was base_link, drawn at O)
+    # in platform_frame (RViz draws it at o), platform axes, about o (it was once base_link, drawn at O)
     assert cons[-1].header.frame_id == "platform"
     w = cons[-1].wrench
     R = np.asarray(ref.ik.R)
@@ -74,7 +74,7 @@ def test_stale_inputs_are_zero_and_flagged(h):
 
 
 def test_set_point_beyond_the_drives_is_answered_and_flagged(h):
-    """Issue 20: a streamed set-point whose actuator rates exceed limits.actuator_velocity is still answered, with
+    """A streamed set-point whose actuator rates exceed limits.actuator_velocity is still answered, with
     the rates it asks for, and /diagnostics warns that the drives cannot follow (naming the actuator and limit)."""
     from upu5dof_ros.config import load_settings
     limit = np.array(load_settings().actuator_limits.velocity)
@@ -175,7 +175,7 @@ def test_bad_motion_inputs_rejected(h, topic, msg, match):
      "exceeds limits.max_acceleration"),
 ])
 def test_huge_finite_inputs_are_rejected_not_published_as_nan(h, topic, msg, match):
-    """Regression (issue 9 item 10): a -1.7e308 wrench gave NaN efforts, a v_z = 1e300 twist NaN accelerations.
+    """Regression (a review of bad inputs): a -1.7e308 wrench gave NaN efforts, a v_z = 1e300 twist NaN accelerations.
     Now the huge input itself is rejected against its magnitude bound (limits.max_*), the next pose is served
     without it, and nothing non-finite is published. (The kernels' own finiteness check, for what passes the
     bounds, is tested in test_paths.)"""
@@ -235,7 +235,7 @@ def test_parameter_changes_validated(h):
 
 
 def test_input_timeout_runs_on_the_node_clock(h):
-    """Regression (issue 9 item 4): input_timeout used time.monotonic(). Under use_sim_time with no /clock, ROS
+    """Regression: input_timeout used time.monotonic(). Under use_sim_time with no /clock, ROS
     time stands still, so a twist received seconds of wall time ago is still within a 0.2 s input_timeout."""
     node = InverseNode(namespace="/simclock", parameter_overrides=[Parameter("use_sim_time", value=True),
                                                                    Parameter("input_timeout", value=0.2)])
@@ -255,7 +255,7 @@ def test_input_timeout_runs_on_the_node_clock(h):
 
 
 def test_integers_accepted_for_double_parameters(h):
-    """Regression (issue 9 item 9): `ros2 param set /upu5dof_inverse marker_rate 5` was refused (int for double)."""
+    """Regression: `ros2 param set /upu5dof_inverse marker_rate 5` was refused (int for double)."""
     from rcl_interfaces.msg import ParameterType
     from rcl_interfaces.srv import DescribeParameters, GetParameters
     try:
@@ -311,3 +311,61 @@ def test_inadmissible_acceleration_rejected(h):
     h.publish("target/accel", stamped(AccelStamped, "accel", np.zeros(6)))
     h.spin_for(0.1)
     expect_rejection(h, pose_msg(HOME), "acceleration is off the 5-DoF constraint")
+
+
+def test_disabled_is_one_rule_for_every_input(h):
+    """Disabled through ~/enable: a pose, a one-point and a multi-point trajectory are each still checked and counted
+    (a bad one still refused), nothing goes out on any output, and the latest commanded set-point stays what it was;
+    enabled again, the next pose is commanded."""
+    node = h.nodes[0]
+    send_pose(h, pose_msg(HOME))
+    before = node._last_q.copy()
+    outputs = [h.collect(JointTrajectory, "actuator/command"),
+               h.collect(JointTrajectory, "controller/joint_trajectory"),
+               h.collect(JointState, "actuator/setpoint"), h.collect(WrenchStamped, "constraint/wrench")]
+    assert h.call(SetBool, "/upu5dof_inverse/enable", SetBool.Request(data=False)).success
+    h.spin_for(0.2)
+    counts = [len(box) for box in outputs]
+    away = HOME + [0.02, 0.01, 0.01, 0.005, 0.01]
+    trajectories = []
+    for qs in ([away], [HOME, away]):
+        msg = MultiDOFJointTrajectory()
+        msg.header.frame_id = "base_link"
+        for k, q in enumerate(qs):
+            pos, qx = q_to_position_quaternion(GEOM, q)
+            msg.points.append(MultiDOFJointTrajectoryPoint(transforms=[fill_transform(Transform(), pos, qx)],
+                                                           time_from_start=duration(0.1 * (k + 1))))
+        trajectories.append(msg)
+    accepted = node.status.accepted
+    for topic, msg in (("target/pose", pose_msg(away)), ("target/trajectory", trajectories[0]),
+                       ("target/trajectory", trajectories[1])):
+        n = node.status.accepted
+        h.publish(topic, msg)
+        assert h.spin_until(lambda: node.status.accepted > n, 5.0), topic
+    assert node.status.accepted == accepted + 3
+    rejected = node.status.rejected                   # still checked (/diagnostics says disabled, WARN, meanwhile)
+    h.publish("target/pose", pose_msg([0.7, 0.0, 0.2, 0.0, 1.1]))
+    assert h.spin_until(lambda: node.status.rejected > rejected, 5.0)
+    assert "alpha = 0.700000 rad outside" in node.status.last_rejection
+    h.spin_for(0.2)
+    assert [len(box) for box in outputs] == counts
+    np.testing.assert_array_equal(node._last_q, before)
+    h.call(SetBool, "/upu5dof_inverse/enable", SetBool.Request(data=True))
+    cmd = send_pose(h, pose_msg(away))
+    np.testing.assert_allclose(cmd.points[0].positions, actuator_positions(GEOM, away), atol=1e-12)
+
+
+def test_every_declared_output_is_a_publisher_of_the_node(h):
+    """nodes.publishers declares the inverse node's outputs once; the node has each as an attribute, on its topic
+    with its type (the table and the node cannot drift apart)."""
+    from upu5dof_ros.nodes.publishers import InverseTopics, topics
+    node = h.nodes[0]
+    published = {(p.topic_name.lstrip("/"), p.msg_type) for p in node.publishers}
+    declared = topics(InverseTopics)
+    assert len(declared) == 10
+    for _, topic in declared:
+        assert (topic.name, topic.msg_type) in published, topic
+    names = {"command_pub", "setpoint_pub", "constraint_pub", "controller_pub", "commands_pub", "plan_command_pub",
+             "plan_controller_pub", "clearance_pub", "servo_status_pub", "deflection_pub"}
+    assert {(getattr(node, a).topic_name.lstrip("/"), getattr(node, a).msg_type) for a in names} == \
+        {(t.name, t.msg_type) for _, t in declared}

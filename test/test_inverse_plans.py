@@ -35,7 +35,7 @@ def big_plan(n, bad_at=None):
 
 
 def test_big_plan_solved_in_chunks_while_streamed_poses_are_served(h):
-    """Regression (issue 9 item 12): a 10 000-point plan blocked the node for 2-3 s. Now it is solved a chunk at a
+    """Regression: a 10 000-point plan blocked the node for 2-3 s. Now it is solved a chunk at a
     time in the batch kernel: a pose sent after the plan gets its command before the plan's output, and every plan
     point equals the independent IK."""
     msg, qs = big_plan(10_000)
@@ -144,7 +144,7 @@ def test_mass_model_gives_dynamic_efforts_and_their_parts_in_diagnostics(h):
 
 
 def test_the_package_yaml_loads_through_the_parameter_services(h):
-    """Regression (issue 18): loading the package's own msg_config/upu5dof.yaml through SetParameters (what
+    """Regression: loading the package's own msg_config/upu5dof.yaml through SetParameters (what
     `ros2 param load` does) failed; every value of it is now accepted, the fixed-at-start-up one included."""
     from upu5dof_ros.config import read_parameter_file
     values = read_parameter_file(Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof.yaml")

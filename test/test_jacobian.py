@@ -2,12 +2,12 @@
 import numpy as np
 import pytest
 from helpers import GEOM, QD_STAR, QDD_STAR, Q_STAR, Trajectory, pose_elementary, random_poses, upu_joint_twists
+from reference_model import inverse_velocity
 
 from upu5dof_ros.core.errors import InadmissibleMotionError, SingularPoseError
 from upu5dof_ros.core.inverse import inverse_displacement
 from upu5dof_ros.core.jacobian import (constraint_line, euler_rate_rows, forward_velocity, jacobian, project_twist,
                                        require_admissible, twist_residual)
-from upu5dof_ros.core.reference import inverse_velocity
 
 pytestmark = pytest.mark.core
 
@@ -19,7 +19,7 @@ def trajectories(seed, n):
 
 
 def J_at(q):
-    return jacobian(GEOM, inverse_displacement(GEOM, q))
+    return jacobian(inverse_displacement(GEOM, q))
 
 
 def test_errata_twist_at_reference():
@@ -67,14 +67,14 @@ def test_constraint_point_on_both_joint_axes():
     rng = np.random.default_rng(24)
     for q in random_poses(rng, 200):
         ik = inverse_displacement(GEOM, q)
-        Q = constraint_line(GEOM, ik).Q
+        Q = constraint_line(ik).Q
         assert abs(Q[0]) < 1e-14 and abs(Q[1] - GEOM.E) < 1e-14           # on R1: x = 0, y = E
         np.testing.assert_allclose(np.cross(Q - ik.o, ik.R[:, 1]), 0, atol=1e-14)  # on R4: o + t y
 
 
 def test_regression_eq_11d_printed_q_is_wrong():
     ik = inverse_displacement(GEOM, Q_STAR)
-    Q = constraint_line(GEOM, ik).Q
+    Q = constraint_line(ik).Q
     K, tb, cb = GEOM.E - Q_STAR[3], np.tan(Q_STAR[1]), np.cos(Q_STAR[1])
     assert Q[2] == pytest.approx(1.003216, abs=1e-6)
     assert Q_STAR[4] + K * tb / cb == pytest.approx(1.006036, abs=1e-6)     # printed t_b / c_b
@@ -84,7 +84,7 @@ def test_regression_eq_11a_sign_is_wrong():
     """[c; c x d] V (Eq. 11a as printed) is not 0 for an admissible twist; [c; d x c] V (Eq. 12a) is."""
     tr = Trajectory(GEOM, Q_STAR, QD_STAR, QDD_STAR)
     ik = inverse_displacement(GEOM, Q_STAR)
-    line = constraint_line(GEOM, ik)
+    line = constraint_line(ik)
     V = tr.twist()
     printed = np.concatenate([line.c, np.cross(line.c, line.d)]) @ V
     assert printed == pytest.approx(0.4177950121, abs=1e-8)
@@ -125,6 +125,6 @@ def test_forward_velocity_refused_at_singular_pose():
 def test_batch_equals_loop():
     rng = np.random.default_rng(28)
     q = random_poses(rng, 200)
-    Jb = jacobian(GEOM, inverse_displacement(GEOM, q))
+    Jb = jacobian(inverse_displacement(GEOM, q))
     for k in range(len(q)):
         np.testing.assert_array_equal(Jb[k], J_at(q[k]))

@@ -1,4 +1,4 @@
-"""Jogging, honestly (issue 29 items 6 and 7): a twist in platform_frame is rotated into the base frame by the jog's
+"""Jogging, honestly: a twist in platform_frame is rotated into the base frame by the jog's
 own present pose (the same motion jogged in base_link and in the platform frame gives the same set-points; other
 frames are refused with the reason), and a twist off the 5-DoF motion follows the node's constraint_policy in core
 (projected with a WARN under 'project', refused with the reason under 'reject'), and the node's jog always
@@ -48,10 +48,10 @@ def test_jogging_in_the_platform_frame_rotates_the_twist_with_the_pose_at_every_
     V0 = np.concatenate([R0 @ V_m[:3], R0 @ V_m[3:]])
     q_p = q_r = q_c = None
     for _ in range(60 if JIT else 20):
-        q_p = platform.step(SETTINGS, None, q_p, JogCommand("platform", V_m), None).q
+        q_p = platform.step(SETTINGS, q_p, JogCommand("platform", V_m), None).q
         R = pose_elementary(GEOM, rotated.present(SETTINGS, q_r).q)[1]
-        q_r = rotated.step(SETTINGS, None, q_r, np.concatenate([R @ V_m[:3], R @ V_m[3:]]), None).q
-        q_c = constant.step(SETTINGS, None, q_c, V0, None).q
+        q_r = rotated.step(SETTINGS, q_r, np.concatenate([R @ V_m[:3], R @ V_m[3:]]), None).q
+        q_c = constant.step(SETTINGS, q_c, V0, None).q
         np.testing.assert_allclose(q_p, q_r, rtol=0, atol=1e-12)
     assert np.abs(q_p - HOME).max() > 1e-3 and np.abs(q_p - q_c).max() > 1e-7
 

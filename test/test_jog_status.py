@@ -1,4 +1,4 @@
-"""The jogger's state on servo/status (issue 29 item 8): one vocabulary (core.jog.JOG_STATES), each state named
+"""The jogger's state on servo/status: one vocabulary (core.jog.JOG_STATES), each state named
 from a step by core.jog.jog_state, every one listed in docs/jogging.md, and each reached through the inverse node
 and published (std_msgs/String, when it changes, latched): moving, slowing at the velocity, conditioning, stroke
 and clearance limits, halted at the stroke, the singularity and the clearance, held, timed out, refused, stopped."""
@@ -147,13 +147,13 @@ def collision(h):
         wait_state(h, "target/twist", towards, "halted_clearance", 25.0)
         settle(h)
         d = ClearanceModel(GEOM, h.node.settings.bodies).distance(h.node.jogger.sol.q)
-        assert d - SETTINGS.min_clearance < 1e-4
+        assert d - SETTINGS.limits_min_clearance < 1e-4
         assert h.node.set_parameters([Parameter("limits.min_clearance", value=d + 0.01),
                                       Parameter("servo.clearance_slowdown", value=d + 0.05)])[0].successful
         wait_state(h, "target/twist", towards, "hold")
         assert h.spin_until(lambda: any("jog held: clearance:" in msg for _, msg in statuses(h, nd)), 3.0)
     finally:
-        h.node.set_parameters([Parameter("limits.min_clearance", value=SETTINGS.min_clearance),
+        h.node.set_parameters([Parameter("limits.min_clearance", value=SETTINGS.limits_min_clearance),
                                Parameter("servo.clearance_slowdown", value=SETTINGS.servo.clearance_slowdown)])
         settle(h)
         reset(h)

@@ -3,8 +3,8 @@ distances, scipy's solvers) against the package's closed forms, and against itse
 
 With zero errors the two must agree on every pose: FK of the package's actuator values finds the package's pose
 among the chain's solutions (and every solution it finds is one of the package's assembly modes), IK of the
-package's pose gives the package's actuator values. With errors of about 1 mm and 0.1 deg (issue 19's machine) the
-model's FK and IK round-trip, a pose off its 5-D pose set has a non-zero residual, and the nominal model is
+package's pose gives the package's actuator values. With errors of about 1 mm and 0.1 deg (the calibration tests'
+machine) the model's FK and IK round-trip, a pose off its 5-D pose set has a non-zero residual, and the nominal model is
 millimetres off: what calibration has to remove."""
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""motion.online_filter: ruckig through DDS, in the simulator (issue 20 item 8): the inverse node commands the
+"""motion.online_filter: ruckig through DDS, in the simulator: the inverse node commands the
 simulated machine on a timer, each command Ruckig's next state towards the latest target. A step target becomes a
 motion within the drives' velocity, acceleration and jerk limits that ends at the target; a lost input (and a refused
 target) bring the drives to rest within the same limits, continuously, instead of holding or jumping. The limits

@@ -1,7 +1,7 @@
 """Packaging as colcon, rosdep and pip see it: package.xml declares every ROS package and Python library the code
 imports with keys that rosdistro defines (a missing or unknown one only shows on somebody else's machine), and the
 PyPI requirements are two sets, the runtime set (requirements.txt, setup.py's install_requires) and the test set
-(requirements-test.txt), that the scripts install as the README says (issue 29 items 12 and 13).
+(requirements-test.txt), that the scripts install as the README says.
 
 rosdep itself cannot run here (no route to rosdistro or to an apt mirror), so the keys are checked against its
 documented interface: a key is a package of the ROS distribution (jazzy/distribution.yaml) or a key of the rosdep
@@ -39,7 +39,7 @@ KNOWN_ROSDISTRO_KEYS = {
 #: 24.04 refuses (PEP 668, externally managed environment), so these take the pip route instead.
 PIP_ONLY_KEYS = {"python3-toppra-pip", "python3-rosbags-pip", "python3-yourdfpy-pip", "python3-ruff-pip",
                  "mcap-ros2-support"}
-#: The keys issue 29 item 12 found undefined in rosdistro (rosdep install failed on them).
+#: Keys once used that rosdistro does not define (rosdep install failed on them).
 UNDEFINED_KEYS = {"python3-ruckig-pip", "python3-dask-pip", "python3-distributed-pip", "python3-pymoo-pip",
                   "python3-tqdm-pip", "python3-mcap-pip", "python3-mcap-ros2-support-pip"}
 
@@ -121,7 +121,7 @@ def test_every_rosdep_key_is_known_to_rosdistro():
     assert unknown == set(), f"keys rosdistro does not define: {sorted(unknown)}"
     assert [k for k in keys if k.endswith("-pip")] == []
     assert keys & (PIP_ONLY_KEYS | UNDEFINED_KEYS) == set()
-    assert {"launch", "launch_ros"} <= package_keys("exec_depend")      # issue 29 item 12: they were missing
+    assert {"launch", "launch_ros"} <= package_keys("exec_depend")      # a regression: they were missing
 
 
 def test_package_xml_declares_every_import():
@@ -145,7 +145,7 @@ def test_the_runtime_set_is_what_the_code_imports_and_no_test_package():
     needed = {normalise(RUNTIME_MODULES[m][1]) for m in runtime_modules() if RUNTIME_MODULES[m][1]}
     assert runtime == needed | RUNTIME_TOOLS, (sorted(runtime - needed - RUNTIME_TOOLS), sorted(needed - runtime))
     assert runtime & test == set(), sorted(runtime & test)
-    assert {"pytest", "pin", "ruff", "rosbags", "yourdfpy", "coal"} <= test   # issue 29 item 13: moved out
+    assert {"pytest", "pin", "ruff", "rosbags", "yourdfpy", "coal"} <= test   # moved out of the runtime set
 
 
 def test_the_test_set_covers_what_the_tests_use():
@@ -298,7 +298,7 @@ def test_license_file_matches_package_xml():
 
 
 def test_a_cold_kernel_cache_is_detected_so_the_first_start_says_it_compiles(tmp_path, monkeypatch):
-    """Regression (issue 18): the first start after an install compiled for ~40 s in silence. kernels_cold() tells
+    """Regression: the first start after an install compiled for ~40 s in silence. kernels_cold() tells
     the nodes to say so first: true for an empty or missing cache folder, false once numba's index files exist."""
     from upu5dof_ros.core.kernels import jit
     from upu5dof_ros.core.backend import kernels_cold

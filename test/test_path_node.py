@@ -27,7 +27,7 @@ WAYPOINTS = np.array([[0.15, 0.0, 0.2, 0.0, 1.1], [0.25, 0.05, 0.1, 0.05, 1.15],
 NAMES = ["r1", "r2", "r3", "alpha", "lambda"]
 POSITION_JTC = JtcParams(joints=NAMES)
 TOL = 1e-3                                          # the issue's factor 1 + 1e-3 on every limit
-#: The streamed set-points' delay bound while a path is planned (issue 20).
+#: The streamed set-points' delay bound while a path is planned (docs/planning.md "In the inverse node: target/path").
 STREAM_DELAY_S = 0.050
 
 

@@ -127,7 +127,7 @@ def test_condition_number_equals_lapack_svd():
     rng = np.random.default_rng(90)
     for L, l in GEOMETRIES:
         geom = Geometry(L, l)
-        J = jacobian(geom, inverse_displacement(geom, np.vstack([poses(geom, rng, 400)])))
+        J = jacobian(inverse_displacement(geom, np.vstack([poses(geom, rng, 400)])))
         s = np.linalg.svd(normalized_jacobian(geom, J), compute_uv=False)
         want = s[:, 0] / s[:, -1]
         # LAPACK's smallest singular value is accurate to eps * sigma_max, so its condition number to eps * cond
@@ -248,7 +248,7 @@ def test_stream_solver_equals_solve_pose(policy):
 
 
 def test_finite_inputs_too_large_give_an_error_not_nan():
-    """Regression (issue 9): finite but huge inputs overflowed to NaN efforts and accelerations."""
+    """Regression: finite but huge inputs overflowed to NaN efforts and accelerations."""
     from upu5dof_ros.core.errors import NonFiniteResultError
     q = np.array([0.15, 0.0, 0.2, 0.0, 1.1])
     with np.errstate(over="ignore", invalid="ignore"):               # interpreted kernels overflow on purpose

@@ -1,4 +1,4 @@
-"""`upu5dof plot` on rosbag2 folders, and the data it plots (issue 29, item 11): a run of commanded (actuator/command)
+"""`upu5dof plot` on rosbag2 folders, and the data it plots: a run of commanded (actuator/command)
 and measured (joint_states) actuators written as a rosbag2 folder twice, by our writer (rclpy's serialiser) and by
 the independent rosbags library (its own serialiser and MCAP writer), read back by plot into arrays that are
 checked against values computed here from the messages: commanded against measured positions, the following error

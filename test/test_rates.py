@@ -15,7 +15,7 @@ def test_rates_match_finite_differences_and_are_admissible():
     q = random_poses(rng, 80)
     qd, qdd = rng.uniform(-0.5, 0.5, (80, 5)), rng.uniform(-0.5, 0.5, (80, 5))
     V, A = twist_from_rates(GEOM, q, qd), accel_from_rates(GEOM, q, qd, qdd)
-    J = jacobian(GEOM, inverse_displacement(GEOM, q))
+    J = jacobian(inverse_displacement(GEOM, q))
     assert np.max(np.abs(twist_residual(J, V))) < 1e-14
     for k in range(len(q)):
         tr = Trajectory(GEOM, q[k], qd[k], qdd[k])

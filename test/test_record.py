@@ -1,4 +1,4 @@
-"""`upu5dof record` and `upu5dof plot` (issue 18, "Recording"): a demo run recorded through real DDS into a rosbag2/
+"""`upu5dof record` and `upu5dof plot` (docs/recording.md): a demo run recorded through real DDS into a rosbag2/
 MCAP file, read back with a second, independent library (rosbags: its own MCAP parser, and types built from the
 definitions stored in the file alone), replayed into a fresh forward node, and plotted; bad input.
 
@@ -196,7 +196,7 @@ def test_recorded_demo_reads_back_with_a_second_library(bags):
 
 
 def test_per_topic_times_of_the_demo_recording(bags):
-    """Issue 29 item 10: per topic in graph <= subscribed <= matched <= first message = its first log time, stored."""
+    """The topic log: per topic in graph <= subscribed <= matched <= first message = its first log time, stored."""
     summary, firsts = bags["summary"], {}
     with open(bags["paths"]["timed"], "rb") as f:
         reader = make_reader(f)

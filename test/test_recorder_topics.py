@@ -1,4 +1,4 @@
-"""The recorder's topics (issue 29, item 10): a topic whose publisher appears after the recording started is
+"""The recorder's topics: a topic whose publisher appears after the recording started is
 subscribed when it shows in the graph, with the publisher's type, and recorded from its first message; the latched
 /tf_static and robot_description (transient local, published once before the recording) are recorded; per topic,
 when it showed in the graph, was subscribed, matched and gave its first message is returned, printed and stored in

@@ -1,4 +1,4 @@
-"""Into ros2_control (issue 18): the URDF's <ros2_control> block and joint limits, the controllers file, several
+"""Into ros2_control: the URDF's <ros2_control> block and joint limits, the controllers file, several
 prefixed machines in one tree, the mass model's inertials and collision shapes; and the simulator behind
 topic_based_ros2_control through DDS (this test plays the hardware plugin: commands by name on sim/joint_commands
 with its QoS, states read from sim/joint_states with SensorDataQoS, the loop closed on them)."""
@@ -94,7 +94,7 @@ def test_bad_ros2_control_or_prefix_is_one_line():
 
 
 def test_two_prefixed_machines_share_one_tree_without_collisions():
-    """Regression (issue 18): the passive joints and inner links kept fixed names, so two machines collided.
+    """Regression: the passive joints and inner links kept fixed names, so two machines collided.
     Every name of each is prefixed, both load, and each one's loop closures hold with its own joint values."""
     settings = load_settings()
     texts = {p: cli("urdf", "--prefix", p).stdout for p in ("m1_", "m2_")}
@@ -197,13 +197,13 @@ def test_bad_joint_commands_are_rejected_and_the_drives_hold(sim):
 
 
 def test_readme_recipes_are_current():
-    """Regression (issue 18 point 5): the README's JTC velocity recipe lacked ff_velocity_scale, the launcher usage
+    """Regression: the README's JTC velocity recipe lacked ff_velocity_scale, the launcher usage
     lacked --sim, the console scripts lacked upu5dof_sim, and the Quick start's offline pose was outside the
     limits."""
     import re
     from importlib.metadata import entry_points
     readme = (ROOT / "README.md").read_text()
-    manual = (ROOT / "docs" / "nodes.md").read_text()                  # the recipes moved there (issue 17)
+    manual = (ROOT / "docs" / "nodes.md").read_text()                  # the recipes moved there from the README
     velocity_row = next(line for line in manual.splitlines() if line.startswith("| velocity |"))
     assert "ff_velocity_scale: 1.0" in velocity_row
     usage = re.search(r"`upu5dof_launch \[--params-file FILE\] \[([^\]]*)\]", readme).group(1)

@@ -1,4 +1,4 @@
-"""Several machines behind ros2_control (issue 29 item 2): `upu5dof urdf --prefix m1_` prefixes the robot's and
+"""Several machines behind ros2_control: `upu5dof urdf --prefix m1_` prefixes the robot's and
 the ros2_control system's names with the links and joints, and puts the hardware's topics in the machine's
 namespace /m1; the hardware is Jazzy's joint_state_topic_hardware_interface/JointStateTopicSystem with a
 trigger_joint_command_threshold that lets every command through. controller_manager and the plugin do not run here

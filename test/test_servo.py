@@ -1,4 +1,4 @@
-"""Jogging (servo.enabled, issue 18): target/twist alone moves the platform from the current set-point (home when
+"""Jogging (servo.enabled, docs/jogging.md): target/twist alone moves the platform from the current set-point (home when
 nothing was commanded), within the drives' velocity and acceleration limits, slowing down to a stop at the stroke
 and angle limits and when the twist stops; through DDS in the simulator. The commands are read in-process as the
 inverse node publishes them (a busy harness could lose some from the finite differences), the simulator gets them

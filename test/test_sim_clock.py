@@ -1,7 +1,7 @@
-"""The clocks and stamps a ROS stack relies on, through real DDS (issue 16): the simulator steps whatever
+"""The clocks and stamps a ROS stack relies on, through real DDS: the simulator steps whatever
 use_sim_time says, stamps with wall time unless it publishes /clock, keeps its state and time across parameter
 changes and resets (time never runs backwards), the forward node's /tf can be switched off, and a pose-only stream is
-healthy on /diagnostics. Each test here fails on the code as it was before issue 16."""
+healthy on /diagnostics. Each test here failed on the code as it was before these fixes."""
 import time
 from pathlib import Path
 

@@ -68,7 +68,7 @@ def test_joint_states_like_joint_state_broadcaster(h):
     assert np.abs(np.array(msg.position) - home).max() < 1e-3          # held at home (gravity sag only)
     assert all(np.isfinite(x) for x in (*msg.position, *msg.velocity, *msg.effort))
     t = [s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in states[-10:]]
-    # without /clock, stamped with the node's (wall) clock at sim.publish_rate (issue 16: it was simulated time)
+    # without /clock, stamped with the node's (wall) clock at sim.publish_rate (a regression: it was simulated time)
     import time
     assert abs(t[-1] - time.time()) < 5.0 and np.all(np.diff(t) > 0.0)
     np.testing.assert_allclose(np.mean(np.diff(t)), 1.0 / SETTINGS.sim.publish_rate, rtol=0.2)
@@ -154,7 +154,7 @@ def test_clock_drives_a_use_sim_time_node_faster_than_real_time(h):
 def test_closed_loop_tracks_the_demo_trajectory(h):
     """inverse node (example mass model, positions + velocities + accelerations + effort) -> simulator (position
     mode with feed-forward) -> forward node, all on simulated time; targets sent LEAD ahead on /clock. After the
-    first second the forward node's pose stays within 5 mm and 10 mrad of the target (README "Simulator")."""
+    first second the forward node's pose stays within 5 mm and 10 mrad of the target (docs/simulator.md)."""
     loop = [Parameter("use_sim_time", value=True)]
     inverse = InverseNode(namespace="/loop", parameter_overrides=MASS_PARAMS + loop + [
         Parameter("controller.fields", value=["positions", "velocities", "accelerations", "effort"]),
@@ -233,7 +233,7 @@ def test_external_wrench_loads_the_servos(h):
     for _ in range(40):
         q = track_motion(GEOM, x, q).mode.q
         x = x_ref - inverse_dynamics(GEOM, SETTINGS.mass, q, np.zeros(6), np.zeros(6), wrench).total[:5] / kp
-    # the platform's slow tilt mode (about 2 Hz, damping ratio a few %: README "Simulator") still rings a little:
+    # the platform's slow tilt mode (about 2 Hz, damping ratio a few %: docs/simulator.md) still rings a little:
     # the mean over its last two periods
     got = np.array([st.position for st in states[-96:]]).mean(axis=0)
     assert np.abs(got - x_ref).max() > 1e-4                                 # it gave way

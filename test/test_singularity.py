@@ -13,7 +13,7 @@ pytestmark = pytest.mark.core
 
 
 def J_of(geom, q):
-    return jacobian(geom, inverse_displacement(geom, q))
+    return jacobian(inverse_displacement(geom, q))
 
 
 def test_slice_is_singular_with_a_real_self_motion():
@@ -55,6 +55,6 @@ def test_det_is_antisymmetric_under_the_mirror():
 def test_generic_poses_are_regular():
     rng = np.random.default_rng(62)
     q = random_poses(rng, 1000)
-    cond = condition_number(GEOM, jacobian(GEOM, inverse_displacement(GEOM, q)))
+    cond = condition_number(GEOM, jacobian(inverse_displacement(GEOM, q)))
     assert np.all(np.isfinite(cond)) and np.all(cond >= 1.0)
     assert np.median(cond) < 100

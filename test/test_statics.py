@@ -13,9 +13,9 @@ pytestmark = pytest.mark.core
 
 def solve(q, w=PAPER_WRENCH):
     ik = inverse_displacement(GEOM, q)
-    J = jacobian(GEOM, ik)
+    J = jacobian(ik)
     f = actuator_efforts(J, w)
-    return ik, J, f, constraint_line(GEOM, ik)
+    return ik, J, f, constraint_line(ik)
 
 
 def random_wrench(rng):
@@ -115,14 +115,14 @@ def test_regression_eq_11a_sign_breaks_virtual_work():
 def test_statics_refused_at_singular_pose():
     ik = inverse_displacement(GEOM, [0, 0.1, 0, 0.0, 1.1])
     with pytest.raises(SingularPoseError, match="statics needs J\\^-1"):
-        actuator_efforts(jacobian(GEOM, ik), PAPER_WRENCH)
+        actuator_efforts(jacobian(ik), PAPER_WRENCH)
 
 
 def test_batch_equals_loop():
     rng = np.random.default_rng(34)
     q = random_poses(rng, 100)
     ik = inverse_displacement(GEOM, q)
-    J = jacobian(GEOM, ik)
+    J = jacobian(ik)
     fb = actuator_efforts(J, PAPER_WRENCH)
     rod = rod_loads(J, fb, ik, GEOM.base_joints[1])
     for k in range(len(q)):

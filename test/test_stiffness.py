@@ -1,4 +1,4 @@
-"""Stiffness (issue 30, core.stiffness, `upu5dof stiffness`): K against finite differences of the springs' restoring
+"""Stiffness (core.stiffness, `upu5dof stiffness`): K against finite differences of the springs' restoring
 wrench, the load term against finite differences of J^T at fixed efforts, the tip figures against a direct
 computation at the tip, the deflection against the springs' nonlinear equilibrium, symmetry and positive
 definiteness, the refusal of singular poses and of bad input, the parameters and the command.

@@ -1,4 +1,4 @@
-"""The tool tip's stiffness over the usable workspace (issue 30): the report's map (analysis.stiffness_map, its
+"""The tool tip's stiffness over the usable workspace: the report's map (analysis.stiffness_map, its
 summary and figure) and `upu5dof design`'s `stiffness` objective, each against stiffness() of every usable cell's
 witness pose computed here one pose at a time (the single-pose path, not the batch)."""
 import csv

@@ -1,7 +1,7 @@
-"""The stop (issue 29 item 4). core.stop: the braking comes to rest, never exceeds the acceleration and jerk limits
-(finite differences of its samples), and is the time-optimal stop (closed forms, and Ruckig's velocity interface as
-an independent implementation). nodes.commanded: the state a stop brakes from, read back from actuator/command's
-bytes. The node in the simulator: test_stop_sim.py."""
+"""The stop (docs/nodes.md "Stop and following error"). core.stop: the braking comes to rest, never exceeds the
+acceleration and jerk limits (finite differences of its samples), and is the time-optimal stop (closed forms, and
+Ruckig's velocity interface as an independent implementation). nodes.commanded: the state a stop brakes from, read back
+from actuator/command's bytes. The node in the simulator: test_stop_sim.py."""
 import math
 
 import numpy as np

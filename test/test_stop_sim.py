@@ -1,4 +1,4 @@
-"""The inverse node's stop in the simulator (issue 29 item 4): ~/stop, emergency_stop and motion.input_timeout bring
+"""The inverse node's stop in the simulator: ~/stop, emergency_stop and motion.input_timeout bring
 the drives to rest within the acceleration and jerk limits (checked on the commands: finite differences over the
 period), the simulated drives follow, and no command follows until ~/reset; after it, targets are accepted again.
 Every wait is on state, with a deadline."""

@@ -1,5 +1,5 @@
-"""The package's shape, held (issue 17): imports run one way through the layers, nothing outside core/ reads the
-kernels, no two modules import each other (directly or through others), and no source file is over 400 lines.
+"""The package's shape, held (docs/architecture.md): imports run one way through the layers, nothing outside core/
+reads the kernels, no two modules import each other (directly or through others), and no source file is over 400 lines.
 
 The import graph is built from the source with ast (every import statement, also those inside functions), so the
 test does not depend on what happens to be imported at run time."""

@@ -1,4 +1,4 @@
-"""The tool's outputs through real DDS (issues 28, 30): the forward node's tool/pose in the part frame and the
+"""The tool's outputs through real DDS (machining, stiffness): the forward node's tool/pose in the part frame and the
 inverse node's tool/deflection under target/wrench, each only while subscribed; the tool frame's axes."""
 import contextlib
 import math

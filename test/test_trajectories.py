@@ -21,5 +21,5 @@ def test_inside_default_limits_over_a_full_period():
     q = demo_trajectory(np.linspace(0, 100, 20001))[0]
     ik = inverse_displacement(GEOM, q)
     assert np.all(s.limits.inside(q, ik.legs))
-    assert np.max(condition_number(GEOM, jacobian(GEOM, ik))) < s.limits.max_condition / 10
+    assert np.max(condition_number(GEOM, jacobian(ik))) < s.limits.max_condition / 10
     assert np.min(np.abs(q[:, 0]) + np.abs(q[:, 2])) > 0.1

@@ -1,4 +1,4 @@
-"""The URDF's visual and collision shapes are the clearance model's bodies (settings.bodies, issue 27): read from the
+"""The URDF's visual and collision shapes are the clearance model's bodies (settings.bodies): read from the
 XML against the parameters, and placed by an independent URDF library (yourdfpy) at poses against the bodies'
 segments computed here from the pose (elementary rotations, the Eq. 3 joint layout)."""
 import math

@@ -151,7 +151,7 @@ def test_plots_headless(coarse, tmp_path):
 
 
 def test_regression_trajectory_xo_uses_the_geometry():
-    """Regression (issue 9 item 14): the trajectory plot's Xo used E = 1/sqrt(3) (the prototype) for any geometry."""
+    """Regression: the trajectory plot's Xo used E = 1/sqrt(3) (the prototype) for any geometry."""
     from upu5dof_ros.analysis.trajectory import trajectory_study
     geom = Geometry(2.0, 0.5)
     study = trajectory_study(geom, n=21)

@@ -1,4 +1,4 @@
-"""`upu5dof forward`'s assembly modes, judged one way on the nominal and the calibrated machine (issue 29 item 14):
+"""`upu5dof forward`'s assembly modes, judged one way on the nominal and the calibrated machine:
 the limits and the condition number (Limits.verdict), the clearance (core.clearance) and whether a floor-standing
 machine can reach the mode: upright (|beta| < 90 deg) with the platform above the base (Zo > 0). Modes are listed
 upright and above the base first, then upright below the base, then flipped (each group in the kinematics' order,
@@ -33,8 +33,8 @@ def pose_clearance(model: ClearanceModel, settings: Settings, q: np.ndarray) -> 
         c = model.clearance(q)
     except Upu5dofError as exc:            # a zero-length leg, a flipped pose (|beta| >= 90 deg)
         return None, [f"clearance not computed: {' '.join(str(exc).split())}"]
-    below = settings.check_clearance and not c.distance >= settings.min_clearance
-    return c.as_dict(), [collision_reason(c, settings.min_clearance)] if below else []
+    below = settings.limits_check_clearance and not c.distance >= settings.limits_min_clearance
+    return c.as_dict(), [collision_reason(c, settings.limits_min_clearance)] if below else []
 
 
 def describe_clearance(clearance: Optional[dict]) -> str:

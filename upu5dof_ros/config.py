@@ -5,7 +5,7 @@ No rclpy import here: the nodes turn PARAMETERS into declared parameters with Pa
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Dict, Iterable, Mapping, Optional, Tuple
 
@@ -20,7 +20,6 @@ from .core.errors import ConfigError
 from .core.files import NumberLoader, read_yaml_file
 from .core.geometry import Geometry, Limits
 from .core.mass import PARAMETER_OF, MassModel
-from .core.pose import POLICIES
 from .core.stiffness import PARAMETER_OF as STIFFNESS_PARAMETER_OF
 from .core.stiffness import StiffnessModel
 from .core.tool import Tool, Workpiece
@@ -28,7 +27,7 @@ from .parameter_table import (CONTROLLER_COMMANDS, CONTROLLER_FIELDS, ONLINE_FIL
                               SIM_INTERFACES, SPEC_BY_NAME, ParameterSpec)
 
 CONFIG_NAME = "upu5dof.yaml"
-#: The example mass model shipped beside CONFIG_NAME (README "Inverse dynamics").
+#: The example mass model shipped beside CONFIG_NAME (docs/dynamics.md).
 DYNAMICS_EXAMPLE_NAME = "upu5dof_dynamics_example.yaml"
 
 
@@ -58,13 +57,27 @@ def default_params_file(name: str = CONFIG_NAME) -> Optional[Path]:
 
 @dataclass(frozen=True)
 class Settings:
-    """Validated configuration of the machine and of the nodes' behaviour."""
+    """Validated configuration of the machine and of the nodes' behaviour: the typed groups of GROUPS, then one
+    plain field per other parameter, named plain_field(its name) (test_config checks both against the table)."""
 
     geometry: Geometry
     limits: Limits
+    actuator_limits: ActuatorLimits
+    mass: MassModel
+    sim: "SimSettings"
+    servo: "ServoSettings"
+    #: The clearance model's bodies, tool and part (bodies.*, tool.*, workpiece.*; core.clearance).
+    bodies: Bodies
+    #: The calibrated machine (calibration.* parameters), None when they are all zero (the nominal kinematics).
+    calibration: Optional[CalibratedModel]
+    #: The lumped springs of the stiffness model (stiffness.*; core.stiffness).
+    stiffness: StiffnessModel
+    #: The stop and the following-error check (motion.input_timeout, limits.following_error, ...; nodes.stop).
+    stop: "StopSettings"
     base_frame: str
     platform_frame: str
     joint_names: Tuple[str, ...]
+    description_prefix: str
     constraint_policy: str
     constraint_tolerance: float
     input_timeout: float
@@ -72,31 +85,18 @@ class Settings:
     max_branch_jump: float
     marker_rate: float
     tf_publish: bool
-    max_speed: float
-    max_acceleration: float
-    max_wrench: float
+    limits_max_speed: float
+    limits_max_acceleration: float
+    limits_max_wrench: float
+    limits_check_clearance: bool
+    limits_min_clearance: float
+    plan_rate: float
+    motion_online_filter: str
+    motion_rate: float
     max_trajectory_points: int
     controller_fields: Tuple[str, ...]
     controller_time_from_start: float
     controller_commands: str
-    mass: MassModel
-    sim: "SimSettings"
-    actuator_limits: ActuatorLimits
-    plan_rate: float
-    online_filter: str
-    motion_rate: float
-    description_prefix: str = ""
-    servo: "ServoSettings" = None  # type: ignore[assignment]
-    #: The clearance model's bodies, tool and part (bodies.*, tool.*, workpiece.*; core.clearance).
-    bodies: Bodies = field(default_factory=Bodies)
-    check_clearance: bool = True
-    min_clearance: float = 0.005
-    #: The calibrated machine (calibration.* parameters), None when they are all zero (the nominal kinematics).
-    calibration: Optional[CalibratedModel] = None
-    #: The lumped springs of the stiffness model (stiffness.*; core.stiffness).
-    stiffness: StiffnessModel = field(default_factory=StiffnessModel)
-    #: The stop and the following-error check (motion.input_timeout, limits.following_error, ...; nodes.stop).
-    stop: "StopSettings" = field(default_factory=lambda: StopSettings())
 
 
 @dataclass(frozen=True)
@@ -110,14 +110,9 @@ class StopSettings:
 
 
 def stop_settings(values: Mapping[str, Any]) -> StopSettings:
-    """StopSettings of the parameters (ConfigError unless limits.following_error is 5 positive finite numbers)."""
-    x = values["limits.following_error"]
-    if not isinstance(x, (list, tuple)) or len(x) != 5 or any(
-            isinstance(e, bool) or not isinstance(e, (int, float)) or not 1e-9 <= e <= 1e6 for e in x):
-        raise ConfigError(f"limits.following_error must be 5 numbers in [1e-09, 1e+06] (r1 r2 r3 in m, alpha lambda "
-                          f"in rad), got {x!r}")
-    return StopSettings(float(values["motion.input_timeout"]), tuple(float(e) for e in x),
-                        bool(values["motion.stop_on_following_error"]))
+    """StopSettings of the (checked) parameters."""
+    return StopSettings(values["motion.input_timeout"], values["limits.following_error"],
+                        values["motion.stop_on_following_error"])
 
 
 @dataclass(frozen=True)
@@ -147,21 +142,9 @@ class SimSettings:
 
 
 def sim_settings(values: Mapping[str, Any]) -> SimSettings:
-    """SimSettings of the sim.* parameters (ConfigError with the reason when invalid)."""
-    def floats(name: str, n: int) -> Tuple[float, ...]:
-        out = tuple(float(x) for x in values[name])
-        if len(out) != n:
-            raise ConfigError(f"{name} must have {n} values, got {list(out)}")
-        return out
-    if values["sim.command_interface"] not in SIM_INTERFACES:
-        raise ConfigError(f"sim.command_interface must be one of {SIM_INTERFACES}, got "
-                            f"{values['sim.command_interface']!r}")
-    out = SimSettings(rate=float(values["sim.rate"]), publish_rate=float(values["sim.publish_rate"]),
-                      command_interface=values["sim.command_interface"], kp=floats("sim.kp", 5),
-                      kd=floats("sim.kd", 5), max_effort=floats("limits.actuator_effort", 5),
-                      external_wrench=floats("sim.external_wrench", 6),
-                      publish_clock=bool(values["sim.publish_clock"]),
-                      real_time_factor=float(values["sim.real_time_factor"]))
+    """SimSettings of the (checked) sim.* parameters (ConfigError when the publish rate exceeds the rate)."""
+    out = SimSettings(**{f.name: values[f"sim.{f.name}"] for f in fields(SimSettings) if f.name != "max_effort"},
+                      max_effort=values["limits.actuator_effort"])
     if out.publish_rate > out.rate:
         raise ConfigError(f"sim.publish_rate {out.publish_rate:g} Hz must not exceed sim.rate {out.rate:g} Hz")
     return out
@@ -200,86 +183,80 @@ def read_parameter_file(path: str | Path, node_names: Iterable[str] = ()) -> Dic
     return values
 
 
-def _pair(values: Mapping[str, Any], name: str) -> Tuple[float, float]:
-    v = values[name]
-    if not isinstance(v, (list, tuple)) or len(v) != 2:
-        raise ConfigError(f"{name} must be [min, max], got {v!r}")
-    return float(v[0]), float(v[1])
+#: The typed groups of Settings and the parameters each reads (a name, or a prefix ending in "." or "_"); True
+#: where the group's own model checks its lists first (its messages name the rule: "must be >= 0", "5 positive
+#: finite values"), the table's rule (ParameterSpec.checked) right after it. Every parameter that no group reads is
+#: a plain field of Settings, named plain_field(name).
+GROUPS: Dict[str, Tuple[Tuple[str, ...], bool]] = {
+    "geometry": (("geometry.",), False),
+    "limits": (("limits.leg_min", "limits.leg_max", "limits.alpha", "limits.beta", "limits.lambda",
+                "limits.max_condition"), False),
+    "actuator_limits": (("limits.actuator_",), True),
+    "mass": (("dynamics.",), True),
+    "sim": (("sim.",), False),
+    "servo": (("servo.",), False),
+    "bodies": (("bodies.", "tool.", "workpiece."), False),
+    "calibration": (("calibration.",), True),
+    "stiffness": (("stiffness.",), True),
+    "stop": (("motion.input_timeout", "limits.following_error", "motion.stop_on_following_error"), False),
+}
+
+
+def group_of(name: str) -> Optional[str]:
+    """The Settings group that reads the parameter `name`, or None for a plain field."""
+    for group, (keys, _) in GROUPS.items():
+        if any(name == k or (k[-1] in "._" and name.startswith(k)) for k in keys):
+            return group
+    return None
+
+
+def plain_field(name: str) -> str:
+    """The Settings field of a parameter no group reads: its name with "." -> "_" (tf.publish -> tf_publish)."""
+    return name.replace(".", "_")
+
+
+PLAIN = tuple(p for p in PARAMETERS if group_of(p.name) is None)
 
 
 def settings_from_values(values: Mapping[str, Any]) -> Settings:
-    """Validate a flat parameter mapping (missing names take defaults); ConfigError with the reason if invalid."""
-    v = {**defaults(), **values}
-    for spec in PARAMETERS:
-        x = v[spec.name]
-        if spec.low is not None and isinstance(x, (int, float)) and not isinstance(x, bool):
-            if not spec.low <= x <= spec.high:
-                raise ConfigError(f"{spec.name} = {x} outside its range [{spec.low}, {spec.high}]")
-        if spec.choices and isinstance(spec.default, str) and x not in spec.choices:
-            raise ConfigError(f"{spec.name} must be one of {spec.choices}, got {x!r}")
-    geometry = Geometry(float(v["geometry.base_side"]), float(v["geometry.platform_side"]))
-    limits = Limits(leg_min=float(v["limits.leg_min"]), leg_max=float(v["limits.leg_max"]),
-                    alpha=_pair(v, "limits.alpha"), beta=_pair(v, "limits.beta"),
-                    lambda_=_pair(v, "limits.lambda"), max_condition=float(v["limits.max_condition"]))
-    names = tuple(str(n) for n in v["joint_names"])
-    if len(names) != 5 or len(set(names)) != 5 or not all(names):
-        raise ConfigError(f"joint_names must be 5 distinct non-empty names, got {list(names)}")
-    if v["constraint_policy"] not in POLICIES:
-        raise ConfigError(f"constraint_policy must be one of {POLICIES}, got {v['constraint_policy']!r}")
-    home = tuple(float(x) for x in v["home"])
-    if len(home) != 5:
-        raise ConfigError(f"home must be [alpha, beta, lambda, Yo, Zo], got {list(home)}")
+    """Validate a flat parameter mapping (missing names take defaults); ConfigError with the reason if invalid.
+
+    Every value first passes its ParameterSpec.checked (type, length, finite, range, choices; for the lists of a
+    group marked True in GROUPS, right after that group's own model); then the rules between values."""
+    raw = {**defaults(), **values}
+    later = {p.name for p in PARAMETERS if isinstance(p.default, list) and GROUPS.get(group_of(p.name) or "",
+                                                                                     ((), False))[1]}
+    v = {p.name: raw[p.name] if p.name in later else p.checked(raw[p.name]) for p in PARAMETERS}
+    geometry = Geometry(v["geometry.base_side"], v["geometry.platform_side"])
+    limits = Limits(leg_min=v["limits.leg_min"], leg_max=v["limits.leg_max"], alpha=v["limits.alpha"],
+                    beta=v["limits.beta"], lambda_=v["limits.lambda"], max_condition=v["limits.max_condition"])
+    if len(set(v["joint_names"])) != 5 or not all(v["joint_names"]):
+        raise ConfigError(f"joint_names must be 5 distinct non-empty names, got {list(v['joint_names'])}")
     for frame in ("base_frame", "platform_frame"):
-        if not isinstance(v[frame], str) or not v[frame]:
+        if not v[frame]:
             raise ConfigError(f"{frame} must be a non-empty frame id")
-    fields = tuple(str(f) for f in v["controller.fields"])
-    if not fields or len(set(fields)) != len(fields) or not set(fields) <= set(CONTROLLER_FIELDS):
-        raise ConfigError(f"controller.fields must be distinct names among {list(CONTROLLER_FIELDS)}, got "
-                            f"{list(fields)}")
-    if not {"positions", "velocities"} & set(fields):
-        raise ConfigError(f"controller.fields {list(fields)} needs positions or velocities: "
-                            "joint_trajectory_controller rejects points with neither")
-    prefix = v["description.prefix"]
-    if not isinstance(prefix, str) or not all(c.isalnum() or c in "_/" for c in prefix):
-        raise ConfigError(f"description.prefix must be letters, digits, '_' or '/', got {prefix!r}")
-    if v["controller.commands"] not in CONTROLLER_COMMANDS:
-        raise ConfigError(f"controller.commands must be one of {CONTROLLER_COMMANDS}, got "
-                            f"{v['controller.commands']!r}")
-    return Settings(geometry=geometry, limits=limits, base_frame=v["base_frame"], platform_frame=v["platform_frame"],
-                    joint_names=names, constraint_policy=v["constraint_policy"],
-                    constraint_tolerance=float(v["constraint_tolerance"]), input_timeout=float(v["input_timeout"]),
-                    home=home, max_branch_jump=float(v["max_branch_jump"]),
-                    marker_rate=float(v["marker_rate"]),
-                    tf_publish=bool(v["tf.publish"]), description_prefix=prefix,
-                    max_speed=float(v["limits.max_speed"]),
-                    max_acceleration=float(v["limits.max_acceleration"]), max_wrench=float(v["limits.max_wrench"]),
-                    max_trajectory_points=int(v["max_trajectory_points"]),
-                    controller_fields=fields,
-                    controller_time_from_start=float(v["controller.time_from_start"]),
-                    controller_commands=v["controller.commands"], mass=mass_model(v), sim=sim_settings(v),
-                    actuator_limits=ActuatorLimits(velocity=v["limits.actuator_velocity"],
-                                                   acceleration=v["limits.actuator_acceleration"],
-                                                   effort=v["limits.actuator_effort"], jerk=v["limits.actuator_jerk"]),
-                    plan_rate=float(v["plan.rate"]), online_filter=v["motion.online_filter"],
-                    motion_rate=float(v["motion.rate"]),
-                    servo=ServoSettings(enabled=bool(v["servo.enabled"]), rate=float(v["servo.rate"]),
-                                        timeout=float(v["servo.timeout"]),
-                                        slowdown_condition=float(v["servo.slowdown_condition"]),
-                                        clearance_slowdown=float(v["servo.clearance_slowdown"])),
-                    bodies=bodies_from_values(v), check_clearance=bool(v["limits.check_clearance"]),
-                    min_clearance=float(v["limits.min_clearance"]),
-                    calibration=calibration_model(geometry, v), stop=stop_settings(v),
-                    stiffness=StiffnessModel(**{f: v[name] for f, name in STIFFNESS_PARAMETER_OF.items()}))
+    fields_ = v["controller.fields"]
+    if not {"positions", "velocities"} & set(fields_):
+        raise ConfigError(f"controller.fields {list(fields_)} needs positions or velocities: "
+                          "joint_trajectory_controller rejects points with neither")
+    if not all(c.isalnum() or c in "_/" for c in v["description.prefix"]):
+        raise ConfigError(f"description.prefix must be letters, digits, '_' or '/', got {v['description.prefix']!r}")
+    groups = dict(
+        geometry=geometry, limits=limits, mass=mass_model(v),
+        actuator_limits=ActuatorLimits(velocity=v["limits.actuator_velocity"],
+                                       acceleration=v["limits.actuator_acceleration"],
+                                       effort=v["limits.actuator_effort"], jerk=v["limits.actuator_jerk"]),
+        calibration=calibration_model(geometry, v),
+        stiffness=StiffnessModel(**{f: v[name] for f, name in STIFFNESS_PARAMETER_OF.items()}))
+    v.update({name: SPEC_BY_NAME[name].checked(raw[name]) for name in later})
+    groups.update(sim=sim_settings(v), servo=ServoSettings(**{f.name: v[f"servo.{f.name}"] for f in
+                                                              fields(ServoSettings)}),
+                  bodies=bodies_from_values(v), stop=stop_settings(v))
+    return Settings(**groups, **{plain_field(p.name): v[p.name] for p in PLAIN})
 
 
 def bodies_from_values(values: Mapping[str, Any]) -> Bodies:
-    """The clearance model's Bodies of the bodies.*, tool.* and workpiece.* parameters (ConfigError when invalid)."""
-    for name in ("tool.offset", "tool.axis", "workpiece.position", "workpiece.orientation", "workpiece.size"):
-        spec, x = SPEC_BY_NAME[name], values[name]
-        if not isinstance(x, (list, tuple)) or len(x) != len(spec.default):
-            raise ConfigError(f"{name} must be {len(spec.default)} numbers, got {x!r}")
-        if any(isinstance(e, bool) or not isinstance(e, (int, float)) or not spec.low <= e <= spec.high for e in x):
-            raise ConfigError(f"{name} = {list(x)}: each value must be a number in [{spec.low:g}, {spec.high:g}]")
+    """The clearance model's Bodies of the (checked) bodies.*, tool.* and workpiece.* parameters."""
     tool = Tool(offset=values["tool.offset"], axis=values["tool.axis"], length=values["tool.length"],
                 radius=values["tool.radius"])
     part = Workpiece(position=values["workpiece.position"], orientation=values["workpiece.orientation"],

@@ -203,7 +203,7 @@ def _joint(name: str, kind: str, parent: str, child: str, origin: str, axis=None
 #: namespace, hardware_namespace). 'topic' is ros-controls/topic_based_hardware_interfaces' plugin as Jazzy ships it
 #: (the PickNik name topic_based_ros2_control/TopicBasedSystem survives there only as a deprecated alias); its
 #: write() skips a command whose summed |command - state| is <= trigger_joint_command_threshold (default 1e-5),
-#: and -1 (its README: "set to -1 to always send") sends every one, so a small step is never dropped.
+#: and -1 sends every one (the plugin's documentation: set to -1 to always send), so a small step is never dropped.
 ROS2_CONTROL_SYSTEMS = {
     "mock": ("mock_components/GenericSystem", {"calculate_dynamics": "true"}),
     "topic": ("joint_state_topic_hardware_interface/JointStateTopicSystem",

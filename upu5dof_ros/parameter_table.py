@@ -2,11 +2,13 @@
 Settings; the nodes declare it with ParameterDescriptors; parameters_doc writes docs/parameters.md from it)."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Dict, Optional, Tuple
 
 from .core.calibration import parameters as calibration_table
 from .core.constants import COMMAND_FIELDS
+from .core.errors import ConfigError
 from .core.pose import POLICIES
 
 #: JointTrajectoryPoint fields that controller/joint_trajectory may carry, and what controller/commands may carry.
@@ -32,6 +34,61 @@ class ParameterSpec:
     choices: Tuple[str, ...] = ()
     read_only: bool = False             # fixed at start-up: a change at run time is refused (setting the same value
                                         # passes, so that a whole parameter file loads through the services)
+
+    def checked(self, value: Any) -> Any:
+        """The value in the type of the default (a float for an int given to a float, a tuple for a list), or
+        ConfigError naming the parameter: the default's type (a bool is no number, a number no bool), a list's
+        length (the default's; a list of choices: distinct and not empty), each number finite and in [low, high]
+        and each string one of the choices. The one rule every parameter follows; the typed groups check their
+        meaning on top."""
+        d = self.default
+        if isinstance(d, list):
+            return self._checked_list(value)
+        if isinstance(d, bool):
+            if not isinstance(value, bool):
+                raise ConfigError(f"{self.name} must be true or false, got {value!r}")
+            return value
+        if isinstance(d, str):
+            if not isinstance(value, str):
+                raise ConfigError(f"{self.name} must be a string, got {value!r}")
+            if self.choices and value not in self.choices:
+                raise ConfigError(f"{self.name} must be one of {self.choices}, got {value!r}")
+            return value
+        if isinstance(d, int) and not (isinstance(value, int) and not isinstance(value, bool)):
+            raise ConfigError(f"{self.name} must be an integer, got {value!r}")
+        if not _is_number(value):
+            raise ConfigError(f"{self.name} must be a number, got {value!r}")
+        x = type(d)(value)
+        if not math.isfinite(x) or (self.low is not None and not self.low <= x <= self.high):
+            raise ConfigError(f"{self.name} = {value} outside its range [{self.low}, {self.high}]")
+        return x
+
+    def _checked_list(self, value: Any) -> Tuple[Any, ...]:
+        d = self.default
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{self.name} must be a list ({self.description}), got {value!r}")
+        if d and isinstance(d[0], str):
+            if self.choices and not (value and all(isinstance(x, str) for x in value) and len(set(value)) == len(
+                    value) and set(value) <= set(self.choices)):
+                raise ConfigError(f"{self.name} must be distinct names among {list(self.choices)}, got {value!r}")
+            if not all(isinstance(x, str) for x in value):
+                raise ConfigError(f"{self.name} must be a list of names, got {value!r}")
+            if not self.choices and len(value) != len(d):
+                raise ConfigError(f"{self.name} must be {len(d)} names ({self.description}), got {value!r}")
+            return tuple(value)
+        if len(value) != len(d) or not all(_is_number(x) for x in value):
+            raise ConfigError(f"{self.name} must be {len(d)} numbers ({self.description}), got {value!r}")
+        x = tuple(float(e) for e in value)
+        if not all(math.isfinite(e) for e in x) or (self.low is not None and not all(
+                self.low <= e <= self.high for e in x)):
+            raise ConfigError(f"{self.name} = {list(value)}: each value must be a finite number in "
+                              f"[{self.low:g}, {self.high:g}]" if self.low is not None else
+                              f"{self.name} = {list(value)}: each value must be finite")
+        return x
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 PARAMETERS: Tuple[ParameterSpec, ...] = (
@@ -67,7 +124,7 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("limits.max_acceleration", 1e4, "largest accepted target acceleration: |a| + e |omega_dot| "
                   "(m/s^2)", 1e-6, 1e9),
     ParameterSpec("limits.max_wrench", 1e7, "largest accepted target wrench: |F| + |T| / e (N)", 1e-6, 1e12),
-    # The drives (r1 r2 r3 in m, alpha lambda in rad; docs/planning.md "Limits"): what the planner keeps to. A value
+    # The drives (r1 r2 r3 in m, alpha lambda in rad; docs/planning.md "The limits"): what the planner keeps to. A value
     # of 1e6 and up means "no limit in practice". Efforts: the peaks along trajectories.demo_trajectory with the
     # paper's load and the example mass model are 581, 26, 551 kN and 125, 333 kN m; these leave >= 1.35x margin.
     ParameterSpec("limits.actuator_velocity", [0.2, 0.2, 0.2, 0.5, 0.5], "largest |actuator rate|: r1 r2 r3 (m/s; "
@@ -150,7 +207,7 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
                   "set-point would be a step)", 1e-6, 3600.0),
     ParameterSpec("controller.commands", "positions", "what controller/commands carries",
                   choices=CONTROLLER_COMMANDS),
-    # The mass model (README "Inverse dynamics"); all masses zero = the static efforts of Eq. 12b.
+    # The mass model (docs/dynamics.md); all masses zero = the static efforts of Eq. 12b.
     ParameterSpec("dynamics.gravity", [0.0, 0.0, -9.81], "gravity (m/s^2) in the base frame", -1000.0, 1000.0),
     ParameterSpec("dynamics.platform.mass", 0.0, "platform mass (kg)", 0.0, 1e6),
     ParameterSpec("dynamics.platform.com", [0.0, 0.0, 0.0], "platform centre of mass (m), platform frame, from o",
@@ -167,7 +224,7 @@ PARAMETERS: Tuple[ParameterSpec, ...] = (
     ParameterSpec("dynamics.legs.upper_com", 0.0, "its centre of mass (m) from a_i towards A_i", -100.0, 100.0),
     ParameterSpec("dynamics.legs.upper_inertia", [0.0, 0.0], "its inertia about the CoM (kg m^2): transverse, "
                   "axial", 0.0, 1e6),
-    # The simulated machine (upu5dof_sim; README "Simulator"). Gains suit the example mass model (README "Simulator").
+    # The simulated machine (upu5dof_sim; docs/simulator.md). Gains suit the example mass model.
     ParameterSpec("sim.rate", 1000.0, "integration rate (Hz): fixed-step RK4", 10.0, 100000.0),
     ParameterSpec("sim.publish_rate", 100.0, "rate (Hz, simulated time) of joint_states, /clock and markers",
                   1.0, 10000.0),

@@ -43,17 +43,21 @@ ros2 param set /upu5dof_inverse marker_rate 5.0
 ```
 
 Every parameter has a `ParameterDescriptor` (description, range; `constraint_policy`, `controller.fields` and
-`controller.commands` list their values). An integer given for a double parameter (`ros2 param set ... marker_rate
-5`, or `base_side: 1` in a file) is taken as that double; the geometry may be changed live (tested). Changes
-through the parameter services are validated as a whole (for example leg_min < leg_max); an invalid set is refused
-with the reason and the old values stay. An invalid parameter file (YAML that does not parse, a value out of range
-or of the wrong type, values invalid together) stops the node at start with exit code 2 and one ERROR line with the
-reason (for YAML that does not parse, rcl adds a line of its own); a parameter in the file that the node does not
-use gets a WARN naming it, and every start logs one INFO line with the geometry, limits, policy, frames, masses and
-the kernel backend. A mass model (the `dynamics.*` parameters) is checked as a whole too: negative masses, or a
-platform inertia that no rigid body has (not positive semi-definite, or against the triangle inequality), are
-refused. Read-only parameters are fixed at start-up: a change at run time is refused (setting the value they
-already have passes, so that a whole parameter file loads through the services).
+`controller.commands` list their values). One rule checks every value, from a file, the services or the CLI
+(`ParameterSpec.checked`): the default's type (a bool is not a number, `"false"` is not false), a list's length,
+every number finite and inside the range below (each element of a list too), every string one of its choices. The
+values then become the typed groups of the settings, and each other parameter a field named after it with "." as "_"
+(`config.GROUPS`; `test/test_parameter_rule.py` checks both). An integer given for a double parameter (`ros2 param
+set ... marker_rate 5`, or `base_side: 1` in a file) is taken as that double; the geometry may be changed live
+(tested). Changes through the parameter services are validated as a whole (for example leg_min < leg_max); an
+invalid set is refused with the reason and the old values stay. An invalid parameter file (YAML that does not parse,
+a value out of range or of the wrong type, values invalid together) stops the node at start with exit code 2 and one
+ERROR line with the reason (for YAML that does not parse, rcl adds a line of its own); a parameter in the file that
+the node does not use gets a WARN naming it, and every start logs one INFO line with the geometry, limits, policy,
+frames, masses and the kernel backend. A mass model (the `dynamics.*` parameters) is checked as a whole too:
+negative masses, or a platform inertia that no rigid body has (not positive semi-definite, or against the triangle
+inequality), are refused. Read-only parameters are fixed at start-up: a change at run time is refused (setting the
+value they already have passes, so that a whole parameter file loads through the services).
 
 Notes: `home` is a regular upright pose (condition number 26), off the singular slice alpha = lambda = 0; the
 simulator's gains `sim.kp`, `sim.kd` are tuned for the example mass model ([simulator.md](simulator.md)) and its

@@ -29,6 +29,15 @@ class VolumeStudy:
     symmetry_mismatch: float
 
 
+def next_box(extents: dict, h: float):
+    """The box of the next (finer) level of a volume study: a level's extents (Grid.extents) padded by 2 h, its
+    step, and cut at the base plane Z = 0 (sweep.split uses it too)."""
+    pad = 2 * h
+    e = extents
+    return ((e["x"][0] - pad, e["x"][1] + pad), (e["y"][0] - pad, e["y"][1] + pad),
+            (max(0.0, e["z"][0] - pad), e["z"][1] + pad))
+
+
 def volume_study(geom: Geometry, limits: Limits, resolutions=(0.04, 0.02, 0.01),
                  options: ws.WorkspaceOptions = ws.WorkspaceOptions(), progress: Optional[Callable] = None,
                  workers: int = 2) -> VolumeStudy:
@@ -51,9 +60,7 @@ def volume_study(geom: Geometry, limits: Limits, resolutions=(0.04, 0.02, 0.01),
         e = g.extents()
         if not e:
             break
-        pad = 2 * h
-        box = ((e["x"][0] - pad, e["x"][1] + pad), (e["y"][0] - pad, e["y"][1] + pad),
-               (max(0.0, e["z"][0] - pad), e["z"][1] + pad))
+        box = next_box(e, h)
     fine = grids[-1]
     undecided = int(fine.undecided.sum())
     err = abs(fine.volume - volumes[-2]) if len(volumes) > 1 else float("nan")
@@ -90,7 +97,7 @@ def slice_maps(geom: Geometry, limits: Limits, q_fixed, axis: str, value: float,
     q = np.stack([alpha, np.full(A.shape, q_fixed[0]), np.full(A.shape, q_fixed[1]), Y, Z], -1)
     ik = inverse_displacement(geom, q)
     ok &= limits.inside(q, ik.legs)
-    J = jacobian(geom, ik)
+    J = jacobian(ik)
     cond = np.where(ok, condition_number(geom, J), np.nan)
     det_sign = np.where(ok, np.sign(jacobian_determinant(J)), np.nan)
     force = np.full(A.shape, np.nan)

@@ -69,7 +69,7 @@ def write_report(settings: Settings, out: Path, progress: Optional[Callable] = N
     usable_label = f"the usable workspace (condition <= {lim.max_condition:g})"
     cmap = clearance_map(g, settings.bodies, grid_usable, usable_cells)
     summary["clearance_usable"] = {"max_condition": lim.max_condition, **cmap.summary()}
-    figures["clearance_map"] = plots.clearance_map(cmap, out, usable_label, settings.min_clearance)
+    figures["clearance_map"] = plots.clearance_map(cmap, out, usable_label, settings.limits_min_clearance)
     # the tool tip's stiffness (no load) at the same witness poses
     smap = stiffness_map(g, settings.stiffness, settings.bodies.tool, grid_usable, usable_cells)
     summary["stiffness_usable"] = {"max_condition": lim.max_condition, **smap.summary()}

@@ -22,7 +22,7 @@ def trajectory_study(geom: Geometry, duration: float = 10.0, n: int = 401, wrenc
     q, qd, qdd = demo_trajectory(t)
     V, A = twist_from_rates(geom, q, qd), accel_from_rates(geom, q, qd, qdd)
     ik = inverse_displacement(geom, q)
-    line = constraint_line(geom, ik)
+    line = constraint_line(ik)
     chain = solve_inverse_batch(geom, q, V, A)          # J, J V and J A + V^T H V (Eqs. 12a, 17): the kernels
     J, rates, a_in = chain.J, chain.velocity, chain.acceleration
     V_fwd = forward_velocity(J, rates[:, :5])

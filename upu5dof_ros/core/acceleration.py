@@ -1,10 +1,10 @@
 """Inverse and forward acceleration (Eq. 17) with V^T H V from the vector forms (the Hessian layers h1..h6 of Eqs.
-14b, 15b, 15c, 16b-16g as arrays are the oracles of core.reference).
+14b, 15b, 15c, 16b-16g as arrays are the tests' oracles, test/reference_model.py).
 
 a_in = J A + V^T H V = [a_r1, a_r2, a_r3, alpha_ddot, lambda_ddot, 0]. The acceleration functions take the bias
 b = V^T H V from `velocity_bias_direct` (the six numbers from the vector forms, without building H: the kernel every
 fast path uses). The matrix-form derivation (the H layers, with the corrected J_d of Eq. 16d: entry (2,3) of the
-3x3 is -c_a, not -1) is core.reference's, and the tests hold the kernel to it.
+3x3 is -c_a, not -1) is test/reference_model.py's, and the tests hold the kernel to it.
 """
 from __future__ import annotations
 
@@ -18,10 +18,6 @@ from .jacobian import ConstraintLine
 from .kernels import batch
 from .linalg import solve_checked
 from .validation import as_array
-
-
-def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.einsum("...j,...j->...", a, b)
 
 
 def velocity_bias_direct(geom: Geometry, ik: InverseDisplacement, line: ConstraintLine, V: ArrayLike

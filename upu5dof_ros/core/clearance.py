@@ -268,9 +268,9 @@ class ClearanceCheck:
 
 def check_for(settings) -> Optional[ClearanceCheck]:
     """The ClearanceCheck of a Settings when limits.check_clearance is on, else None (nothing is checked)."""
-    if not settings.check_clearance:
+    if not settings.limits_check_clearance:
         return None
-    return ClearanceCheck(settings.geometry, settings.bodies, settings.min_clearance)
+    return ClearanceCheck(settings.geometry, settings.bodies, settings.limits_min_clearance)
 
 
 __all__ = ["Bodies", "Clearance", "ClearanceModel", "ClearanceBatch", "BODY_NAMES", "PAIR_RULES", "checked_pairs",

@@ -3,7 +3,7 @@
 J V = [v_r1, v_r2, v_r3, alpha_dot, lambda_dot, 0] for V = [v of o; omega] in the base frame.
 Row 6 is [c; d x c] (the Eq. 12a sign; Eq. 11a's printed c x d is wrong) with Q from the corrected Eq. 11d.
 The rows are computed by core.kernels.equations.jacobian_rows; `euler_rate_rows` is the matrix form that the
-Hessian layers of core.reference (the second derivation of V^T H V) are built from.
+Hessian layers of test/reference_model.py (the second derivation of V^T H V) are built from.
 """
 from __future__ import annotations
 
@@ -13,7 +13,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InadmissibleMotionError
-from .geometry import Geometry
 from .batching import flat, unflat
 from .inverse import InverseDisplacement
 from .kernels import batch
@@ -37,12 +36,12 @@ class ConstraintLine:
     d: NDArray[np.float64]   # (..., 3)
 
 
-def constraint_line(geom: Geometry, ik: InverseDisplacement) -> ConstraintLine:
+def constraint_line(ik: InverseDisplacement) -> ConstraintLine:
     """c = R2 = (cos a, sin a, 0); Q = intersection of R1 (x = 0, y = E) with R4 (o + t y): t = (E - Yo)/(c_a c_b)."""
     return ConstraintLine(c=ik.line[..., 0:3], Q=ik.line[..., 3:6], d=ik.line[..., 6:9])
 
 
-def jacobian(geom: Geometry, ik: InverseDisplacement) -> NDArray[np.float64]:
+def jacobian(ik: InverseDisplacement) -> NDArray[np.float64]:
     """The 6x6 Jacobian (..., 6, 6) of Eq. 12a built from the vector definitions."""
     q, lead = flat(ik.q)
     J = np.empty((len(q), 6, 6))

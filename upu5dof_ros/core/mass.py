@@ -1,5 +1,5 @@
 """The mass model of the seven bodies (platform, and per leg a lower and an upper body), and the split of the
-dynamic efforts. Conventions (README "Inverse dynamics"): each leg body is axisymmetric about its leg axis; the SPS
+dynamic efforts. Conventions (docs/dynamics.md): each leg body is axisymmetric about its leg axis; the SPS
 legs do not spin about their axis (their axial inertia plays no part); the UPU leg turns with its joints
 (omega = alpha_dot Z + theta_dot c), so its axial inertia counts. All masses zero is statics exactly.
 """

@@ -138,10 +138,6 @@ class OnlineLimiter:
         return self._limits[0].copy()
 
     @property
-    def acceleration_limit(self) -> NDArray[np.float64]:
-        return self._limits[1].copy()
-
-    @property
     def jerk_limit(self) -> NDArray[np.float64]:
         return self._limits[2].copy()
 

@@ -126,9 +126,11 @@ class PoseSolver:
         except (ValueError, TypeError):                   # the shape errors of solve_pose
             return solve_pose(self.geom, position, quaternion, twist, accel, wrench, self.policy, self.tolerance,
                               mass=self.mass)
-        return self._result(k.inverse_chain(self.geom.packed, inp), inp)
+        return self.solution_of(k.inverse_chain(self.geom.packed, inp), inp)
 
-    def _result(self, out: NDArray[np.float64], inp: NDArray[np.float64]) -> InverseSolution:
+    def solution_of(self, out: NDArray[np.float64], inp: NDArray[np.float64]) -> InverseSolution:
+        """The InverseSolution of one solved chain: `out` the chain's output (CX_*) for the input `inp` (CI_*, from
+        input_for): its policy notes, or the refusal solve() raises for it."""
         if (out[layout.CX_STATUS] or out[layout.CX_POSE_PROJECTED] or out[layout.CX_TWIST_PROJECTED]
                 or out[layout.CX_ACCEL_PROJECTED]):
             tol = self.tolerance
@@ -177,7 +179,7 @@ class PoseSolver:
         notes: list[str] = []
         for i in flagged:                                  # errors and projections: the single-target reasons
             try:
-                notes.extend(f"point {i + first}: {note}" for note in self._result(out[i], inp[i]).notes)
+                notes.extend(f"point {i + first}: {note}" for note in self.solution_of(out[i], inp[i]).notes)
             except Upu5dofError as exc:
                 raise type(exc)(f"point {i + first}: {exc}") from None
         return PoseBatch(self.geom, out, inp, notes)

@@ -1,4 +1,4 @@
-"""Stiffness at a pose (issue 30): a lumped-spring (virtual joint) model, K at o and at the tool tip, the compliance,
+"""Stiffness at a pose: a lumped-spring (virtual joint) model, K at o and at the tool tip, the compliance,
 the weakest direction and the tip's deflection. Derivation and numbers: docs/stiffness.md.
 
 The six springs sit on the six joint coordinates theta whose rates are the rows of J (Eq. 12a): r1, r2, r3 (leg

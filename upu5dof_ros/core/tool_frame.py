@@ -1,5 +1,5 @@
-"""The tool frame (issue 28): a full frame at the tool tip, its z axis the tool axis, and the tool's pose in the part
-frame. SI units; quaternions xyzw.
+"""The tool frame (for machining): a full frame at the tool tip, its z axis the tool axis, and the tool's pose in the
+part frame. SI units; quaternions xyzw.
 
 In the platform frame {m} the tool frame has its origin at the tip d = tool.offset and its z axis along the unit
 tool axis a = tool.axis (from the tip toward the spindle). Its x axis is the platform's x projected perpendicular to

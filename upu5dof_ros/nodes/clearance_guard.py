@@ -33,7 +33,7 @@ class ClearanceGuard:
         """New bodies, tool, part, geometry or limits: a new model (the parameters are checked already)."""
         self.model = ClearanceModel(settings.geometry, settings.bodies)
         self.check: Optional[ClearanceCheck] = check_for(settings)
-        self.min_clearance = settings.min_clearance
+        self.min_clearance = settings.limits_min_clearance
         self.slowdown = settings.servo.clearance_slowdown
         self.jog: Optional[JogClearance] = (None if self.check is None else
                                             JogClearance(self.model, self.min_clearance, self.slowdown))

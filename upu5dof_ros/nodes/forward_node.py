@@ -22,7 +22,7 @@ from .cdr import CdrError, PoseStampedWriter, read_joint_state
 from ..description import calibrated_joint_values, joint_values, platform_joint_names
 from .common import Upu5dofNode
 from .following import FollowingMonitor
-from .publishers import create_publishers
+from .publishers import ForwardTopics as T
 from .tf_output import TfOutput
 from .tool_outputs import ToolPoseOutput
 from .runner import run_node
@@ -40,7 +40,11 @@ class ForwardNode(Upu5dofNode):
         self.plan_tracker = BranchTracker(self.settings)   # actuator/trajectory stream
         self.subscribe(JointState, "joint_states", self._on_joint_state, qos.STREAM_IN, raw=True)  # cdr bytes
         self.subscribe(JointTrajectory, "actuator/trajectory", self._on_trajectory, qos.PLAN_IN)
-        create_publishers(self, self.node_name)          # nodes.publishers: the topics and QoS
+        self.pose_pub = T.POSE.create(self)              # nodes.publishers: the topics and QoS
+        self.twist_pub, self.accel_pub = T.TWIST.create(self), T.ACCEL.create(self)
+        self.traj_pub, self.modes_pub = T.TRAJECTORY.create(self), T.MODES.create(self)
+        self.joints_pub, self.tool_pose_pub = T.JOINTS.create(self), T.TOOL_POSE.create(self)
+        self.stop_pub = T.STOP.create(self)
         self.tf = TfOutput(self)
         self.tool_output = ToolPoseOutput(self)          # tool/pose, the workpiece and tool frames (tool_outputs.py)
         self.following = FollowingMonitor(self)          # actuator/setpoint against joint_states (nodes/following.py)

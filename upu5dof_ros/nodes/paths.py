@@ -1,7 +1,9 @@
-"""target/path (nav_msgs/Path) for the inverse node: the poses read like target/pose (Z-X-Y decomposition,
-constraint policy), planned time-optimally along the spline through them (core.planning, docs/planning.md) in a
-worker process, so that streamed set-points are not held up while it plans, and written as today's plans are
-(actuator/command and controller/joint_trajectory) at plan.rate points per second.
+"""target/path and target/tool_path (nav_msgs/Path) for the inverse node: the waypoints planned time-optimally along
+the spline through them (core.planning, docs/planning.md) in a worker process, so that streamed set-points are not
+held up while it plans, and written as today's plans are (actuator/command and controller/joint_trajectory) at
+plan.rate points per second. A target/path's poses are read like target/pose (Z-X-Y decomposition, constraint
+policy; path_waypoints, in the node); a target/tool_path's tips and axes become waypoints in the worker (its job's
+`targets`: nodes/inverse/tool_path.py).
 
 The worker is a separate process (spawned on the first path): the planner's batch kernels are parallel, and
 numba's default threading layer does not allow two threads to launch them at once; a process also keeps the
@@ -15,7 +17,7 @@ import os
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Optional, Protocol, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,13 +25,14 @@ from numpy.typing import NDArray
 from ..config import CONTROLLER_FIELDS, Settings
 from ..core.actuator_limits import ActuatorLimits
 from ..core.clearance import ClearanceCheck, check_for
-from ..core.errors import Upu5dofError
+from ..core.errors import InputRejected, PathRefusedError, Upu5dofError
 from ..core.geometry import Geometry, Limits
 from ..core.mass import MassModel
 from ..core.solve import PoseSolver
 from . import messages as m
 from .cdr import JointTrajectoryWriter
-from .targets import solve_targets
+from .private_apis import worker_processes
+from .targets import PointRejected, solve_targets
 
 #: The worker's CPU priority relative to the node (os.nice increment): planning is background work.
 WORKER_NICE = 10
@@ -48,6 +51,15 @@ def _worker_init() -> None:
     set_kernel_threads(1)
 
 
+class WaypointSource(Protocol):
+    """Waypoints made in the worker (a target/tool_path's tips and axes): `waypoints()` gives q (k, 5) or raises
+    InputRejected with the reason; `refusal(exc)` words the planner's refusal (its s) in the source's own terms."""
+
+    def waypoints(self) -> NDArray[np.float64]: ...
+
+    def refusal(self, exc: PathRefusedError) -> str: ...
+
+
 @dataclass(frozen=True)
 class PathJob:
     """What the worker needs to plan a path and write its outputs (plain values: they cross a process boundary)."""
@@ -63,6 +75,7 @@ class PathJob:
     joint_names: Tuple[str, ...]
     controller_fields: Optional[Tuple[str, ...]]       # None: no controller/joint_trajectory wanted
     clearance: Optional[ClearanceCheck] = None          # limits.check_clearance on: the path's clearance is checked
+    targets: Optional[WaypointSource] = None            # the waypoints are made in the worker (waypoints is empty)
 
 
 @dataclass(frozen=True)
@@ -84,10 +97,14 @@ def plan_job(job: PathJob) -> PathResult:
     and written as the node's plan outputs, or the reason it is refused."""
     from ..core.planning.plan import plan_path
     t0 = time.perf_counter()
+    source = job.targets
     try:
-        planned = plan_path(job.geometry, job.limits, job.actuator_limits, job.mass, job.waypoints, job.wrench,
+        waypoints = job.waypoints if source is None else source.waypoints()
+        planned = plan_path(job.geometry, job.limits, job.actuator_limits, job.mass, waypoints, job.wrench,
                             clearance=job.clearance)
-    except Upu5dofError as exc:
+    except PathRefusedError as exc:
+        return PathResult(reason=str(exc) if source is None else source.refusal(exc))
+    except (InputRejected, Upu5dofError) as exc:
         return PathResult(reason=str(exc))
     samples = planned.sample(job.rate)
     command, controller, points = plan_outputs(job, samples)
@@ -118,8 +135,8 @@ def path_waypoints(settings: Settings, solver: PoseSolver, msg, start: Optional[
     nan = np.full((len(poses), 6), np.nan)
     try:
         batch = solve_targets(settings, solver, pos, quat, nan, nan, None, 0)
-    except m.InputRejected as exc:                      # "point k: reason"
-        raise m.InputRejected(f"path pose {str(exc).removeprefix('point ')}") from None
+    except PointRejected as exc:
+        raise m.InputRejected(f"path pose {exc.index}: {exc.reason}") from None
     q = np.array([batch.solution(i).q for i in range(len(batch))])
     if start is not None and np.abs(q[0] - start).max() > 1e-9:
         q = np.vstack([start, q])
@@ -142,9 +159,9 @@ class PathPlanner:
         return self.future is not None
 
     def start(self, settings: Settings, waypoints: NDArray[np.float64], wrench: Optional[Sequence[float]],
-              stamp: Tuple[int, int], controller: bool) -> None:
+              stamp: Tuple[int, int], controller: bool, targets: Optional[WaypointSource] = None) -> None:
         """Plan this path (a newer one replaces one in progress: its result is dropped); `controller`: write
-        controller/joint_trajectory too."""
+        controller/joint_trajectory too; `targets`: the waypoints are made in the worker."""
         fresh = self._pool is None
         if fresh:
             self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
@@ -154,10 +171,10 @@ class PathPlanner:
         W = np.zeros(6) if wrench is None else np.asarray(wrench, dtype=float)
         job = PathJob(settings.geometry, settings.limits, settings.actuator_limits, settings.mass, waypoints, W,
                       settings.plan_rate, stamp, settings.base_frame, tuple(settings.joint_names),
-                      tuple(settings.controller_fields) if controller else None, check_for(settings))
+                      tuple(settings.controller_fields) if controller else None, check_for(settings), targets)
         self.future = self._pool.submit(plan_job, job)
         if fresh:                      # lower the worker's priority now, before its imports (the initializer: after)
-            for proc in getattr(self._pool, "_processes", {}).values():
+            for proc in worker_processes(self._pool):
                 try:
                     os.setpriority(os.PRIO_PROCESS, proc.pid, WORKER_NICE)
                 except (OSError, AttributeError):
@@ -184,8 +201,7 @@ class PathPlanner:
     def close(self) -> None:
         """Stop the worker process (a plan in progress is abandoned)."""
         if self._pool is not None:
-            workers = list(getattr(self._pool, "_processes", {}).values())
-            for proc in workers:
+            for proc in worker_processes(self._pool):
                 proc.terminate()
                 proc.join(2.0)
             # then join the executor's own thread, so that its exit hook finds nothing to wake (it wrote to a

@@ -17,7 +17,7 @@ from ..core.solution import InverseSolution
 from . import messages as m
 from .cdr import CdrError, JointTrajectoryWriter, MultiDofPlanReader, PlanChunk
 from .clearance_guard import ClearanceGuard, batch_q
-from .targets import MAGNITUDE_BOUNDS, check_magnitude, magnitude, solve_targets
+from .targets import check_magnitude, magnitude, magnitude_bound, solve_targets
 
 #: Points solved per executor turn: about 1.5 ms of work here (benchmarks/bench_plan.py), which bounds what a
 #: streamed set-point waits behind a plan.
@@ -116,7 +116,7 @@ class PlanJob:
                                         (c.accel, c.has_accel, "accel", "acceleration")):
             size = magnitude(kind, np.hypot.reduce(rows[:, :3], axis=1), np.hypot.reduce(rows[:, 3:], axis=1),
                              settings.geometry.e)          # hypot: no overflow warning for huge finite values
-            bad = given & ~(size <= getattr(settings, MAGNITUDE_BOUNDS[kind][0]))    # NaN/Inf and too large
+            bad = given & ~(size <= magnitude_bound(settings, kind))             # NaN/Inf and too large
             if bad.any():
                 i = int(np.argmax(bad))
                 try:

@@ -1,8 +1,15 @@
-"""Every topic the three nodes publish on, in one table (the base node adds /diagnostics and markers): the node's
-name, the attribute that holds the publisher, the message type, the topic and its QoS profile (nodes.qos)."""
+"""Every topic the three nodes publish on, declared once (the base node adds /diagnostics and markers): one class per
+node whose constants are its topics (message type, name, QoS profile of nodes.qos). Each node creates its publishers
+as explicit attributes, `self.command_pub = InverseTopics.COMMAND.create(self)`, so that an editor or a type
+checker sees every one of them."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Tuple
+
 from geometry_msgs.msg import AccelStamped, PoseArray, PoseStamped, TwistStamped, WrenchStamped
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, Float64MultiArray, String
@@ -10,33 +17,56 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory
 
 from . import qos
 
-PUBLISHERS = (
-    ("upu5dof_inverse", "command_pub", JointTrajectory, "actuator/command", qos.OUT),
-    ("upu5dof_inverse", "setpoint_pub", JointState, "actuator/setpoint", qos.OUT),
-    ("upu5dof_inverse", "constraint_pub", WrenchStamped, "constraint/wrench", qos.OUT),
-    ("upu5dof_inverse", "controller_pub", JointTrajectory, "controller/joint_trajectory", qos.OUT),
-    ("upu5dof_inverse", "commands_pub", Float64MultiArray, "controller/commands", qos.OUT),
-    ("upu5dof_inverse", "plan_command_pub", JointTrajectory, "actuator/command", qos.PLAN_OUT),
-    ("upu5dof_inverse", "plan_controller_pub", JointTrajectory, "controller/joint_trajectory", qos.PLAN_OUT),
-    ("upu5dof_inverse", "clearance_pub", Float64, "platform/clearance", qos.OUT),
-    ("upu5dof_inverse", "servo_status_pub", String, "servo/status", qos.LATCHED),
-    ("upu5dof_inverse", "deflection_pub", TwistStamped, "tool/deflection", qos.OUT),   # nodes.tool_outputs
-    ("upu5dof_forward", "pose_pub", PoseStamped, "platform/pose", qos.OUT),
-    ("upu5dof_forward", "twist_pub", TwistStamped, "platform/twist", qos.OUT),
-    ("upu5dof_forward", "accel_pub", AccelStamped, "platform/accel", qos.OUT),
-    ("upu5dof_forward", "traj_pub", MultiDOFJointTrajectory, "platform/trajectory", qos.OUT),
-    ("upu5dof_forward", "modes_pub", PoseArray, "platform/assembly_modes", qos.OUT),
-    ("upu5dof_forward", "joints_pub", JointState, "platform/joint_states", qos.OUT),
-    ("upu5dof_forward", "tool_pose_pub", PoseStamped, "tool/pose", qos.OUT),           # nodes.tool_outputs
-    ("upu5dof_forward", "stop_pub", Bool, "emergency_stop", qos.OUT),       # motion.stop_on_following_error
-    ("upu5dof_sim", "joints_pub", JointState, "joint_states", qos.OUT),
-    ("upu5dof_sim", "platform_pub", JointState, "platform/joint_states", qos.OUT),
-    ("upu5dof_sim", "clock_pub", Clock, "/clock", qos.OUT),
-)
+
+@dataclass(frozen=True)
+class Topic:
+    """One output: its message type, its (relative) topic name and its QoS profile."""
+
+    msg_type: type
+    name: str
+    profile: QoSProfile
+
+    def create(self, node) -> Publisher:
+        """The publisher of this topic on `node`."""
+        return node.create_publisher(self.msg_type, self.name, self.profile)
 
 
-def create_publishers(node, node_name: str) -> None:
-    """The publishers of node_name's rows, as the node's attributes."""
-    for name, attribute, msg_type, topic, profile in PUBLISHERS:
-        if name == node_name:
-            setattr(node, attribute, node.create_publisher(msg_type, topic, profile))
+class InverseTopics:
+    """upu5dof_inverse's outputs (a plan's outputs have publishers of their own on the same topics: PLAN_OUT)."""
+
+    COMMAND = Topic(JointTrajectory, "actuator/command", qos.OUT)
+    SETPOINT = Topic(JointState, "actuator/setpoint", qos.OUT)
+    CONSTRAINT = Topic(WrenchStamped, "constraint/wrench", qos.OUT)
+    CONTROLLER = Topic(JointTrajectory, "controller/joint_trajectory", qos.OUT)
+    COMMANDS = Topic(Float64MultiArray, "controller/commands", qos.OUT)
+    PLAN_COMMAND = Topic(JointTrajectory, "actuator/command", qos.PLAN_OUT)
+    PLAN_CONTROLLER = Topic(JointTrajectory, "controller/joint_trajectory", qos.PLAN_OUT)
+    CLEARANCE = Topic(Float64, "platform/clearance", qos.OUT)
+    SERVO_STATUS = Topic(String, "servo/status", qos.LATCHED)
+    DEFLECTION = Topic(TwistStamped, "tool/deflection", qos.OUT)            # nodes.tool_outputs
+
+
+class ForwardTopics:
+    """upu5dof_forward's outputs (tf: nodes.tf_output, /tf_static: nodes.tool_outputs)."""
+
+    POSE = Topic(PoseStamped, "platform/pose", qos.OUT)
+    TWIST = Topic(TwistStamped, "platform/twist", qos.OUT)
+    ACCEL = Topic(AccelStamped, "platform/accel", qos.OUT)
+    TRAJECTORY = Topic(MultiDOFJointTrajectory, "platform/trajectory", qos.OUT)
+    MODES = Topic(PoseArray, "platform/assembly_modes", qos.OUT)
+    JOINTS = Topic(JointState, "platform/joint_states", qos.OUT)
+    TOOL_POSE = Topic(PoseStamped, "tool/pose", qos.OUT)                      # nodes.tool_outputs
+    STOP = Topic(Bool, "emergency_stop", qos.OUT)                             # motion.stop_on_following_error
+
+
+class SimTopics:
+    """upu5dof_sim's outputs."""
+
+    JOINTS = Topic(JointState, "joint_states", qos.OUT)
+    PLATFORM = Topic(JointState, "platform/joint_states", qos.OUT)
+    CLOCK = Topic(Clock, "/clock", qos.OUT)
+
+
+def topics(node_topics: type) -> Tuple[Tuple[str, Topic], ...]:
+    """(constant name, Topic) of every output a node's class above declares, in declaration order."""
+    return tuple((k, v) for k, v in vars(node_topics).items() if isinstance(v, Topic))

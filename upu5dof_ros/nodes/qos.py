@@ -1,4 +1,4 @@
-"""QoS per topic (documented in the README's topic table).
+"""QoS per topic (documented in the topic tables of docs/nodes.md).
 
 Streaming inputs are subscribed best effort (connects to reliable and best-effort publishers alike, and a late
 sample is worth less than the next one); trajectories are plans and are subscribed reliable; every output is

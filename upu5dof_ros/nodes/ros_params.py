@@ -10,6 +10,7 @@ from rclpy.parameter import Parameter
 
 from ..config import PARAMETERS, SPEC_BY_NAME, ParameterSpec, Settings, settings_from_values
 from ..core.errors import Upu5dofError
+from .private_apis import parameter_overrides
 
 
 def _plain(value: Any) -> Any:
@@ -21,7 +22,7 @@ def declare(node: Node) -> Settings:
 
     Raises Upu5dofError when the values given (for example by --params-file) are invalid as a whole.
     """
-    overrides = getattr(node, "_parameter_overrides", {})      # what --params-file / overrides gave
+    overrides = parameter_overrides(node)                      # what --params-file / -p gave
     for spec in PARAMETERS:
         # read_only specs are fixed at start-up, enforced in on_change rather than by the descriptor, so that the
         # package's own YAML (which sets them to what they are) still loads through the parameter services
@@ -36,10 +37,13 @@ def declare(node: Node) -> Settings:
         if spec.choices:
             desc.additional_constraints = ("one of: " if isinstance(spec.default, str) else "each one of: ") + \
                 ", ".join(spec.choices)
-        if spec.name in overrides:                                # `base_side: 1` in a file means 1.0
-            overrides[spec.name] = _as_declared(spec, overrides[spec.name])
-        node.declare_parameter(spec.name, spec.default, desc)
-    unknown = sorted(n for n in getattr(node, "_parameter_overrides", {}) if not node.has_parameter(n))
+        given = overrides.get(spec.name)
+        declared = None if given is None else _as_declared(spec, given)
+        if declared is not given:                                 # `base_side: 1` in a file means 1.0
+            node.declare_parameter(spec.name, declared.value, desc, ignore_override=True)
+        else:                                                     # rclpy applies the override (and its type check)
+            node.declare_parameter(spec.name, spec.default, desc)
+    unknown = sorted(n for n in overrides if not node.has_parameter(n))
     if unknown:
         node.get_logger().warning(f"parameter(s) given but not used by this node (misspelt?): {', '.join(unknown)}")
     return settings_from_values(current_values(node))

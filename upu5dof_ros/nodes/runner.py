@@ -12,7 +12,6 @@ from typing import Callable, Optional, Sequence
 
 import rclpy
 import rclpy.logging
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -57,7 +56,7 @@ def run_node(factory: Callable[[], Node], argv: Optional[Sequence[str]] = None) 
     name = getattr(factory, "node_name", getattr(factory, "__name__", "upu5dof"))
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    except RCLError as exc:
+    except RuntimeError as exc:        # rclpy's RCLError, UnknownROSArgsError: RuntimeErrors (not exported by name)
         return _startup_error(name, str(exc).split(", at ")[0])
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):

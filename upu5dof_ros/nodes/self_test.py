@@ -44,7 +44,7 @@ def jacobian_fd(settings: Settings, h: float = 1e-6) -> Check:
         W = (Rp - Rm) / (2 * h) @ pose_from_q(geom, q0)[1].T
         V = np.concatenate([(op - om) / (2 * h), [W[2, 1], W[0, 2], W[1, 0]]])
         rates = (actuator_positions(geom, q0 + h * qd) - actuator_positions(geom, q0 - h * qd)) / (2 * h)
-        JV = jacobian(geom, inverse_displacement(geom, q0)) @ V
+        JV = jacobian(inverse_displacement(geom, q0)) @ V
         worst = max(worst, float(np.max(np.abs(JV[:5] - rates))), abs(float(JV[5])))
     return "Jacobian vs finite differences", worst < 1e-6, f"worst difference {worst:.3g} (tolerance 1e-6)"
 

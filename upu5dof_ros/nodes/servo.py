@@ -22,7 +22,7 @@ from ..core.jog import JogClearance, JogStep, held, jog_state, jog_step
 from ..core.jog_command import JOG_POLICY, JogCommand, actuator_step, check_jog_twist, platform_twist_to_base
 from . import messages as m
 from .targets import check_magnitude
-from ..core.solve import PoseSolver, solve_inverse
+from ..core.solve import solve_inverse
 from ..core.solution import InverseSolution
 from ..core.constants import JOG_SAME_SET_POINT as SAME_SET_POINT
 from ..core.errors import InputRejected
@@ -88,9 +88,9 @@ class Jogger:
         return jog_state(self.limited, self.rates, settings.actuator_limits.array("velocity"), self.commanded,
                          refused)
 
-    def step(self, settings: Settings, solver: PoseSolver, start: Optional[NDArray[np.float64]],
-             command: Optional[Command], wrench: Optional[NDArray[np.float64]],
-             clearance: Optional[JogClearance] = None) -> Optional[InverseSolution]:
+    def step(self, settings: Settings, start: Optional[NDArray[np.float64]], command: Optional[Command],
+             wrench: Optional[NDArray[np.float64]], clearance: Optional[JogClearance] = None
+             ) -> Optional[InverseSolution]:
         """The next set-point (None: at rest and no command, nothing to send). `start`: the latest commanded
         set-point's q (None: home); `command`: what to follow (None: stop; an array is a base-frame twist);
         `clearance`: the clearance rule (None: limits.check_clearance off)."""
@@ -205,7 +205,7 @@ def actuator_jog(settings: Settings, msg: JointState) -> JogCommand:
     if twice:
         raise InputRejected(f"names {', '.join(repr(n) for n in twice)} more than once")
     values = m.finite(list(msg.velocity), "velocity")
-    bound = settings.max_speed
+    bound = settings.limits_max_speed
     for name, v in zip(names, values):
         if not abs(v) <= bound:
             raise InputRejected(f"velocity of {name} ({v:.4g}) exceeds limits.max_speed = {bound:g} (m/s or rad/s)")

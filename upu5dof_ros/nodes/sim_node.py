@@ -2,7 +2,7 @@
 (controller/commands, controller/joint_trajectory, sim/joint_commands as topic_based_ros2_control sends them, in
 sim.command_interface), turns them into the drives' commands (sim/drive.py), integrates the dynamics
 (sim/machine.py) and publishes what joint_state_broadcaster would (joint_states), plus platform/joint_states,
-markers and, with sim.publish_clock, /clock. Topics are relative; see README "Simulator".
+markers and, with sim.publish_clock, /clock. Topics are relative; see docs/simulator.md.
 
 Collisions: at every publish the clearance of the simulated pose is computed (core.clearance, the bodies.*, tool.*
 and workpiece.* parameters); with limits.check_clearance, bodies that interpenetrate (clearance < 0) stop the
@@ -42,7 +42,7 @@ from ..sim.machine import Simulator, warm_up
 from . import messages as m
 from . import outputs, qos, sim_inputs
 from .common import Upu5dofNode
-from .publishers import create_publishers
+from .publishers import SimTopics
 from .runner import run_node
 from .targets import check_magnitude
 
@@ -64,7 +64,8 @@ class SimNode(Upu5dofNode):
         self.subscribe(JointTrajectory, "controller/joint_trajectory", self._on_trajectory, qos.PLAN_IN)
         self.subscribe(WrenchStamped, "target/wrench", self._on_wrench, qos.STREAM_IN)
         self.subscribe(JointState, "sim/set_state", self._on_set_state, qos.PLAN_IN)
-        create_publishers(self, self.node_name)          # nodes.publishers: joint_states, platform/, /clock
+        self.joints_pub = SimTopics.JOINTS.create(self)  # nodes.publishers: joint_states, platform/, /clock
+        self.platform_pub, self.clock_pub = SimTopics.PLATFORM.create(self), SimTopics.CLOCK.create(self)
         self.late_steps = 0
         self._timer = None
         self._steady = SteadyClock(clock_type=ClockType.STEADY_TIME)
@@ -243,9 +244,9 @@ class SimNode(Upu5dofNode):
         if n > 0 and self.report is not None and self.report.ok and self.collision is None:
             flags = [f"{name} at its {'upper' if c > 0 else 'lower'} stop"
                      for name, c in zip(self.settings.joint_names, self.report.contact) if c != 0.0]
-            if self.settings.check_clearance and not self.clearance_m >= self.settings.min_clearance:
+            if self.settings.limits_check_clearance and not self.clearance_m >= self.settings.limits_min_clearance:
                 flags.append(collision_reason(self.clearance_model.clearance(self.machine.q),
-                                              self.settings.min_clearance))
+                                              self.settings.limits_min_clearance))
             self.status.accept(time.perf_counter() - t0, flags, self._values)
 
     def _check_clearance(self) -> None:
@@ -254,7 +255,7 @@ class SimNode(Upu5dofNode):
         moves, and no command is taken, until sim/set_state or ~/reset."""
         d = self.clearance_model.distance(self.machine.q)
         self.clearance_m = d
-        if d < 0.0 and self.settings.check_clearance:
+        if d < 0.0 and self.settings.limits_check_clearance:
             c = self.collision = self.clearance_model.clearance(self.machine.q)
             self.machine.stop(f"collision: {c.describe()}")
             self.drives.hold(self.machine.positions)
@@ -303,7 +304,7 @@ class SimNode(Upu5dofNode):
             q = self.machine.q
             ik = solve_inverse(self.settings.geometry, q).ik
             c = self.clearance_model.clearance(q)
-            mark = outputs.clearance_marker(self.header(stamp), c, self.settings.min_clearance,
+            mark = outputs.clearance_marker(self.header(stamp), c, self.settings.limits_min_clearance,
                                             self.settings.servo.clearance_slowdown) if np.isfinite(c.distance) else None
             self.marker_pub.publish(outputs.machine_markers(self.header(stamp), self.settings.geometry.base_joints,
                                                             ik, clearance=mark))

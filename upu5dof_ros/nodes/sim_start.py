@@ -30,6 +30,11 @@ class SimStart:
         self.sends = 0
         self.confirmed = False
 
+    def restart(self, state: JointState) -> None:
+        """Put the machine at another state (sent at the next poll, confirmed as the first)."""
+        self.state, self.target = state, dict(zip(state.name, state.position))
+        self.sent_at, self.confirmed = None, False
+
     def poll(self, now: float) -> bool:
         """True once the simulator is at the start; until then sends (or re-sends) sim/set_state when due and heard."""
         if self.confirmed:

@@ -67,7 +67,7 @@ class StopSupervisor:
         if self.timeout and self.watchdog_timer is None:
             self.watchdog_timer = self.node.create_timer(period, lambda: self.node.guarded("stop", self._watch))
         if self.active:
-            self._pause_node_timers()
+            self.node.pause_streams()
 
     def _record(self, publisher) -> None:
         publish, record, now = publisher.publish, self.commanded.record, self.node.now_s
@@ -121,9 +121,7 @@ class StopSupervisor:
         if self.state == RUNNING:
             return ""
         was, self.state, self.cause, self.where, self.note = self.cause, RUNNING, "", "", ""
-        for timer in (self.node.online_timer, self.node.servo_timer):
-            if timer is not None and timer.is_canceled():
-                timer.reset()
+        self.node.resume_streams()
         return f"the stop ({was})"
 
     # -- the stop -----------------------------------------------------------------------------------------
@@ -145,10 +143,8 @@ class StopSupervisor:
             return
         node = self.node
         self.state, self.cause, self.note = BRAKING, cause, ""
-        node._end_plan()
-        node.paths.cancel()
-        node.path_timer.cancel()
-        self._pause_node_timers()
+        node.cancel_plans()                               # the trajectory being solved, the path being planned
+        node.pause_streams()                              # the online filter's and the jog's timers
         now, self.samples, self.where = node.now_s(), None, "nothing commanded yet"
         try:
             found = self.commanded.state(now, node.settings.controller_time_from_start,
@@ -174,11 +170,6 @@ class StopSupervisor:
     @property
     def duration(self) -> float:
         return float(self.samples.times[-1]) if self.samples is not None else 0.0
-
-    def _pause_node_timers(self) -> None:
-        for timer in (self.node.online_timer, self.node.servo_timer):
-            if timer is not None:
-                timer.cancel()
 
     def _beyond(self, samples: StopSamples) -> str:
         """The note of a braking that passes the stroke or angle limits (the drives cannot stop sooner)."""

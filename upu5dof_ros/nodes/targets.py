@@ -8,7 +8,7 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ..config import Settings
+from ..config import Settings, plain_field
 from ..core.errors import Upu5dofError
 from ..core.calibration.solver import CalibratedPoseSolver
 from ..core.solve import PoseSolver
@@ -16,11 +16,15 @@ from ..core.solution import InverseSolution, PoseBatch
 from ..core.errors import InputRejected
 
 
-#: (settings attribute, parameter name, unit) of the magnitude bound of each motion input: |linear| + e |angular|
-#: for twist and acceleration, |F| + |T| / e for the wrench (e = platform radius).
-MAGNITUDE_BOUNDS = {"twist": ("max_speed", "limits.max_speed", "m/s"),
-                    "accel": ("max_acceleration", "limits.max_acceleration", "m/s^2"),
-                    "wrench": ("max_wrench", "limits.max_wrench", "N")}
+#: (parameter name, unit) of the magnitude bound of each motion input: |linear| + e |angular| for twist and
+#: acceleration, |F| + |T| / e for the wrench (e = platform radius). Its Settings field is plain_field(name).
+MAGNITUDE_BOUNDS = {"twist": ("limits.max_speed", "m/s"), "accel": ("limits.max_acceleration", "m/s^2"),
+                    "wrench": ("limits.max_wrench", "N")}
+
+
+def magnitude_bound(settings: Settings, kind: str) -> float:
+    """The bound of MAGNITUDE_BOUNDS[kind] in these settings."""
+    return getattr(settings, plain_field(MAGNITUDE_BOUNDS[kind][0]))
 
 
 def magnitude(kind: str, linear, angular, e: float):
@@ -32,12 +36,21 @@ def magnitude(kind: str, linear, angular, e: float):
 def check_magnitude(settings: Settings, kind: str, value: Sequence[float], what: str) -> None:
     """InputRejected when a (finite) twist, accel or wrench exceeds its bound in MAGNITUDE_BOUNDS: far beyond any
     real motion of the machine, and large enough to overflow the velocity bias or the efforts."""
-    attr, name, unit = MAGNITUDE_BOUNDS[kind]
+    name, unit = MAGNITUDE_BOUNDS[kind]
     size = magnitude(kind, math.hypot(*value[0:3]), math.hypot(*value[3:6]), settings.geometry.e)
-    bound = getattr(settings, attr)
+    bound = magnitude_bound(settings, kind)
     if not size <= bound:
         formula = "|F| + |T| / e" if kind == "wrench" else "|linear| + e |angular|"
         raise InputRejected(f"{what}: {formula} = {size:.4g} {unit} exceeds {name} = {bound:g} {unit}")
+
+
+class PointRejected(InputRejected):
+    """InputRejected for one point of a batch: str() is "point k: reason"; `index` (k) and `reason` as values, so
+    that a caller can name the point its own way (a path's "path pose k") without reading the text back."""
+
+    def __init__(self, index: int, reason: str) -> None:
+        self.index, self.reason = index, reason
+        super().__init__(f"point {index}: {reason}")
 
 
 def solver_for(settings: Settings) -> PoseSolver:
@@ -70,19 +83,34 @@ def solve_targets(settings: Settings, solver: PoseSolver, positions: NDArray[np.
                   accels: Optional[NDArray[np.float64]] = None, wrench: Optional[Sequence[float]] = None,
                   first: int = 0) -> PoseBatch:
     """solve_target for n targets in one batch kernel call (PoseSolver.solve_batch; NaN rows of twists/accels
-    mean "not given"); the first refused one raises InputRejected "point k: reason", k counted from `first`."""
+    mean "not given"); the first refused one raises PointRejected "point k: reason", k counted from `first`."""
     try:
         batch = solver.solve_batch(positions, quats, twists, accels, wrench, first)
-    except Upu5dofError as exc:
-        raise InputRejected(str(exc)) from None
+    except Upu5dofError as exc:                         # the core's "point k: reason": k and the reason as values
+        found = _first_refused(solver, positions, quats, twists, accels, wrench, first)
+        raise (InputRejected(str(exc)) if found is None else found) from None
     ok = batch.inside_limits & (batch.condition <= settings.limits.max_condition) & batch.regular
     if not ok.all():
         i = int(np.argmin(ok))
         try:
             check_solution(settings, batch.solution(i))
         except InputRejected as exc:
-            raise InputRejected(f"point {i + first}: {exc}") from None
+            raise PointRejected(i + first, str(exc)) from None
     return batch
+
+
+def _first_refused(solver: PoseSolver, positions, quats, twists, accels, wrench, first: int
+                   ) -> Optional[PointRejected]:
+    """The first target that solver.solve refuses (the one solve_batch refused: the same exception, the same
+    reason), by single solves in order (only after a refusal), as PointRejected; None if none is."""
+    def row(rows, i):
+        return None if rows is None or np.isnan(rows[i]).all() else rows[i]
+    for i in range(len(positions)):
+        try:
+            solver.solve(positions[i], quats[i], row(twists, i), row(accels, i), wrench)
+        except Upu5dofError as exc:
+            return PointRejected(i + first, str(exc))
+    return None
 
 
 def check_solution(settings: Settings, sol: InverseSolution) -> InverseSolution:

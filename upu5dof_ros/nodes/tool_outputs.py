@@ -1,5 +1,5 @@
-"""The tool's outputs (issues 28 and 30): the forward node's `tool/pose` and tool frames on /tf_static, the inverse
-node's `tool/deflection`. Each is built only while someone subscribes (the nodes run at 1 kHz).
+"""The tool's outputs (machining and stiffness): the forward node's `tool/pose` and tool frames on /tf_static, the
+inverse node's `tool/deflection`. Each is built only while someone subscribes (the nodes run at 1 kHz).
 
 - `tool/pose` (geometry_msgs/PoseStamped, frame description.prefix + `workpiece`): the tool frame
   (core.tool_frame: origin the tip, z the tool axis, x the platform's x projected perpendicular to it) in the part
@@ -113,8 +113,7 @@ class DeflectionOutput:
         if not self.due():
             return
         node = self.node
-        wrench = node._motion()[0]["wrench"]
-        deflection = self.deflection(sol, wrench)
+        deflection = self.deflection(sol, node.motion.now().wrench)
         if deflection is None:
             return
         self.msg.header.stamp, self.msg.header.frame_id = stamp, node.settings.base_frame

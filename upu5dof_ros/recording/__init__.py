@@ -11,7 +11,7 @@
 - `plots.py`: the figures of a recorded run (matplotlib, Agg).
 """
 
-#: What `upu5dof record` records by default: the nodes' main inputs and outputs (README "ROS interface"; the demo
+#: What `upu5dof record` records by default: the nodes' main inputs and outputs (docs/nodes.md; the demo
 #: sends its targets as one-point target/trajectory messages), the measured joint_states (the simulator's or the
 #: machine's), /clock when a simulator publishes it, and what Foxglove or RViz needs to show the robot in 3D: /tf,
 #: the latched /tf_static and robot_description (robot_state_publisher's), and the nodes' markers (the forward

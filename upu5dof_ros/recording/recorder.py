@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -249,7 +248,7 @@ def record(path: str, topics: Sequence[str] = DEFAULT_TOPICS, duration: Optional
             + f"; waiting for {len(topics)} topics")
         try:
             rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-        except RCLError as exc:            # e.g. ROS_DOMAIN_ID out of range: one error line, not a traceback
+        except RuntimeError as exc:        # rclpy's RCLError (e.g. ROS_DOMAIN_ID out of range): one line, no traceback
             raise RecorderError(f"cannot start ROS: {str(exc).split(', at ')[0]}") from None
         if context.get_domain_id() > MAX_DOMAIN_ID:  # Fast DDS would end the process from inside create_node
             raise RecorderError(f"ROS_DOMAIN_ID {context.get_domain_id()} is out of range: Fast DDS takes 0 to "

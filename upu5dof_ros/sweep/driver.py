@@ -80,8 +80,9 @@ class _Progress:
 
 def run_sweep(spec: DesignSpec, base: Mapping[str, Any], out: Path, resume: bool = False, scheduler: str = "local",
               workers: Optional[int] = None, progress: bool = False,
-              on_row: Optional[Callable[[Dict], None]] = None) -> Dict[str, Any]:
-    """Run (or resume) a sweep into `out`; the JSON summary {designs, feasible, pareto, seconds, workers}."""
+              on_row: Optional[Callable[[Dict], None]] = None, split: bool = True) -> Dict[str, Any]:
+    """Run (or resume) a sweep into `out`; the JSON summary {designs, feasible, pareto, seconds, workers}. With
+    `split` (the default) each design is several tasks (sweep.split), else one (evaluate_design)."""
     from .runner import Evaluations, session
     t0 = time.perf_counter()
     out = Path(out)
@@ -113,10 +114,10 @@ def run_sweep(spec: DesignSpec, base: Mapping[str, Any], out: Path, resume: bool
                 bar.update(row["status"])
                 if on_row is not None:
                     on_row(row)
-            ev = Evaluations(s.client, job, token, record_row)
-            proto_future = None
-            if proto is None:
-                proto_future = ev.submit(PROTOTYPE_ID, {}, s.client.scatter(replace(job, base={}), hash=False))
+            ev = Evaluations(s.client, job, token, record_row, split=split)
+            proto_result: Dict[str, Any] = {}
+            if proto is None:                          # evaluated beside the sweep's designs
+                ev.add(PROTOTYPE_ID, {}, job=replace(job, base={}), on_done=lambda i, r: proto_result.update(r))
 
             def evaluate_batch(batch: List[Design]) -> List[Dict]:
                 ids = [design_id(spec.names, d) for d in batch]
@@ -137,12 +138,9 @@ def run_sweep(spec: DesignSpec, base: Mapping[str, Any], out: Path, resume: bool
                     evaluate_batch(grid_designs(spec))
                 else:
                     nsga2(spec, evaluate_batch)
-                if proto_future is not None:
-                    try:
-                        result = proto_future.result()
-                    except Exception as exc:            # noqa: BLE001  (its worker died: a failed design)
-                        result = {"status": "failed", "reason": " ".join(f"{type(exc).__name__}: {exc}".split())}
-                    proto = {"id": PROTOTYPE_ID, **prototype_values(spec), **constraints, **result}
+                ev.finish()
+                if proto is None:
+                    proto = {"id": PROTOTYPE_ID, **prototype_values(spec), **constraints, **proto_result}
                     write_rows(proto_csv, columns, [proto])
             finally:
                 bar.close()

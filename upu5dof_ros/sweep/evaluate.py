@@ -141,7 +141,7 @@ def task_effort(settings, options, poses: np.ndarray, wrench: np.ndarray) -> Tup
     bad = ~lim.inside(q, legs) | np.any(g[:, OPTION_MARGINS] < 0.0, axis=1)
     cond = np.full(len(q), np.inf)
     if np.any(~bad):
-        J = jacobian(geom, inverse_displacement(geom, q[~bad]))
+        J = jacobian(inverse_displacement(geom, q[~bad]))
         cond[~bad] = condition_number(geom, J)
     bad |= ~(cond <= lim.max_condition)
     close = _too_close(geom, options, q, bad)
@@ -164,8 +164,56 @@ def task_effort(settings, options, poses: np.ndarray, wrench: np.ndarray) -> Tup
     return float(np.max(np.abs(efforts[:, :3]))), ""
 
 
+#: The reason of a design whose workspace (under the constraints) is empty: the same from every evaluation path.
+EMPTY_WORKSPACE = "empty workspace under the constraints"
+
+
+def needs_workspace(objectives) -> bool:
+    return any(name in objectives for name in WORKSPACE_OBJECTIVES)
+
+
+def needs_usable(objectives) -> bool:
+    return any(name in objectives for name in USABLE_OBJECTIVES)
+
+
+def failure_reason(exc: BaseException) -> str:
+    """The `reason` of a failed design: the error's type and message, one line."""
+    return _one_line(f"{type(exc).__name__}: {exc}")
+
+
+def design_settings(values: Mapping[str, float], job: EvaluationJob):
+    """The design's Settings: the job's base parameters with the design's values over them (validated: raises)."""
+    from ..config import settings_from_values
+    return settings_from_values({**job.base, **{k: float(v) for k, v in values.items()}})
+
+
+def check_task(settings, options, job: EvaluationJob, out: Dict[str, Any]) -> Optional[str]:
+    """With peak_effort among the objectives: out["peak_effort"] set, or why a task pose is unreachable (then the
+    design is infeasible); None otherwise."""
+    if "peak_effort" not in job.objectives:
+        return None
+    peak, why = task_effort(settings, options, job.task_poses, job.task_wrench)
+    if peak is None:
+        return why
+    out["peak_effort"] = peak
+    return None
+
+
+def workspace_verdict(out: Mapping[str, Any], objectives) -> Optional[str]:
+    """Why a design whose workspace objectives are `out` is infeasible (a mean condition without a feasible
+    orientation, min_clearance or stiffness without a usable cell); None when it is not."""
+    if out.get("mean_condition") == float("inf"):
+        return "no workspace cell has a sampled feasible orientation (mean_condition undefined)"
+    for name in ("min_clearance", "stiffness"):
+        if name in objectives and out[name] is None:
+            return ("no usable workspace cell (condition <= limits.max_condition)"
+                    + (" with a regular witness pose" if name == "stiffness" else "") + f": {name} undefined")
+    return None
+
+
 def evaluate_design(values: Mapping[str, float], job: EvaluationJob) -> Dict[str, Any]:
-    """{objective: value or None, ..., "status": ok | infeasible | failed, "reason": str, "seconds": float}."""
+    """{objective: value or None, ..., "status": ok | infeasible | failed, "reason": str, "seconds": float}: the
+    whole design in one call (sweep.split computes the same numbers as several tasks)."""
     t0 = time.perf_counter()
     out: Dict[str, Any] = {name: None for name in job.objectives}
 
@@ -174,24 +222,21 @@ def evaluate_design(values: Mapping[str, float], job: EvaluationJob) -> Dict[str
         return out
     try:
         use_threads()
-        from ..config import settings_from_values
-        settings = settings_from_values({**job.base, **{k: float(v) for k, v in values.items()}})
+        settings = design_settings(values, job)
         if not job.objectives:
             return done("ok")
         options = job.options(settings.bodies)
-        if "peak_effort" in job.objectives:
-            peak, why = task_effort(settings, options, job.task_poses, job.task_wrench)
-            if peak is None:
-                return done("infeasible", why)
-            out["peak_effort"] = peak
-        if any(name in job.objectives for name in WORKSPACE_OBJECTIVES):
+        why = check_task(settings, options, job, out)
+        if why is not None:
+            return done("infeasible", why)
+        if needs_workspace(job.objectives):
             from ..analysis.report import workspace_summary
             study, summary = workspace_summary(settings, options, list(job.resolution))
             if not summary["volume_m3"] > 0.0:
-                return done("infeasible", "empty workspace under the constraints")
+                return done("infeasible", EMPTY_WORKSPACE)
             geom, lim, fine = settings.geometry, settings.limits, study.grids[-1]
             flags = None
-            if any(name in job.objectives for name in USABLE_OBJECTIVES):
+            if needs_usable(job.objectives):
                 flags = usable_cells(geom, lim, fine, lim.max_condition, options)
             values_of = {"volume": lambda: summary["volume_m3"],
                          "usable_volume": lambda: usable_volume(geom, lim, fine, lim.max_condition, options, flags),
@@ -202,14 +247,9 @@ def evaluate_design(values: Mapping[str, float], job: EvaluationJob) -> Dict[str
                 if name in job.objectives:
                     value = values_of[name]()
                     out[name] = None if value is None else float(value)
-            if out.get("mean_condition") == float("inf"):
-                return done("infeasible", "no workspace cell has a sampled feasible orientation (mean_condition "
-                                          "undefined)")
-            for name in ("min_clearance", "stiffness"):
-                if name in job.objectives and out[name] is None:
-                    return done("infeasible", "no usable workspace cell (condition <= limits.max_condition)"
-                                              + (" with a regular witness pose" if name == "stiffness" else "")
-                                              + f": {name} undefined")
+            why = workspace_verdict(out, job.objectives)
+            if why is not None:
+                return done("infeasible", why)
         return done("ok")
     except Exception as exc:                     # noqa: BLE001  (a failed design is a result, the sweep goes on)
-        return done("failed", f"{type(exc).__name__}: {exc}")
+        return done("failed", failure_reason(exc))

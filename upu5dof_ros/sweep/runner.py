@@ -13,16 +13,17 @@ import logging
 import os
 from collections import deque
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence, Tuple
 
 from ..core.errors import Upu5dofError
-from .evaluate import THREADS_ENV, EvaluationJob, evaluate_design
+from .evaluate import THREADS_ENV, EvaluationJob, failure_reason
+from .split import CELLS_PER_SLAB, Call, Plan, design_cost, heaviest_first, split_plan, whole_plan
 
 #: Seconds to reach a scheduler given by address, and to wait for its workers.
 CONNECT_TIMEOUT = 5.0
 WORKER_TIMEOUT = 30.0
-#: Tasks in flight at once (more are submitted as these finish).
+#: Designs under way at once (more are started as these finish).
 WINDOW = 1000
 
 
@@ -92,47 +93,119 @@ def session(scheduler: str = "local", workers: Optional[int] = None) -> Iterator
             cluster.close()
 
 
+@dataclass
+class _Design:
+    """A design under way: its plan, the job (and its future on the cluster), its step's futures and results."""
+
+    values: Dict[str, float]
+    job: EvaluationJob
+    job_future: Any
+    plan: Plan
+    on_done: Callable[[str, Dict], None]
+    calls: List[Call] = field(default_factory=list)
+    results: List[Any] = field(default_factory=list)
+    left: int = 0
+
+
+def _lost(fut, result) -> Dict[str, Any]:
+    """The task result of a future that errored (its worker died, or the task could not run) or was cancelled."""
+    if fut.status == "error":
+        exc = result[1] if isinstance(result, tuple) and len(result) > 1 else result
+        return {"error": " ".join(f"{type(exc).__name__}: {exc}".split()), "seconds": None}
+    return {"error": f"task {fut.status}", "seconds": None}
+
+
 class Evaluations:
-    """Submits designs as tasks and hands each result to `on_row` as it arrives (the job is sent once)."""
+    """Designs evaluated on the cluster, each handed to its callback (default `on_row`) as it finishes.
 
-    def __init__(self, client, job: EvaluationJob, token: str, on_row: Callable[[str, Dict], None]) -> None:
+    With `split` (the default) a design is sweep.split's plan: a head task, then each workspace level as several
+    slab tasks; without, one task (evaluate_design). A batch is submitted heaviest first (split.heaviest_first), at
+    most WINDOW designs under way at once; the job is sent to every worker once."""
+
+    def __init__(self, client, job: EvaluationJob, token: str, on_row: Callable[[str, Dict], None],
+                 split: bool = True, cells_per_slab: int = CELLS_PER_SLAB) -> None:
+        from distributed import as_completed
         self.client, self.token, self.on_row = client, token, on_row
-        self.job = client.scatter(job, broadcast=True, hash=False)
+        self.job, self.split, self.cells_per_slab = job, split, cells_per_slab
+        self.job_future = client.scatter(job, broadcast=True, hash=False)
+        self.pending = as_completed(with_results=True, raise_errors=False)
+        self.queue: deque = deque()
+        self.active: Dict[str, _Design] = {}
+        self.by_key: Dict[str, Tuple[str, int]] = {}
 
-    def submit(self, design_id: str, values: Dict[str, float], job=None):
-        """One task; its key names the spec's token and the design (equal keys are equal inputs)."""
-        return self.client.submit(evaluate_design, values, self.job if job is None else job,
-                                  key=f"upu5dof-design-{self.token}-{design_id}")
+    def add(self, design_id: str, values: Dict[str, float], job: Optional[EvaluationJob] = None,
+            on_done: Optional[Callable[[str, Dict], None]] = None, cost: Optional[int] = None) -> None:
+        """Queue one design (`job`: another job than the sweep's, e.g. the prototype's; `on_done` instead of
+        on_row; `cost`: split.design_cost, computed when not given)."""
+        if job is None:
+            job, job_future = self.job, self.job_future
+        else:
+            job_future = self.client.scatter(job, broadcast=True, hash=False)
+        cost = design_cost(values, job) if cost is None else cost
+        plan = (split_plan(values, job, cost, self.cells_per_slab) if self.split else whole_plan(values, job, cost))
+        self.queue.append((design_id, _Design(values, job, job_future, plan, on_done or self.on_row)))
 
     def run(self, designs: Sequence[Tuple[str, Dict[str, float]]]) -> Dict[str, Dict]:
-        """Evaluate designs [(id, values)], at most WINDOW in flight; {id: result} (on_row called for each)."""
-        from distributed import as_completed
+        """Evaluate designs [(id, values)] (heaviest first); {id: result} once all of them are done (on_row called
+        for each as it finishes; designs added before may finish meanwhile)."""
         out: Dict[str, Dict] = {}
-        queue = deque(designs)
-        ids = {}
-        pending = as_completed(with_results=True, raise_errors=False)
-        for _ in range(min(WINDOW, len(queue))):
-            i, values = queue.popleft()
-            fut = self.submit(i, values)
-            ids[fut.key] = i
-            pending.add(fut)
-        for fut, result in pending:
-            i = ids.pop(fut.key)
-            if fut.status == "error":                   # the worker died, or the task could not run
-                exc = result[1] if isinstance(result, tuple) and len(result) > 1 else result
-                result = {"status": "failed", "reason": " ".join(f"{type(exc).__name__}: {exc}".split()),
-                          "seconds": None}
-            elif not isinstance(result, dict):          # cancelled
-                result = {"status": "failed", "reason": f"task {fut.status}", "seconds": None}
-            fut.release()
+
+        def done(i: str, result: Dict) -> None:
             out[i] = result
             self.on_row(i, result)
-            if queue:
-                j, values = queue.popleft()
-                nxt = self.submit(j, values)
-                ids[nxt.key] = j
-                pending.add(nxt)
+        ordered, costs = heaviest_first(list(dict(designs).items()), self.job)
+        for (i, values), cost in zip(ordered, costs):
+            self.add(i, values, on_done=done, cost=cost)
+        self._drive(lambda: len(out) == len(ordered))
         return out
+
+    def finish(self) -> None:
+        """Wait until every design added is done."""
+        self._drive(lambda: not self.queue and not self.active)
+
+    def _drive(self, done: Callable[[], bool]) -> None:
+        self._start()
+        while not done():
+            if not self.by_key:
+                raise RuntimeError("internal: designs under way without tasks")
+            fut, result = next(self.pending)
+            i, slot = self.by_key.pop(fut.key)
+            if fut.status != "finished" or not isinstance(result, dict):
+                result = _lost(fut, result)
+            fut.release()
+            d = self.active[i]
+            d.results[slot] = result
+            d.left -= 1
+            if d.left == 0:
+                self._step(i, d, d.results)
+                self._start()
+
+    def _start(self) -> None:
+        while self.queue and len(self.active) < WINDOW:
+            i, d = self.queue.popleft()
+            self.active[i] = d
+            self._step(i, d, None)
+
+    def _step(self, i: str, d: _Design, results: Optional[List[Dict]]) -> None:
+        """Send the step's results to the plan and submit its next calls, or hand its result over."""
+        try:
+            calls = next(d.plan) if results is None else d.plan.send(results)
+            while not calls:                           # a step without tasks (none so far): its empty answer
+                calls = d.plan.send([])
+        except StopIteration as stop:
+            result = stop.value
+        except Exception as exc:                       # noqa: BLE001  (a bug in a plan: a failed design)
+            result = {"status": "failed", "reason": failure_reason(exc), "seconds": None}
+        else:
+            d.calls, d.results, d.left = calls, [None] * len(calls), len(calls)
+            for slot, c in enumerate(calls):
+                fut = self.client.submit(c.fn, d.values, d.job_future, *c.args, priority=c.priority,
+                                         key=f"upu5dof-design-{self.token}-{i}-{c.name}")
+                self.by_key[fut.key] = (i, slot)
+                self.pending.add(fut)
+            return
+        del self.active[i]
+        d.on_done(i, result)
 
 
 __all__: List[str] = ["session", "local_cluster", "Evaluations", "ClusterError", "CONNECT_TIMEOUT", "default_workers"]

@@ -1,3 +1,3 @@
-"""Kinematic calibration of a built machine (issue 19; docs/calibration.md): the error model (`parameters`), the
+"""Kinematic calibration of a built machine (docs/calibration.md): the error model (`parameters`), the
 calibrated kinematics (`model`, on kernels.calibrated), identification from measured poses (`identify`) and the
 choice of poses to measure (`suggest`). No ROS."""

@@ -1,4 +1,4 @@
-"""Identification of a built machine's calibration parameters from measured poses (issue 19; docs/calibration.md).
+"""Identification of a built machine's calibration parameters from measured poses (docs/calibration.md).
 
 Weighted nonlinear least squares (scipy.optimize.least_squares, behind `fit`): the residual of a measurement is the
 calibrated FK's measured-frame pose, in the assembly mode nearest the measurement, minus the measurement, in units

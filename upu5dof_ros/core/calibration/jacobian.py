@@ -1,5 +1,5 @@
-"""The identification Jacobian (issue 19): how the measured frame's predicted pose moves with each calibration
-parameter, exactly (no finite differences), for many measurements at once.
+"""The identification Jacobian (kinematic calibration): how the measured frame's predicted pose moves with each
+calibration parameter, exactly (no finite differences), for many measurements at once.
 
 Each joint's error is a rigid motion C_k of its nominal screw (parameters.joint_motion), so the calibrated joint is
 g_k = C_k exp(xi_k j_k) C_k^-1; a change dC_k C_k^-1 = zeta (a twist: from a complex-step derivative of the small

@@ -1,5 +1,5 @@
-"""The calibrated machine (issue 19): a constant model (the nominal geometry, the error vector, the packed form the
-kernels read) and its kinematics, FK of the measured frame in every assembly mode, IK of a 6-D pose onto the
+"""The calibrated machine (kinematic calibration): a constant model (the nominal geometry, the error vector, the packed
+form the kernels read) and its kinematics, FK of the measured frame in every assembly mode, IK of a 6-D pose onto the
 calibrated 5-D pose set, and the actuator Jacobian (velocities and statics), all in kernels.calibrated.
 
     model = CalibratedModel.from_values(geom, {"offsets": [1e-3, 0, 0, 0, 0]})

@@ -1,4 +1,4 @@
-"""The geometric error model of a built 2SPS+UPU (issue 19): the calibration.* parameters, one table, and the
+"""The geometric error model of a built 2SPS+UPU (docs/calibration.md): the calibration.* parameters, one table, and the
 packed model (kernels.layout.CAL_*) they give with the nominal geometry. All zero is the nominal machine.
 
 The UPU leg is the chain R1 (alpha), R2 (passive), P (r2), R3 (passive), R4 (lambda); nominally every axis passes

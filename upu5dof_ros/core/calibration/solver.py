@@ -1,4 +1,4 @@
-"""The calibrated machine behind the nodes (issue 19; docs/calibration.md "In the nodes").
+"""The calibrated machine behind the nodes (docs/calibration.md "On the calibrated machine", its "In the nodes").
 
 Both nodes keep their nominal pipeline and meet the calibrated model at the readings: a pose of the calibrated
 machine and the nominal pose with the same readings (its "equivalent nominal pose") share every actuator value.
@@ -175,12 +175,12 @@ class CalibratedPoseSolver:
         out = ik_kernel.calibrated_inverse_chain(self.geom.packed, self.model.packed, inp, extra)
         code = extra[layout.EQ_CODE]
         if code == layout.EQUIV_OK:                                      # on the pose set, within tolerance
-            return self.inner._result(out, inp)
+            return self.inner.solution_of(out, inp)
         if code == layout.EQUIV_BAD_INPUT:
             self.equivalent(position, quaternion, None)                  # the validators say why
             raise CalibrationError("calibrated IK refused this target")
         notes = self._judge(extra)              # raises why it failed, or the policy's verdict on EQUIV_OFF_SET
-        sol = self.inner._result(out, inp)
+        sol = self.inner.solution_of(out, inp)
         sol.notes.extend(notes)
         return sol
 

@@ -1,4 +1,4 @@
-"""Which poses to measure (issue 19, `upu5dof calibrate --suggest N`): N poses within the limits and away from
+"""Which poses to measure (`upu5dof calibrate --suggest N`): N poses within the limits and away from
 singularities that together make the identifiable parameters as observable as possible.
 
 Candidates are random poses in q inside the limits with a condition number at most SUGGEST_CONDITION_FRACTION of

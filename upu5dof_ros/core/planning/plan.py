@@ -21,10 +21,12 @@ from ..validation import as_array
 from .checks import check_path
 from .coefficients import path_coefficients
 from .path import SplinePath, spline_path
-from .sampling import PathTiming, path_timing, sample_times
-from .solver import time_optimal_speed
+from .retime import linear_profile
+from .sampling import LinearTiming, PathTiming, linear_timing, path_timing, sample_times
+from .solver import X_CAP, time_optimal_speed
 
-#: Grid intervals per path segment (between two waypoints): the accuracy grid (docs/planning.md "Grid").
+#: Grid intervals per path segment (between two waypoints): the accuracy grid (docs/planning.md "Discretisation
+#: and grid").
 GRID_PER_SEGMENT = 200
 #: The dense check of stroke, angles and conditioning samples every grid interval this many times.
 CHECK_REFINEMENT = 2
@@ -52,7 +54,7 @@ class PlannedPath:
     """plan_path's result: the path, the time-optimal timing on the grid, and what is needed to sample it."""
 
     path: SplinePath
-    timing: PathTiming
+    timing: LinearTiming | PathTiming    # s_ddot linear in s per interval (retime), or toppra's constant one
     geometry: Geometry
     mass: MassModel
     wrench: NDArray[np.float64]          # (6,) the constant load at o
@@ -87,12 +89,15 @@ class PlannedPath:
 
 def plan_path(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits, mass: MassModel,
               waypoints: ArrayLike, wrench: ArrayLike | None = None,
-              grid_per_segment: int = GRID_PER_SEGMENT, clearance: Optional[ClearanceCheck] = None) -> PlannedPath:
+              grid_per_segment: int = GRID_PER_SEGMENT, clearance: Optional[ClearanceCheck] = None,
+              retime: bool = True) -> PlannedPath:
     """The fastest motion from rest at the first waypoint to rest at the last along the spline through them
     (path.spline_path), with the constant load `wrench` (F, T) at o. PathRefusedError (with the first s and the
     reason) when the path leaves the stroke, the angle limits or limits.max_condition, passes a singularity, comes
     closer than `clearance` allows (core.clearance.check_for), or cannot be followed within the actuator limits; the
-    core's input errors for malformed waypoints."""
+    core's input errors for malformed waypoints. The profile is toppra's, re-timed with s_ddot linear in s on each
+    grid interval so that the limits are reached between grid points too (retime.py); retime=False keeps toppra's
+    constant s_ddot per interval (the profile before the re-timing, for comparison)."""
     start = time.perf_counter()
     path = spline_path(waypoints)
     W = np.zeros(6) if wrench is None else as_array(wrench, 6, "wrench")
@@ -108,16 +113,29 @@ def plan_path(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits, m
     _refuse_static_overload(s, co.effort_c[:, :5], effort_limit)
     with np.errstate(divide="ignore"):
         x_max = np.min((actuator_limits.array("velocity") / np.abs(co.A)) ** 2, axis=1)
-    speed = time_optimal_speed(s, x_max, np.hstack([co.A, co.effort_a[:, :5]]),
-                               np.hstack([co.B, co.effort_b[:, :5]]),
-                               np.hstack([np.zeros_like(co.A), co.effort_c[:, :5]]),
-                               np.concatenate([actuator_limits.array("acceleration"), effort_limit]))
+    rows = (np.hstack([co.A, co.effort_a[:, :5]]), np.hstack([co.B, co.effort_b[:, :5]]),
+            np.hstack([np.zeros_like(co.A), co.effort_c[:, :5]]),
+            np.concatenate([actuator_limits.array("acceleration"), effort_limit]))
+    speed = time_optimal_speed(s, x_max, *rows)
     stopped = np.flatnonzero(speed[:-1] + speed[1:] <= 0.0)
     if len(stopped):
         raise PathRefusedError("the drives would have to stand still there (the load at rest is at an effort "
                                "limit)", float(s[stopped[0]]))
-    return PlannedPath(path=path, timing=path_timing(s, speed), geometry=geom, mass=mass, wrench=W,
+    timing = path_timing(s, speed)
+    if retime:
+        timing = _linear_timing(s, np.minimum(x_max, X_CAP), rows, (co.A, actuator_limits.array("velocity"))) or timing
+    return PlannedPath(path=path, timing=timing, geometry=geom, mass=mass, wrench=W,
                        solve_time_s=time.perf_counter() - start)
+
+
+def _linear_timing(s, x_max, rows, velocity) -> Optional[LinearTiming]:
+    """The re-timed profile (retime.linear_profile) and its timing; None when it fails its checks or has a rest
+    inside the path (then toppra's profile stands)."""
+    profile = linear_profile(s, x_max, *rows, velocity)
+    if profile is None or not np.all(profile.x[1:-1] > 0.0):
+        return None
+    timing = linear_timing(s, np.sqrt(profile.x), profile.u0, profile.u1)
+    return timing if np.all(np.isfinite(timing.t)) else None
 
 
 def _refuse_static_overload(s: NDArray[np.float64], at_rest: NDArray[np.float64], limit: NDArray[np.float64]) -> None:

@@ -2,19 +2,19 @@
 and affine_into are the production forms), the Hessian layers h1..h6 of Eqs. 14b, 15b, 15c, 16b-16g and 17 written as
 numpy arrays from the vector definitions, the quadratic form V^T H V with them, and the acceleration projection in
 numpy. Production computes V^T H V without H (core.acceleration.velocity_bias_direct, kernel
-equations.velocity_bias); the tests check the two against each other and against finite differences. Nothing in
-the package's product code imports this module.
+equations.velocity_bias); the tests check the two against each other and against finite differences. A test
+module, not shipped in the package (it was upu5dof_ros/core/reference.py); benchmarks/bench_core.py imports it too.
 """
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .geometry import Geometry
-from .inverse import InverseDisplacement
-from .jacobian import ConstraintLine, euler_rate_rows
-from .linalg import cross, hat, matrix, vector
-from .validation import as_array
+from upu5dof_ros.core.geometry import Geometry
+from upu5dof_ros.core.inverse import InverseDisplacement
+from upu5dof_ros.core.jacobian import ConstraintLine, euler_rate_rows
+from upu5dof_ros.core.linalg import cross, hat, matrix, vector
+from upu5dof_ros.core.validation import as_array
 
 
 def _outer(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
