@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .config import Settings
-from .core.calibration.parameters import rotation_from_vector
+from .core.rotations import matrix_from_rotvec, rpy_from_matrix
 from .core.solve import solve_inverse
 
 #: The passive joints of the URDF tree, after the five actuated ones (joint_names) in `joint_values`.
@@ -82,15 +82,6 @@ def calibrated_joint_values(settings: Settings, readings: ArrayLike, passive: Ar
     return values
 
 
-def _rpy(R: np.ndarray) -> Tuple[float, float, float]:
-    """URDF roll, pitch, yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of a rotation matrix; at pitch +-90 deg (where only
-    roll -+ yaw is defined) yaw is 0."""
-    sp = -R[2, 0]
-    if abs(sp) < 1.0 - 1e-12:
-        return (math.atan2(R[2, 1], R[2, 2]), math.asin(sp), math.atan2(R[1, 0], R[0, 0]))
-    return (math.atan2(math.copysign(1.0, sp) * R[0, 1], R[1, 1]), math.copysign(math.pi / 2, sp), 0.0)
-
-
 def _along(n) -> Tuple[float, float, float]:
     """rpy of a frame whose z axis is the unit vector n: Rz(atan2(n_y, n_x)) Ry(acos(n_z)) (a cylinder's roll about
     its own axis does not matter)."""
@@ -120,7 +111,7 @@ def calibrated_chain(settings: Settings) -> List[Tuple[np.ndarray, np.ndarray]]:
         if i == 2:      # prismatic: its frame at the R2 joint's point, moved along its axis by the offset
             F = previous @ _frame(np.eye(3), off[1] * axes[2])
         elif i in (0, 4):
-            F = F @ _frame(rotation_from_vector(j0[i] * axes[i]), np.zeros(3))
+            F = F @ _frame(matrix_from_rotvec(j0[i] * axes[i]), np.zeros(3))
         frames.append((np.linalg.inv(previous) @ F, axes[i]))
         previous = F
     H = model.home
@@ -170,7 +161,7 @@ def _workpiece(bodies, base: str, p: str) -> List[str]:
     size = " ".join(repr(float(x)) for x in part.size)
     box = _shape(f'<box size="{size}"/>', _origin((0.0, 0.0, -0.5 * part.size[2])), "0.6 0.45 0.25 0.8")
     return [_joint(f"{p}workpiece_fixed", "fixed", base, f"{p}workpiece",
-                   _origin(part.position, _rpy(np.asarray(part.rotation)))), _link(f"{p}workpiece", box)]
+                   _origin(part.position, rpy_from_matrix(np.asarray(part.rotation)))), _link(f"{p}workpiece", box)]
 
 
 def _inertial(mass: float, com, inertia) -> str:
@@ -301,7 +292,7 @@ def urdf(settings: Settings, ros2_control: Optional[str] = None) -> str:
     sps_base, sps_offset = [A[0], A[2]], [0.0, 0.0]
     if settings.calibration is not None:
         chain = calibrated_chain(settings)
-        origins = [_origin(T[:3, 3], _rpy(T[:3, :3])) for T, _ in chain]
+        origins = [_origin(T[:3, 3], rpy_from_matrix(T[:3, :3])) for T, _ in chain]
         axes = [tuple(float(x) for x in w) for _, w in chain[:5]]
         sps_base = list(settings.calibration.balls[0])
         sps_offset = [float(settings.calibration.offsets[0]), float(settings.calibration.offsets[2])]

@@ -24,17 +24,7 @@ from .core.errors import Upu5dofError
 from .core.files import read_yaml_file
 from .core.forward import forward_displacement
 from .core.pose import q_to_position_quaternion
-
-
-def _turn(rotvec: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    """exp(rotvec) applied to the rotation of quat (xyzw), as a quaternion."""
-    angle = float(np.linalg.norm(rotvec))
-    axis = rotvec / angle if angle > 0 else np.array([1.0, 0.0, 0.0])
-    dq = np.concatenate([axis * np.sin(angle / 2), [np.cos(angle / 2)]])
-    x1, y1, z1, w1 = dq
-    x2, y2, z2, w2 = quat
-    return np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2])
+from .core.rotations import quaternion_from_rotvec, quaternion_product
 
 
 def main(argv=None) -> int:
@@ -66,7 +56,8 @@ def main(argv=None) -> int:
             p0, _ = q_to_position_quaternion(settings.geometry, nominal[np.argmin(np.abs(nominal[:, 1]))])
             k = modes.nearest(p0)
             positions.append(modes.position[k] + args.noise[0] * rng.standard_normal(3))
-            quats.append(_turn(args.noise[1] * rng.standard_normal(3), modes.quaternion[k]))
+            quats.append(quaternion_product(quaternion_from_rotvec(args.noise[1] * rng.standard_normal(3)),
+                                            modes.quaternion[k]))     # turned by the noise, base frame
         doc = measurements_document(readings, np.array(positions), None if args.position_only else np.array(quats),
                                     {"position": args.noise[0], "orientation": args.noise[1]})
         Path(args.out).write_text(yaml.safe_dump(doc, sort_keys=False))

@@ -1,4 +1,5 @@
 """Pose parameters q = (alpha, beta, lambda, Yo, Zo) <-> (o, R) <-> (position, quaternion xyzw); Eqs. 4a, 4c.
+Quaternion <-> matrix conversions are core.rotations' (re-exported here).
 
 All functions broadcast over leading axes: q may be (5,) or (N, 5).
 """
@@ -15,6 +16,7 @@ from .constants import (ANGLE_MARGIN, HALF_PI_DOMAIN, POLICIES, POLICY_PROJECT, 
 from .errors import PoseDomainError
 from .geometry import Geometry
 from .kernels import batch, equations
+from .rotations import matrix_from_quaternion, quaternion_from_matrix  # noqa: F401 (re-exported)
 from .validation import as_array, first_bad
 
 
@@ -90,42 +92,6 @@ def q_from_pose(geom: Geometry, o: ArrayLike, R: ArrayLike) -> Tuple[NDArray[np.
     q, residual = _decompose(geom.E, o, quaternion_from_matrix(R))
     validate_q(q)
     return q, residual
-
-
-def quaternion_from_matrix(R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Unit quaternion (x, y, z, w), w >= 0, of rotation matrices (..., 3, 3) (Shepperd's method, batch)."""
-    R = np.asarray(R, dtype=np.float64)
-    tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
-    # Four candidate forms; pick per element the numerically largest denominator.
-    cand = np.stack([
-        np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1], 1 + tr], -1),
-        np.stack([1 + 2 * R[..., 0, 0] - tr, R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0],
-                  R[..., 2, 1] - R[..., 1, 2]], -1),
-        np.stack([R[..., 0, 1] + R[..., 1, 0], 1 + 2 * R[..., 1, 1] - tr, R[..., 1, 2] + R[..., 2, 1],
-                  R[..., 0, 2] - R[..., 2, 0]], -1),
-        np.stack([R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1], 1 + 2 * R[..., 2, 2] - tr,
-                  R[..., 1, 0] - R[..., 0, 1]], -1),
-    ], axis=-2)
-    pick = np.argmax(np.stack([tr, R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]], -1), axis=-1)
-    quat = np.take_along_axis(cand, pick[..., None, None], axis=-2)[..., 0, :]
-    quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
-    return np.where(quat[..., 3:4] < 0, -quat, quat)
-
-
-def matrix_from_quaternion(quat: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotation matrices (..., 3, 3) of unit quaternions (x, y, z, w) (..., 4)."""
-    x, y, z, w = (quat[..., k] for k in range(4))
-    R = np.empty(quat.shape[:-1] + (3, 3))
-    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    R[..., 0, 1] = 2 * (x * y - z * w)
-    R[..., 0, 2] = 2 * (x * z + y * w)
-    R[..., 1, 0] = 2 * (x * y + z * w)
-    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    R[..., 1, 2] = 2 * (y * z - x * w)
-    R[..., 2, 0] = 2 * (x * z - y * w)
-    R[..., 2, 1] = 2 * (y * z + x * w)
-    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
 
 
 def q_to_position_quaternion(geom: Geometry, q: ArrayLike) -> Tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -20,9 +20,10 @@ from numpy.typing import NDArray
 from .constants import QUATERNION_NORM_TOLERANCE
 from .errors import ConfigError
 from .geometry import Rebuilt
-from .pose import matrix_from_quaternion
+from .rotations import matrix_from_quaternion, unit_norm
 
-#: A tool axis is a unit vector within this (the quaternions' rule): a parameter is refused, never renormalised.
+#: A tool axis is a unit vector within this (THE unit rule, core.rotations): a parameter is refused, never
+#: renormalised.
 AXIS_NORM_TOLERANCE = QUATERNION_NORM_TOLERANCE
 
 
@@ -56,10 +57,7 @@ class Tool(Rebuilt):
     def __post_init__(self) -> None:
         object.__setattr__(self, "offset", _vector("tool.offset", self.offset, 3))
         axis = _vector("tool.axis", self.axis, 3)
-        norm = float(np.linalg.norm(axis))
-        if not abs(norm - 1.0) <= AXIS_NORM_TOLERANCE:
-            raise ConfigError(f"tool.axis must be a unit vector (within {AXIS_NORM_TOLERANCE:g}), got norm "
-                              f"{norm:.9g}")
+        unit_norm(axis, "tool.axis", "vector", AXIS_NORM_TOLERANCE, error=ConfigError)
         object.__setattr__(self, "axis", axis)
         object.__setattr__(self, "length", _length("tool.length", self.length))
         object.__setattr__(self, "radius", _length("tool.radius", self.radius))
@@ -77,10 +75,7 @@ class Workpiece(Rebuilt):
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", _vector("workpiece.position", self.position, 3))
         quat = _vector("workpiece.orientation", self.orientation, 4)
-        norm = float(np.linalg.norm(quat))
-        if not abs(norm - 1.0) <= QUATERNION_NORM_TOLERANCE:
-            raise ConfigError(f"workpiece.orientation must be a unit quaternion (x, y, z, w) (within "
-                              f"{QUATERNION_NORM_TOLERANCE:g}), got norm {norm:.9g}")
+        norm = float(unit_norm(quat, "workpiece.orientation", "quaternion (x, y, z, w)", error=ConfigError))
         object.__setattr__(self, "orientation", quat)
         size = _vector("workpiece.size", self.size, 3)
         if any(s < 0.0 for s in size) or (any(s > 0.0 for s in size) and not all(s > 0.0 for s in size)):

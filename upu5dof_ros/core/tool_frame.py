@@ -17,7 +17,7 @@ from typing import Tuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .pose import matrix_from_quaternion, quaternion_from_matrix
+from .rotations import matrix_from_quaternion, quaternion_from_matrix
 from .tool import Tool, Workpiece
 
 #: |e_x . a| above which the platform's x axis is too close to the tool axis to give the tool frame's x (1 - 1e-6).

@@ -26,7 +26,8 @@ from .geometry import Geometry
 from .jacobian import forward_velocity
 from .pose import pose_from_q, rotation_matrix
 from .solve import solve_inverse
-from .tool import AXIS_NORM_TOLERANCE, Tool, Workpiece
+from .rotations import unit_vector
+from .tool import Tool, Workpiece
 from .validation import as_array
 
 #: Newton on alpha (an offset off the tool axis): iterations and the step (rad) at which it has converged.
@@ -46,15 +47,12 @@ def tool_pose(geom: Geometry, tool: Tool, q: ArrayLike) -> Tuple[NDArray[np.floa
 
 
 def unit_axis(axis: ArrayLike, what: str = "tool axis") -> NDArray[np.float64]:
-    """One tool axis (3,), finite and of unit norm within AXIS_NORM_TOLERANCE, normalised; InputShapeError else
+    """One tool axis (3,), finite and unit by THE unit rule (core.rotations), normalised; InputShapeError else
     (a command is never silently renormalised)."""
     n = as_array(axis, 3, what)
     if n.shape != (3,):
         raise InputShapeError(f"{what}: one vector of 3 values expected, got shape {n.shape}")
-    norm = float(np.linalg.norm(n))
-    if not abs(norm - 1.0) <= AXIS_NORM_TOLERANCE:
-        raise InputShapeError(f"{what} must be a unit vector (within {AXIS_NORM_TOLERANCE:g}), got norm {norm:.9g}")
-    return n / norm
+    return unit_vector(n, what)
 
 
 def _angles_for(alpha: float, n: NDArray[np.float64], a: NDArray[np.float64]) -> Tuple[float, float]:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .constants import QUATERNION_NORM_TOLERANCE
+from . import rotations
 from .errors import InputShapeError, NonFiniteInputError
 
 
@@ -42,11 +42,10 @@ def one_vector(x: ArrayLike, n: int, name: str) -> NDArray[np.float64]:
 
 
 def unit_quaternion(quaternion: ArrayLike) -> NDArray[np.float64]:
-    """A quaternion xyzw (4,) normalised, or InputShapeError when its norm is not within QUATERNION_NORM_TOLERANCE
-    of 1 (the nodes' rule: a command is never silently changed)."""
+    """One quaternion xyzw (4,) normalised, or InputShapeError (rotations.NotUnitError) unless it is unit by THE unit
+    rule, rotations.is_unit (the nodes' rule: a command is never silently changed)."""
     quat = as_array(quaternion, 4, "quaternion (x, y, z, w)")
-    n = float(np.linalg.norm(quat))
-    if quat.shape != (4,) or not abs(n - 1.0) <= QUATERNION_NORM_TOLERANCE:
-        raise InputShapeError(f"quaternion (x, y, z, w) must be a unit quaternion (within "
-                              f"{QUATERNION_NORM_TOLERANCE:g}), got norm {n:.9g}")
-    return quat / n
+    if quat.shape != (4,):
+        raise rotations.NotUnitError(rotations.not_unit_reason("quaternion (x, y, z, w)", "quaternion",
+                                                               float(np.linalg.norm(quat))))
+    return rotations.unit_quaternion(quat)

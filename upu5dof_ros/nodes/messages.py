@@ -17,6 +17,7 @@ from sensor_msgs.msg import JointState
 
 from ..core.constants import QUATERNION_NORM_TOLERANCE
 from ..core.errors import InputRejected
+from ..core.rotations import is_unit
 
 
 
@@ -44,10 +45,10 @@ def quaternion(q: Quaternion, what: str) -> Tuple[float, float, float, float]:
 
 
 def unit_quaternion(x: float, y: float, z: float, w: float, what: str) -> Tuple[float, float, float, float]:
-    """quaternion() of four numbers."""
+    """quaternion() of four numbers: THE unit rule (core.rotations.is_unit), this layer's reason text."""
     x, y, z, w = finite((x, y, z, w), what)
     n = math.sqrt(x * x + y * y + z * z + w * w)
-    if not abs(n - 1.0) <= QUATERNION_NORM_TOLERANCE:
+    if not is_unit(n):
         raise InputRejected(f"{what} has norm {n:.9g}; a unit quaternion is required "
                             f"(normalised only within {QUATERNION_NORM_TOLERANCE:g})")
     return x / n, y / n, z / n, w / n

@@ -11,7 +11,7 @@ from typing import List, Optional, Sequence
 import numpy as np
 
 from ..config import CONTROLLER_FIELDS, Settings
-from ..core.constants import QUATERNION_NORM_TOLERANCE
+from ..core.rotations import is_unit
 from ..core.solve import PoseSolver
 from ..core.solution import InverseSolution
 from . import messages as m
@@ -103,7 +103,7 @@ class PlanJob:
         if not c.has_transform.all():
             fail(int(np.argmin(c.has_transform)), "no transform")
         norms = np.hypot.reduce(quat, axis=1)
-        bad = ~(np.isfinite(pos).all(axis=1) & (np.abs(norms - 1.0) <= QUATERNION_NORM_TOLERANCE))
+        bad = ~(np.isfinite(pos).all(axis=1) & is_unit(norms))
         if bad.any():
             i = int(np.argmax(bad))
             try:

@@ -29,6 +29,7 @@ import numpy as np  # noqa: E402
 
 from ..config import Settings  # noqa: E402
 from ..core.planning.plan import EFFORT_NAMES  # noqa: E402
+from ..core.rotations import quaternion_angle  # noqa: E402
 from .bag import BagError  # noqa: E402
 from .run import (COMMAND, DIAGNOSTICS, EFFORT_UNITS, FK_POSE, KILO, MEASURED, SETPOINT, TARGET_POSE,  # noqa: E402
                   TARGET_TRAJECTORY, USED, ActuatorData, Run, actuator_data, read_run)
@@ -43,13 +44,6 @@ def _finish(fig, path: Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
-
-
-def _quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Rotation angle between unit quaternions (rows xyzw), accurate for small angles: 2 atan2(|a - b|, |a + b|)
-    with b's sign chosen nearest to a."""
-    s = np.where(np.sum(a * b, axis=1) < 0.0, -1.0, 1.0)[:, None]
-    return 2.0 * np.arctan2(np.linalg.norm(a - s * b, axis=1), np.linalg.norm(a + s * b, axis=1))
 
 
 def _interpolate(t: np.ndarray, tt: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -171,7 +165,7 @@ def tracking_figure(run: Run, t0: int, path: Path) -> Optional[Path]:
     tf, fk = tf[inside], fk[inside]
     ref = _interpolate(tf, tt, target)
     dp = np.linalg.norm(fk[:, :3] - ref[:, :3], axis=1)
-    dtheta = _quat_angle(ref[:, 3:], fk[:, 3:] / np.linalg.norm(fk[:, 3:], axis=1)[:, None])
+    dtheta = quaternion_angle(ref[:, 3:], fk[:, 3:] / np.linalg.norm(fk[:, 3:], axis=1)[:, None])
     fig, axes = plt.subplots(2, 1, figsize=(11, 6), sharex=True)
     axes[0].plot(tf, dp, lw=1.0)
     axes[0].set_ylabel("|p_target - p_FK| (m)")

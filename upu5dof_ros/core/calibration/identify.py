@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from ..errors import Upu5dofError
 from ..geometry import Geometry
-from ..pose import matrix_from_quaternion
+from ..rotations import inverse_left_jacobian, matrix_from_quaternion, rotvec_from_matrix
 from . import parameters as table
 from .jacobian import joint_values, pose_jacobian
 from .model import CalibratedModel, CalibrationError
@@ -118,28 +118,7 @@ def _rotation(quat: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _turns(data: Measurements, pred: Prediction) -> NDArray[np.float64]:
     """(N, 3): the rotation vectors of R_pred R_meas^T (the measured orientations must be given)."""
-    return rotation_vectors(pred.rotation @ np.swapaxes(data.rotation, -1, -2))
-
-
-def rotation_vectors(R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3) (angles below pi)."""
-    v = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
-    s = np.linalg.norm(v, axis=-1)
-    angle = np.arctan2(s, 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0))
-    f = np.where(s > 1e-300, angle / np.where(s > 1e-300, s, 1.0), 1.0)
-    return v * f[..., None]
-
-
-def _inverse_left_jacobian(phi: NDArray[np.float64]) -> NDArray[np.float64]:
-    """J_l^-1(phi) (..., 3, 3): d log(R) per base-frame turn of R, at R = exp(phi)."""
-    theta = np.linalg.norm(phi, axis=-1)[..., None, None]
-    K = np.zeros(phi.shape[:-1] + (3, 3))
-    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -phi[..., 2], phi[..., 1], -phi[..., 0]
-    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = phi[..., 2], -phi[..., 1], phi[..., 0]
-    small = theta < 1e-6
-    t = np.where(small, 1.0, theta)
-    c = np.where(small, 1.0 / 12.0, (1.0 / t ** 2) - (1.0 + np.cos(t)) / (2.0 * t * np.sin(t)))
-    return np.eye(3) - 0.5 * K + c * K @ K
+    return rotvec_from_matrix(pred.rotation @ np.swapaxes(data.rotation, -1, -2))
 
 
 def _subset_prediction(pred: Prediction, keep: NDArray[np.bool_]) -> Prediction:
@@ -162,7 +141,7 @@ def predict(model: CalibratedModel, data: Measurements, passive: Optional[NDArra
                                        "machine has no assembly mode for these readings")
             cost = np.linalg.norm(modes.position - data.position[i], axis=1) / data.sigma_position
             if Rm is not None:
-                turn = rotation_vectors(_rotation(modes.quaternion) @ Rm[i].T)
+                turn = rotvec_from_matrix(_rotation(modes.quaternion) @ Rm[i].T)
                 cost = cost + np.linalg.norm(turn, axis=1) / data.sigma_orientation
             k = int(np.argmin(cost))
         else:
@@ -186,7 +165,7 @@ def residual_jacobian(model: CalibratedModel, data: Measurements, pred: Predicti
     J[:, :3] /= data.sigma_position
     if data.orientation is None:
         return J[:, :3].reshape(-1, table.SIZE)
-    J[:, 3:] = np.einsum("nij,njc->nic", _inverse_left_jacobian(_turns(data, pred)), J[:, 3:]) / data.sigma_orientation
+    J[:, 3:] = np.einsum("nij,njc->nic", inverse_left_jacobian(_turns(data, pred)), J[:, 3:]) / data.sigma_orientation
     return J.reshape(-1, table.SIZE)
 
 

@@ -21,6 +21,7 @@ from ..constants import MEASURED_QUATERNION_TOLERANCE
 from ..errors import Upu5dofError
 from ..files import read_yaml_file
 from ..geometry import Limits
+from ..rotations import is_unit
 from .identify import DEFAULT_NOISE, Measurements
 
 
@@ -91,7 +92,7 @@ def parse_measurements(data: Any, limits: Limits, where: str = "measurements") -
         if "orientation" in row:
             quat = _numbers(row["orientation"], 4, f"{at}.orientation")
             norm = math.sqrt(sum(x * x for x in quat))
-            if not abs(norm - 1.0) <= MEASURED_QUATERNION_TOLERANCE:
+            if not is_unit(norm, MEASURED_QUATERNION_TOLERANCE):
                 raise MeasurementError(f"{at}.orientation is not a unit quaternion (norm {norm:.6g})")
             orientations.append([x / norm for x in quat])
     if orientations and len(orientations) != len(rows):

@@ -22,6 +22,7 @@ from ..errors import ConfigError
 from ..geometry import Geometry
 from ..kernels.layout import (CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_OFFSETS,
                               CAL_POINTS, CAL_SIZE)
+from ..rotations import matrix_from_rotvec
 
 X, Y, Z = np.eye(3)
 #: The chain's joints: name, nominal axis, the two directions across it (tilt and shift components).
@@ -112,23 +113,12 @@ def values_from_vector(p: NDArray[np.float64]) -> Dict[str, list]:
     return {g.name: [float(x) for x in p[SLICES[g.name]]] for g in GROUPS}
 
 
-def rotation_from_vector(v, xp=np):
-    """Rodrigues' rotation matrix of a rotation vector v (3,); written with +, *, sin, cos and sqrt only, so that
-    it takes complex numbers too (the identification's complex-step derivatives)."""
-    theta2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
-    K = xp.array([[0.0 * v[0], -v[2], v[1]], [v[2], 0.0 * v[0], -v[0]], [-v[1], v[0], 0.0 * v[0]]])
-    if abs(theta2) < 1e-24:
-        return xp.eye(3) + K + 0.5 * K @ K
-    theta = xp.sqrt(theta2)
-    return xp.eye(3) + (xp.sin(theta) / theta) * K + ((1.0 - xp.cos(theta)) / theta2) * K @ K
-
-
 def joint_motion(geom: Geometry, p, k: int) -> Tuple[object, object]:
     """C_k = (R, t): the rigid motion that takes joint k's nominal axis to the calibrated one (x -> R (x - A_2) +
     A_2 + shift). Works on complex p too."""
     name, _, (e1, e2) = JOINTS[k]
     tilt = p[SLICES[f"{name}.tilt"]]
-    R = rotation_from_vector(tilt[0] * e1 + tilt[1] * e2)
+    R = matrix_from_rotvec(tilt[0] * e1 + tilt[1] * e2)
     A2 = geom.base_joints[1]
     shift = p[SLICES[f"{name}.shift"]] if name != "prismatic" else np.zeros(2)
     return R, A2 + shift[0] * e1 + shift[1] * e2 - R @ A2
@@ -141,7 +131,7 @@ def home_origin(geom: Geometry) -> NDArray[np.float64]:
 
 def frame_motion(p) -> Tuple[object, object]:
     """The measured frame in the platform frame: (R, t) = (rotation of frame.rotation, frame.position)."""
-    return rotation_from_vector(p[SLICES["frame.rotation"]]), p[SLICES["frame.position"]]
+    return matrix_from_rotvec(p[SLICES["frame.rotation"]]), p[SLICES["frame.position"]]
 
 
 def pack(geom: Geometry, p: NDArray[np.float64]) -> NDArray[np.float64]:

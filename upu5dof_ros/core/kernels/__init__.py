@@ -9,6 +9,7 @@
     jog.py        one servo period of jogging (core.jog)
     membership.py certified workspace membership (branch and bound), best condition (core.membership wraps it)
     usable.py     the design sweep's usable-cell flags and constraint margins (core.membership)
+    rotations.py  SO(3) per rotation: quaternion of a matrix, log map, Rodrigues, the unit rule (core.rotations' twin)
     batch.py      the same kernels looped over a leading axis with prange
     layout.py     every flat buffer's fields, named once (read by the kernels and by core/ only)
     jit.py        the compile-or-interpret switch (UPU5DOF_JIT=0 turns compilation off)

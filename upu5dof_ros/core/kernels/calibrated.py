@@ -27,6 +27,7 @@ from .jit import kernel
 from .layout import (CAL_ALPHA, CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_LAMBDA,
                      CAL_OFFSETS, CAL_POINTS, CAL_R2, CAL_THETA2, CAL_THETA3, CF_POS, CF_QUAT, CF_THETA, CF_UPRIGHT,
                      G_A, G_E, G_M)
+from .rotations import matrix_from_axis_angle, quaternion_from_matrix
 
 
 @kernel
@@ -40,11 +41,7 @@ def joint_motion(cal, i, value, R, t):
                 R[a, b] = 1.0 if a == b else 0.0
         t[0], t[1], t[2] = value * wx, value * wy, value * wz
         return
-    c, s = math.cos(value), math.sin(value)
-    v = 1.0 - c
-    R[0, 0], R[0, 1], R[0, 2] = c + wx * wx * v, wx * wy * v - wz * s, wx * wz * v + wy * s
-    R[1, 0], R[1, 1], R[1, 2] = wy * wx * v + wz * s, c + wy * wy * v, wy * wz * v - wx * s
-    R[2, 0], R[2, 1], R[2, 2] = wz * wx * v - wy * s, wz * wy * v + wx * s, c + wz * wz * v
+    matrix_from_axis_angle(wx, wy, wz, value, R)
     for a in range(3):
         p = cal[CAL_POINTS + 3 * i + a]
         for b in range(3):
@@ -220,28 +217,6 @@ def frame_pose(cal, RG, tG, pos, RT):
             for k in range(3):
                 r += RG[a, k] * cal[CAL_HOME_R + 3 * k + b]
             RT[a, b] = r
-
-
-@kernel
-def quaternion_from_matrix(R, out):
-    """Unit quaternion xyzw (w >= 0) of the rotation matrix R (Shepperd's method), into out (4,)."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        x, y, z, w = (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, 0.25 * s
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        x, y, z, w = 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s
-    elif R[1, 1] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        x, y, z, w = (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        x, y, z, w = (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s, (R[1, 0] - R[0, 1]) / s
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if w < 0.0:
-        n = -n
-    out[0], out[1], out[2], out[3] = x / n, y / n, z / n, w / n
 
 
 @kernel

@@ -9,10 +9,10 @@ import math
 
 import numpy as np
 
-from ..constants import CAL_NEWTON_MAX, CAL_NEWTON_STEP, MAX_SOLUTIONS, QUATERNION_NORM_TOLERANCE
+from ..constants import CAL_NEWTON_MAX, CAL_NEWTON_STEP, MAX_SOLUTIONS
 from . import equations
 from . import forward as nominal
-from .calibrated import chain, frame_pose, leg_rate_row, nominal_passive, nudge_chain, quaternion_from_matrix
+from .calibrated import chain, frame_pose, leg_rate_row, nominal_passive, nudge_chain
 from .calibrated_motion import closure_jacobian, frame_jacobian
 from .chains import finite_span, inverse_chain
 from .jit import kernel
@@ -22,6 +22,7 @@ from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CAL_THETA2, CAL
                      EQUIV_BAD_INPUT, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_OFF_SET, EQUIV_OK, EQUIV_SINGULAR, G_A, G_E,
                      G_M, G_e)
 from .linalg6 import solve_square
+from .rotations import quaternion_from_matrix, rotvec_from_matrix, unit_quaternion_into
 from .simulate import pose_from_actuators
 
 
@@ -35,25 +36,7 @@ def rotation_error(RA, RB, out):
             for k in range(3):
                 s += RA[a, k] * RB[b, k]
             M[a, b] = s
-    v0, v1, v2 = 0.5 * (M[2, 1] - M[1, 2]), 0.5 * (M[0, 2] - M[2, 0]), 0.5 * (M[1, 0] - M[0, 1])
-    sn = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-    cs = 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0)
-    angle = math.atan2(sn, cs)
-    if sn > 1e-9 or cs > 0.0:
-        f = angle / sn if sn > 1e-300 else 1.0
-        out[0], out[1], out[2] = v0 * f, v1 * f, v2 * f
-        return
-    # a half turn (sin ~ 0, cos ~ -1): the axis from the symmetric part, M = 2 u u^T - I
-    k = 0
-    for a in range(1, 3):
-        if M[a, a] > M[k, k]:
-            k = a
-    uk = math.sqrt(max(0.5 * (M[k, k] + 1.0), 0.0))
-    for a in range(3):
-        if a == k:
-            out[a] = angle * uk
-        else:
-            out[a] = angle * 0.5 * (M[a, k] + M[k, a]) / (2.0 * uk) if uk > 0.0 else 0.0
+    rotvec_from_matrix(M, out)
 
 
 @kernel
@@ -148,18 +131,10 @@ def inverse_pose(G, cal, pos, quat, out, J):
 
 @kernel
 def unit_target(target):
-    """A target (7,) = position (3), quaternion xyzw (4) checked (every value finite, the quaternion's norm within
-    QUATERNION_NORM_TOLERANCE of 1: the nodes' rule) and its quaternion normalised in place. Returns False when it
+    """A target (7,) = position (3), quaternion xyzw (4) checked (the position finite, the quaternion unit by THE
+    unit rule, rotations.is_unit) and its quaternion normalised in place. Returns False when it
     is refused (the caller's validators then say why)."""
-    n = 0.0
-    for a in range(4):
-        n += target[3 + a] * target[3 + a]
-    n = math.sqrt(n)
-    if not (finite_span(target, 0, 3) and math.isfinite(n) and abs(n - 1.0) <= QUATERNION_NORM_TOLERANCE):
-        return False
-    for a in range(4):
-        target[3 + a] /= n
-    return True
+    return finite_span(target, 0, 3) and unit_quaternion_into(target[3:7])
 
 
 @kernel

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import Upu5dofError
+from ..rotations import is_unit
 from ..tool import AXIS_NORM_TOLERANCE
 
 INCH = 0.0254
@@ -214,7 +215,7 @@ class _Reader:
         norm = float(np.linalg.norm(n))
         if not norm > AXIS_ZERO:
             raise ProgramError(f"{word}: the tool axis (i, j, k) = {ijk} is zero", line, self.src)
-        if abs(norm - 1.0) > max(AXIS_NORM_TOLERANCE, 1e-4):
+        if not is_unit(norm, max(AXIS_NORM_TOLERANCE, 1e-4)):
             raise ProgramError(f"{word}: the tool axis (i, j, k) = {ijk} is not a unit vector (norm {norm:.6g})",
                                line, self.src)
         return self.R @ (n / norm)
@@ -287,7 +288,7 @@ def read_csv(text: str, source: str = "") -> Program:
         norm = float(np.linalg.norm(n))
         if not norm > AXIS_ZERO:
             raise ProgramError(f"the tool axis (i, j, k) = {v[3:6]} is zero", k, source)
-        if abs(norm - 1.0) > max(AXIS_NORM_TOLERANCE, 1e-4):
+        if not is_unit(norm, max(AXIS_NORM_TOLERANCE, 1e-4)):
             raise ProgramError(f"the tool axis (i, j, k) = {v[3:6]} is not a unit vector (norm {norm:.6g})", k,
                                source)
         f = v[6] if len(v) == 7 else 0.0
