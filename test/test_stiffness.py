@@ -216,7 +216,8 @@ def test_symmetric_positive_definite_at_regular_poses():
 
 
 def test_closed_form_eigen_of_one_pose_matches_numpy():
-    """The single-pose path's 3x3 eigen-solution (closed form) against numpy's eigh, with (near) double roots."""
+    """The 3x3 eigen-solution every figure uses (the kernel's Jacobi rotations) against numpy's eigh, with (near)
+    double roots."""
     from upu5dof_ros.core.stiffness import _eig3
     rng = np.random.default_rng(8)
     cases = [np.diag([1.0, 1.0, 2.0]), np.eye(3) * 3e8, np.diag([5.0, 7.0, 7.0 * (1 + 1e-9)])]

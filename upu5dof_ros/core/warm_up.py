@@ -11,7 +11,8 @@ from .geometry import Geometry
 from .kernels.equations import quaternion_from_q
 from .motion import NO_LIMITS, mode_motion, track_motion
 from .solve import PoseSolver, solve_inverse, solve_pose
-from .tool import Workpiece
+from .stiffness import StiffnessModel, stiffness, stiffness_at, stiffness_batch
+from .tool import Tool, Workpiece
 
 
 def warm_up(geom: Geometry) -> None:
@@ -32,3 +33,7 @@ def warm_up(geom: Geometry) -> None:
         model.clearance(q)
         model.pair_distances(q)
         clearance_batch(geom, bodies, np.repeat(q[None, :], n, 0))       # the parallel kernel
+    springs, tool = StiffnessModel(), Tool()            # the stiffness kernels (a wrench or a mass is a value)
+    stiffness(geom, springs, tool, q).under_force_stiffness
+    stiffness_at(sol, springs, tool, np.ones(6))       # on a solved chain: the inverse node's tool/deflection
+    stiffness_batch(geom, springs, tool, np.repeat(q[None, :], n, 0))      # the parallel kernel

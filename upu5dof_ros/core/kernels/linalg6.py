@@ -1,4 +1,5 @@
-"""Small dense linear algebra for the kernels: a 6x6 LU solve with its singularity test, and the condition number.
+"""Small dense linear algebra for the kernels: a 6x6 LU solve with its singularity test, an inverse, and the condition
+number.
 
 Written out instead of np.linalg so that numba needs no LAPACK (and so no SciPy) and one pose costs no library
 call. The condition number is sigma_max / sigma_min from a one-sided (Hestenes) Jacobi SVD, which is accurate to
@@ -140,3 +141,38 @@ def condition_number(e, J):
         for j in range(6):
             B[i, j] /= s
     return singular_value_ratio(B)
+
+
+@kernel
+def invert_into(M, X):
+    """X = M^-1 (n x n) by Gaussian elimination with partial pivoting on [M | I], then back substitution (what
+    np.linalg.inv does, without LAPACK). No singularity test: the callers have tested M (or the J it is made of)
+    with solve_square's Hadamard ratio; an exactly zero pivot gives inf/NaN. Returns det M."""
+    n = M.shape[0]
+    A = np.empty((n, 2 * n))
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = M[i, j]
+            A[i, n + j] = 1.0 if i == j else 0.0
+    det = 1.0
+    for k in range(n):
+        p = k
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > abs(A[p, k]):
+                p = i
+        if p != k:
+            det = -det
+            for j in range(2 * n):
+                A[k, j], A[p, j] = A[p, j], A[k, j]
+        det *= A[k, k]
+        for i in range(k + 1, n):
+            f = A[i, k] / A[k, k]
+            for j in range(k + 1, 2 * n):
+                A[i, j] -= f * A[k, j]
+    for c in range(n):
+        for k in range(n - 1, -1, -1):
+            s = A[k, n + c]
+            for j in range(k + 1, n):
+                s -= A[k, j] * X[j, c]
+            X[k, c] = s / A[k, k]
+    return det
