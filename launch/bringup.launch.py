@@ -1,11 +1,12 @@
 """ros2 launch upu5dof_ros bringup.launch.py [params_file:=FILE] [prefix:=P] [controllers_file:=FILE]
 
-The machine behind ros2_control, as ROS 2 Jazzy starts it (docs/nodes.md "Behind controller_manager" gives the
-same as plain commands): robot_state_publisher with the generated URDF (`upu5dof urdf --ros2-control topic` for
-params_file), ros2_control_node with the controllers file (it reads robot_description from robot_state_publisher's
-topic), spawners for joint_state_broadcaster and joint_trajectory_controller, upu5dof_sim as the hardware behind
-joint_state_topic_hardware_interface, and the inverse and forward nodes on the controllers' topics.
-upu5dof_ros/bringup.py is the one source of the processes, parameters and remaps.
+The machine behind ros2_control, as ROS 2 Jazzy starts it (docs/nodes.md "Driving ros2_control controllers", its
+paragraph "Behind controller_manager", gives the same as plain commands): robot_state_publisher with the generated URDF
+(`upu5dof urdf --ros2-control topic` for params_file), ros2_control_node with the controllers file (it reads
+robot_description from robot_state_publisher's topic), spawners for joint_state_broadcaster and
+joint_trajectory_controller, upu5dof_sim as the hardware behind joint_state_topic_hardware_interface, and the inverse
+and forward nodes on the controllers' topics. upu5dof_ros/bringup.py is the one source of the processes, parameters and
+remaps.
 
 params_file: default the package's msg_config/upu5dof.yaml. prefix: one of several machines (`upu5dof urdf
 --prefix`): every name prefixed, the whole stack in the namespace /NS (the prefix without its trailing '_').

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from upu5dof_ros.sim.drive import Drives
-from upu5dof_ros.sim.interpolation import TrajectoryPlan
+from upu5dof_ros.sim.interpolation import TrajectorySpline
 
 H = 0.001                                            # the simulator's step (1 kHz)
 
@@ -102,7 +102,7 @@ def test_effort_mode_puts_the_command_in_the_effort_column_only():
 
 def linear_plan(x0, x1, e1, start, duration):
     """Positions only (a linear segment), efforts e1 at both knots' end: JTC's degree-1 spline."""
-    return TrajectoryPlan.build(start, x0, np.zeros(5), [start + duration], [x1], efforts=[e1])
+    return TrajectorySpline.build(start, x0, np.zeros(5), [start + duration], [x1], efforts=[e1])
 
 
 def test_a_plan_fills_the_three_columns():
@@ -134,7 +134,7 @@ def test_a_new_direct_command_drops_the_plan():
     drives.follow(linear_plan(x0, x0 + 0.05, np.ones(5), 0.0, 1.0))
     command = x0 - 0.02
     drives.command(command, 0.5)
-    assert drives.plan is None
+    assert drives.spline is None
     rows = drives.rows(0.5, H, 10)
     np.testing.assert_array_equal(rows.positions, np.tile(command, (21, 1)))
     assert not rows.velocities.any() and not rows.efforts.any()
@@ -163,7 +163,7 @@ def test_switching_the_interface_drops_the_command_and_holds_where_the_machine_i
             drives.follow(linear_plan(np.zeros(5), np.ones(5), np.ones(5), 1.0, 1.0))
         here = random_positions(rng)
         assert drives.set_interface(str(new), here)
-        assert drives.direct is None and drives.plan is None and drives.interface == new
+        assert drives.direct is None and drives.spline is None and drives.interface == new
         rows = drives.rows(2.0, H, 5)
         np.testing.assert_array_equal(rows.positions, np.tile(here, (11, 1)))
         assert not rows.velocities.any() and not rows.efforts.any()

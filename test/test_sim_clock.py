@@ -103,9 +103,9 @@ def test_without_clock_outputs_are_stamped_with_wall_time(h):
         msg.header.stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         t_sent = sim.machine.t
         h.publish("/walltime/controller/joint_trajectory", msg)
-        assert h.spin_until(lambda: sim.plan is not None, 3.0)
-        assert sim.plan.knots[0] == pytest.approx(t_sent + 0.3, abs=0.05)
-        assert sim.plan.knots[-1] - sim.plan.knots[0] == pytest.approx(0.5, abs=1e-9)
+        assert h.spin_until(lambda: sim.spline is not None, 3.0)
+        assert sim.spline.knots[0] == pytest.approx(t_sent + 0.3, abs=0.05)
+        assert sim.spline.knots[-1] - sim.spline.knots[0] == pytest.approx(0.5, abs=1e-9)
 
 
 def rosout_lines(h, node_name: str):

@@ -14,7 +14,7 @@ from upu5dof_ros.core.errors import NonFiniteInputError, SimulationError
 from upu5dof_ros.core.mass import MassModel
 from upu5dof_ros.core.rates import accel_from_rates, twist_from_rates
 from upu5dof_ros.core.simulation import SIM_ILL_CONDITIONED, SIM_NO_POSE, CommandRows
-from upu5dof_ros.sim.interpolation import TrajectoryPlan
+from upu5dof_ros.sim.interpolation import TrajectorySpline
 from upu5dof_ros.sim.machine import Simulator
 
 # Long runs (thousands of steps) are compiled-only; test_paths compares a short run compiled vs interpreted.
@@ -200,7 +200,7 @@ def test_trajectory_splines_reproduce_polynomials_of_their_degree(degree):
         return np.polynomial.polynomial.polyval(t, c).T if np.ndim(t) else np.polynomial.polynomial.polyval(t, c)
 
     times = np.array([0.3, 0.7, 1.2, 2.0])
-    plan = TrajectoryPlan.build(0.0, p(0.0), p(0.0, 1), times, p(times),
+    plan = TrajectorySpline.build(0.0, p(0.0), p(0.0, 1), times, p(times),
                                 p(times, 1) if degree >= 3 else None, p(times, 2) if degree == 5 else None,
                                 a0=p(0.0, 2))
     t = np.linspace(0.0 if degree > 1 else 0.3, 2.0, 57, endpoint=False)
@@ -216,7 +216,7 @@ def test_trajectory_splines_reproduce_polynomials_of_their_degree(degree):
 
 @core
 def test_trajectory_efforts_are_interpolated_linearly():
-    plan = TrajectoryPlan.build(0.0, np.zeros(2), np.zeros(2), [1.0, 2.0], [[1, 1], [2, 2]],
+    plan = TrajectorySpline.build(0.0, np.zeros(2), np.zeros(2), [1.0, 2.0], [[1, 1], [2, 2]],
                                 efforts=[[10.0, 0.0], [20.0, -4.0]])
     _, _, eff = plan.sample(np.array([0.5, 1.5, 3.0]))
     np.testing.assert_allclose(eff, [[10.0, 0.0], [15.0, -2.0], [20.0, -4.0]])

@@ -1,12 +1,17 @@
 """upu5dof_launch: start both nodes (and, with --demo, the target generator) without `ros2 launch`.
 
-    upu5dof_launch [--params-file FILE] [--demo | --sim | --plan] [--duration S] [--ros-args ...]
+    upu5dof_launch [--params-file FILE] [--demo | --sim | --plan | --machine PROGRAM] [--duration S] [--ros-args ...]
 
 --sim closes the loop through the simulated machine: the inverse node (with the example mass model, feeding
 controller/joint_trajectory with positions, velocities, accelerations and effort), upu5dof_sim (position mode with
 feed-forward, publishing /clock) and the forward node reading the simulator's joint_states, all on simulated time,
 driven by the demo target generator, which prints the tracking error and the efforts. --plan is the same loop
 driven by planned paths instead (upu5dof_demo_plan: target/path, time-optimal within the drives' limits).
+--machine PROGRAM runs a CAM program (an APT CL or CSV file, or a shipped program's name: cone_frustum,
+freeform_finish) on the simulator (upu5dof_demo_machine: planned as `upu5dof machine` plans it, sent on
+controller/joint_trajectory; no inverse node) with the forward node, prints the cycle time, the executed contour
+error and the peak efforts, and stops when it is done (exit 0). An unreadable program is refused before anything
+starts: one line on stderr, exit 2.
 
 Each topic has exactly one publishing node (SETPOINT_REMAPS, SIM_REMAPS). Arguments after --ros-args go to every
 node (remaps, namespaces, log levels). Children run in sessions of their own with a parent-death signal, so none
@@ -17,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import json
 import signal
 import subprocess
 import sys
@@ -43,6 +49,9 @@ SIM_ARGS = {
 }
 #: --plan: as --sim, with upu5dof_demo_plan (planned paths) in place of the demo trajectory.
 PLAN_ARGS = {**{k: v for k, v in SIM_ARGS.items() if k != "demo_node"}, "demo_plan": ["-p", "use_sim_time:=true"]}
+#: --machine: the simulator and the forward node of --sim, with upu5dof_demo_machine commanding the simulator itself.
+MACHINE_ARGS = {**{k: v for k, v in SIM_ARGS.items() if k in ("sim_node", "forward_node")},
+                "demo_machine": ["-p", "use_sim_time:=true"]}
 
 STOP_GRACE_S = 5.0
 
@@ -57,9 +66,10 @@ def _die_with_parent() -> None:
 
 #: The console script of each node module (launch/upu5dof.launch.py starts these; this launcher runs the modules).
 EXECUTABLES = {"inverse_node": "upu5dof_inverse", "forward_node": "upu5dof_forward", "sim_node": "upu5dof_sim",
-               "demo_node": "upu5dof_demo", "demo_plan": "upu5dof_demo_plan"}
-#: What to start: the two nodes; with the demo targets; the closed loop through the simulator; planned paths.
-MODES = ("nodes", "demo", "sim", "plan")
+               "demo_node": "upu5dof_demo", "demo_plan": "upu5dof_demo_plan", "demo_machine": "upu5dof_demo_machine"}
+#: What to start: the two nodes; with the demo targets; the closed loop through the simulator; planned paths; a CAM
+#: program (launch/upu5dof.launch.py mode:=machine runs nodes/demo_programs.DEFAULT_PROGRAM).
+MODES = ("nodes", "demo", "sim", "plan", "machine")
 
 
 def node_args(mode: str) -> List[Tuple[str, List[str]]]:
@@ -68,6 +78,8 @@ def node_args(mode: str) -> List[Tuple[str, List[str]]]:
         return [(k, list(v)) for k, v in SIM_ARGS.items()]
     if mode == "plan":
         return [(k, list(v)) for k, v in PLAN_ARGS.items()]
+    if mode == "machine":
+        return [(k, list(v)) for k, v in MACHINE_ARGS.items()]
     demo = mode == "demo"
     out = [("inverse_node", list(SETPOINT_REMAPS)),
            ("forward_node", ["-r", "joint_states:=actuator/setpoint"] if demo else [])]
@@ -78,7 +90,7 @@ def node_args(mode: str) -> List[Tuple[str, List[str]]]:
 
 def mode_files(mode: str) -> List[str]:
     """Parameter files that `mode` adds after the user's (the example mass model for the simulator)."""
-    return [str(default_params_file(DYNAMICS_EXAMPLE_NAME))] if mode in ("sim", "plan") else []
+    return [str(default_params_file(DYNAMICS_EXAMPLE_NAME))] if mode in ("sim", "plan", "machine") else []
 
 
 def split_ros_args(args: Sequence[str]) -> Tuple[dict, List[Tuple[str, str]]]:
@@ -96,9 +108,9 @@ def split_ros_args(args: Sequence[str]) -> Tuple[dict, List[Tuple[str, str]]]:
 
 
 def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str], sim: bool = False,
-             plan: bool = False) -> List[List[str]]:
-    """Command lines of the child processes."""
-    mode = "plan" if plan else "sim" if sim else "demo" if demo else "nodes"
+             plan: bool = False, machine: Optional[str] = None) -> List[List[str]]:
+    """Command lines of the child processes (`machine`: the program file of --machine)."""
+    mode = "machine" if machine is not None else "plan" if plan else "sim" if sim else "demo" if demo else "nodes"
     files = ([params_file] if params_file else []) + mode_files(mode)
     ros = ["--ros-args"] + [a for f in files for a in ("--params-file", f)] + list(ros_args)
     # The children import the same copy of the package as this launcher (`python -m` would put the working
@@ -107,7 +119,8 @@ def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str], si
     here = str(Path(__file__).resolve().parent.parent)
     py = [sys.executable, "-c", f"import runpy, sys; sys.path.insert(0, {here!r}); del sys.argv[0]; "
                                 f"runpy.run_module(sys.argv[0], run_name='__main__', alter_sys=True)"]
-    return [py + [f"upu5dof_ros.nodes.{name}"] + ros + extra for name, extra in node_args(mode)]
+    program = {"demo_machine": ["-p", f"program:={json.dumps(str(machine))}"]} if machine is not None else {}
+    return [py + [f"upu5dof_ros.nodes.{name}"] + ros + extra + program.get(name, []) for name, extra in node_args(mode)]
 
 
 def stop(children: List[subprocess.Popen]) -> None:
@@ -118,6 +131,19 @@ def stop(children: List[subprocess.Popen]) -> None:
         deadline = time.monotonic() + grace
         while any(c.poll() is None for c in alive) and time.monotonic() < deadline:
             time.sleep(0.05)
+
+
+def machine_program(name: str) -> Optional[str]:
+    """The file of --machine's program, read once here so that an unreadable one is refused before anything starts
+    (one line on stderr; None then)."""
+    from .core.machining.program import ProgramError
+    from .nodes.demo_programs import program_path, read_named_program
+    try:
+        read_named_program(name)
+        return str(program_path(name).resolve())
+    except ProgramError as exc:
+        print(f"upu5dof_launch: {exc}", file=sys.stderr, flush=True)
+        return None
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -133,10 +159,18 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     mode.add_argument("--sim", action="store_true", help="close the loop through upu5dof_sim (see above)")
     mode.add_argument("--plan", action="store_true", help="as --sim, executing time-optimal plans along the example "
                                                           "path (upu5dof_demo_plan)")
+    mode.add_argument("--machine", metavar="PROGRAM", help="the simulator runs a CAM program (APT CL or CSV file, or a "
+                      "shipped program's name: cone_frustum, freeform_finish) and reports how it went; stops when "
+                      "it is done")
     ap.add_argument("--duration", type=float, help="stop after this many seconds (default: run until Ctrl-C)")
     args = ap.parse_args(argv)
     default = default_params_file()
     params = args.params_file or (str(default) if default else None)
+    program = None
+    if args.machine is not None:
+        program = machine_program(args.machine)
+        if program is None:
+            return 2
     stopping = {"why": None}
 
     def on_signal(signum, _frame):
@@ -145,7 +179,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     children = [subprocess.Popen(cmd, start_new_session=True, preexec_fn=_die_with_parent)
-                for cmd in commands(params, args.demo, ros_args, args.sim, args.plan)]
+                for cmd in commands(params, args.demo, ros_args, args.sim, args.plan, program)]
     print(f"upu5dof_launch: started {len(children)} processes (pids {' '.join(str(c.pid) for c in children)}), "
           f"parameters from {params}", flush=True)
     deadline = None if args.duration is None else time.monotonic() + args.duration
@@ -153,6 +187,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         while stopping["why"] is None:
             dead = [c for c in children if c.poll() is not None]
+            if program is not None and dead == [children[-1]] and dead[0].returncode == 0:
+                stopping["why"] = "program done"            # upu5dof_demo_machine has reported and exited
+                break
             if dead:
                 print(f"upu5dof_launch: process {dead[0].pid} exited with {dead[0].returncode}; stopping", flush=True)
                 code = 1

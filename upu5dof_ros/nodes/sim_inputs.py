@@ -12,7 +12,7 @@ from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
 from ..core.errors import InputRejected
-from ..sim.interpolation import TrajectoryPlan
+from ..sim.interpolation import TrajectorySpline
 from .messages import finite, joint_state, joint_vector
 
 
@@ -53,9 +53,9 @@ def _field(msg: JointTrajectory, order, attr: str, n: int) -> Optional[NDArray[n
     return rows[:, order]
 
 
-def trajectory_plan(msg: JointTrajectory, names: Sequence[str], start: float, x0: NDArray[np.float64],
-                    v0: NDArray[np.float64]) -> TrajectoryPlan:
-    """The spline plan of a joint_trajectory_controller command: it starts at `start` (the header stamp as
+def trajectory_spline(msg: JointTrajectory, names: Sequence[str], start: float, x0: NDArray[np.float64],
+                    v0: NDArray[np.float64]) -> TrajectorySpline:
+    """The spline of a joint_trajectory_controller command: it starts at `start` (the header stamp as
     simulated time; now when the stamp is 0) from the current state; times must increase from a first point after
     the start."""
     if not msg.points:
@@ -76,7 +76,7 @@ def trajectory_plan(msg: JointTrajectory, names: Sequence[str], start: float, x0
     vel, acc = _field(msg, order, "velocities", n), _field(msg, order, "accelerations", n)
     if acc is not None and vel is None:
         raise InputRejected("controller/joint_trajectory: accelerations need velocities")
-    return TrajectoryPlan.build(start, x0, v0, start + times, pos, vel, acc, _field(msg, order, "effort", n))
+    return TrajectorySpline.build(start, x0, v0, start + times, pos, vel, acc, _field(msg, order, "effort", n))
 
 
 def set_state(msg: JointState, names: Sequence[str]):
@@ -87,4 +87,4 @@ def set_state(msg: JointState, names: Sequence[str]):
     return pos, np.zeros(len(names)) if vel is None else vel
 
 
-__all__ = ["command_vector", "joint_command", "set_state", "trajectory_plan"]
+__all__ = ["command_vector", "joint_command", "set_state", "trajectory_spline"]

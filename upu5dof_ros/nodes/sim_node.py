@@ -37,7 +37,7 @@ from ..core.simulation import StepOutput
 from ..core.solve import solve_inverse
 from ..description import joint_values, platform_joint_names
 from ..sim.drive import Drives
-from ..sim.interpolation import TrajectoryPlan
+from ..sim.interpolation import TrajectorySpline
 from ..sim.machine import Simulator, warm_up
 from . import messages as m
 from . import outputs, qos, sim_inputs
@@ -118,8 +118,8 @@ class SimNode(Upu5dofNode):
 
     # the drives' state, as the tests (and a debugger) look at it
     @property
-    def plan(self) -> Optional[TrajectoryPlan]:
-        return self.drives.plan
+    def spline(self) -> Optional[TrajectorySpline]:
+        return self.drives.spline
 
     @property
     def command(self) -> Optional[np.ndarray]:
@@ -200,7 +200,7 @@ class SimNode(Upu5dofNode):
         every message), or from the measured state when none is active (sim/drive.py)."""
         self._refuse_after_collision()
         x0, v0 = self.drives.start_state(self.machine.t, self.machine.positions, self.machine.rates)
-        self.drives.follow(sim_inputs.trajectory_plan(msg, self.settings.joint_names,
+        self.drives.follow(sim_inputs.trajectory_spline(msg, self.settings.joint_names,
                                                       self._machine_time(msg.header.stamp), x0, v0))
 
     def _on_wrench(self, msg: WrenchStamped) -> None:

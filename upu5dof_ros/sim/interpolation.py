@@ -34,7 +34,7 @@ def segment_coefficients(T: NDArray[np.float64], pa, va, aa, pb, vb, ab, degree:
 
 
 @dataclass
-class TrajectoryPlan:
+class TrajectorySpline:
     """A received joint trajectory as splines in time: knots t0 (arrival, or the header stamp) < t_1 < ... < t_k."""
 
     knots: NDArray[np.float64]             # (k + 1,) absolute times
@@ -45,7 +45,7 @@ class TrajectoryPlan:
     @classmethod
     def build(cls, start: float, x0: ArrayLike, v0: ArrayLike, times: ArrayLike, positions: ArrayLike,
               velocities: Optional[ArrayLike] = None, accelerations: Optional[ArrayLike] = None,
-              efforts: Optional[ArrayLike] = None, a0: Optional[ArrayLike] = None) -> "TrajectoryPlan":
+              efforts: Optional[ArrayLike] = None, a0: Optional[ArrayLike] = None) -> "TrajectorySpline":
         """From the state (x0, v0, a0; a0 = 0 if unknown) at `start` through the points at `times` (absolute,
         increasing, after start)."""
         t = np.concatenate([[start], np.asarray(times, dtype=float)])

@@ -63,7 +63,7 @@ class Commander:
         if not node.enabled:
             return
         node.plan_command_pub.publish(command)
-        if controller is not None:
+        if controller is not None and node.wanted(node.plan_controller_pub):
             node.plan_controller_pub.publish(controller)
         self.last_q = end_q
 

@@ -41,8 +41,10 @@ class PlannedPaths:
         node = self.node
         motion = node.motion.now()
         self.flags, self.notes = motion.of("wrench")
-        node.paths.start(node.settings, waypoints, motion.wrench, (stamp.sec, stamp.nanosec),
-                         controller=node.wanted(node.plan_controller_pub), targets=targets)
+        # controller/joint_trajectory is always written (in the worker) and sent if wanted when the plan is done: a
+        # controller that subscribes while the path is planned gets it (deciding here lost it: a demo's flake)
+        node.paths.start(node.settings, waypoints, motion.wrench, (stamp.sec, stamp.nanosec), controller=True,
+                         targets=targets)
         self.topic = topic
         if self.timer.is_canceled():
             self.timer.reset()

@@ -1,5 +1,5 @@
 """target/trajectory (trajectory_msgs/MultiDOFJointTrajectory, read as serialised bytes): the plan's header checked,
-then solved a chunk per executor turn (nodes/plans.py; streamed set-points go between). A one-point trajectory is a
+then solved a chunk per executor turn (nodes/inverse/trajectory_chunks.py; streamed set-points go between). A one-point trajectory is a
 streamed set-point; more points are a plan. A newer plan replaces one still being solved, as a controller replaces
 its trajectory."""
 from __future__ import annotations
@@ -9,12 +9,12 @@ from typing import Optional, Tuple
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from .. import qos
-from ..plans import PlanJob
+from .trajectory_chunks import PlanJob
 from .command import beyond_drives
 from .refusal import OnRefusal
 
 TOPIC = "target/trajectory"
-#: Period (s) of the timer that solves the next chunk of a plan (see plans.PLAN_CHUNK).
+#: Period (s) of the timer that solves the next chunk of a plan (see trajectory_chunks.PLAN_CHUNK).
 PLAN_PERIOD = 0.001
 
 

@@ -10,14 +10,14 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from ..config import CONTROLLER_FIELDS, Settings
-from ..core.rotations import is_unit
-from ..core.solve import PoseSolver
-from ..core.solution import InverseSolution
-from . import messages as m
-from .cdr import CdrError, JointTrajectoryWriter, MultiDofPlanReader, PlanChunk
-from .clearance_guard import ClearanceGuard, batch_q
-from .targets import check_magnitude, magnitude, magnitude_bound, solve_targets
+from ...config import CONTROLLER_FIELDS, Settings
+from ...core.rotations import is_unit
+from ...core.solve import PoseSolver
+from ...core.solution import InverseSolution
+from .. import messages as m
+from ..cdr import CdrError, JointTrajectoryWriter, MultiDofPlanReader, PlanChunk
+from ..clearance_guard import ClearanceGuard, batch_q
+from ..targets import check_magnitude, magnitude, magnitude_bound, solve_targets
 
 #: Points solved per executor turn: about 1.5 ms of work here (benchmarks/bench_plan.py), which bounds what a
 #: streamed set-point waits behind a plan.
