@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from calibration_oracles import ZERO, random_errors, rotation, true_mode, truth_of
+from calibration_oracles import ZERO, conditioned_poses, random_errors, rotation, true_mode, truth_of
 from helpers import GEOM, Rx, Ry, Rz, independent_actuators
 
 from upu5dof_ros.core.calibration import tool as calibrated_tool
@@ -46,9 +46,9 @@ def nominal_tip_axis(q, tool):
 
 
 def random_targets(rng, tool, n):
-    """n tips and unit axes (base frame) the nominal machine takes inside the limits, around the upright home."""
-    q = HOME + rng.uniform(-1.0, 1.0, (n, 5)) * [0.35, 0.35, 0.35, 0.15, 0.1]
-    return [nominal_tip_axis(x, tool) for x in q]
+    """n tips and unit axes (base frame) of nominal poses inside the limits, away from singularities and folds
+    (calibration_oracles.conditioned_poses: a fold's mode may vanish with errors of a millimetre)."""
+    return [nominal_tip_axis(x, tool) for x in conditioned_poses(rng, n)]
 
 
 def tip_of(position, R, tool):
@@ -64,7 +64,7 @@ def angle(u, v):
 def test_the_calibrated_fk_of_the_readings_puts_the_tip_on_the_tip(tool):
     """Three perturbed machines, N random tips and axes each: the calibrated FK of the readings (the mode nearest
     the returned pose) and the true machine at them both give the tip and axis asked for within TOL, and the pose
-    returned is that FK's pose; the nominal closed form projected by the calibrated IK misses by > 10 um."""
+    returned is that FK's pose; the nominal closed form projected by the calibrated IK misses by > 0.1 mm."""
     for seed in (11, 12, 13):
         rng = np.random.default_rng(seed)
         model = CalibratedModel(GEOM, random_errors(rng))
@@ -87,7 +87,7 @@ def test_the_calibrated_fk_of_the_readings_puts_the_tip_on_the_tip(tool):
             nominal = model.inverse(*q_to_position_quaternion(GEOM, tool_inverse(GEOM, tool, p, n)))
             tip, _ = tip_of(nominal.position, rotation(nominal.quaternion), tool)
             worst_nominal = max(worst_nominal, float(np.linalg.norm(tip - p)))
-        assert worst_nominal > 1e-5, worst_nominal
+        assert worst_nominal > 1e-4, worst_nominal
 
 
 @pytest.mark.parametrize("tool", tools(), ids=["default", "off-axis"])
@@ -141,7 +141,7 @@ def test_refusals(monkeypatch):
         calibrated_tool_inverse(model, tool, [0.0, 0.0, 1e7], [0.0, 0.0, -1.0])
     with pytest.raises(InputShapeError, match="tool axis must be a unit vector"):
         calibrated_tool_inverse(model, tool, p, [0.0, 0.0, -1.1])
-    with pytest.raises(InputShapeError, match="tool tip: one point of 3 values"):
+    with pytest.raises(InputShapeError, match="tool tip must have 3 values"):
         calibrated_tool_inverse(model, tool, [0.0, 1.0], n)
     with pytest.raises(InputShapeError, match="q0"):
         calibrated_tool_inverse(model, tool, p, n, q0=[0.0, 1.0])

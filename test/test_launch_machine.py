@@ -206,22 +206,30 @@ def test_machine_mode_starts_the_simulator_the_forward_node_and_the_demo():
 
 def test_the_launch_file_starts_the_machine_mode(monkeypatch):
     """launch/upu5dof.launch.py mode:=machine (a full ROS install): the same three executables, parameter files and
-    overrides as node_args("machine"); the demo runs its default program (nodes/demo_programs.DEFAULT_PROGRAM)."""
+    overrides as node_args("machine"), and the demo the launch argument `program` (by default
+    nodes/demo_programs.DEFAULT_PROGRAM)."""
     import importlib.util
     import types
 
     from test_launch import _stub_launch_modules
 
     from upu5dof_ros.launch import EXECUTABLES, mode_files, node_args, split_ros_args
+    from upu5dof_ros.nodes.demo_programs import DEFAULT_PROGRAM
     _stub_launch_modules(monkeypatch)
     spec = importlib.util.spec_from_file_location("upu5dof_launch_file", ROOT / "launch" / "upu5dof.launch.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     opaque = next(a for a in module.generate_launch_description().args[0] if "function" in a.kwargs)
-    context = types.SimpleNamespace(launch_configurations={"mode": "machine", "params_file": "/tmp/machine.yaml"})
+    declared = {a.args[0]: a.kwargs for a in module.generate_launch_description().args[0]
+                if "default_value" in a.kwargs}
+    assert declared["program"]["default_value"] == DEFAULT_PROGRAM
+    context = types.SimpleNamespace(launch_configurations={"mode": "machine", "params_file": "/tmp/machine.yaml",
+                                                           "program": "/tmp/part.apt"})
     nodes = opaque.kwargs["function"](context)
     expected = node_args("machine")
     assert [n.kwargs["executable"] for n in nodes] == [EXECUTABLES[name] for name, _ in expected]
-    for node, (_, extra) in zip(nodes, expected):
+    for node, (name, extra) in zip(nodes, expected):
         overrides, _ = split_ros_args(extra)
+        if name == "demo_machine":
+            overrides = {**overrides, "program": "/tmp/part.apt"}
         assert node.kwargs["parameters"] == ["/tmp/machine.yaml", *mode_files("machine"), overrides]

@@ -8,7 +8,8 @@ simulator's steps (core.simulation.CommandRows). nodes/sim_node.py feeds it the 
     machine.step(n, drives.rows(machine.t, machine.h, n), wrench)
 
 The rows, by what is active:
-- a trajectory's spline: its positions, velocities and feed-forward efforts (it has them all; efforts zero when it has none);
+- a trajectory's spline: its positions, velocities and feed-forward efforts (it has them all; efforts zero when it
+  has none);
 - no command: hold the reference (where the machine was put), at rest;
 - position: the command is the position reference;
 - velocity: the command is the velocity reference, and the position reference its integral from the reference
@@ -56,7 +57,8 @@ class Drives:
         return self.reference + self.direct * (t - self.command_t)
 
     def command(self, value: ArrayLike, t: float) -> None:
-        """A direct command (position, velocity or effort, as the interface says) at time t: it replaces a trajectory."""
+        """A direct command (position, velocity or effort, as the interface says) at time t: it replaces a
+        trajectory."""
         if self.interface == "velocity":
             self.reference = self.reference_at(t)
         self.direct, self.command_t, self.spline = np.asarray(value, dtype=float), t, None
