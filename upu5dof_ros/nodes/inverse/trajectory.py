@@ -1,7 +1,7 @@
 """target/trajectory (trajectory_msgs/MultiDOFJointTrajectory, read as serialised bytes): the plan's header checked,
 then solved a chunk per executor turn (nodes/inverse/trajectory_chunks.py; streamed set-points go between). A
-one-point trajectory is a streamed set-point; more points are a plan. A newer plan replaces one still being solved, as a controller replaces
-its trajectory."""
+one-point trajectory is a streamed set-point; more points are a plan. A newer plan replaces one still being solved,
+as a controller replaces its trajectory."""
 from __future__ import annotations
 
 from typing import Optional, Tuple
