@@ -43,13 +43,13 @@ setup(
     entry_points={
         "console_scripts": [
             "upu5dof = upu5dof_ros.cli:main",
-            "upu5dof_inverse = upu5dof_ros.nodes.inverse_node:main",
-            "upu5dof_forward = upu5dof_ros.nodes.forward_node:main",
+            "upu5dof_inverse = upu5dof_ros.nodes.inverse.node:main",
+            "upu5dof_forward = upu5dof_ros.nodes.forward.node:main",
             "upu5dof_launch = upu5dof_ros.launch:main",
-            "upu5dof_demo = upu5dof_ros.nodes.demo_node:main",
-            "upu5dof_demo_plan = upu5dof_ros.nodes.demo_plan:main",
-            "upu5dof_demo_machine = upu5dof_ros.nodes.demo_machine:main",
-            "upu5dof_sim = upu5dof_ros.nodes.sim_node:main",
+            "upu5dof_demo = upu5dof_ros.nodes.demo.targets:main",
+            "upu5dof_demo_plan = upu5dof_ros.nodes.demo.plan:main",
+            "upu5dof_demo_machine = upu5dof_ros.nodes.demo.machine:main",
+            "upu5dof_sim = upu5dof_ros.nodes.sim.node:main",
         ],
     },
 )

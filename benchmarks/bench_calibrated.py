@@ -1,9 +1,10 @@
 """Calibration: the cost per pose of the calibrated machine against the nominal one, side by side in one run.
 
 - FK, one reading vector, every mode: core.forward.forward_displacement vs CalibratedModel.forward;
-- the forward node's per-message work: nodes.tracking.BranchTracker.update (nominal tracking; with calibration also
+- the forward node's per-message work: nodes.forward.tracking.BranchTracker.update (nominal tracking; with calibration
+also
   the measured frame and twist of the calibrated machine);
-- the inverse node's per-target work: nodes.targets.solve_target (with calibration: calibrated IK, the equivalent
+- the inverse node's per-target work: nodes.common.targets.solve_target (with calibration: calibrated IK, the equivalent
   nominal pose, then the nominal solver);
 - IK of one 6-D pose alone: core.solve.solve_pose (IK, J, efforts) vs CalibratedModel.inverse (readings only).
 
@@ -25,8 +26,8 @@ from upu5dof_ros.core.forward import forward_displacement  # noqa: E402
 from upu5dof_ros.core.kernels import backend  # noqa: E402
 from upu5dof_ros.core.pose import q_to_position_quaternion  # noqa: E402
 from upu5dof_ros.core.solve import solve_inverse, solve_pose  # noqa: E402
-from upu5dof_ros.nodes.targets import solve_target, solver_for  # noqa: E402
-from upu5dof_ros.nodes.tracking import BranchTracker  # noqa: E402
+from upu5dof_ros.nodes.common.targets import solve_target, solver_for  # noqa: E402
+from upu5dof_ros.nodes.forward.tracking import BranchTracker  # noqa: E402
 
 
 def block(fn, args_list, repeat: int) -> float:

@@ -43,8 +43,8 @@ from benchmarks._common import print_table, write_json  # noqa: E402
 from upu5dof_ros.core.geometry import Geometry  # noqa: E402
 from upu5dof_ros.core.inverse import actuator_positions  # noqa: E402
 from upu5dof_ros.core.pose import q_to_position_quaternion  # noqa: E402
-from upu5dof_ros.nodes import qos  # noqa: E402
-from upu5dof_ros.nodes.messages import fill_pose, fill_wrench  # noqa: E402
+from upu5dof_ros.nodes.common import qos  # noqa: E402
+from upu5dof_ros.nodes.common.messages import fill_pose, fill_wrench  # noqa: E402
 from upu5dof_ros.core.trajectories import PAPER_WRENCH, demo_trajectory  # noqa: E402
 
 GEOM = Geometry()
@@ -53,10 +53,10 @@ CALIBRATED = None
 NAMES = ["r1", "r2", "r3", "alpha", "lambda"]
 TARGETS = {
     "echo_pose": (["benchmarks/echo_node.py"], "echo/pose", PoseStamped, "echo/command", JointTrajectory),
-    "inverse": (["-m", "upu5dof_ros.nodes.inverse_node"], "target/pose", PoseStamped, "actuator/command",
+    "inverse": (["-m", "upu5dof_ros.nodes.inverse.node"], "target/pose", PoseStamped, "actuator/command",
                 JointTrajectory),
     "echo_joints": (["benchmarks/echo_node.py"], "echo/joint_states", JointState, "echo/pose_out", PoseStamped),
-    "forward": (["-m", "upu5dof_ros.nodes.forward_node"], "joint_states", JointState, "platform/pose", PoseStamped),
+    "forward": (["-m", "upu5dof_ros.nodes.forward.node"], "joint_states", JointState, "platform/pose", PoseStamped),
 }
 
 
@@ -169,9 +169,9 @@ def drive(name: str, rate: float, duration: float) -> dict:
 def drive_chain(rate: float, duration: float) -> dict:
     """Both nodes together: target/pose -> inverse -> actuator/setpoint -> forward -> platform/pose."""
     extra = ["--params-file", CALIBRATED[0]] if CALIBRATED is not None else []
-    procs = [subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse_node", "--ros-args", *extra],
+    procs = [subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse.node", "--ros-args", *extra],
                               cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE),
-             subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.forward_node", "--ros-args", "-r",
+             subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.forward.node", "--ros-args", "-r",
                                "joint_states:=actuator/setpoint", *extra], cwd=ROOT, stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE)]
     node = rclpy.create_node("bench_driver_chain")

@@ -198,12 +198,12 @@ def main() -> None:
     results["rest_first"] = ((med(runs_o, 2), med(runs_o, 3)), (med(runs_b, 2), med(runs_b, 3)))
     ticks_per_stop = med(runs_o, 4)
 
-    # 5. The inverse node's extra work per tick with motion.online_filter: ruckig (nodes.online.OnlineFilter):
+    # 5. The inverse node's extra work per tick with motion.online_filter: ruckig (nodes.inverse.online.OnlineFilter):
     #    storing the solved target and the tick (the limiter's step and the command's copy of the solution), on
     #    the demo trajectory's targets at 1 kHz. Publishing is not counted: the unfiltered node publishes too.
     from upu5dof_ros.config import load_settings as _load
     from upu5dof_ros.core.solve import solve_inverse
-    from upu5dof_ros.nodes.online import OnlineFilter
+    from upu5dof_ros.nodes.inverse.online import OnlineFilter
     from upu5dof_ros.core.trajectories import demo_trajectory
     settings = _load(default_params_file())
     qs = demo_trajectory(np.arange(n) * PERIOD)[0]

@@ -40,8 +40,8 @@ from benchmarks._common import print_table, write_json  # noqa: E402
 from benchmarks.bench_nodes import make_inputs, stop, wait_until  # noqa: E402
 from upu5dof_ros.core.geometry import Geometry  # noqa: E402
 from upu5dof_ros.core.pose import q_to_position_quaternion  # noqa: E402
-from upu5dof_ros.nodes import qos  # noqa: E402
-from upu5dof_ros.nodes.messages import fill_pose, fill_wrench  # noqa: E402
+from upu5dof_ros.nodes.common import qos  # noqa: E402
+from upu5dof_ros.nodes.common.messages import fill_pose, fill_wrench  # noqa: E402
 
 STAMP = struct.Struct("<iI")
 PLAN_BYTES = 4096
@@ -61,7 +61,7 @@ def path_message(geom: Geometry) -> PathMsg:
 
 
 def run(rate: float, duration: float, every: float) -> dict:
-    proc = subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse_node"], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse.node"], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     node = rclpy.create_node("bench_path_stream")
     ex = SingleThreadedExecutor()

@@ -24,9 +24,9 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiD
 
 from benchmarks._common import print_table, write_json  # noqa: E402
 from upu5dof_ros.core.pose import q_to_position_quaternion  # noqa: E402
-from upu5dof_ros.nodes import qos  # noqa: E402
-from upu5dof_ros.nodes.cdr import MultiDofPlanReader  # noqa: E402
-from upu5dof_ros.nodes.messages import duration as ros_duration, fill_transform  # noqa: E402
+from upu5dof_ros.nodes.common import qos  # noqa: E402
+from upu5dof_ros.nodes.common.cdr import MultiDofPlanReader  # noqa: E402
+from upu5dof_ros.nodes.common.messages import duration as ros_duration, fill_transform  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from upu5dof_ros.core.trajectories import demo_trajectory  # noqa: E402
 
@@ -43,7 +43,7 @@ def make_plan(n: int) -> MultiDOFJointTrajectory:
 
 
 def run(rate: float, duration: float, points: int) -> dict:
-    proc = subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse_node"], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse.node"], cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     node = rclpy.create_node("bench_plan_driver")
     ex = SingleThreadedExecutor()

@@ -1,6 +1,6 @@
 """The jog's CPU per servo step (servo.enabled, docs/jogging.md), side by side with a streamed pose's solve.
 
-nodes.servo.Jogger.step (core.jog's scaling, braking and ramp, the pose update, and the inverse solution of the
+nodes.inverse.servo.Jogger.step (core.jog's scaling, braking and ramp, the pose update, and the inverse solution of the
 new pose) against what a streamed target/pose costs the node's core (targets.solve_target with a twist), both
 in-process on the example mass model, with a twist that keeps the platform moving inside the workspace. The
 difference is what jogging adds per set-point (goal: at most 20 us).
@@ -22,8 +22,8 @@ sys.path.insert(0, str(ROOT))
 from benchmarks._common import print_table, write_json  # noqa: E402
 from upu5dof_ros.config import load_settings  # noqa: E402
 from upu5dof_ros.core.pose import q_to_position_quaternion  # noqa: E402
-from upu5dof_ros.nodes.servo import Jogger  # noqa: E402
-from upu5dof_ros.nodes.targets import solve_target, solver_for  # noqa: E402
+from upu5dof_ros.nodes.inverse.servo import Jogger  # noqa: E402
+from upu5dof_ros.nodes.common.targets import solve_target, solver_for  # noqa: E402
 
 
 def main() -> None:

@@ -63,8 +63,8 @@ def node_run(rtf: float, seconds: float) -> dict:
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
-    from upu5dof_ros.nodes.runner import make_executor
-    from upu5dof_ros.nodes.sim_node import SimNode
+    from upu5dof_ros.nodes.common.runner import make_executor
+    from upu5dof_ros.nodes.sim.node import SimNode
     rclpy.init()
     params = [Parameter(k, value=v) for k, v in read_parameter_file(EXAMPLE).items()]
     node = SimNode(parameter_overrides=params + [Parameter("sim.real_time_factor", value=rtf)])

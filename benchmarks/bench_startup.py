@@ -35,12 +35,12 @@ from benchmarks._common import print_table, write_json  # noqa: E402
 from upu5dof_ros.core.geometry import Geometry  # noqa: E402
 from upu5dof_ros.core.inverse import actuator_positions  # noqa: E402
 from upu5dof_ros.core.pose import q_to_position_quaternion  # noqa: E402
-from upu5dof_ros.nodes import qos  # noqa: E402
-from upu5dof_ros.nodes.messages import fill_pose  # noqa: E402
+from upu5dof_ros.nodes.common import qos  # noqa: E402
+from upu5dof_ros.nodes.common.messages import fill_pose  # noqa: E402
 
 HOME = np.array([0.15, 0.0, 0.2, 0.0, 1.1])
-NODES = {"inverse": ("upu5dof_ros.nodes.inverse_node", "target/pose", "actuator/command", JointTrajectory),
-         "forward": ("upu5dof_ros.nodes.forward_node", "joint_states", "platform/pose", PoseStamped)}
+NODES = {"inverse": ("upu5dof_ros.nodes.inverse.node", "target/pose", "actuator/command", JointTrajectory),
+         "forward": ("upu5dof_ros.nodes.forward.node", "joint_states", "platform/pose", PoseStamped)}
 
 
 def first_answer(name: str, cache: str, timeout: float = 120.0) -> float:

@@ -17,8 +17,8 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from upu5dof_ros.nodes import qos  # noqa: E402
-from upu5dof_ros.nodes.runner import run_node  # noqa: E402
+from upu5dof_ros.nodes.common import qos  # noqa: E402
+from upu5dof_ros.nodes.common.runner import run_node  # noqa: E402
 
 NAMES = ["r1", "r2", "r3", "alpha", "lambda"]
 

@@ -14,7 +14,7 @@ from launch_ros.actions import Node
 
 from upu5dof_ros.config import default_params_file
 from upu5dof_ros.launch import EXECUTABLES, MODES, mode_files, node_args, split_ros_args
-from upu5dof_ros.nodes.demo_programs import DEFAULT_PROGRAM
+from upu5dof_ros.nodes.demo.programs import DEFAULT_PROGRAM
 
 
 def _nodes(context, *args, **kwargs):

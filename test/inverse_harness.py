@@ -15,8 +15,8 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from upu5dof_ros.core.pose import q_to_position_quaternion
-from upu5dof_ros.nodes.inverse_node import InverseNode
-from upu5dof_ros.nodes.messages import fill_pose, fill_twist, fill_wrench
+from upu5dof_ros.nodes.inverse.node import InverseNode
+from upu5dof_ros.nodes.common.messages import fill_pose, fill_twist, fill_wrench
 
 HOME = np.array([0.15, 0.0, 0.2, 0.0, 1.1])
 QD = np.array([0.1, -0.05, 0.08, 0.02, -0.01])

@@ -17,7 +17,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from upu5dof_ros.config import load_settings
-from upu5dof_ros.nodes.messages import fill_twist
+from upu5dof_ros.nodes.common.messages import fill_twist
 
 SETTINGS = load_settings()
 DT = 1.0 / SETTINGS.servo.rate
@@ -42,7 +42,7 @@ class Recorder(list):
 def jog_node(parameters=()):
     """A module fixture's body: rclpy, an InverseNode with servo.enabled (and `parameters`) in a Harness with
     `node`, `sent` (actuator/command points) and `states` (servo/status strings); ended after the module."""
-    from upu5dof_ros.nodes.inverse_node import InverseNode
+    from upu5dof_ros.nodes.inverse.node import InverseNode
     rclpy.init()
     node = InverseNode(parameter_overrides=[Parameter("servo.enabled", value=True), *parameters])
     h = Harness(node)

@@ -94,8 +94,8 @@ class Sent(list):
 def inverse_with_simulator(inverse_parameters, sim_parameters):
     """A module fixture's body: rclpy, an InverseNode and a SimNode in one Harness, the inverse node's
     actuator/command recorded in-process as `harness.sent`; ended (and rclpy shut down) after the module."""
-    from upu5dof_ros.nodes.inverse_node import InverseNode
-    from upu5dof_ros.nodes.sim_node import SimNode
+    from upu5dof_ros.nodes.inverse.node import InverseNode
+    from upu5dof_ros.nodes.sim.node import SimNode
     rclpy.init()
     inverse = InverseNode(parameter_overrides=inverse_parameters)
     harness = Harness(inverse, SimNode(parameter_overrides=sim_parameters))

@@ -18,7 +18,7 @@ from upu5dof_ros.core.jog_command import JogCommand
 from upu5dof_ros.core.kernels import JIT
 from upu5dof_ros.core.rates import twist_from_rates
 from upu5dof_ros.core.solve import solve_inverse
-from upu5dof_ros.nodes.servo import JogInput, Jogger, actuator_jog
+from upu5dof_ros.nodes.inverse.servo import JogInput, Jogger, actuator_jog
 
 ERROR = b"\x02"
 NAMES = SETTINGS.joint_names

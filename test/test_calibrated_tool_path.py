@@ -20,7 +20,7 @@ from upu5dof_ros.core.calibration.model import CalibratedModel
 from upu5dof_ros.core.geometry import Geometry
 from upu5dof_ros.core.pose import q_to_position_quaternion
 from upu5dof_ros.core.tool_kinematics import tool_inverse
-from upu5dof_ros.nodes.inverse_node import InverseNode
+from upu5dof_ros.nodes.inverse.node import InverseNode
 
 from inverse_harness import set_params
 from test_tool_path import AXES, OFFSET, TIPS, AXIS, planned, refused, to_base, tool_path_msg

@@ -26,9 +26,9 @@ from upu5dof_ros.core.calibration import parameters as table
 from upu5dof_ros.core.calibration.model import CalibratedModel
 from upu5dof_ros.core.geometry import Geometry
 from upu5dof_ros.core.solve import solve_inverse
-from upu5dof_ros.nodes.forward_node import ForwardNode
-from upu5dof_ros.nodes.inverse_node import InverseNode
-from upu5dof_ros.nodes.messages import fill_pose
+from upu5dof_ros.nodes.forward.node import ForwardNode
+from upu5dof_ros.nodes.inverse.node import InverseNode
+from upu5dof_ros.nodes.common.messages import fill_pose
 
 NAMES = ["r1", "r2", "r3", "alpha", "lambda"]
 HOME = np.array([0.15, 0.0, 0.2, 0.0, 1.1])

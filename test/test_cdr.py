@@ -1,4 +1,4 @@
-"""nodes.cdr against rclpy's own serialisation: seeded random messages read back and written out."""
+"""nodes.common.cdr against rclpy's own serialisation: seeded random messages read back and written out."""
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration, Time
@@ -8,7 +8,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint, MultiDOFJointTrajectory, \
     MultiDOFJointTrajectoryPoint
 
-from upu5dof_ros.nodes.cdr import CdrError, JointTrajectoryWriter, MultiDofPlanReader
+from upu5dof_ros.nodes.common.cdr import CdrError, JointTrajectoryWriter, MultiDofPlanReader
 
 FIELDS = ("positions", "velocities", "accelerations", "effort")
 
@@ -120,7 +120,7 @@ def test_streamed_writers_give_rclpys_messages(seed):
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import JointState
 
-    from upu5dof_ros.nodes.cdr import CommandWriter, PoseStampedWriter, read_joint_state, read_pose_stamped
+    from upu5dof_ros.nodes.common.cdr import CommandWriter, PoseStampedWriter, read_joint_state, read_pose_stamped
     rng = np.random.default_rng(300 + seed)
     frame = "f" * int(rng.integers(0, 12))
     names = [f"j{k}" * int(rng.integers(1, 4)) for k in range(5)]
@@ -151,7 +151,7 @@ def test_streamed_writers_give_rclpys_messages(seed):
 @pytest.mark.parametrize("data", [b"\x00\x00\x00\x00" + bytes(40), b"\x00\x01\x00\x00" + bytes(8),
                                   b"\x00\x01\x00\x00" + bytes(8) + b"\x05\x00\x00\x00ab"])
 def test_streamed_readers_refuse_bad_bytes(data):
-    from upu5dof_ros.nodes.cdr import read_joint_state, read_pose_stamped
+    from upu5dof_ros.nodes.common.cdr import read_joint_state, read_pose_stamped
     with pytest.raises(CdrError):
         read_pose_stamped(data)
     with pytest.raises(CdrError):
@@ -162,7 +162,7 @@ def test_joint_state_names_are_decoded_once_whatever_the_padding_holds():
     """Regression: the names' cache was keyed on their section's bytes with the alignment padding between the
     strings, which a serialiser need not zero: rclpy's bytes missed the cache on every other message of a stream
     (the forward node decoded five names per message). Same names, any padding: one decode, the same tuple."""
-    from upu5dof_ros.nodes import cdr
+    from upu5dof_ros.nodes.common import cdr
     names = ["r1", "r2", "r3", "alpha", "lambda"]              # lengths 3, 3, 3, 6, 7 with NUL: padding after each
     base = bytearray(serialize_message(JointState(name=names, position=[1.0, 1.1, 1.2, 0.1, 0.2])))
     (n,) = np.frombuffer(bytes(base[12:16]), "<u4")

@@ -22,7 +22,7 @@ from upu5dof_ros.core.jog import JogClearance, clearance_scale, jog_step
 from upu5dof_ros.core.pose import q_to_position_quaternion
 from upu5dof_ros.core.rates import twist_from_rates
 from upu5dof_ros.core.solve import solve_inverse
-from upu5dof_ros.nodes.messages import fill_pose, fill_twist
+from upu5dof_ros.nodes.common.messages import fill_pose, fill_twist
 
 SETTINGS = load_settings()
 LIM, DRIVES, DT = SETTINGS.limits, SETTINGS.actuator_limits, 1.0 / SETTINGS.servo.rate
@@ -121,7 +121,7 @@ def test_a_jog_away_is_not_slowed_even_below_min_clearance():
 # -- through the inverse node ---------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def h():
-    from upu5dof_ros.nodes.inverse_node import InverseNode
+    from upu5dof_ros.nodes.inverse.node import InverseNode
     rclpy.init()
     # 'project': the streamed twist, admissible at NEAR, is off the constraint at the poses the jog moves through
     # (checked at the present set-point under the node's constraint_policy, docs/jogging.md)

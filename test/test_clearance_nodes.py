@@ -27,9 +27,9 @@ from inverse_harness import set_params
 from upu5dof_ros.config import load_settings, read_parameter_file
 from upu5dof_ros.core.clearance import clearance
 from upu5dof_ros.core.pose import q_to_position_quaternion
-from upu5dof_ros.nodes.inverse_node import InverseNode
-from upu5dof_ros.nodes.messages import duration, fill_pose, fill_transform
-from upu5dof_ros.nodes.sim_node import SimNode
+from upu5dof_ros.nodes.inverse.node import InverseNode
+from upu5dof_ros.nodes.common.messages import duration, fill_pose, fill_transform
+from upu5dof_ros.nodes.sim.node import SimNode
 
 SETTINGS = load_settings()
 FAT = dataclasses.replace(SETTINGS.bodies, spindle_length=0.45, spindle_radius=0.08)

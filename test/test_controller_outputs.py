@@ -14,8 +14,8 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiD
 
 from upu5dof_ros.core.pose import q_to_position_quaternion
 from upu5dof_ros.core.solve import solve_inverse
-from upu5dof_ros.nodes.common import SUBSCRIBER_CHECK_PERIOD
-from upu5dof_ros.nodes.messages import duration, fill_transform, fill_twist
+from upu5dof_ros.nodes.common.node_base import SUBSCRIBER_CHECK_PERIOD
+from upu5dof_ros.nodes.common.messages import duration, fill_transform, fill_twist
 
 JOINTS = ["r1", "r2", "r3", "alpha", "lambda"]
 POSITION_JTC = JtcParams(joints=JOINTS)

@@ -3,7 +3,7 @@ sim/set_state. Regressions: they sent it at their first tick, whether or not the
 matched yet (a message before that is lost: the machine then started from home, a 35 mm start transient in the
 launch test), and computed it only then (the first kernel call loads the compiled chain: seconds on a busy start,
 while the simulated time ran on). Then it was computed at construction and sent once, when the simulator's
-subscription was matched: still lost once in CI. Now (nodes.sim_start) it is sent until the simulator's
+subscription was matched: still lost once in CI. Now (nodes.demo.sim_start) it is sent until the simulator's
 joint_states show the start, and the motion waits for that."""
 import numpy as np
 import pytest
@@ -19,9 +19,9 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from upu5dof_ros.config import load_settings
 from upu5dof_ros.core.solve import solve_inverse
 from upu5dof_ros.core.trajectories import DEMO_PATH, demo_trajectory
-from upu5dof_ros.nodes.demo_node import DemoNode
-from upu5dof_ros.nodes.demo_plan import PlanDemoNode
-from upu5dof_ros.nodes.sim_start import RESEND_S
+from upu5dof_ros.nodes.demo.targets import DemoNode
+from upu5dof_ros.nodes.demo.plan import PlanDemoNode
+from upu5dof_ros.nodes.demo.sim_start import RESEND_S
 
 SETTINGS = load_settings(None)
 

@@ -18,9 +18,9 @@ from std_srvs.srv import Trigger
 from upu5dof_ros.core.inverse import actuator_positions
 from upu5dof_ros.core.pose import q_to_position_quaternion
 from upu5dof_ros.core.geometry import Geometry
-from upu5dof_ros.nodes.forward_node import ForwardNode
-from upu5dof_ros.nodes.inverse_node import InverseNode
-from upu5dof_ros.nodes.messages import fill_pose
+from upu5dof_ros.nodes.forward.node import ForwardNode
+from upu5dof_ros.nodes.inverse.node import InverseNode
+from upu5dof_ros.nodes.common.messages import fill_pose
 
 GEOM = Geometry(1.0, 0.6)
 HOME = np.array([0.15, 0.0, 0.2, 0.0, 1.1])

@@ -15,9 +15,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint, MultiDOFJ
 from upu5dof_ros.core.forward import forward_displacement
 from upu5dof_ros.core.inverse import actuator_positions
 from upu5dof_ros.core.pose import q_to_position_quaternion
-from upu5dof_ros.nodes.forward_node import ForwardNode
-from upu5dof_ros.nodes.inverse_node import InverseNode
-from upu5dof_ros.nodes.messages import duration, fill_pose, fill_twist
+from upu5dof_ros.nodes.forward.node import ForwardNode
+from upu5dof_ros.nodes.inverse.node import InverseNode
+from upu5dof_ros.nodes.common.messages import duration, fill_pose, fill_twist
 
 HOME = np.array([0.15, 0.0, 0.2, 0.0, 1.1])
 NAMES = ["r1", "r2", "r3", "alpha", "lambda"]
@@ -204,7 +204,7 @@ def test_platform_joint_states_draw_a_closed_mechanism(h):
     from upu5dof_ros.config import load_settings
     from upu5dof_ros.core.pose import matrix_from_quaternion
     from upu5dof_ros.description import urdf
-    from upu5dof_ros.nodes.common import SUBSCRIBER_CHECK_PERIOD
+    from upu5dof_ros.nodes.common.node_base import SUBSCRIBER_CHECK_PERIOD
 
     settings = load_settings()
     robot = yourdfpy.URDF.load(io.StringIO(urdf(settings)), build_scene_graph=True, load_meshes=False)

@@ -17,8 +17,8 @@ from upu5dof_ros.core.geometry import Geometry
 from upu5dof_ros.core.inverse import actuator_positions
 from upu5dof_ros.core.pose import q_to_position_quaternion
 from upu5dof_ros.core.solve import solve_inverse
-from upu5dof_ros.nodes.inverse_node import InverseNode
-from upu5dof_ros.nodes.messages import duration, fill_transform, fill_twist
+from upu5dof_ros.nodes.inverse.node import InverseNode
+from upu5dof_ros.nodes.common.messages import duration, fill_transform, fill_twist
 
 from inverse_harness import (HOME, QD, QDD, expect_rejection, fresh, h, pose_msg, send_pose,  # noqa: F401
                              set_params, stamped)
@@ -356,9 +356,9 @@ def test_disabled_is_one_rule_for_every_input(h):
 
 
 def test_every_declared_output_is_a_publisher_of_the_node(h):
-    """nodes.publishers declares the inverse node's outputs once; the node has each as an attribute, on its topic
+    """nodes.common.publishers declares the inverse node's outputs once; the node has each as an attribute, on its topic
     with its type (the table and the node cannot drift apart)."""
-    from upu5dof_ros.nodes.publishers import InverseTopics, topics
+    from upu5dof_ros.nodes.common.publishers import InverseTopics, topics
     node = h.nodes[0]
     published = {(p.topic_name.lstrip("/"), p.msg_type) for p in node.publishers}
     declared = topics(InverseTopics)

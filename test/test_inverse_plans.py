@@ -11,9 +11,9 @@ from rclpy.parameter import Parameter
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from upu5dof_ros.core.pose import q_to_position_quaternion
-from upu5dof_ros.nodes.common import SUBSCRIBER_CHECK_PERIOD
-from upu5dof_ros.nodes.inverse_node import InverseNode
-from upu5dof_ros.nodes.messages import duration, fill_transform, fill_twist
+from upu5dof_ros.nodes.common.node_base import SUBSCRIBER_CHECK_PERIOD
+from upu5dof_ros.nodes.inverse.node import InverseNode
+from upu5dof_ros.nodes.common.messages import duration, fill_transform, fill_twist
 
 from inverse_harness import (HOME, QD, QDD, expect_rejection, fresh, h, pose_msg, send_pose,  # noqa: F401
                              set_params, stamped)
@@ -69,7 +69,8 @@ def test_plan_above_max_trajectory_points_refused(h):
 
 
 def test_unreadable_plan_bytes_rejected(h):
-    """The plan subscription takes raw bytes (nodes.cdr): bytes that are not a MultiDOFJointTrajectory are refused
+    """The plan subscription takes raw bytes (nodes.common.cdr): bytes that are not a MultiDOFJointTrajectory are
+    refused
     with the reason, and the node serves the next pose."""
     from rclpy.serialization import serialize_message
     good = serialize_message(big_plan(3)[0])

@@ -15,7 +15,7 @@ from upu5dof_ros.core.errors import InputRejected
 from upu5dof_ros.core.kernels import JIT
 from upu5dof_ros.core.jog_command import JogCommand, check_jog_twist
 from upu5dof_ros.core.solve import solve_inverse
-from upu5dof_ros.nodes.servo import Jogger
+from upu5dof_ros.nodes.inverse.servo import Jogger
 
 E, e = GEOM.E, GEOM.e
 WARN, ERROR = b"\x01", b"\x02"

@@ -18,7 +18,7 @@ from upu5dof_ros.core.clearance import ClearanceModel
 from upu5dof_ros.core.jog import HALTED_SHARE, JOG_STATES, jog_state
 from upu5dof_ros.core.pose import q_to_position_quaternion
 from upu5dof_ros.core.rates import twist_from_rates
-from upu5dof_ros.nodes.messages import fill_pose
+from upu5dof_ros.nodes.common.messages import fill_pose
 
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "jogging.md"
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -106,7 +106,7 @@ def test_demo_gets_the_parameter_file_and_its_geometry():
     from rclpy.parameter import Parameter
 
     from upu5dof_ros.launch import commands
-    from upu5dof_ros.nodes.demo_node import DemoNode
+    from upu5dof_ros.nodes.demo.targets import DemoNode
     for cmd in commands("/tmp/machine.yaml", True, []):
         assert cmd[cmd.index("--params-file") + 1] == "/tmp/machine.yaml"
     rclpy.init()
@@ -123,11 +123,11 @@ def test_every_node_has_a_console_script():
     """Regression (issue 9 item 16): `ros2 run upu5dof_ros upu5dof_demo` needs a console script."""
     from importlib.metadata import entry_points
     scripts = {e.name: e.value for e in entry_points(group="console_scripts")}
-    for name, target in (("upu5dof_inverse", "upu5dof_ros.nodes.inverse_node:main"),
-                         ("upu5dof_forward", "upu5dof_ros.nodes.forward_node:main"),
-                         ("upu5dof_demo", "upu5dof_ros.nodes.demo_node:main"),
-                         ("upu5dof_sim", "upu5dof_ros.nodes.sim_node:main"),
-                         ("upu5dof_demo_plan", "upu5dof_ros.nodes.demo_plan:main")):
+    for name, target in (("upu5dof_inverse", "upu5dof_ros.nodes.inverse.node:main"),
+                         ("upu5dof_forward", "upu5dof_ros.nodes.forward.node:main"),
+                         ("upu5dof_demo", "upu5dof_ros.nodes.demo.targets:main"),
+                         ("upu5dof_sim", "upu5dof_ros.nodes.sim.node:main"),
+                         ("upu5dof_demo_plan", "upu5dof_ros.nodes.demo.plan:main")):
         assert scripts.get(name) == target
 
 
@@ -230,7 +230,7 @@ def test_plan_launch_executes_a_planned_path_within_the_drives():
     assert "rejected" not in out, out
 
 
-@pytest.mark.parametrize("node", ["inverse_node", "forward_node"])
+@pytest.mark.parametrize("node", ["inverse.node", "forward.node"])
 @pytest.mark.parametrize("case", list(BAD_FILES))
 def test_bad_parameter_file_exits_2_with_one_error_line(tmp_path, node, case):
     """Regression (issue 9 item 8): invalid YAML, a value out of range and a wrong type gave a traceback and exit 1."""
@@ -248,7 +248,7 @@ def test_unknown_parameter_is_named_in_a_warning(tmp_path):
     """Also: an integer in the file for a double parameter (base_side: 1) is that double, not a type error."""
     path = tmp_path / "typo.yaml"
     path.write_text("/**:\n  ros__parameters:\n    geometry:\n      base_sid: 1.0\n      base_side: 1\n")
-    proc = subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse_node", "--ros-args", "--params-file",
+    proc = subprocess.Popen([sys.executable, "-m", "upu5dof_ros.nodes.inverse.node", "--ros-args", "--params-file",
                              str(path)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list = []
     reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)

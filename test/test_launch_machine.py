@@ -150,7 +150,7 @@ def test_a_bad_program_line_is_refused_with_its_line(tmp_path, name, text, where
 def test_distance_to_polyline_against_constructed_points():
     """Points built at a known distance: off a planar zig-zag along the plane's normal (their foot on a segment),
     beyond the ends (the distance to the end point), and on a zero-length segment's point."""
-    from upu5dof_ros.nodes.demo_machine import distance_to_polyline
+    from upu5dof_ros.nodes.demo.machine import distance_to_polyline
     rng = np.random.default_rng(7)
     V = np.array([[0.0, 0.0, 0.0], [1.0, 0.5, 0.0], [1.0, 0.5, 0.0], [2.0, -0.5, 0.0], [3.0, 0.0, 0.0]])
     for _ in range(50):
@@ -170,7 +170,7 @@ def test_shipped_programs_are_found_in_a_checkout_and_in_an_install(tmp_path, mo
 
     import setuptools
 
-    from upu5dof_ros.nodes import demo_programs
+    from upu5dof_ros.nodes.demo import programs as demo_programs
     assert demo_programs.program_path("cone_frustum") == ROOT / "docs" / "programs" / "cone_frustum.apt"
     assert demo_programs.program_path("freeform_finish.apt").is_file()
     assert demo_programs.program_path("docs/programs/x.apt") == Path("docs/programs/x.apt")   # a path: as given
@@ -186,7 +186,7 @@ def test_shipped_programs_are_found_in_a_checkout_and_in_an_install(tmp_path, mo
     files = dict(seen["data_files"])
     assert sorted(files["share/upu5dof_ros/programs"]) == ["docs/programs/cone_frustum.apt",
                                                            "docs/programs/freeform_finish.apt"]
-    assert "upu5dof_demo_machine = upu5dof_ros.nodes.demo_machine:main" in seen["entry_points"]["console_scripts"]
+    assert "upu5dof_demo_machine = upu5dof_ros.nodes.demo.machine:main" in seen["entry_points"]["console_scripts"]
 
 
 def test_machine_mode_starts_the_simulator_the_forward_node_and_the_demo():
@@ -197,7 +197,7 @@ def test_machine_mode_starts_the_simulator_the_forward_node_and_the_demo():
     assert [name for name, _ in node_args("machine")] == ["sim_node", "forward_node", "demo_machine"]
     cmds = commands("/tmp/machine.yaml", False, [], machine="/tmp/a b:c.apt")
     modules = [c[c.index("--ros-args") - 1] for c in cmds]
-    assert modules == [f"upu5dof_ros.nodes.{n}" for n in ("sim_node", "forward_node", "demo_machine")]
+    assert modules == ["upu5dof_ros.nodes.sim.node", "upu5dof_ros.nodes.forward.node", "upu5dof_ros.nodes.demo.machine"]
     for cmd in cmds:
         params, _ = split_ros_args(cmd[cmd.index("--ros-args") + 1:][2 * 2:])   # after the two parameter files
         assert params.get("sim.publish_clock" if cmd is cmds[0] else "use_sim_time") is True
@@ -214,7 +214,7 @@ def test_the_launch_file_starts_the_machine_mode(monkeypatch):
     from test_launch import _stub_launch_modules
 
     from upu5dof_ros.launch import EXECUTABLES, mode_files, node_args, split_ros_args
-    from upu5dof_ros.nodes.demo_programs import DEFAULT_PROGRAM
+    from upu5dof_ros.nodes.demo.programs import DEFAULT_PROGRAM
     _stub_launch_modules(monkeypatch)
     spec = importlib.util.spec_from_file_location("upu5dof_launch_file", ROOT / "launch" / "upu5dof.launch.py")
     module = importlib.util.module_from_spec(spec)

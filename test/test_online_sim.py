@@ -21,7 +21,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from upu5dof_ros.config import load_settings, read_parameter_file
 from upu5dof_ros.core.pose import q_to_position_quaternion
-from upu5dof_ros.nodes.messages import fill_pose
+from upu5dof_ros.nodes.common.messages import fill_pose
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml"
 SETTINGS = load_settings(EXAMPLE)

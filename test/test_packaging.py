@@ -53,7 +53,7 @@ RUNTIME_MODULES = {
     "ament_index_python": ("ament_index_python", "ros-jazzy-ament-index-python"),
     **{m: (m, _COMMON) for m in ("geometry_msgs", "sensor_msgs", "trajectory_msgs", "visualization_msgs",
                                  "diagnostic_msgs", "std_msgs", "std_srvs", "nav_msgs")},
-    "tf2_msgs": ("tf2_msgs", None),                 # not on PyPI: an optional import (nodes/tf_output.py)
+    "tf2_msgs": ("tf2_msgs", None),                 # not on PyPI: an optional import (nodes/common/tf_output.py)
     "launch": ("launch", None), "launch_ros": ("launch_ros", None),   # launch/upu5dof.launch.py, not on PyPI
     "numpy": ("python3-numpy", "numpy"), "yaml": ("python3-yaml", "PyYAML"),
     "matplotlib": ("python3-matplotlib", "matplotlib"), "scipy": ("python3-scipy", "scipy"),

@@ -20,8 +20,8 @@ from trajectory_msgs.msg import JointTrajectory
 from upu5dof_ros.config import load_settings
 from upu5dof_ros.core.planning.path import spline_path
 from upu5dof_ros.core.pose import q_to_position_quaternion
-from upu5dof_ros.nodes.inverse_node import InverseNode
-from upu5dof_ros.nodes.messages import fill_pose
+from upu5dof_ros.nodes.inverse.node import InverseNode
+from upu5dof_ros.nodes.common.messages import fill_pose
 
 WAYPOINTS = np.array([[0.15, 0.0, 0.2, 0.0, 1.1], [0.25, 0.05, 0.1, 0.05, 1.15], [0.1, -0.1, 0.3, 0.02, 1.12]])
 NAMES = ["r1", "r2", "r3", "alpha", "lambda"]

@@ -1,4 +1,4 @@
-"""The private attributes the package relies on (nodes/private_apis.py), pinned to the versions they were checked
+"""The private attributes the package relies on (nodes/common/private_apis.py), pinned to the versions they were checked
 on: when rclpy or Python changes, these fail with what to re-check. And rclpy's RCLError, which is not imported
 by name: the nodes catch RuntimeError, its base."""
 import os
@@ -14,9 +14,9 @@ import rclpy
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.parameter import Parameter
 
-from upu5dof_ros.nodes import ros_params
-from upu5dof_ros.nodes.private_apis import parameter_overrides, worker_processes
-from upu5dof_ros.nodes.runner import run_node
+from upu5dof_ros.nodes.common import ros_params
+from upu5dof_ros.nodes.common.private_apis import parameter_overrides, worker_processes
+from upu5dof_ros.nodes.common.runner import run_node
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The rclpy releases on which Node._parameter_overrides was read (rclpy/node.py: a dict name -> Parameter).
@@ -37,7 +37,7 @@ def test_the_pinned_rclpy_is_the_one_checked():
     installed = version("ros-jazzy-rclpy")
     assert installed == pinned, f"ros-jazzy-rclpy {installed} is installed, requirements.txt pins {pinned}"
     assert pinned in RCLPY_CHECKED, (
-        f"rclpy {pinned}: nodes/private_apis.parameter_overrides reads Node._parameter_overrides, checked on "
+        f"rclpy {pinned}: nodes/common/private_apis.parameter_overrides reads Node._parameter_overrides, checked on "
         f"{sorted(RCLPY_CHECKED)}; read rclpy/node.py of {pinned} (or use a public getter if it has one now), "
         "then add the version to RCLPY_CHECKED")
 
@@ -76,8 +76,9 @@ def test_declare_takes_an_integer_for_a_double_and_refuses_a_wrong_type(ros):
 
 def test_worker_processes_are_the_pools_workers():
     assert sys.version_info[:2] in PYTHON_CHECKED, (
-        f"Python {sys.version_info[:2]}: nodes/private_apis.worker_processes reads ProcessPoolExecutor._processes, "
-        f"checked on {sorted(PYTHON_CHECKED)}; on 3.14 and later use pool.terminate_workers() in nodes/paths.py")
+        f"Python {sys.version_info[:2]}: nodes/common/private_apis.worker_processes reads "
+        f"ProcessPoolExecutor._processes, checked on {sorted(PYTHON_CHECKED)}; on 3.14 and later use "
+        "pool.terminate_workers() in nodes/inverse/path_worker.py")
     pool = ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn"))
     try:
         assert worker_processes(pool) == []                   # none before the first submit

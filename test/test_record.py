@@ -251,7 +251,7 @@ def test_replayed_setpoints_give_the_recorded_poses(bags):
     from ros_harness import Harness
     from sensor_msgs.msg import JointState
 
-    from upu5dof_ros.nodes.forward_node import ForwardNode
+    from upu5dof_ros.nodes.forward.node import ForwardNode
     data, _ = read_with_rosbags(bags["paths"]["timed"], {"/actuator/setpoint", "/platform/pose"})
     recorded = {stamp_ns(m): m.pose for _, _, m in data["/platform/pose"]}
     setpoints = data["/actuator/setpoint"]

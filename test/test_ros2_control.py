@@ -21,7 +21,7 @@ from sensor_msgs.msg import JointState
 
 from upu5dof_ros.config import load_settings, read_parameter_file
 from upu5dof_ros.description import joint_values, platform_joint_names, prefixed, urdf
-from upu5dof_ros.nodes.sim_node import SimNode
+from upu5dof_ros.nodes.sim.node import SimNode
 
 yourdfpy = pytest.importorskip("yourdfpy")
 ROOT = Path(__file__).resolve().parent.parent

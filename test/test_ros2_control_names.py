@@ -111,7 +111,7 @@ def test_the_description_prefix_parameter_namespaces_too(tmp_path):
 def test_the_simulator_in_the_namespace_meets_the_urdfs_topics():
     """upu5dof_sim run as the bring-up runs it for m1_ (namespace /m1, joint_states on sim/joint_states) publishes
     on the URDF's joint_states_topic and subscribes its joint_commands_topic."""
-    from upu5dof_ros.nodes.sim_node import SimNode
+    from upu5dof_ros.nodes.sim.node import SimNode
     params = hardware(urdf(prefixed(load_settings(), "m1_"), "topic"))[2]
     rclpy.init()
     try:

@@ -20,7 +20,7 @@ from upu5dof_ros.config import load_settings, read_parameter_file
 from upu5dof_ros.core.jacobian import project_twist
 from upu5dof_ros.core.jog import jog_step
 from upu5dof_ros.core.solve import solve_inverse
-from upu5dof_ros.nodes.messages import fill_twist
+from upu5dof_ros.nodes.common.messages import fill_twist
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml"
 SETTINGS = load_settings(EXAMPLE)

@@ -20,7 +20,7 @@ from std_srvs.srv import Trigger
 
 from upu5dof_ros.config import load_settings, read_parameter_file
 from upu5dof_ros.core.solve import solve_inverse
-from upu5dof_ros.nodes.sim_node import SimNode
+from upu5dof_ros.nodes.sim.node import SimNode
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml"
 SETTINGS = load_settings(EXAMPLE)
@@ -166,8 +166,8 @@ def test_parameter_changes_keep_the_state_and_time_never_runs_backwards(h):
 def test_forward_node_tf_can_be_switched_off(h):
     """tf.publish: false (robot_state_publisher owns the tree from platform/joint_states): no /tf publisher, and
     an INFO line that says why."""
-    from upu5dof_ros.nodes.forward_node import ForwardNode
-    from upu5dof_ros.nodes.tf_output import TF_OFF, TFMessage
+    from upu5dof_ros.nodes.forward.node import ForwardNode
+    from upu5dof_ros.nodes.common.tf_output import TF_OFF, TFMessage
     logs = rosout_lines(h, "notf.upu5dof_forward")
     node = ForwardNode(namespace="/notf", parameter_overrides=[Parameter("tf.publish", value=False)])
     with Running(h, node):
@@ -188,8 +188,8 @@ def test_pose_only_stream_is_ok_and_a_stopped_stream_warns(h):
     from geometry_msgs.msg import PoseStamped, TwistStamped
 
     from upu5dof_ros.core.pose import q_to_position_quaternion
-    from upu5dof_ros.nodes.inverse_node import InverseNode
-    from upu5dof_ros.nodes.messages import fill_pose
+    from upu5dof_ros.nodes.inverse.node import InverseNode
+    from upu5dof_ros.nodes.common.messages import fill_pose
     node = InverseNode(namespace="/poseonly", parameter_overrides=[Parameter("input_timeout", value=0.2)])
     diags = h.collect(DiagnosticArray, "/diagnostics")
 

@@ -20,10 +20,10 @@ from upu5dof_ros.config import load_settings, read_parameter_file
 from upu5dof_ros.core.pose import q_to_position_quaternion
 from upu5dof_ros.core.rates import accel_from_rates, twist_from_rates
 from upu5dof_ros.core.solve import solve_inverse
-from upu5dof_ros.nodes import messages as m
-from upu5dof_ros.nodes.forward_node import ForwardNode
-from upu5dof_ros.nodes.inverse_node import InverseNode
-from upu5dof_ros.nodes.sim_node import SimNode
+from upu5dof_ros.nodes.common import messages as m
+from upu5dof_ros.nodes.forward.node import ForwardNode
+from upu5dof_ros.nodes.inverse.node import InverseNode
+from upu5dof_ros.nodes.sim.node import SimNode
 from upu5dof_ros.core.trajectories import demo_trajectory
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml"

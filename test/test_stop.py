@@ -1,6 +1,7 @@
 """The stop (docs/nodes.md "Stop and following error"). core.stop: the braking comes to rest, never exceeds the
 acceleration and jerk limits (finite differences of its samples), and is the time-optimal stop (closed forms, and
-Ruckig's velocity interface as an independent implementation). nodes.commanded: the state a stop brakes from, read back
+Ruckig's velocity interface as an independent implementation). nodes.inverse.commanded: the state a stop brakes from,
+read back
 from actuator/command's bytes. The node in the simulator: test_stop_sim.py."""
 import math
 
@@ -13,8 +14,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from upu5dof_ros.core.errors import ConfigError, InputShapeError, NonFiniteInputError
 from upu5dof_ros.core.stop import stop_profile, stop_time
-from upu5dof_ros.nodes.cdr import CdrReader, CommandWriter, JointTrajectoryWriter
-from upu5dof_ros.nodes.commanded import CommandedState, read_plan_samples
+from upu5dof_ros.nodes.common.cdr import CdrReader, CommandWriter, JointTrajectoryWriter
+from upu5dof_ros.nodes.inverse.commanded import CommandedState, read_plan_samples
 
 A5, J5 = np.array([1.0, 1.0, 1.0, 2.0, 2.0]), np.array([10.0, 10.0, 10.0, 20.0, 20.0])   # the default limits
 DT = 0.001
@@ -120,7 +121,8 @@ def test_bad_input_is_refused(args, error, match):
         stop_profile([1.0], [0.1], [0.0], [1.0], [10.0]).sample(0.0)
 
 
-# -- nodes.commanded: the state a stop brakes from ---------------------------------------------------------------
+# -- nodes.inverse.commanded: the state a stop brakes from
+# ---------------------------------------------------------------
 NAMES = ["r1", "r2", "r3", "alpha", "lambda"]
 
 

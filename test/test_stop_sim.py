@@ -24,7 +24,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiD
 from upu5dof_ros.config import load_settings, read_parameter_file
 from upu5dof_ros.core.pose import q_to_position_quaternion
 from upu5dof_ros.core.rates import twist_from_rates
-from upu5dof_ros.nodes import messages as m
+from upu5dof_ros.nodes.common import messages as m
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "msg_config" / "upu5dof_dynamics_example.yaml"
 SETTINGS = load_settings(EXAMPLE)

@@ -23,9 +23,9 @@ from upu5dof_ros.core.stiffness import StiffnessModel, stiffness
 from upu5dof_ros.core.tool import Tool
 from upu5dof_ros.core.tool_frame import tool_rotation
 from upu5dof_ros.core.tool_kinematics import tool_pose
-from upu5dof_ros.nodes.forward_node import ForwardNode
-from upu5dof_ros.nodes.inverse_node import InverseNode
-from upu5dof_ros.nodes.messages import fill_pose, fill_wrench
+from upu5dof_ros.nodes.forward.node import ForwardNode
+from upu5dof_ros.nodes.inverse.node import InverseNode
+from upu5dof_ros.nodes.common.messages import fill_pose, fill_wrench
 
 HOME = np.array([0.15, 0.0, 0.2, 0.0, 1.1])
 Q = HOME + np.array([0.08, -0.06, 0.1, 0.03, -0.02])
@@ -209,7 +209,7 @@ def test_the_tool_frames_axes():
 def test_static_frames_with_a_stand_in_for_tf2_msgs(monkeypatch):
     """tf2_msgs is not on PyPI: the /tf_static message is checked with a stand-in type and a stand-in node."""
     from upu5dof_ros.config import load_settings
-    from upu5dof_ros.nodes import tool_outputs
+    from upu5dof_ros.nodes.common import tool_outputs
 
     class TFMessage:
         def __init__(self, transforms):

@@ -18,7 +18,7 @@ from scipy.optimize import least_squares
 from trajectory_msgs.msg import JointTrajectory
 
 from upu5dof_ros.config import load_settings
-from upu5dof_ros.nodes.messages import fill_pose
+from upu5dof_ros.nodes.common.messages import fill_pose
 
 from inverse_harness import HOME, fresh, h, pose_msg, set_params  # noqa: F401 (fixtures)
 
@@ -285,7 +285,7 @@ def test_the_refused_point_is_a_value_not_read_back_from_a_text():
     from upu5dof_ros.core.errors import PathRefusedError
     from upu5dof_ros.core.pose import q_to_position_quaternion
     from upu5dof_ros.nodes.inverse.tool_path import ToolTargets
-    from upu5dof_ros.nodes.targets import PointRejected, solve_targets, solver_for
+    from upu5dof_ros.nodes.common.targets import PointRejected, solve_targets, solver_for
     q = np.array([HOME, HOME + [0.02, 0, 0, 0, 0], [0.15, 0.0, 0.2, 0.0, 2.0]])
     pos, quat = q_to_position_quaternion(GEOM, q)
     off = pos.copy()

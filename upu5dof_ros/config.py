@@ -72,7 +72,7 @@ class Settings:
     calibration: Optional[CalibratedModel]
     #: The lumped springs of the stiffness model (stiffness.*; core.stiffness).
     stiffness: StiffnessModel
-    #: The stop and the following-error check (motion.input_timeout, limits.following_error, ...; nodes.stop).
+    #: The stop and the following-error check (motion.input_timeout, limits.following_error, ...; nodes.inverse.stop).
     stop: "StopSettings"
     base_frame: str
     platform_frame: str
@@ -117,7 +117,7 @@ def stop_settings(values: Mapping[str, Any]) -> StopSettings:
 
 @dataclass(frozen=True)
 class ServoSettings:
-    """servo.*: jogging by target/twist (nodes.servo)."""
+    """servo.*: jogging by target/twist (nodes.inverse.servo)."""
 
     enabled: bool
     rate: float

@@ -67,6 +67,10 @@ def _die_with_parent() -> None:
 #: The console script of each node module (launch/upu5dof.launch.py starts these; this launcher runs the modules).
 EXECUTABLES = {"inverse_node": "upu5dof_inverse", "forward_node": "upu5dof_forward", "sim_node": "upu5dof_sim",
                "demo_node": "upu5dof_demo", "demo_plan": "upu5dof_demo_plan", "demo_machine": "upu5dof_demo_machine"}
+#: The module each child runs (`python -m`; setup.py's console scripts point at the same modules' main).
+MODULES = {"inverse_node": "upu5dof_ros.nodes.inverse.node", "forward_node": "upu5dof_ros.nodes.forward.node",
+           "sim_node": "upu5dof_ros.nodes.sim.node", "demo_node": "upu5dof_ros.nodes.demo.targets",
+           "demo_plan": "upu5dof_ros.nodes.demo.plan", "demo_machine": "upu5dof_ros.nodes.demo.machine"}
 #: What to start: the two nodes; with the demo targets; the closed loop through the simulator; planned paths; a CAM
 #: program (launch/upu5dof.launch.py mode:=machine runs nodes/demo_programs.DEFAULT_PROGRAM).
 MODES = ("nodes", "demo", "sim", "plan", "machine")
@@ -120,7 +124,7 @@ def commands(params_file: Optional[str], demo: bool, ros_args: Sequence[str], si
     py = [sys.executable, "-c", f"import runpy, sys; sys.path.insert(0, {here!r}); del sys.argv[0]; "
                                 f"runpy.run_module(sys.argv[0], run_name='__main__', alter_sys=True)"]
     program = {"demo_machine": ["-p", f"program:={json.dumps(str(machine))}"]} if machine is not None else {}
-    return [py + [f"upu5dof_ros.nodes.{name}"] + ros + extra + program.get(name, []) for name, extra in node_args(mode)]
+    return [py + [MODULES[name]] + ros + extra + program.get(name, []) for name, extra in node_args(mode)]
 
 
 def stop(children: List[subprocess.Popen]) -> None:
@@ -137,7 +141,7 @@ def machine_program(name: str) -> Optional[str]:
     """The file of --machine's program, read once here so that an unreadable one is refused before anything starts
     (one line on stderr; None then)."""
     from .core.machining.program import ProgramError
-    from .nodes.demo_programs import program_path, read_named_program
+    from .nodes.demo.programs import program_path, read_named_program
     try:
         read_named_program(name)
         return str(program_path(name).resolve())

@@ -16,7 +16,7 @@ CONTROLLER_FIELDS = COMMAND_FIELDS
 CONTROLLER_COMMANDS = ("positions", "velocities", "effort")
 #: What the simulator's drives take (sim.command_interface).
 SIM_INTERFACES = ("position", "velocity", "effort")
-#: How streamed set-points reach the drives (motion.online_filter; nodes.online).
+#: How streamed set-points reach the drives (motion.online_filter; nodes.inverse.online).
 ONLINE_FILTERS = ("none", "ruckig")
 
 

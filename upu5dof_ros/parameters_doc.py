@@ -4,7 +4,7 @@
     python -m upu5dof_ros.parameters_doc --check docs/parameters.md    # exit 1 (one stderr line) when stale
     python -m upu5dof_ros.parameters_doc                               # print the page
 
-No rclpy import: only config. The types are the ROS parameter types the nodes declare (nodes/ros_params.py), and
+No rclpy import: only config. The types are the ROS parameter types the nodes declare (nodes/common/ros_params.py), and
 the range and choices columns say what the ParameterDescriptors say.
 """
 from __future__ import annotations

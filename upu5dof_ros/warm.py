@@ -27,8 +27,8 @@ def main() -> None:
     # what the inverse node and its planner worker run for a target/path (numba compiles one specialisation per
     # argument type: a read-only or differently laid-out array at run time would compile mid-run)
     from .core.clearance import check_for
-    from .nodes.paths import PathJob, plan_job
-    from .nodes.targets import solve_targets, solver_for
+    from .nodes.inverse.path_worker import PathJob, plan_job
+    from .nodes.common.targets import solve_targets, solver_for
     from .core.trajectories import DEMO_PATH, DEMO_PATH_WRENCH
     many = np.tile(DEMO_PATH[::-1], (2, 1))              # more than constants.SERIAL_MAX: the parallel kernels
     for settings in (s, load_settings()):
@@ -56,8 +56,8 @@ def warm_calibrated(s) -> None:
     from .core.calibration.parameters import SIZE
     from .core.pose import q_to_position_quaternion
     from .core.solve import solve_inverse
-    from .nodes.targets import solve_targets, solver_for
-    from .nodes.tracking import BranchTracker
+    from .nodes.common.targets import solve_targets, solver_for
+    from .nodes.forward.tracking import BranchTracker
     model = CalibratedModel(s.geometry, np.full(SIZE, 1e-4))
     settings = replace(s, calibration=model)
     home = np.array(s.home)

@@ -14,7 +14,8 @@ from ..config import DYNAMICS_EXAMPLE_NAME, Settings, default_params_file, load_
 from ..core.mass import MassModel
 from ..core.membership import INSIDE
 from ..core.trajectories import PAPER_WRENCH
-from . import design, plots
+from . import design
+from . import plots
 from .clearance_map import clearance_map
 from . import workspace as ws
 from .construction import paper_surfaces

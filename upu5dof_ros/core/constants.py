@@ -66,7 +66,7 @@ SIM_CONDITION_EVERY = 10
 #: Relative tolerance of the physical-inertia checks (positive semi-definite, triangle inequality).
 INERTIA_TOLERANCE = 1e-12
 
-# Jogging (core.jog, nodes.servo).
+# Jogging (core.jog, nodes.inverse.servo).
 #: Distance (m, rad) kept from a stroke or angle limit by the braking curve.
 JOG_LIMIT_MARGIN = 1e-4
 #: The share of the acceleration limit that the braking curve plans with (the rest is room for the ramp).
@@ -75,7 +75,7 @@ JOG_BRAKING_SLACK = 0.8
 #: another input (a pose, a plan) moved the set-point and the jog starts again from there, at rest.
 JOG_SAME_SET_POINT = 1e-9
 
-# Messages (nodes.messages, nodes.plans).
+# Messages (nodes.common.messages, nodes.plans).
 #: A quaternion whose norm is within this of 1 is normalised; anything further off is rejected.
 QUATERNION_NORM_TOLERANCE = 1e-6
 #: A measured orientation (MEASUREMENTS.yaml) is normalised when its norm is within this of 1 (tracker data is

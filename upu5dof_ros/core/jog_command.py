@@ -35,7 +35,8 @@ from .policy import apply_policy
 from .rates import twist_from_rates
 from .solve import solve_inverse
 
-#: The policy of the node's jog on a twist off the constraint (nodes.servo.jog_twist): always project, with a note.
+#: The policy of the node's jog on a twist off the constraint (nodes.inverse.servo.jog_twist): always project, with a
+# note.
 JOG_POLICY = POLICY_PROJECT
 #: The kinds of jog command: a twist in the base frame or in the platform frame, or actuator rates.
 JOG_KINDS = ("base", "platform", "actuators")

@@ -12,7 +12,7 @@ Conventions (docs/architecture.md, "Rotations"):
   then divided by its norm, otherwise refused (never renormalised from further off, never NaN or zero). The
   refusal is NotUnitError (an InputShapeError) reading "<what> must be a unit <kind> (within 1e-06), got norm X";
   a layer with its own error type passes `error` (config: ConfigError); the nodes keep their reason text
-  (nodes.messages) and take the decision from is_unit.
+  (nodes.common.messages) and take the decision from is_unit.
 - The pose parametrisation's own rotations, R = Rz(alpha) Rx(beta) Ry(lambda), its quaternion and its Z-X-Y
   decomposition, are the paper's equations (core.kernels.equations, core.pose), built on these conventions.
 """

@@ -1,1 +1,2 @@
-"""ROS 2 shell: message conversion and validation, the inverse and forward nodes. Math lives in upu5dof_ros.core."""
+"""The ROS 2 shell, a folder per node (inverse/, forward/, sim/, demo/) and common/ for what they share. Math lives
+in upu5dof_ros.core."""

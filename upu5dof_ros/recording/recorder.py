@@ -35,7 +35,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from ..core.errors import Upu5dofError
-from . import DEFAULT_TOPICS, LATCHED_TOPICS
+from . import DEFAULT_TOPICS
+from . import LATCHED_TOPICS
 from .bag import BagWriter
 from .rosbag2 import offered_qos_profiles, type_hash_string
 

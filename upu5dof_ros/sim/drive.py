@@ -1,6 +1,6 @@
 """What the simulated drives are told, without ROS: the direct command of sim.command_interface (position,
 velocity or effort), or a joint trajectory's spline (sim/interpolation.py), turned into the command rows of the
-simulator's steps (core.simulation.CommandRows). nodes/sim_node.py feeds it the messages.
+simulator's steps (core.simulation.CommandRows). nodes/sim/node.py feeds it the messages.
 
     drives = Drives("velocity", machine.positions)   # holds there
     drives.command(value, machine.t)                  # a direct command: replaces a spline

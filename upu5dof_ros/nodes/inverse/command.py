@@ -21,9 +21,9 @@ from std_msgs.msg import Float64
 
 from ...config import Settings
 from ...core.solution import InverseSolution
-from .. import outputs
-from ..cdr import JointTrajectoryWriter
-from ..online import OnlineFilter
+from ..common import outputs
+from ..common.cdr import JointTrajectoryWriter
+from .online import OnlineFilter
 
 
 def beyond_drives(settings: Settings, sol: InverseSolution) -> list[str]:
@@ -137,7 +137,7 @@ class Commander:
             self.online.refuse()
 
     def pause(self) -> None:
-        """A stop: the online filter's timer is cancelled (nodes.stop)."""
+        """A stop: the online filter's timer is cancelled (nodes.inverse.stop)."""
         if self.online_timer is not None:
             self.online_timer.cancel()
 

@@ -1,5 +1,5 @@
 """servo.enabled (docs/jogging.md): target/twist (taken by nodes/inverse/motion.py) or target/actuator_jog alone jogs
-the platform from the latest commanded set-point, one step per period of servo.rate (nodes/servo.py: the jogger,
+the platform from the latest commanded set-point, one step per period of servo.rate (nodes/inverse/servo.py: the jogger,
 its command and servo/status), each step commanded as a streamed set-point."""
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import time
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from .. import qos
-from ..servo import JogInput, JogStatus, Jogger
+from ..common import qos
+from .servo import JogInput, JogStatus, Jogger
 from .refusal import OnRefusal
 
 TOPIC = "target/actuator_jog"
@@ -71,12 +71,12 @@ class JogControl:
                            lambda: {**node.diagnostic_values(sol), "jog": state}, notes)
 
     def refused(self, reason: str) -> None:
-        """A refused jog command stops the jog (nodes/servo.py), with servo.enabled."""
+        """A refused jog command stops the jog (nodes/inverse/servo.py), with servo.enabled."""
         if self.node.settings.servo.enabled:
             self.input.refuse(reason)
 
     def pause(self) -> None:
-        """A stop: the servo timer is cancelled (nodes.stop)."""
+        """A stop: the servo timer is cancelled (nodes.inverse.stop)."""
         if self.timer is not None:
             self.timer.cancel()
 

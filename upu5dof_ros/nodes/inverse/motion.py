@@ -10,9 +10,9 @@ import numpy as np
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from numpy.typing import NDArray
 
-from .. import messages as m
-from .. import qos
-from ..targets import check_magnitude
+from ..common import messages as m
+from ..common import qos
+from ..common.targets import check_magnitude
 from .refusal import OnRefusal
 
 MOTION_INPUTS = ("twist", "accel", "wrench")
@@ -68,7 +68,8 @@ class MotionInputs:
     def _store(self, kind: str, header, value) -> None:
         node, settings = self.node, self.node.settings
         node.stop.admit(f"target/{kind}")                 # every target/* input is refused while stopped
-        if kind == "twist" and settings.servo.enabled:    # a jog: base or platform frame, policy (nodes/servo.py)
+        # a jog: base or platform frame, policy (nodes/inverse/servo.py)
+        if kind == "twist" and settings.servo.enabled:
             value = node.jog.take_twist(header.frame_id, value)
         else:
             m.check_frame(header.frame_id, settings.base_frame, f"target/{kind}")

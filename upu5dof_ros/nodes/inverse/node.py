@@ -2,7 +2,7 @@
 commands, efforts, the UPU constraint wrench, the set-point's clearance, markers and diagnostics (docs/nodes.md has
 the topics and QoS). The node assembles its parts (nodes/inverse/__init__.py lists them): every input is a module of
 its own, every solution is commanded by nodes/inverse/command.py, and every commanded pose is checked against
-limits.min_clearance (nodes/clearance_guard.py)."""
+limits.min_clearance (nodes/inverse/clearance_guard.py)."""
 from __future__ import annotations
 
 import sys
@@ -13,17 +13,17 @@ from numpy.typing import NDArray
 from std_srvs.srv import SetBool
 
 from ...core.solution import InverseSolution
-from .. import outputs
-from ..clearance_guard import ClearanceGuard
-from ..common import Upu5dofNode
-from ..online import AT_REST, BRAKING, OnlineFilter
-from ..paths import PathPlanner
-from ..publishers import InverseTopics as T
-from ..runner import run_node
-from ..servo import JogInput, JogStatus, Jogger
-from ..stop import StopSupervisor
-from ..targets import solver_for
-from ..tool_outputs import DeflectionOutput
+from ..common import outputs
+from .clearance_guard import ClearanceGuard
+from ..common.node_base import Upu5dofNode
+from .online import AT_REST, BRAKING, OnlineFilter
+from .path_worker import PathPlanner
+from ..common.publishers import InverseTopics as T
+from ..common.runner import run_node
+from .servo import JogInput, JogStatus, Jogger
+from .stop import StopSupervisor
+from ..common.targets import solver_for
+from ..common.tool_outputs import DeflectionOutput
 from .command import Commander
 from .jog import JogControl
 from .motion import MotionInputs
@@ -44,7 +44,7 @@ class InverseNode(Upu5dofNode):
     def __init__(self, **kwargs) -> None:
         super().__init__(self.node_name, **kwargs)
         self.enabled = True                               # ~/enable (nodes/inverse/command.py: the only gate)
-        self.command_pub = T.COMMAND.create(self)         # nodes.publishers: the topics and QoS
+        self.command_pub = T.COMMAND.create(self)         # nodes.common.publishers: the topics and QoS
         self.setpoint_pub = T.SETPOINT.create(self)
         self.constraint_pub = T.CONSTRAINT.create(self)
         self.controller_pub = T.CONTROLLER.create(self)
@@ -69,7 +69,8 @@ class InverseNode(Upu5dofNode):
         self.tool_path_input = ToolPathInput(self, self.planned)
         self.commander = Commander(self)                  # the command tail; motion.online_filter: ruckig
         self.jog = JogControl(self)                       # servo.enabled: target/twist or target/actuator_jog
-        self.stop = StopSupervisor(self)                  # emergency_stop, ~/stop, motion.input_timeout (nodes/stop.py)
+        # emergency_stop, ~/stop, motion.input_timeout (nodes/inverse/stop.py)
+        self.stop = StopSupervisor(self)
 
     # -- refusals -----------------------------------------------------------------------------------------
     def watched(self, handler: Callable, effect: OnRefusal) -> Callable:
@@ -94,7 +95,8 @@ class InverseNode(Upu5dofNode):
         if effect is OnRefusal.BRAKE:
             self.commander.refused()                       # a refused streamed target: the drives brake to rest
         elif effect is OnRefusal.STOP_JOG:
-            self.jog.refused(reason)                       # a refused jog command stops the jog (nodes/servo.py)
+            # a refused jog command stops the jog (nodes/inverse/servo.py)
+            self.jog.refused(reason)
 
     # -- what the stop and the tests reach -------------------------------------------------------------------
     def cancel_plans(self) -> None:

@@ -1,5 +1,6 @@
 """target/path (nav_msgs/Path), and what both planned inputs share (target/path, target/tool_path): one path at a
-time is planned in the worker process (nodes/paths.py: node.paths), a newer one of either replacing one still being
+time is planned in the worker process (nodes/inverse/path_worker.py: node.paths), a newer one of either replacing one
+still being
 planned; a timer collects the result and commands it as a plan, or reports its refusal under the input's topic."""
 from __future__ import annotations
 
@@ -10,8 +11,8 @@ from nav_msgs.msg import Path
 from numpy.typing import NDArray
 
 from ...core.errors import InputRejected
-from .. import qos
-from ..paths import WaypointSource, path_waypoints
+from ..common import qos
+from .path_worker import WaypointSource, path_waypoints
 
 TOPIC = "target/path"
 #: Period (s) of the timer that collects a path planned in the worker process.
@@ -69,7 +70,8 @@ class PlannedPaths:
 
 
 class PathInput:
-    """target/path: the poses read as target/pose reads them (nodes.paths.path_waypoints), after the latest commanded
+    """target/path: the poses read as target/pose reads them (nodes.inverse.path_worker.path_waypoints), after the
+    latest commanded
     set-point, then planned in the worker."""
 
     def __init__(self, node, planned: PlannedPaths) -> None:

@@ -1,4 +1,5 @@
-"""target/pose (geometry_msgs/PoseStamped, read as serialised bytes: nodes.cdr): one streamed set-point per pose, with
+"""target/pose (geometry_msgs/PoseStamped, read as serialised bytes: nodes.common.cdr): one streamed set-point per
+pose, with
 the latest twist, accel and wrench (nodes/inverse/motion.py), checked against the limits and limits.min_clearance,
 and commanded through nodes/inverse/command.py. The node's 1 kHz path: nothing is built that is not published."""
 from __future__ import annotations
@@ -7,10 +8,10 @@ import time
 
 from geometry_msgs.msg import PoseStamped
 
-from .. import messages as m
-from .. import qos
-from ..cdr import CdrError, read_pose_stamped
-from ..targets import solve_target
+from ..common import messages as m
+from ..common import qos
+from ..common.cdr import CdrError, read_pose_stamped
+from ..common.targets import solve_target
 from .command import beyond_drives
 from .refusal import OnRefusal
 

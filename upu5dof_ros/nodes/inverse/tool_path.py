@@ -29,11 +29,11 @@ from ...core.errors import InputRejected, PathRefusedError, Upu5dofError
 from ...core.pose import matrix_from_quaternion, q_to_position_quaternion, validate_q
 from ...core.calibration.tool import calibrated_tool_inverse
 from ...core.tool_kinematics import tool_inverse
-from .. import messages as m
-from .. import qos
-from ..clearance_guard import batch_q
-from ..targets import PointRejected, solve_targets, solver_for
-from ..tool_outputs import WORKPIECE_FRAME
+from ..common import messages as m
+from ..common import qos
+from .clearance_guard import batch_q
+from ..common.targets import PointRejected, solve_targets, solver_for
+from ..common.tool_outputs import WORKPIECE_FRAME
 from .path import PlannedPaths
 
 TOPIC = "target/tool_path"
@@ -132,7 +132,7 @@ def tool_waypoints(settings: Settings, tips: NDArray[np.float64], axes: NDArray[
 @dataclass
 class ToolTargets:
     """A tool path's tips and unit axes (n, 3) in the base frame, the settings they are solved with and the latest
-    commanded set-point's q (None: the path starts at its first pose). A nodes.paths.WaypointSource."""
+    commanded set-point's q (None: the path starts at its first pose). A nodes.inverse.path_worker.WaypointSource."""
 
     settings: Settings
     tips: NDArray[np.float64]
@@ -164,7 +164,8 @@ class ToolTargets:
 
 
 class ToolPathInput:
-    """target/tool_path: read and checked here, made into waypoints and planned in the worker (nodes.paths)."""
+    """target/tool_path: read and checked here, made into waypoints and planned in the worker
+    (nodes.inverse.path_worker)."""
 
     def __init__(self, node, planned: PlannedPaths) -> None:
         self.node, self.planned = node, planned

@@ -8,7 +8,7 @@ from typing import Optional, Tuple
 
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from .. import qos
+from ..common import qos
 from .trajectory_chunks import PlanJob
 from .command import beyond_drives
 from .refusal import OnRefusal

@@ -1,5 +1,5 @@
 """A target/trajectory (MultiDOFJointTrajectory, as serialised bytes) solved a chunk at a time: each chunk is read
-from the bytes (nodes.cdr), checked, solved in one batch kernel call and written to the output bytes, so that the
+from the bytes (nodes.common.cdr), checked, solved in one batch kernel call and written to the output bytes, so that the
 node serves streamed set-points between chunks and never converts 10 000 points to Python messages. Each chunk's
 poses are checked against limits.min_clearance in one batch call (a one-point plan, a streamed set-point, in one
 single-pose call)."""
@@ -14,10 +14,10 @@ from ...config import CONTROLLER_FIELDS, Settings
 from ...core.rotations import is_unit
 from ...core.solve import PoseSolver
 from ...core.solution import InverseSolution
-from .. import messages as m
-from ..cdr import CdrError, JointTrajectoryWriter, MultiDofPlanReader, PlanChunk
-from ..clearance_guard import ClearanceGuard, batch_q
-from ..targets import check_magnitude, magnitude, magnitude_bound, solve_targets
+from ..common import messages as m
+from ..common.cdr import CdrError, JointTrajectoryWriter, MultiDofPlanReader, PlanChunk
+from .clearance_guard import ClearanceGuard, batch_q
+from ..common.targets import check_magnitude, magnitude, magnitude_bound, solve_targets
 
 #: Points solved per executor turn: about 1.5 ms of work here (benchmarks/bench_plan.py), which bounds what a
 #: streamed set-point waits behind a plan.

@@ -16,13 +16,14 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiD
 
 from sensor_msgs.msg import JointState
 
-from ..core.solve import solve_inverse
-from ..core.rates import accel_from_rates, twist_from_rates
-from ..core.trajectories import PAPER_WRENCH, demo_trajectory
-from . import messages as m
-from . import qos, ros_params
+from ...core.solve import solve_inverse
+from ...core.rates import accel_from_rates, twist_from_rates
+from ...core.trajectories import PAPER_WRENCH, demo_trajectory
+from ..common import messages as m
+from ..common import qos
+from ..common import ros_params
 from .sim_start import SimStart
-from .runner import run_node
+from ..common.runner import run_node
 
 
 def pose_of(geom, q):
@@ -114,8 +115,8 @@ class DemoNode(Node):
 
     def _start_state(self) -> JointState:
         """sim/set_state that puts the simulated machine where (and as fast as) the trajectory starts: no transient
-        from home (nodes.sim_start sends it until the simulator shows it)."""
-        from ..core.solve import solve_inverse
+        from home (nodes.demo.sim_start sends it until the simulator shows it)."""
+        from ...core.solve import solve_inverse
         q, qd, _ = demo_trajectory(self.lead)
         start = solve_inverse(self.geom, q, twist_from_rates(self.geom, q, qd))
         return JointState(name=list(self.settings.joint_names), position=m.floats(start.actuators),

@@ -22,23 +22,23 @@ from typing import TYPE_CHECKING, Optional, Protocol, Sequence, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..config import CONTROLLER_FIELDS, Settings
-from ..core.actuator_limits import ActuatorLimits
-from ..core.clearance import ClearanceCheck, check_for
-from ..core.errors import InputRejected, PathRefusedError, Upu5dofError
-from ..core.geometry import Geometry, Limits
-from ..core.mass import MassModel
-from ..core.solve import PoseSolver
-from . import messages as m
-from .cdr import JointTrajectoryWriter
-from .private_apis import worker_processes
-from .targets import PointRejected, solve_targets
+from ...config import CONTROLLER_FIELDS, Settings
+from ...core.actuator_limits import ActuatorLimits
+from ...core.clearance import ClearanceCheck, check_for
+from ...core.errors import InputRejected, PathRefusedError, Upu5dofError
+from ...core.geometry import Geometry, Limits
+from ...core.mass import MassModel
+from ...core.solve import PoseSolver
+from ..common import messages as m
+from ..common.cdr import JointTrajectoryWriter
+from ..common.private_apis import worker_processes
+from ..common.targets import PointRejected, solve_targets
 
 #: The worker's CPU priority relative to the node (os.nice increment): planning is background work.
 WORKER_NICE = 10
 
 if TYPE_CHECKING:                                     # (the node does not import the planner: the worker does)
-    from ..core.planning.plan import PlanSamples
+    from ...core.planning.plan import PlanSamples
 
 
 def _worker_init() -> None:
@@ -47,7 +47,7 @@ def _worker_init() -> None:
         os.nice(WORKER_NICE)
     except OSError:
         pass
-    from ..core.backend import set_kernel_threads
+    from ...core.backend import set_kernel_threads
     set_kernel_threads(1)
 
 
@@ -95,7 +95,7 @@ class PathResult:
 def plan_job(job: PathJob) -> PathResult:
     """The worker's job: the time-optimal plan along the waypoints (core.planning.plan_path) sampled at job.rate
     and written as the node's plan outputs, or the reason it is refused."""
-    from ..core.planning.plan import plan_path
+    from ...core.planning.plan import plan_path
     t0 = time.perf_counter()
     source = job.targets
     try:

@@ -4,7 +4,7 @@ inverse node's `tool/deflection`. Each is built only while someone subscribes (t
 - `tool/pose` (geometry_msgs/PoseStamped, frame description.prefix + `workpiece`): the tool frame
   (core.tool_frame: origin the tip, z the tool axis, x the platform's x projected perpendicular to it) in the part
   frame, for the tracked pose published on platform/pose.
-- /tf_static (with tf.publish and where tf2_msgs is importable, as nodes.tf_output): base_frame -> `workpiece`
+- /tf_static (with tf.publish and where tf2_msgs is importable, as nodes.common.tf_output): base_frame -> `workpiece`
   (the part frame, workpiece.*) and platform_frame -> `tool` (tool.*), both constant; sent once, latched, and again
   when the parameters change.
 - `tool/deflection` (geometry_msgs/TwistStamped, base frame): linear = the tip's dp (m), angular = dtheta (rad)
@@ -21,10 +21,10 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, TransformStamped, TwistStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..core.errors import Upu5dofError
-from ..core.solution import InverseSolution
-from ..core.stiffness import stiffness_at
-from ..core.tool_frame import tool_in_part, tool_transform
+from ...core.errors import Upu5dofError
+from ...core.solution import InverseSolution
+from ...core.stiffness import stiffness_at
+from ...core.tool_frame import tool_in_part, tool_transform
 from .messages import fill_pose, fill_transform, fill_twist
 from .tf_output import TFMessage
 

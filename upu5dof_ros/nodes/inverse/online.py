@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from typing import Optional
 
-from ..config import Settings
-from ..core.online import OnlineLimiter
-from ..core.solution import InverseSolution
+from ...config import Settings
+from ...core.online import OnlineLimiter
+from ...core.solution import InverseSolution
 
 #: OnlineFilter.mode values (shown on /diagnostics as online_filter).
 TRACKING, BRAKING, AT_REST, IDLE = "tracking", "braking to rest", "at rest", "no target yet"
@@ -70,7 +70,7 @@ class OnlineFilter:
         self.refused = True
 
     def hold(self, position) -> None:
-        """A stop (nodes.stop) brought the drives to rest at `position`: at rest there, nothing to send, and the
+        """A stop (nodes.inverse.stop) brought the drives to rest at `position`: at rest there, nothing to send, and the
         next accepted target is followed from there."""
         self.limiter.reset(position)
         self.mode, self.why, self.refused = AT_REST, "stopped", True

@@ -1,5 +1,6 @@
 """Every topic the three nodes publish on, declared once (the base node adds /diagnostics and markers): one class per
-node whose constants are its topics (message type, name, QoS profile of nodes.qos). Each node creates its publishers
+node whose constants are its topics (message type, name, QoS profile of nodes.common.qos). Each node creates its
+publishers
 as explicit attributes, `self.command_pub = InverseTopics.COMMAND.create(self)`, so that an editor or a type
 checker sees every one of them."""
 from __future__ import annotations
@@ -43,11 +44,11 @@ class InverseTopics:
     PLAN_CONTROLLER = Topic(JointTrajectory, "controller/joint_trajectory", qos.PLAN_OUT)
     CLEARANCE = Topic(Float64, "platform/clearance", qos.OUT)
     SERVO_STATUS = Topic(String, "servo/status", qos.LATCHED)
-    DEFLECTION = Topic(TwistStamped, "tool/deflection", qos.OUT)            # nodes.tool_outputs
+    DEFLECTION = Topic(TwistStamped, "tool/deflection", qos.OUT)            # nodes.common.tool_outputs
 
 
 class ForwardTopics:
-    """upu5dof_forward's outputs (tf: nodes.tf_output, /tf_static: nodes.tool_outputs)."""
+    """upu5dof_forward's outputs (tf: nodes.common.tf_output, /tf_static: nodes.common.tool_outputs)."""
 
     POSE = Topic(PoseStamped, "platform/pose", qos.OUT)
     TWIST = Topic(TwistStamped, "platform/twist", qos.OUT)
@@ -55,7 +56,7 @@ class ForwardTopics:
     TRAJECTORY = Topic(MultiDOFJointTrajectory, "platform/trajectory", qos.OUT)
     MODES = Topic(PoseArray, "platform/assembly_modes", qos.OUT)
     JOINTS = Topic(JointState, "platform/joint_states", qos.OUT)
-    TOOL_POSE = Topic(PoseStamped, "tool/pose", qos.OUT)                      # nodes.tool_outputs
+    TOOL_POSE = Topic(PoseStamped, "tool/pose", qos.OUT)                      # nodes.common.tool_outputs
     STOP = Topic(Bool, "emergency_stop", qos.OUT)                             # motion.stop_on_following_error
 
 

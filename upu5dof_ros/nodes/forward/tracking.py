@@ -7,12 +7,12 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
-from ..config import Settings
-from ..core.calibration.solver import measured_mode
-from ..core.errors import Upu5dofError
-from ..core.constants import STATUS_CONTINUUM, STATUS_NONE
-from ..core.motion import TrackedMotion, track_motion
-from ..core.errors import InputRejected
+from ...config import Settings
+from ...core.calibration.solver import measured_mode
+from ...core.errors import Upu5dofError
+from ...core.constants import STATUS_CONTINUUM, STATUS_NONE
+from ...core.motion import TrackedMotion, track_motion
+from ...core.errors import InputRejected
 
 
 #: A measured leg longer than this many times limits.leg_max is refused as implausible (a broken sensor or a unit

@@ -6,11 +6,11 @@ from typing import List, Tuple
 
 import numpy as np
 
-from ..config import Settings
-from ..core.forward import forward_displacement
-from ..core.inverse import actuator_positions, inverse_displacement
-from ..core.jacobian import jacobian
-from ..core.pose import pose_from_q
+from ...config import Settings
+from ...core.forward import forward_displacement
+from ...core.inverse import actuator_positions, inverse_displacement
+from ...core.jacobian import jacobian
+from ...core.pose import pose_from_q
 
 Check = Tuple[str, bool, str]
 

@@ -13,20 +13,21 @@ from numpy.typing import NDArray
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
-from ..config import Settings
-from ..core.inverse import inverse_displacement
-from ..core.pose import q_to_position_quaternion
-from . import messages as m
-from . import outputs, qos
-from .cdr import CdrError, PoseStampedWriter, read_joint_state
-from ..description import calibrated_joint_values, joint_values, platform_joint_names
-from .common import Upu5dofNode
+from ...config import Settings
+from ...core.inverse import inverse_displacement
+from ...core.pose import q_to_position_quaternion
+from ..common import messages as m
+from ..common import outputs
+from ..common import qos
+from ..common.cdr import CdrError, PoseStampedWriter, read_joint_state
+from ...description import calibrated_joint_values, joint_values, platform_joint_names
+from ..common.node_base import Upu5dofNode
 from .following import FollowingMonitor
-from .publishers import ForwardTopics as T
-from .tf_output import TfOutput
-from .tool_outputs import ToolPoseOutput
-from .runner import run_node
-from ..core.motion import TrackedMotion
+from ..common.publishers import ForwardTopics as T
+from ..common.tf_output import TfOutput
+from ..common.tool_outputs import ToolPoseOutput
+from ..common.runner import run_node
+from ...core.motion import TrackedMotion
 from .tracking import BranchTracker
 
 
@@ -40,14 +41,15 @@ class ForwardNode(Upu5dofNode):
         self.plan_tracker = BranchTracker(self.settings)   # actuator/trajectory stream
         self.subscribe(JointState, "joint_states", self._on_joint_state, qos.STREAM_IN, raw=True)  # cdr bytes
         self.subscribe(JointTrajectory, "actuator/trajectory", self._on_trajectory, qos.PLAN_IN)
-        self.pose_pub = T.POSE.create(self)              # nodes.publishers: the topics and QoS
+        self.pose_pub = T.POSE.create(self)              # nodes.common.publishers: the topics and QoS
         self.twist_pub, self.accel_pub = T.TWIST.create(self), T.ACCEL.create(self)
         self.traj_pub, self.modes_pub = T.TRAJECTORY.create(self), T.MODES.create(self)
         self.joints_pub, self.tool_pose_pub = T.JOINTS.create(self), T.TOOL_POSE.create(self)
         self.stop_pub = T.STOP.create(self)
         self.tf = TfOutput(self)
         self.tool_output = ToolPoseOutput(self)          # tool/pose, the workpiece and tool frames (tool_outputs.py)
-        self.following = FollowingMonitor(self)          # actuator/setpoint against joint_states (nodes/following.py)
+        # actuator/setpoint against joint_states (nodes/forward/following.py)
+        self.following = FollowingMonitor(self)
         # preallocated streamed outputs (platform/pose is written as bytes): per message only stamp and numbers change
         self._state_msgs = (TwistStamped(), AccelStamped())
         self._joints_msg = JointState(name=list(platform_joint_names(self.settings)))

@@ -9,7 +9,7 @@ from typing import Optional
 
 from sensor_msgs.msg import JointState
 
-from . import qos
+from ..common import qos
 
 #: Simulated seconds between two sim/set_state sends while the simulator's joint_states do not show the start.
 RESEND_S = 0.5

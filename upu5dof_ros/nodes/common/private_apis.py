@@ -10,7 +10,7 @@ what to check when those versions change.
   lower their priority and to end them (Python 3.14 adds terminate_workers() and kill_workers(); 3.10-3.13 have
   neither).
 
-rclpy's RCLError is not needed: it is a RuntimeError, and the nodes catch that (nodes/runner.py, and
+rclpy's RCLError is not needed: it is a RuntimeError, and the nodes catch that (nodes/common/runner.py, and
 recording/recorder.py)."""
 from __future__ import annotations
 

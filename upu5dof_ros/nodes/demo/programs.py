@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..config import params_file_candidates
-from ..core.machining.program import Program, ProgramError, read_program
+from ...config import params_file_candidates
+from ...core.machining.program import Program, ProgramError, read_program
 
 DEFAULT_PROGRAM = "cone_frustum"
 #: Where the shipped programs are, under each place a msg_config/ may be (config.params_file_candidates): the

@@ -15,9 +15,9 @@ from geometry_msgs.msg import Accel, Point, Pose, Quaternion, Transform, Twist, 
 from numpy.typing import NDArray
 from sensor_msgs.msg import JointState
 
-from ..core.constants import QUATERNION_NORM_TOLERANCE
-from ..core.errors import InputRejected
-from ..core.rotations import is_unit
+from ...core.constants import QUATERNION_NORM_TOLERANCE
+from ...core.errors import InputRejected
+from ...core.rotations import is_unit
 
 
 

@@ -21,11 +21,11 @@ from numpy.typing import NDArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
-from ..config import Settings
-from ..core.errors import InputRejected
-from . import messages as m
-from . import qos
-from .cdr import CdrError, read_joint_state
+from ...config import Settings
+from ...core.errors import InputRejected
+from ..common import messages as m
+from ..common import qos
+from ..common.cdr import CdrError, read_joint_state
 
 #: Set-points kept to find the one in effect at a measurement's stamp (about 64 ms of a 1 kHz stream).
 HISTORY = 64

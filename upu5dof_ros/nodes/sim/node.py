@@ -30,21 +30,23 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from ..config import DYNAMICS_EXAMPLE_NAME, Settings, default_params_file, load_settings
-from ..core.clearance import Clearance, ClearanceModel, collision_reason
-from ..core.errors import InputRejected, Upu5dofError
-from ..core.simulation import StepOutput
-from ..core.solve import solve_inverse
-from ..description import joint_values, platform_joint_names
-from ..sim.drive import Drives
-from ..sim.interpolation import TrajectorySpline
-from ..sim.machine import Simulator, warm_up
-from . import messages as m
-from . import outputs, qos, sim_inputs
-from .common import Upu5dofNode
-from .publishers import SimTopics
-from .runner import run_node
-from .targets import check_magnitude
+from ...config import DYNAMICS_EXAMPLE_NAME, Settings, default_params_file, load_settings
+from ...core.clearance import Clearance, ClearanceModel, collision_reason
+from ...core.errors import InputRejected, Upu5dofError
+from ...core.simulation import StepOutput
+from ...core.solve import solve_inverse
+from ...description import joint_values, platform_joint_names
+from ...sim.drive import Drives
+from ...sim.interpolation import TrajectorySpline
+from ...sim.machine import Simulator, warm_up
+from ..common import messages as m
+from ..common import outputs
+from ..common import qos
+from . import inputs as sim_inputs
+from ..common.node_base import Upu5dofNode
+from ..common.publishers import SimTopics
+from ..common.runner import run_node
+from ..common.targets import check_magnitude
 
 #: At most this many publish periods of steps per timer call when the simulation runs behind real time.
 CATCH_UP_PERIODS = 4
@@ -64,7 +66,7 @@ class SimNode(Upu5dofNode):
         self.subscribe(JointTrajectory, "controller/joint_trajectory", self._on_trajectory, qos.PLAN_IN)
         self.subscribe(WrenchStamped, "target/wrench", self._on_wrench, qos.STREAM_IN)
         self.subscribe(JointState, "sim/set_state", self._on_set_state, qos.PLAN_IN)
-        self.joints_pub = SimTopics.JOINTS.create(self)  # nodes.publishers: joint_states, platform/, /clock
+        self.joints_pub = SimTopics.JOINTS.create(self)  # nodes.common.publishers: joint_states, platform/, /clock
         self.platform_pub, self.clock_pub = SimTopics.PLATFORM.create(self), SimTopics.CLOCK.create(self)
         self.late_steps = 0
         self._timer = None

@@ -16,16 +16,16 @@ from numpy.typing import NDArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from ..config import Settings
-from ..core.clearance import Clearance
-from ..core.jog import JogClearance, JogStep, held, jog_state, jog_step
-from ..core.jog_command import JOG_POLICY, JogCommand, actuator_step, check_jog_twist, platform_twist_to_base
-from . import messages as m
-from .targets import check_magnitude
-from ..core.solve import solve_inverse
-from ..core.solution import InverseSolution
-from ..core.constants import JOG_SAME_SET_POINT as SAME_SET_POINT
-from ..core.errors import InputRejected
+from ...config import Settings
+from ...core.clearance import Clearance
+from ...core.jog import JogClearance, JogStep, held, jog_state, jog_step
+from ...core.jog_command import JOG_POLICY, JogCommand, actuator_step, check_jog_twist, platform_twist_to_base
+from ..common import messages as m
+from ..common.targets import check_magnitude
+from ...core.solve import solve_inverse
+from ...core.solution import InverseSolution
+from ...core.constants import JOG_SAME_SET_POINT as SAME_SET_POINT
+from ...core.errors import InputRejected
 
 
 def solve_pose_parameters(settings: Settings, q: NDArray[np.float64], twist: NDArray[np.float64],

@@ -8,8 +8,8 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..config import PARAMETERS, SPEC_BY_NAME, ParameterSpec, Settings, settings_from_values
-from ..core.errors import Upu5dofError
+from ...config import PARAMETERS, SPEC_BY_NAME, ParameterSpec, Settings, settings_from_values
+from ...core.errors import Upu5dofError
 from .private_apis import parameter_overrides
 
 

@@ -11,9 +11,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core.errors import InputRejected
-from ..sim.interpolation import TrajectorySpline
-from .messages import finite, joint_state, joint_vector
+from ...core.errors import InputRejected
+from ...sim.interpolation import TrajectorySpline
+from ..common.messages import finite, joint_state, joint_vector
 
 
 def command_vector(msg: Float64MultiArray, names: Sequence[str]) -> NDArray[np.float64]:

@@ -1,4 +1,5 @@
-"""What the inverse node last commanded, for a stop to brake from (nodes.stop): the latest two messages published on
+"""What the inverse node last commanded, for a stop to brake from (nodes.inverse.stop): the latest two messages
+published on
 actuator/command (a streamed set-point or a plan, as the bytes that went out), read only when a stop needs the state
 they command at that moment. Recording costs two assignments per message; no rclpy here.
 
@@ -20,7 +21,7 @@ from typing import Optional, Tuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .cdr import CdrError, CdrReader
+from ..common.cdr import CdrError, CdrReader
 
 #: A JointTrajectoryPoint with 5 positions, velocities, accelerations and efforts that starts 8-aligned in CDR.
 _POINT = np.dtype([("n1", "<u4"), ("x1", "<u4"), ("positions", "<f8", 5), ("n2", "<u4"), ("x2", "<u4"),
@@ -42,7 +43,8 @@ class PlanSamples:
 
 def read_plan_samples(data: bytes) -> PlanSamples:
     """The points of a serialised JointTrajectory whose points all carry 5 positions, velocities, accelerations and
-    efforts (actuator/command, as nodes.cdr.JointTrajectoryWriter writes it): the first point read field by field,
+    efforts (actuator/command, as nodes.common.cdr.JointTrajectoryWriter writes it): the first point read field by
+    field,
     the others (8-aligned, 200 bytes each) as one numpy view. CdrError for anything else."""
     r = CdrReader(data)
     stamp = r.stamp()

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 #: A plan's first point and the simulator's first joint state at its start differ by more than this (m, rad): the
 #: demo says so (the machine was not where the plan starts: its tracking figures then measure that jump).
 START_WARN = 1e-3
-#: The node name of the simulator (nodes/sim_node.py), as the ROS graph shows it.
+#: The node name of the simulator (nodes/sim/node.py), as the ROS graph shows it.
 SIM_NODE = "upu5dof_sim"
 #: The simulator's trajectory input (the joint_trajectory_controller's topic).
 TRAJECTORY_TOPIC = "controller/joint_trajectory"

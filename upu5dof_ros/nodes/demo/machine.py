@@ -33,18 +33,19 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from ..config import DYNAMICS_EXAMPLE_NAME, Settings, default_params_file, load_settings
-from ..core.clearance import check_for
-from ..core.errors import Upu5dofError
-from ..core.machining.plan import MachiningPlan, plan_program
-from ..core.machining.program import Program, ProgramError
-from ..core.tool_kinematics import tool_forward
-from . import messages as m
-from . import qos, ros_params
-from .cdr import JointTrajectoryWriter
-from .demo_programs import DEFAULT_PROGRAM, read_named_program
-from .demo_sim import TRAJECTORY_TOPIC, effort_report, sim_flags, start_offset
-from .runner import run_node
+from ...config import DYNAMICS_EXAMPLE_NAME, Settings, default_params_file, load_settings
+from ...core.clearance import check_for
+from ...core.errors import Upu5dofError
+from ...core.machining.plan import MachiningPlan, plan_program
+from ...core.machining.program import Program, ProgramError
+from ...core.tool_kinematics import tool_forward
+from ..common import messages as m
+from ..common import qos
+from ..common import ros_params
+from ..common.cdr import JointTrajectoryWriter
+from .programs import DEFAULT_PROGRAM, read_named_program
+from .sim import TRAJECTORY_TOPIC, effort_report, sim_flags, start_offset
+from ..common.runner import run_node
 
 #: The trajectory's points per second: every k-th of the plan's samples (plan.rate), and the last. The simulator
 #: interpolates quintic splines between them (JTC's) and the feed-forward efforts linearly; measured on the free-form

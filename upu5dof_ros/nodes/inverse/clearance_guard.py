@@ -8,11 +8,11 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
-from ..config import Settings
-from ..core.clearance import Clearance, ClearanceCheck, ClearanceModel, check_for, collision_reason
-from ..core.errors import InputRejected
-from ..core.jog import JogClearance
-from ..core.solution import VIEWS, PoseBatch
+from ...config import Settings
+from ...core.clearance import Clearance, ClearanceCheck, ClearanceModel, check_for, collision_reason
+from ...core.errors import InputRejected
+from ...core.jog import JogClearance
+from ...core.solution import VIEWS, PoseBatch
 
 _Q_AT = VIEWS["q"][1]                                   # the pose parameters' columns in a solved batch's buffer
 

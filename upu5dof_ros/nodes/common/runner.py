@@ -17,7 +17,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from ..core.errors import Upu5dofError
+from ...core.errors import Upu5dofError
 
 
 def make_executor():

@@ -8,12 +8,12 @@ from typing import Optional, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from ..config import Settings, plain_field
-from ..core.errors import Upu5dofError
-from ..core.calibration.solver import CalibratedPoseSolver
-from ..core.solve import PoseSolver
-from ..core.solution import InverseSolution, PoseBatch
-from ..core.errors import InputRejected
+from ...config import Settings, plain_field
+from ...core.errors import Upu5dofError
+from ...core.calibration.solver import CalibratedPoseSolver
+from ...core.solve import PoseSolver
+from ...core.solution import InverseSolution, PoseBatch
+from ...core.errors import InputRejected
 
 
 #: (parameter name, unit) of the magnitude bound of each motion input: |linear| + e |angular| for twist and

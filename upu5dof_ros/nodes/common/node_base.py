@@ -13,11 +13,14 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from ..config import Settings
-from ..core.backend import backend, kernels_cold
-from ..core.warm_up import warm_up
-from . import outputs, qos, ros_params, self_test
-from ..core.errors import InputRejected
+from ...config import Settings
+from ...core.backend import backend, kernels_cold
+from ...core.warm_up import warm_up
+from . import outputs
+from . import qos
+from . import ros_params
+from . import self_test
+from ...core.errors import InputRejected
 from .status import NodeStatus
 
 #: Immediate diagnostics after a rejection are published at most this often (s); the 1 Hz timer covers the rest.

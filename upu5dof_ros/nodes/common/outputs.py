@@ -16,11 +16,11 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from ..config import CONTROLLER_FIELDS, Settings
-from ..core.clearance import Clearance
-from ..core.inverse import InverseDisplacement
-from ..core.jog import clearance_scale
-from ..core.solution import InverseSolution
+from ...config import CONTROLLER_FIELDS, Settings
+from ...core.clearance import Clearance
+from ...core.inverse import InverseDisplacement
+from ...core.jog import clearance_scale
+from ...core.solution import InverseSolution
 from .cdr import CommandWriter
 from .messages import duration, fill_vector3, fill_wrench, floats
 

@@ -1,7 +1,7 @@
 """The inverse node's stop (docs/nodes.md "Stop and following error"): `emergency_stop` (std_msgs/Bool, true stops),
 `~/stop` (std_srvs/Trigger) and, with motion.input_timeout > 0, a stream of targets that stops arriving. A stop
 cancels the plan being solved and the path being planned, brings the drives to rest from the state last commanded
-on actuator/command (nodes.commanded) along core.stop's time-optimal braking within limits.actuator_acceleration
+on actuator/command (nodes.inverse.commanded) along core.stop's time-optimal braking within limits.actuator_acceleration
 and _jerk, one set-point per period of motion.rate on the streamed outputs (actuator/command, actuator/setpoint,
 controller/joint_trajectory, controller/commands), then holds: nothing more is sent. It latches: every target/*
 input is refused with "stopped (cause): call ~/reset" until ~/reset (refused while still braking), and /diagnostics
@@ -16,13 +16,13 @@ import numpy as np
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from ..config import Settings
-from ..core.errors import InputRejected
-from ..core.stop import StopSamples, stop_profile
-from . import qos
-from .cdr import MultiDofPlanReader
+from ...config import Settings
+from ...core.errors import InputRejected
+from ...core.stop import StopSamples, stop_profile
+from ..common import qos
+from ..common.cdr import MultiDofPlanReader
 from .commanded import CommandedState
-from .messages import floats
+from ..common.messages import floats
 
 RUNNING, BRAKING, HOLDING = "running", "braking", "holding"
 #: The stop's causes (the text in its refusals and on /diagnostics).

@@ -25,14 +25,15 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from ..core.pose import q_to_position_quaternion
-from ..core.solve import solve_inverse
-from ..core.trajectories import DEMO_PATH, DEMO_PATH_WRENCH
-from . import messages as m
-from . import qos, ros_params
-from .demo_sim import START_WARN, effort_report, sim_flags, sim_listens, stamp, start_offset
+from ...core.pose import q_to_position_quaternion
+from ...core.solve import solve_inverse
+from ...core.trajectories import DEMO_PATH, DEMO_PATH_WRENCH
+from ..common import messages as m
+from ..common import qos
+from ..common import ros_params
+from .sim import START_WARN, effort_report, sim_flags, sim_listens, stamp, start_offset
 from .sim_start import SimStart
-from .runner import run_node
+from ..common.runner import run_node
 
 #: Simulated seconds between a path's send and its plan's start (its header stamp): time to plan it. The first
 #: path also starts the planner's worker process (imports, compiled kernels): 20 s on a 2-core machine at a load of
@@ -44,7 +45,7 @@ SETTLE_AFTER_LATE_S = 3.0
 SETTLE_S = 0.5
 #: Period (s) of target/wrench: kept fresh for the inverse node's input_timeout.
 WRENCH_PERIOD_S = 0.1
-#: The node whose plans the simulator executes (nodes/inverse_node.py).
+#: The node whose plans the simulator executes (nodes/inverse/node.py).
 INVERSE_NODE = "upu5dof_inverse"
 #: A plan counts as not executed when the machine moved less than this share of the plan's excursion.
 NOT_EXECUTED_SHARE = 0.05
