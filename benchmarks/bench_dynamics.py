@@ -67,7 +67,8 @@ def main() -> None:
     G = geom.packed
     for name, solver in (("statics", static), ("dynamics", dynamic)):
         inp = kernel_inputs(solver)
-        t_kernel = median_time(lambda: [k.inverse_chain(G, inp[i]) for i in range(n_one)], repeat=5) / n_one
+        buf = np.empty(layout.CX_SIZE)
+        t_kernel = median_time(lambda: [k.inverse_chain(G, inp[i], buf) for i in range(n_one)], repeat=5) / n_one
         t_solve = median_time(lambda: [solver.solve(pos[i], quat[i], V[i], A[i], WRENCH) for i in range(n_one)],
                               repeat=5) / n_one
         qb, pb, ub, Vb, Ab = (np.resize(x, (n_batch,) + x.shape[1:]) for x in (q, pos, quat, V, A))

@@ -81,7 +81,7 @@ class Bodies(Rebuilt):
     spindle_length: float = 0.04
     tool: Tool = field(default_factory=Tool)
     workpiece: Workpiece = field(default_factory=Workpiece)
-    #: The kernel's form (kernels.clearance.BODY_FIELDS) and the checked pairs as body indices (P, 2).
+    #: The kernel's form (kernels.clearance.BODY) and the checked pairs as body indices (P, 2).
     packed: NDArray[np.float64] = field(init=False, repr=False, compare=False, default=None)
     pairs: NDArray[np.int64] = field(init=False, repr=False, compare=False, default=None)
 

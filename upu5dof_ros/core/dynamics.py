@@ -79,7 +79,8 @@ def actuator_dynamics(geom: Geometry, mass: MassModel, q: ArrayLike, twist: Arra
     sol = solve_inverse(geom, q, twist, None, None, policy, tolerance, tolerance)
     if not sol.regular:
         raise SingularPoseError("J is singular at this pose: the actuator-space mass matrix is undefined")
-    out = kd.actuator_chain(geom.packed, mass.packed, np.ascontiguousarray(sol.q), np.ascontiguousarray(sol.twist))
+    out = np.empty(layout.DS_SIZE)
+    kd.actuator_chain(geom.packed, mass.packed, np.ascontiguousarray(sol.q), np.ascontiguousarray(sol.twist), out)
     return ActuatorDynamics(M=out[layout.DS_M:layout.DS_M + 25].reshape(5, 5), h=out[layout.DS_H:layout.DS_H + 5],
                             gravity=out[layout.DS_G:layout.DS_G + 5], M_c=out[layout.DS_MC:layout.DS_MC + 5],
                             h_c=float(out[layout.DS_H + 5]),
@@ -98,8 +99,9 @@ def forward_dynamics(geom: Geometry, mass: MassModel, q: ArrayLike, twist: Array
     sol = solve_inverse(geom, q, twist, None, None, policy, tolerance, tolerance)
     tau = np.ascontiguousarray(as_array(efforts, 5, "efforts"))
     W = np.zeros(6) if wrench is None else np.ascontiguousarray(as_array(wrench, 6, "wrench"))
-    out = kd.forward_dynamics_chain(geom.packed, mass.packed, np.ascontiguousarray(sol.q),
-                                    np.ascontiguousarray(sol.twist), tau, W)
-    if not out[6] >= SINGULAR_RATIO:
+    out = np.empty(layout.FD_SIZE)
+    kd.forward_dynamics_chain(geom.packed, mass.packed, np.ascontiguousarray(sol.q), np.ascontiguousarray(sol.twist),
+                              tau, W, out)
+    if not out[layout.FD_RATIO] >= SINGULAR_RATIO:
         raise SingularPoseError("the dynamics are singular at this pose (J, or a mass matrix without inertia)")
-    return out[:5].copy(), float(out[5])
+    return out[layout.FD_ACC:layout.FD_ACC + 5].copy(), float(out[layout.FD_FC])

@@ -102,11 +102,19 @@ _NO_TWIST = np.zeros(6)
 
 
 @functools.lru_cache(maxsize=16)
-def _bounds(limits: Limits, drives: ActuatorLimits):
-    """The kernel's limit arrays for these (frozen, hashable) limits: built once, not every servo period."""
-    return (np.array([limits.leg_min] * 3 + [limits.alpha[0], limits.lambda_[0]]),
-            np.array([limits.leg_max] * 3 + [limits.alpha[1], limits.lambda_[1]]),
-            (float(limits.beta[0]), float(limits.beta[1])), drives.array("velocity"), drives.array("acceleration"))
+def jog_parameters(limits: Limits, drives: ActuatorLimits, dt: float, slowdown_condition: float
+                   ) -> NDArray[np.float64]:
+    """The kernel's parameters (layout.JP_*) for these (frozen, hashable) limits, period and slowdown: built once,
+    not every servo period."""
+    P = np.empty(layout.JP_SIZE)
+    P[layout.JP_LOWER:layout.JP_LOWER + 5] = [limits.leg_min] * 3 + [limits.alpha[0], limits.lambda_[0]]
+    P[layout.JP_UPPER:layout.JP_UPPER + 5] = [limits.leg_max] * 3 + [limits.alpha[1], limits.lambda_[1]]
+    P[layout.JP_BETA], P[layout.JP_BETA + 1] = limits.beta
+    P[layout.JP_V_LIM:layout.JP_V_LIM + 5] = drives.array("velocity")
+    P[layout.JP_A_LIM:layout.JP_A_LIM + 5] = drives.array("acceleration")
+    P[layout.JP_DT], P[layout.JP_SLOWDOWN], P[layout.JP_C_MAX] = dt, slowdown_condition, limits.max_condition
+    P[layout.JP_MARGIN], P[layout.JP_SLACK] = LIMIT_MARGIN, BRAKING_SLACK
+    return P
 
 
 def jog_step(limits: Limits, drives: ActuatorLimits, q: NDArray[np.float64], J: NDArray[np.float64],
@@ -149,14 +157,13 @@ def jog_step(limits: Limits, drives: ActuatorLimits, q: NDArray[np.float64], J: 
 def _kernel_step(limits: Limits, drives: ActuatorLimits, q: NDArray[np.float64], J: NDArray[np.float64],
                  actuators: NDArray[np.float64], condition: float, previous_rates: NDArray[np.float64],
                  twist: Optional[NDArray[np.float64]], dt: float, slowdown_condition: float) -> JogStep:
-    lower, upper, beta, v_lim, a_lim = _bounds(limits, drives)
+    P = jog_parameters(limits, drives, float(dt), float(slowdown_condition))
     q_out, V_out, rates = np.empty(5), np.empty(6), np.empty(5)
-    flags = kj.jog_kernel(np.asarray(q, dtype=float), np.ascontiguousarray(J, dtype=float),
+    flags = kj.jog_kernel(P, np.asarray(q, dtype=float), np.ascontiguousarray(J, dtype=float),
                           np.asarray(actuators, dtype=float), float(condition),
                           np.asarray(previous_rates, dtype=float),
                           _NO_TWIST if twist is None else np.asarray(twist, dtype=float), twist is not None,
-                          float(dt), float(slowdown_condition), float(limits.max_condition), lower, upper,
-                          beta[0], beta[1], v_lim, a_lim, LIMIT_MARGIN, BRAKING_SLACK, q_out, V_out, rates)
+                          q_out, V_out, rates)
     return JogStep(q_out, V_out, rates, tuple(name for bit, name in LIMITED_BY if flags & bit))
 
 

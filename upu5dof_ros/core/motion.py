@@ -60,9 +60,10 @@ def mode_motion(geom: Geometry, q: NDArray[np.float64], rates: NDArray[np.float6
     """Pose, forward velocity and forward acceleration (Eqs. 12a, 17) of one known assembly mode q: one kernel call
     (core.kernels.chains.forward_motion)."""
     q = np.ascontiguousarray(q, dtype=np.float64)
-    out = k.forward_motion(geom.packed, q, _NO_RATES if rates is None else np.asarray(rates, dtype=np.float64),
-                           _NO_RATES if accels is None else np.asarray(accels, dtype=np.float64), rates is not None,
-                           accels is not None)
+    out = np.empty(layout.FM_SIZE)
+    k.forward_motion(geom.packed, q, _NO_RATES if rates is None else np.asarray(rates, dtype=np.float64),
+                     _NO_RATES if accels is None else np.asarray(accels, dtype=np.float64), rates is not None,
+                     accels is not None, out)
     return _mode_from(out, q, np.array(quaternion_from_q(q)), rates is not None, accels is not None, upright)
 
 
@@ -107,7 +108,8 @@ def track_motion(geom: Geometry, actuators: ArrayLike, previous: ArrayLike, rate
         inp[layout.FIN_ACCELS:layout.FIN_ACCELS + 5] = _one(accels, 5, "actuator accelerations")
         inp[layout.FIN_HAS_ACCELS] = 1.0
     inp[layout.FIN_LIMITS:layout.FIN_LIMITS + 8] = (NO_LIMITS if limits is None else limits).packed
-    out = k.forward_chain(geom.packed, inp)
+    out = np.empty(layout.FX_SIZE)
+    k.forward_chain(geom.packed, inp, out)
     head = out[:layout.FX_MODES].tolist()                  # valid, status, count, best, jump as Python numbers
     if head[layout.FX_VALID] == layout.FC_NONFINITE_RESULT:
         raise NonFiniteResultError(NONFINITE_RESULT)

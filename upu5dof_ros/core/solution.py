@@ -1,6 +1,8 @@
 """The typed results of the inverse chain: InverseSolution (one pose) and PoseBatch (n poses), views into the kernel's
-buffer (its fields named in core.kernels.layout, CX_*), built on first use. They are the only readers of that
-buffer: the ROS shell asks them for the values it publishes (`command_values`, `command_arrays`), never for offsets.
+buffer (its fields declared in core.kernels.layout, CX_*), built on first use. They are the only readers of that
+buffer above the kernels, and its only writer (`replace_static_efforts`: the calibrated machine's statics, for
+core.calibration.solver): the ROS shell asks them for the values it publishes (`command_values`,
+`command_arrays`), never for offsets.
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from .geometry import Geometry
 from .inverse import InverseDisplacement
 from .jacobian import ConstraintLine
 from .kernels import layout
+from .kernels.buffer import View
 from .kernels.equations import quaternion_from_q
 from .mass import DynamicEfforts
 from .statics import RodLoads, paper_constraint_torque, rod_loads
@@ -28,31 +31,22 @@ COMMAND_OFFSETS = {"positions": layout.CX_ACT, "velocities": layout.CX_RATES, "a
 COMMAND_INDEX = np.concatenate([np.arange(COMMAND_OFFSETS[f], COMMAND_OFFSETS[f] + 5) for f in COMMAND_FIELDS])
 
 
-#: The plain views of an InverseSolution: name -> (its source, offset, shape, what it is). `wrench` is the input's.
-VIEWS = {
-    "q": ("buffer", layout.CX_Q, (5,), "the pose parameters (alpha, beta, lambda, Yo, Zo)"),
-    "actuators": ("buffer", layout.CX_ACT, (5,), "(r1, r2, r3, alpha, lambda)"),
-    "J": ("buffer", layout.CX_J, (6, 6), "the Jacobian of Eq. 12a"),
-    "twist": ("buffer", layout.CX_V, (6,), "the twist used: admissible (projected under 'project'), zero if none"),
-    "accel": ("buffer", layout.CX_ACC, (6,), "the acceleration used (see solve_inverse for a missing one)"),
-    "wrench": ("_inp", layout.CI_W, (6,), "the external wrench [F; T] at o"),
-    "velocity": ("buffer", layout.CX_RATES, (5,), "(5,) actuator rates"),
-    "acceleration": ("buffer", layout.CX_AIN, (5,), "(5,) actuator accelerations"),
-    "constraint_force": ("buffer", layout.CX_CWRENCH, (3,), "the UPU constraint force on the platform, Fc c (N)"),
-    "constraint_moment": ("buffer", layout.CX_CWRENCH + 3, (3,), "its moment about o, d x Fc c (N m)"),
-}
-
-
-def _view(source: str, at: int, shape: tuple, doc: str) -> property:
-    n = int(np.prod(shape))
-    if len(shape) == 1:
-        return property(lambda self: getattr(self, source)[at:at + n], doc=doc)
-    return property(lambda self: getattr(self, source)[at:at + n].reshape(shape), doc=doc)
-
-
 class InverseSolution:
     """Everything the inverse chain gives for one pose, as views into the kernel's buffer (layout in
     core.kernels.layout), built on first use: a node that publishes four vectors pays for four views."""
+
+    # Plain views of the buffer (a view, not a copy, on each access); `wrench` is the input's.
+    q = View(layout.CX, "Q", "(5,) the pose parameters (alpha, beta, lambda, Yo, Zo)")
+    actuators = View(layout.CX, "ACT", "(5,) (r1, r2, r3, alpha, lambda)")
+    J = View(layout.CX, "J", "(6, 6) the Jacobian of Eq. 12a")
+    twist = View(layout.CX, "V", "(6,) the twist used: admissible (projected under 'project'), zero if none")
+    accel = View(layout.CX, "ACC", "(6,) the acceleration used (see solve_inverse for a missing one)")
+    wrench = View(layout.CI, "W", "(6,) the external wrench [F; T] at o", source="_inp")
+    velocity = View(layout.CX, "RATES", "(5,) actuator rates")
+    acceleration = View(layout.CX, "AIN", "(5,) actuator accelerations", shape=(5,))
+    constraint_force = View(layout.CX, "CWRENCH", "(3,) the UPU constraint force on the platform, Fc c (N)",
+                            shape=(3,))
+    constraint_moment = View(layout.CX, "CWRENCH", "(3,) its moment about o, d x Fc c (N m)", at=3, shape=(3,))
 
     def __init__(self, geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.float64], notes: list[str]):
         self.buffer, self._inp, self.notes = out, inp, notes
@@ -63,6 +57,18 @@ class InverseSolution:
             notes.append("J is singular at this pose: efforts and constraint loads are undefined")
         self.condition = float(out[layout.CX_COND])
         self.det = float(out[layout.CX_DET])
+
+    @property
+    def status(self) -> int:
+        """The chain's status code (layout.CHAIN_*; CHAIN_OK for every solution the solvers return)."""
+        return int(self.buffer[layout.CX_STATUS])
+
+    def replace_static_efforts(self, static: NDArray[np.float64]) -> None:
+        """Make the static efforts (the external wrench's part, first five) `static` and move the total by as much,
+        in this solution's buffer (a PoseBatch row for batch.solution(i)): the calibrated machine's statics."""
+        out = self.buffer
+        out[layout.CX_EFF:layout.CX_EFF + 5] += static - out[layout.CX_STATIC:layout.CX_STATIC + 5]
+        out[layout.CX_STATIC:layout.CX_STATIC + 5] = static
 
     def _mat(self, at: int) -> NDArray[np.float64]:
         return self.buffer[at:at + 9].reshape(3, 3)
@@ -155,10 +161,6 @@ class InverseSolution:
         return InverseSolution(self.geometry, out, self._inp, list(self.notes))
 
 
-for _name, _spec in VIEWS.items():
-    setattr(InverseSolution, _name, _view(*_spec))
-
-
 def dynamic_efforts(out: NDArray[np.float64]) -> DynamicEfforts:
     """Views of a chain buffer (one row or a batch) as DynamicEfforts."""
     def part(at: int) -> NDArray[np.float64]:
@@ -173,6 +175,7 @@ class PoseBatch:
 
     def __init__(self, geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.float64], notes: list[str]):
         self.geom, self.buffer, self._inp, self.notes = geom, out, inp, notes
+        self.q = out[:, layout.CX_Q:layout.CX_Q + 5]
         self.actuators = out[:, layout.CX_ACT:layout.CX_ACT + 5]
         self.velocity = out[:, layout.CX_RATES:layout.CX_RATES + 5]
         self.acceleration = out[:, layout.CX_AIN:layout.CX_AIN + 5]

@@ -55,8 +55,9 @@ def _motion_inputs(inp: NDArray[np.float64], twist, accel, wrench, policy: str, 
 def _run_chain(geom: Geometry, inp: NDArray[np.float64], policy: str, pose_tolerance: float,
                twist_tolerance: float, accel_tolerance: float) -> InverseSolution:
     """One inverse_chain call; its status turned into the core's exceptions and notes."""
-    return _chain_result(geom, k.inverse_chain(geom.packed, inp), inp, policy, pose_tolerance, twist_tolerance,
-                         accel_tolerance)
+    out = np.empty(layout.CX_SIZE)
+    k.inverse_chain(geom.packed, inp, out)
+    return _chain_result(geom, out, inp, policy, pose_tolerance, twist_tolerance, accel_tolerance)
 
 
 def _chain_result(geom: Geometry, out: NDArray[np.float64], inp: NDArray[np.float64], policy: str,
@@ -126,7 +127,9 @@ class PoseSolver:
         except (ValueError, TypeError):                   # the shape errors of solve_pose
             return solve_pose(self.geom, position, quaternion, twist, accel, wrench, self.policy, self.tolerance,
                               mass=self.mass)
-        return self._result(k.inverse_chain(self.geom.packed, inp), inp)
+        out = np.empty(layout.CX_SIZE)
+        k.inverse_chain(self.geom.packed, inp, out)
+        return self._result(out, inp)
 
     def _result(self, out: NDArray[np.float64], inp: NDArray[np.float64]) -> InverseSolution:
         if (out[layout.CX_STATUS] or out[layout.CX_POSE_PROJECTED] or out[layout.CX_TWIST_PROJECTED]
@@ -169,7 +172,7 @@ class PoseSolver:
         out = np.empty((len(inp), layout.CX_SIZE))
         if len(inp) <= SERIAL_MAX:                     # a one-point plan: no parallel launch (constants.SERIAL_MAX)
             for i in range(len(inp)):
-                out[i] = k.inverse_chain(self.geom.packed, inp[i])
+                k.inverse_chain(self.geom.packed, inp[i], out[i])
         else:
             kb.inverse_chains(self.geom.packed, inp, out)
         flagged = np.flatnonzero(out[:, layout.CX_STATUS] + out[:, layout.CX_POSE_PROJECTED]

@@ -1,17 +1,45 @@
-"""Every single-pose chain run once, and the batch chain behind plans, so that a node's first message does not pay
-for loading (or, on a cold cache, compiling) the kernels."""
+"""The warm-up. `warm_kernels` compiles (or loads from numba's cache) every compiled entry point's registered
+signatures (kernels.jit.warm_with, next to each kernel), so that no call compiles mid-run: it is what
+`python -m upu5dof_ros.warm` runs, and nothing here lists kernels (a new entry point registers itself where it is
+defined: docs/architecture.md "Buffers and warm-up").
+
+`warm_up` is what a node runs at start-up, after that: each single-pose chain once, and the batch chain behind
+plans, so that its first message does not pay for loading them from the cache. It loads only what the nodes call
+(loading all 46 registered signatures costs about a second more per node start); a chain missing here costs a
+first message its load, never a compile.
+"""
 from __future__ import annotations
+
+import importlib
+import pkgutil
 
 import numpy as np
 
+from . import kernels
 from .clearance import Bodies, ClearanceModel, clearance_batch
 from .constants import SERIAL_MAX
 from .forward import forward_displacement
 from .geometry import Geometry
+from .kernels import jit
 from .kernels.equations import quaternion_from_q
 from .motion import NO_LIMITS, mode_motion, track_motion
 from .solve import PoseSolver, solve_inverse, solve_pose
 from .tool import Workpiece
+
+
+def kernel_modules() -> list[str]:
+    """Every module of core.kernels, imported (importing a kernel module registers its entry points)."""
+    names = [f"{kernels.__name__}.{m.name}" for m in pkgutil.iter_modules(kernels.__path__)]
+    for name in names:
+        importlib.import_module(name)
+    return names
+
+
+def warm_kernels() -> int:
+    """Compile (or load) every registered signature of every kernel module; the number of signatures (0 when the
+    kernels run interpreted)."""
+    kernel_modules()
+    return jit.warm_entries()
 
 
 def warm_up(geom: Geometry) -> None:

@@ -12,14 +12,12 @@ from ..config import Settings
 from ..core.clearance import Clearance, ClearanceCheck, ClearanceModel, check_for, collision_reason
 from ..core.errors import InputRejected
 from ..core.jog import JogClearance
-from ..core.solution import VIEWS, PoseBatch
-
-_Q_AT = VIEWS["q"][1]                                   # the pose parameters' columns in a solved batch's buffer
+from ..core.solution import PoseBatch
 
 
 def batch_q(batch: PoseBatch) -> NDArray[np.float64]:
     """The poses q (n, 5) of a solved batch (a view of its buffer)."""
-    return batch.buffer[:, _Q_AT:_Q_AT + 5]
+    return batch.q
 
 
 class ClearanceGuard:

@@ -30,7 +30,7 @@ from ..kernels.layout import CF_POS, CF_QUAT, CF_SIZE, CF_THETA
 from ..motion import ForwardMode
 from ..jacobian import forward_velocity
 from ..solve import PoseSolver, solve_inverse
-from ..solution import PoseBatch
+from ..solution import InverseSolution, PoseBatch
 from ..validation import as_array, unit_quaternion
 from .model import CLOSURE_SINGULAR, CalibratedModel, CalibrationError
 
@@ -46,9 +46,9 @@ def measured_mode(model: CalibratedModel, mode: ForwardMode, readings: NDArray[n
                                          np.ascontiguousarray(readings, np.float64),
                                          np.ascontiguousarray(mode.q, np.float64), rates_in, rates is not None, row,
                                          twist)
-    if code == 1:
+    if code == layout.MEASURED_NO_MODE:
         raise CalibrationError("the calibrated machine has no assembly mode near the nominal one for these readings")
-    if code == 2:
+    if code == layout.MEASURED_SINGULAR:
         raise CalibrationError("the calibrated machine's closure is singular here: forward velocity undefined")
     return ForwardMode(q=mode.q, position=row[CF_POS:CF_POS + 3], quaternion=row[CF_QUAT:CF_QUAT + 4],
                        condition=mode.condition, twist=twist if rates is not None else None, accel=mode.accel,
@@ -145,20 +145,20 @@ class CalibratedPoseSolver:
     def solve_equivalent(self, eq: Equivalent, accel=None, wrench=None):
         """The nominal solver at a target's equivalent pose, with the calibrated statics and the target's notes."""
         sol = self.inner.solve(eq.position, eq.quaternion, eq.twist, accel, wrench)
-        self._calibrated_statics(sol.buffer, eq, wrench)
+        self._calibrated_statics(sol, eq, wrench)
         sol.notes.extend(eq.notes)
         return sol
 
-    def _calibrated_statics(self, buffer: NDArray[np.float64], eq: Equivalent, wrench) -> None:
-        """The static efforts of one solved chain buffer (CX_*) made the calibrated machine's, -J^T W, and the
-        total moved by as much (what kernels.calibrated_ik.calibrated_inverse_chain does in the kernel)."""
-        if wrench is None or buffer[layout.CX_STATUS] != 0:
+    @staticmethod
+    def _calibrated_statics(sol: InverseSolution, eq: Equivalent, wrench) -> None:
+        """The static efforts of one solution made the calibrated machine's, -J^T W, and the total moved by as
+        much (InverseSolution.replace_static_efforts; what kernels.calibrated_ik.calibrated_inverse_chain does in
+        the kernel)."""
+        if wrench is None or sol.status != layout.CHAIN_OK:
             return
         if eq.jacobian is None:
             raise CalibrationError(SINGULAR_CLOSURE)
-        static = -eq.jacobian.T @ np.asarray(wrench, dtype=np.float64)
-        buffer[layout.CX_EFF:layout.CX_EFF + 5] += static - buffer[layout.CX_STATIC:layout.CX_STATIC + 5]
-        buffer[layout.CX_STATIC:layout.CX_STATIC + 5] = static
+        sol.replace_static_efforts(-eq.jacobian.T @ np.asarray(wrench, dtype=np.float64))
 
     def solve(self, position, quaternion, twist=None, accel=None, wrench=None):
         """PoseSolver.solve for a target of the measured frame. Without a twist: one kernel call
@@ -171,8 +171,8 @@ class CalibratedPoseSolver:
         except (ValueError, TypeError):
             self.equivalent(position, quaternion, None)                  # raises the shape error
             raise
-        extra = np.empty(layout.EQ_SIZE)
-        out = ik_kernel.calibrated_inverse_chain(self.geom.packed, self.model.packed, inp, extra)
+        extra, out = np.empty(layout.EQ_SIZE), np.empty(layout.CX_SIZE)
+        ik_kernel.calibrated_inverse_chain(self.geom.packed, self.model.packed, inp, extra, out)
         code = extra[layout.EQ_CODE]
         if code == layout.EQUIV_OK:                                      # on the pose set, within tolerance
             return self.inner._result(out, inp)
@@ -205,7 +205,7 @@ class CalibratedPoseSolver:
         batch = self.inner.solve_batch(P, Q, V, accels, wrench, first)
         for i, eq in enumerate(eqs):
             try:
-                self._calibrated_statics(batch.buffer[i], eq, wrench)
+                self._calibrated_statics(batch.solution(i), eq, wrench)
             except Upu5dofError as exc:
                 raise type(exc)(f"point {i + first}: {exc}") from None
         batch.notes.extend(notes)

@@ -23,7 +23,7 @@ from ..constants import (CAL_GRID, CAL_GRID_SPAN, CAL_NEWTON_MAX, CAL_NEWTON_STE
                          CAL_STEP_LIMIT, FK_OK, MAX_SOLUTIONS)
 from . import equations
 from . import forward as nominal
-from .jit import kernel
+from .jit import A1, A2, A3, FLOAT, RO1, kernel, warm_with
 from .layout import (CAL_ALPHA, CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_LAMBDA,
                      CAL_OFFSETS, CAL_POINTS, CAL_R2, CAL_THETA2, CAL_THETA3, CF_POS, CF_QUAT, CF_THETA, CF_UPRIGHT,
                      G_A, G_E, G_M)
@@ -84,6 +84,7 @@ def chain(cal, j, RG, tG, W, P):
                 RG[a, b] = Rn[a, b]
 
 
+@warm_with((RO1, A1, A3))
 @kernel
 def prefixes(cal, j, out):
     """out[i] (3x4: rotation, then translation) = g_0 ... g_{i-1}, the motion of the joints before joint i at j
@@ -115,6 +116,7 @@ def moved(RG, tG, cal, start, x):
         x[a] = s
 
 
+@warm_with((RO1, A1, FLOAT, FLOAT, A1))
 @kernel
 def joints_from(cal, act, theta2, theta3, j):
     """The chain's joint values j (5,) from the readings act = (r1, r2, r3, alpha, lambda) and the passive angles."""
@@ -277,6 +279,7 @@ def write_mode(cal, RG, tG, theta, upright, row):
     row[CF_UPRIGHT] = 1.0 if upright else 0.0
 
 
+@warm_with((RO1, RO1, A1, A2))
 @kernel
 def forward_modes(G, cal, act, out):
     """Every assembly mode of the calibrated machine for readings act (5,) into out (6, CF_SIZE), in the order of
@@ -322,6 +325,7 @@ def forward_modes(G, cal, act, out):
     return (FK_OK if n > 0 else code), n
 
 
+@warm_with((RO1, A1, A1, A1))
 @kernel
 def track_mode(cal, act, theta, row):
     """The calibrated mode nearest the previous passive angles theta (2,) (Newton from them, in place), into row.

@@ -15,9 +15,9 @@ from . import forward as nominal
 from .calibrated import chain, frame_pose, leg_rate_row, nominal_passive, nudge_chain, quaternion_from_matrix
 from .calibrated_motion import closure_jacobian, frame_jacobian
 from .chains import finite_span, inverse_chain
-from .jit import kernel
+from .jit import A1, A2, RO1, kernel, warm_with
 from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CAL_THETA2, CAL_THETA3, CI_POS, CI_POSE_TOL,
-                     CI_QUAT, CI_W, CX_EFF, CX_SIZE, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CLOSURE, EQ_CODE, EQ_ITERATIONS,
+                     CI_QUAT, CI_W, CX_EFF, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CLOSURE, EQ_CODE, EQ_ITERATIONS,
                      EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q, EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_THETA,
                      EQUIV_BAD_INPUT, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_OFF_SET, EQUIV_OK, EQUIV_SINGULAR, G_A, G_E,
                      G_M, G_e)
@@ -162,6 +162,7 @@ def unit_target(target):
     return True
 
 
+@warm_with((RO1, RO1, A1, A1, A2))
 @kernel
 def checked_inverse_pose(G, cal, target, out, J):
     """inverse_pose for target (7,) = position, quaternion xyzw after unit_target: returns its iterations, -1
@@ -176,6 +177,7 @@ def checked_inverse_pose(G, cal, target, out, J):
     return iterations
 
 
+@warm_with((RO1, RO1, A1, A1, A1, A2))
 @kernel
 def equivalent_pose(G, cal, pos, quat, out, J):
     """A target of the calibrated machine's measured frame (pos, quat xyzw) as the nominal machine's pose with the
@@ -219,37 +221,39 @@ def equivalent_pose(G, cal, pos, quat, out, J):
     return EQUIV_OK
 
 
+@warm_with((RO1, RO1, A1, A1, A1))
 @kernel
-def calibrated_inverse_chain(G, cal, inp, extra):
-    """chains.inverse_chain for a target of the calibrated machine's measured frame (inp's CI_POS, CI_QUAT): the
-    equivalent nominal pose (equivalent_pose, into extra: layout.EQ_*) replaces the target
+def calibrated_inverse_chain(G, cal, inp, extra, out):
+    """chains.inverse_chain for a target of the calibrated machine's measured frame (inp's CI_POS, CI_QUAT), into
+    out (CX_*): the equivalent nominal pose (equivalent_pose, into extra: layout.EQ_*) replaces the target
     in inp, then the nominal chain; the static efforts (Eq. 12b) are then the calibrated machine's, -J^T W with its
     actuator Jacobian (W on the platform at the measured frame's origin), and the total changes by as much. One
-    call per target of the inverse node."""
+    call per target of the inverse node (out all zero when the equivalent pose failed: EQ_CODE says why)."""
     if not unit_target(inp[CI_POS:CI_QUAT + 4]):
         extra[EQ_CODE] = EQUIV_BAD_INPUT              # the caller says why
-        return np.zeros(CX_SIZE)
+        out[:] = 0.0
+        return
     J = np.empty((6, 5))
     code = equivalent_pose(G, cal, inp[CI_POS:CI_POS + 3], inp[CI_QUAT:CI_QUAT + 4], extra, J)
     extra[EQ_CODE] = code
     if code != EQUIV_OK:
-        return np.zeros(CX_SIZE)
+        out[:] = 0.0
+        return
     for a in range(3):
         inp[CI_POS + a] = extra[EQ_NOM_POS + a]
     for a in range(4):
         inp[CI_QUAT + a] = extra[EQ_NOM_QUAT + a]
-    out = inverse_chain(G, inp)
+    inverse_chain(G, inp, out)
     if max(extra[EQ_RES_POS], extra[EQ_RES_ROT] * G[G_e]) > inp[CI_POSE_TOL]:
         extra[EQ_CODE] = EQUIV_OFF_SET
     if out[CX_STATUS] != 0:
-        return out
+        return
     if extra[EQ_CLOSURE] == 0.0:
         extra[EQ_CODE] = EQUIV_SINGULAR
-        return out
+        return
     for k in range(5):
         s = 0.0
         for a in range(6):
             s -= J[a, k] * inp[CI_W + a]
         out[CX_EFF + k] += s - out[CX_STATIC + k]
         out[CX_STATIC + k] = s
-    return out

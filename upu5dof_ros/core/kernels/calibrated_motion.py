@@ -8,8 +8,9 @@ import numpy as np
 
 from ..constants import CAL_SINGULAR
 from .calibrated import chain, frame_pose, joints_from, leg_rate_row, nominal_passive, track_mode_into
-from .jit import kernel
-from .layout import CAL_ALPHA, CAL_LAMBDA, CAL_R2, CAL_THETA2, CAL_THETA3
+from .jit import A1, A2, BOOL, RO1, kernel, warm_with
+from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_R2, CAL_THETA2, CAL_THETA3, MEASURED_NO_MODE, MEASURED_OK,
+                     MEASURED_SINGULAR)
 
 
 @kernel
@@ -29,6 +30,7 @@ def frame_jacobian(cal, W, P, pos, e, J):
                 J[3 + a, i] = e * W[i, a]
 
 
+@warm_with((RO1, A1, A1, A2))
 @kernel
 def actuator_jacobian(cal, act, theta, J):
     """J (6x5): the measured frame's twist (velocity of its origin, angular velocity; base frame) per unit rate of
@@ -77,17 +79,18 @@ def closure_jacobian(cal, W, P, pos, row0, row1, J):
     return abs(det) / scale
 
 
+@warm_with((RO1, RO1, A1, A1, A1, BOOL, A1, A1))
 @kernel
 def measured_motion(G, cal, act, q, rates, has_rates, row, twist):
     """What a tracking node publishes on the calibrated machine: the calibrated mode reached by Newton from the
     nominal mode q of the same readings (its passive angles), into row (CF_*), and with rates its twist J rates
-    into twist (6,), J from the solve's own chain state (closure_jacobian). Returns 0 on success, 1 when Newton did
-    not converge, 2 when the closure is singular."""
+    into twist (6,), J from the solve's own chain state (closure_jacobian). Returns MEASURED_OK, MEASURED_NO_MODE
+    when Newton did not converge, MEASURED_SINGULAR when the closure is singular (kernels.layout)."""
     theta = np.empty(2)
     theta[0], theta[1] = nominal_passive(G, q)
     j, RG, tG, W, P = np.empty(5), np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
     if not track_mode_into(cal, act, theta, row, j, RG, tG, W, P):
-        return 1
+        return MEASURED_NO_MODE
     if has_rates:
         pos, RT = np.empty(3), np.empty((3, 3))
         frame_pose(cal, RG, tG, pos, RT)
@@ -96,10 +99,10 @@ def measured_motion(G, cal, act, q, rates, has_rates, row, twist):
         leg_rate_row(cal, RG, tG, W, P, 1, x, u, row1)
         J = np.empty((6, 5))
         if closure_jacobian(cal, W, P, pos, row0, row1, J) == 0.0:
-            return 2
+            return MEASURED_SINGULAR
         for a in range(6):
             s = 0.0
             for k in range(5):
                 s += J[a, k] * rates[k]
             twist[a] = s
-    return 0
+    return MEASURED_OK

@@ -1,7 +1,7 @@
 """One-call chains for one pose (what a node does per message), built from `equations` and `linalg6`.
 
-A chain returns one flat float64 buffer; the offsets below are its layout, read by core.solve (one source for
-both sides). The batch loops over the same per-pose functions are in `batch`.
+A chain fills one flat float64 buffer its caller allocates (the convention of kernels.layout, where the buffers
+are declared; read by core.solve and core.motion). The batch loops over the same per-pose functions are in `batch`.
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from .equations import (pose_scratch, jacobian_rows, pose_terms, q_from_position
                         velocity_bias)
 from .dynamics import dynamic_efforts
 from .forward import track_modes
-from .jit import kernel
+from .jit import A1, BOOL, INT, RO1, kernel, warm_with
 from .layout import (CHAIN_ACCEL, CHAIN_DOMAIN, CHAIN_LEG, CHAIN_NONFINITE_A, CHAIN_NONFINITE_POS, CHAIN_NONFINITE_Q,
                      CHAIN_NONFINITE_QUAT, CHAIN_NONFINITE_RESULT, CHAIN_NONFINITE_V, CHAIN_NONFINITE_W, CHAIN_POSE,
                      CHAIN_TWIST, CI_A, CI_ACCEL_GIVEN, CI_ACCEL_TOL, CI_CHECK_LIMITS, CI_FROM_POSE, CI_LIMITS,
@@ -41,6 +41,7 @@ def inside_limits(L, q, legs):
     return L[2] <= q[0] <= L[3] and L[4] <= q[1] <= L[5] and L[6] <= q[2] <= L[7]
 
 
+@warm_with((A1, INT, INT))
 @kernel
 def finite_span(x, lo, hi):
     """True when x[lo:hi] is all finite (the kernels' one input and output check)."""
@@ -50,21 +51,23 @@ def finite_span(x, lo, hi):
     return True
 
 
+@warm_with((RO1, A1, A1))
 @kernel
-def inverse_chain(G, inp):
+def inverse_chain(G, inp, out):
     """IK, J, constraint policy on the twist and acceleration, actuator rates and accelerations (Eqs. 12a, 17),
-    efforts (Eq. 12b; with a mass model, plus gravity and inertia) and the condition number for one pose: the flat
-    buffer CX_* of kernels.layout."""
-    out = np.zeros(CX_SIZE)
+    efforts (Eq. 12b; with a mass model, plus gravity and inertia) and the condition number for one pose into out,
+    the flat buffer CX_* of kernels.layout (every field written: zero where the chain stopped)."""
+    for i in range(CX_SIZE):
+        out[i] = 0.0
     project = inp[CI_PROJECT] != 0.0
     q = out[CX_Q:CX_Q + 5]
     if inp[CI_FROM_POSE] != 0.0:                      # a position and a unit quaternion: Z-X-Y decomposition
         if not finite_span(inp, CI_POS, CI_POS + 3):
             out[CX_STATUS] = CHAIN_NONFINITE_POS
-            return out
+            return
         if not finite_span(inp, CI_QUAT, CI_QUAT + 4):
             out[CX_STATUS] = CHAIN_NONFINITE_QUAT
-            return out
+            return
         q[0], q[1], q[2], q[3], q[4], res = q_from_position_quaternion(
             G[G_E], inp[CI_POS], inp[CI_POS + 1], inp[CI_POS + 2], inp[CI_QUAT], inp[CI_QUAT + 1],
             inp[CI_QUAT + 2], inp[CI_QUAT + 3])
@@ -72,7 +75,7 @@ def inverse_chain(G, inp):
         if abs(res) > inp[CI_POSE_TOL]:              # off the constraint: Xo is recomputed, or rejected
             if not project:
                 out[CX_STATUS] = CHAIN_POSE
-                return out
+                return
             out[CX_POSE_PROJECTED] = 1.0
     else:
         for j in range(5):
@@ -81,15 +84,15 @@ def inverse_chain(G, inp):
                          (CHAIN_NONFINITE_A, CI_A, CI_A + 6), (CHAIN_NONFINITE_W, CI_W, CI_W + 6)):
         if not finite_span(out if code == CHAIN_NONFINITE_Q else inp, lo, hi):
             out[CX_STATUS] = code
-            return out
+            return
         if code == CHAIN_NONFINITE_Q and not (abs(q[0]) < HALF_PI_DOMAIN and abs(q[1]) < HALF_PI_DOMAIN):
             out[CX_STATUS] = CHAIN_DOMAIN
-            return out
+            return
     R, o, e, a, legs, delta, line = pose_scratch()
     J = np.empty((6, 6))
     if pose_terms(G, q, R, o, e, a, legs, delta, line) != 0:
         out[CX_STATUS] = CHAIN_LEG
-        return out
+        return
     jacobian_rows(q, e, delta, line, J)
     V = inp[CI_V:CI_V + 6].copy()
     A = inp[CI_A:CI_A + 6].copy()
@@ -100,7 +103,7 @@ def inverse_chain(G, inp):
     if abs(res) > inp[CI_TWIST_TOL]:
         if not project:
             out[CX_STATUS] = CHAIN_TWIST
-            return out
+            return
         V[0] -= res / J[5, 0]                        # keep omega, v_y, v_z; recompute v_x (rate form of Xo)
         out[CX_TWIST_PROJECTED] = 1.0
     bias, ain = np.empty(6), np.empty(6)
@@ -111,7 +114,7 @@ def inverse_chain(G, inp):
     if not given or abs(ain[5]) > inp[CI_ACCEL_TOL]:
         if given and not project:
             out[CX_STATUS] = CHAIN_ACCEL
-            return out
+            return
         A[0] -= ain[5] / J[5, 0]                     # keep epsilon, a_y, a_z; recompute a_x
         out[CX_ACCEL_PROJECTED] = 1.0 if given else 0.0
         affine_into(J, A, bias, 6, ain)
@@ -159,13 +162,15 @@ def inverse_chain(G, inp):
     # the condition number (CX_COND) may be inf
     if not (finite_span(out, CX_R, CX_SIZE) and finite_span(out, CX_STATUS, CX_COND)):
         out[CX_STATUS] = CHAIN_NONFINITE_RESULT
-    return out
 
 
+@warm_with((RO1, A1, A1, A1, BOOL, BOOL, A1))
 @kernel
-def forward_motion(G, q, rates, accels, has_rates, has_accels):
-    """Position, condition number, forward velocity and acceleration (Eqs. 12a, 17) of one assembly mode q."""
-    out = np.zeros(FM_SIZE)
+def forward_motion(G, q, rates, accels, has_rates, has_accels, out):
+    """Position, condition number, forward velocity and acceleration (Eqs. 12a, 17) of one assembly mode q into out
+    (FM_*; every field written: zero where not computed)."""
+    for i in range(FM_SIZE):
+        out[i] = 0.0
     R, o, e, a, legs, delta, line = pose_scratch()
     J = np.empty((6, 6))
     pose_terms(G, q, R, o, e, a, legs, delta, line)
@@ -174,7 +179,7 @@ def forward_motion(G, q, rates, accels, has_rates, has_accels):
     for k in range(3):
         out[FM_POS + k] = o[k]
     if not (has_rates or has_accels):
-        return out
+        return
     rhs, V = np.zeros(6), np.empty(6)
     if has_rates:
         for k in range(5):
@@ -183,7 +188,7 @@ def forward_motion(G, q, rates, accels, has_rates, has_accels):
     out[FM_DET] = det
     if not ratio >= SINGULAR_RATIO:
         out[FM_STATUS] = MOTION_SINGULAR_VELOCITY
-        return out
+        return
     for k in range(6):
         out[FM_TWIST + k] = V[k]
     if has_accels:
@@ -195,23 +200,25 @@ def forward_motion(G, q, rates, accels, has_rates, has_accels):
         solve_square(J, rhs, acc, False)
         for k in range(6):
             out[FM_ACCEL + k] = acc[k]
-    return out
 
 
+@warm_with((RO1, A1, A1))
 @kernel
-def forward_chain(G, inp):
+def forward_chain(G, inp, out):
     """Every assembly mode of one actuator vector, the upright one nearest the previous pose, its motion
-    (forward_motion) and quaternion, and whether it is inside the packed limits: one call per measurement."""
-    out = np.zeros(FX_SIZE)
+    (forward_motion) and quaternion, and whether it is inside the packed limits, into out (FX_*; every field
+    written: zero where not computed): one call per measurement."""
+    for i in range(FX_SIZE):
+        out[i] = 0.0
     act = inp[FIN_ACT:FIN_ACT + 5]
     if not (finite_span(inp, FIN_RATES, FIN_ACCELS + 5) and finite_span(inp, FIN_PREV, FIN_PREV + 5)):
         out[FX_VALID] = FC_INVALID_RATES
-        return out
+        return
     Q, U = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, dtype=np.bool_)
     valid, code, count, best, dist = track_modes(G, act, inp[FIN_PREV:FIN_PREV + 5], Q, U)
     if not valid:
         out[FX_VALID] = FC_INVALID_ACTUATORS
-        return out
+        return
     out[FX_VALID] = FC_VALID
     out[FX_STATUS], out[FX_COUNT], out[FX_BEST], out[FX_JUMP] = code, count, best, dist
     for s in range(MAX_SOLUTIONS):
@@ -219,15 +226,15 @@ def forward_chain(G, inp):
             out[FX_MODES + 5 * s + j] = Q[s, j]
         out[FX_UPRIGHT + s] = 1.0 if U[s] else 0.0
     if best < 0:
-        return out
+        return
     q = Q[best]
-    motion = forward_motion(G, q, inp[FIN_RATES:FIN_RATES + 5], inp[FIN_ACCELS:FIN_ACCELS + 5],
-                            inp[FIN_HAS_RATES] != 0.0, inp[FIN_HAS_ACCELS] != 0.0)
+    motion = np.empty(FM_SIZE)
+    forward_motion(G, q, inp[FIN_RATES:FIN_RATES + 5], inp[FIN_ACCELS:FIN_ACCELS + 5], inp[FIN_HAS_RATES] != 0.0,
+                   inp[FIN_HAS_ACCELS] != 0.0, motion)
     if not finite_span(motion, FM_POS, FM_SIZE):             # the condition number (FM_COND) may be inf
         out[FX_VALID] = FC_NONFINITE_RESULT
-        return out
+        return
     for j in range(FM_SIZE):
         out[FX_MOTION + j] = motion[j]
     out[FX_QUAT], out[FX_QUAT + 1], out[FX_QUAT + 2], out[FX_QUAT + 3] = quaternion_from_q(q)
     out[FX_INSIDE] = 1.0 if inside_limits(inp[FIN_LIMITS:FIN_LIMITS + 8], q, act) else 0.0
-    return out

@@ -1,8 +1,9 @@
 """The clearance model's kernel: the bodies placed at a pose q, and the exact distance of every checked pair
 (core.clearance has the typed face and the model's description; kernels.distance the primitive distances).
 
-The packed bodies B and the work buffer are declared once below (BODY_FIELDS, WORK_FIELDS): the offsets are made
-from the declarations, so a new field is one line. Buffers are caller-preallocated (core.clearance.ClearanceData).
+The packed bodies B, the work buffer and the result row are declared once below (BODY, WORK, OUT: kernels.buffer,
+as kernels.layout declares the others): the offsets are made from the declarations, so a new field is one line.
+Buffers are caller-preallocated (core.clearance.ClearanceData), the convention of kernels.layout.
 """
 from __future__ import annotations
 
@@ -12,36 +13,31 @@ import numpy as np
 
 from .distance import segment_box, segment_segment_xyz, segment_triangle, triangle_triangle
 from .equations import origin_into, rotation_into
-from .jit import batch_kernel, kernel, prange
+from .buffer import Buffer
+from .jit import A1, A2, I1, RI2, RO1, batch_kernel, kernel, prange, warm_with
 from .layout import G_A, G_E, G_M
 
 
-def offsets(fields):
-    """{name: (start, stop)} of consecutive fields [(name, width), ...], and the total width."""
-    out, at = {}, 0
-    for name, width in fields:
-        out[name] = (at, at + width)
-        at += width
-    return out, at
-
-
 #: The packed bodies (core.clearance.Bodies.packed): per-leg values (legs 1, 2, 3) first, metres throughout.
-BODY_FIELDS = (
-    ("cylinder_radius", 3), ("cylinder_length", 3), ("rod_radius", 3), ("rod_length", 3),
-    ("platform_thickness", 1), ("base_thickness", 1),
-    ("tool_offset", 3), ("tool_axis", 3), ("tool_length", 1), ("tool_radius", 1),
-    ("spindle_length", 1), ("spindle_radius", 1),
-    ("workpiece_position", 3), ("workpiece_rotation", 9), ("workpiece_half", 3),
-)
-BODY_AT, BODY_SIZE = offsets(BODY_FIELDS)
-B_CYL_R, B_CYL_L = BODY_AT["cylinder_radius"][0], BODY_AT["cylinder_length"][0]
-B_ROD_R, B_ROD_L = BODY_AT["rod_radius"][0], BODY_AT["rod_length"][0]
-B_PLAT_T, B_BASE_T = BODY_AT["platform_thickness"][0], BODY_AT["base_thickness"][0]
-B_TOOL_O, B_TOOL_AX = BODY_AT["tool_offset"][0], BODY_AT["tool_axis"][0]
-B_TOOL_L, B_TOOL_R = BODY_AT["tool_length"][0], BODY_AT["tool_radius"][0]
-B_SPIN_L, B_SPIN_R = BODY_AT["spindle_length"][0], BODY_AT["spindle_radius"][0]
-B_WP_P, B_WP_R, B_WP_H = (BODY_AT["workpiece_position"][0], BODY_AT["workpiece_rotation"][0],
-                          BODY_AT["workpiece_half"][0])
+BODY = Buffer("B", "packed bodies (core.clearance.Bodies.packed)")
+B_CYL_R = BODY.field("cylinder_radius", 3, "cylinder radius, legs 1, 2, 3")
+B_CYL_L = BODY.field("cylinder_length", 3, "cylinder length, legs 1, 2, 3")
+B_ROD_R = BODY.field("rod_radius", 3, "rod radius, legs 1, 2, 3")
+B_ROD_L = BODY.field("rod_length", 3, "rod length, legs 1, 2, 3")
+B_PLAT_T = BODY.field("platform_thickness", 1, "platform plate thickness")
+B_BASE_T = BODY.field("base_thickness", 1, "base plate thickness")
+B_TOOL_O = BODY.field("tool_offset", 3, "the tool frame's origin (platform frame)")
+B_TOOL_AX = BODY.field("tool_axis", 3, "the tool's unit axis (platform frame)")
+B_TOOL_L = BODY.field("tool_length", 1, "tool length")
+B_TOOL_R = BODY.field("tool_radius", 1, "tool radius")
+B_SPIN_L = BODY.field("spindle_length", 1, "spindle length")
+B_SPIN_R = BODY.field("spindle_radius", 1, "spindle radius")
+B_WP_P = BODY.field("workpiece_position", 3, "the part frame's origin (base frame)")
+B_WP_R = BODY.field("workpiece_rotation", (3, 3), "its rotation (row-major)")
+B_WP_H = BODY.field("workpiece_half", 3, "the part box's half sizes (0: no box)")
+BODY_SIZE = BODY.end()
+#: {field: (start, stop)}: what core.clearance.Bodies packs by.
+BODY_AT = {f.name: (f.offset, f.stop) for f in BODY.fields.values()}
 
 #: The bodies, by index: the legs' cylinders and rods (2 i, 2 i + 1 for leg i + 1), the plates, tool, spindle, part.
 BODY_NAMES = ("r1_cylinder", "r1_rod", "r2_cylinder", "r2_rod", "r3_cylinder", "r3_rod",
@@ -53,17 +49,26 @@ BODY_KIND = np.array([CAPSULE] * 6 + [PLATE, PLATE, CAPSULE, CAPSULE, BOX], dtyp
 BODY_KIND.flags.writeable = False
 
 #: The work buffer: each body's core and radius at the pose, the box's frame, scratch.
-WORK_FIELDS = (("segments", 11 * 6), ("radius", 11), ("triangles", 2 * 9), ("box_center", 3), ("box_axes", 9),
-               ("box_half", 3), ("planes", 8),
-               ("rotation", 9), ("origin", 3), ("scratch", 32))
-WORK_AT, WORK_SIZE = offsets(WORK_FIELDS)
-W_SEG, W_RAD, W_TRI = WORK_AT["segments"][0], WORK_AT["radius"][0], WORK_AT["triangles"][0]
-W_BOX_C, W_BOX_R, W_BOX_H = WORK_AT["box_center"][0], WORK_AT["box_axes"][0], WORK_AT["box_half"][0]
-W_PLANE = WORK_AT["planes"][0]              # per plate: its unit normal (3) and offset n . x on its mid-plane
-W_ROT, W_ORIGIN, W_SCRATCH = WORK_AT["rotation"][0], WORK_AT["origin"][0], WORK_AT["scratch"][0]
+WORK = Buffer("W", "the clearance kernel's work buffer")
+W_SEG = WORK.field("segments", (11, 2, 3), "each body's core segment, end points (base frame)")
+W_RAD = WORK.field("radius", 11, "each body's radius about its core")
+W_TRI = WORK.field("triangles", (2, 3, 3), "the plates' triangles (platform, base)")
+W_BOX_C = WORK.field("box_center", 3, "the part box's centre")
+W_BOX_R = WORK.field("box_axes", (3, 3), "its axes (columns)")
+W_BOX_H = WORK.field("box_half", 3, "its half sizes")
+W_PLANE = WORK.field("planes", 8, "per plate: its unit normal (3) and offset n . x on its mid-plane")
+W_ROT = WORK.field("rotation", (3, 3), "the platform's rotation")
+W_ORIGIN = WORK.field("origin", 3, "the platform's origin")
+W_SCRATCH = WORK.field("scratch", 32, "scratch")
+WORK_SIZE = WORK.end()
 
-#: The result row: distance, the pair's index in the pair table, the point on the first body, on the second.
-OUT_DISTANCE, OUT_PAIR, OUT_P1, OUT_P2, OUT_SIZE = 0, 1, 2, 5, 8
+#: The result row.
+OUT = Buffer("OUT", "the clearance result row")
+OUT_DISTANCE = OUT.field("DISTANCE", 1, "the smallest signed distance (m; negative: penetration depth)")
+OUT_PAIR = OUT.field("PAIR", 1, "its pair's index in the pair table")
+OUT_P1 = OUT.field("P1", 3, "the closest point on the pair's first body (base frame)")
+OUT_P2 = OUT.field("P2", 3, "on the second")
+OUT_SIZE = OUT.end()
 
 
 @kernel
@@ -285,6 +290,7 @@ def _capsules_distance(W, i, j):
     return math.sqrt(d2) - W[W_RAD + i] - W[W_RAD + j]
 
 
+@warm_with((RO1, A1, RO1, RI2, A1, A1, A1))
 @kernel
 def clearance_into(G, q, B, pairs, W, out, pair_out):
     """The smallest signed distance over the pair table (P, 2) at pose q into out (OUT_*); with pair_out of
@@ -318,6 +324,7 @@ def clearance_into(G, q, B, pairs, W, out, pair_out):
     return status
 
 
+@warm_with((RO1, A2, RO1, RI2, A2, I1))
 @batch_kernel
 def clearances(G, Q, B, pairs, out, status):
     """clearance_into for poses Q (N, 5), in parallel: out (N, OUT_SIZE), status (N)."""

@@ -10,7 +10,9 @@ force on V (6,), and the efforts follow from J^T f = Q (J of Eq. 12a), as in sta
 The sixth row of J (the constraint) is the rate of a virtual prismatic joint along c between the UPU leg's upper
 body and the platform, so Fc is the constraint force on the platform; the five efforts do not depend on that choice.
 
-D, the packed mass model (core.dynamics.MassModel.packed), is laid out by the D_* offsets below.
+D, the packed mass model (core.dynamics.MassModel.packed), is laid out by the D_* offsets of kernels.layout. The pose
+terms (R, e, delta, legs) come as separate arrays, not as equations.pose_scratch's tuple: the simulator's RK4 calls
+these in its inner loop, and the tuple measured ~8 % slower there (docs/architecture.md "Buffers and warm-up").
 """
 from __future__ import annotations
 
@@ -18,9 +20,9 @@ import numpy as np
 
 from ..constants import SINGULAR_RATIO
 from .equations import pose_scratch, jacobian_rows, pose_terms, velocity_bias
-from .jit import kernel
-from .layout import (DS_G, DS_H, DS_M, DS_MC, DS_SIZE, D_GRAVITY, D_L_MASS, D_P_COM, D_P_INERTIA, D_P_MASS, D_U_MASS,
-                     UPU_LEG)
+from .jit import A1, RO1, kernel, warm_with
+from .layout import (DS_G, DS_H, DS_M, DS_MC, D_GRAVITY, D_L_MASS, D_P_COM, D_P_INERTIA, D_P_MASS, D_U_MASS, FD_ACC,
+                     FD_FC, FD_RATIO, FD_SIZE, UPU_LEG)
 from .linalg6 import affine_into, mat_vec_into, solve_square
 
 
@@ -202,17 +204,17 @@ def actuator_terms(D, R, e, delta, legs, J, bias, V, out):
         out[DS_G + j] = gravity[j]
 
 
+@warm_with((RO1, RO1, A1, A1, A1))
 @kernel
-def actuator_chain(G, D, q, V):
-    """actuator_terms at pose q with admissible twist V, from the pose up (pose_terms, J, V^T H V): one call."""
+def actuator_chain(G, D, q, V, out):
+    """actuator_terms at pose q with admissible twist V, from the pose up (pose_terms, J, V^T H V), into out
+    (DS_*): one call."""
     R, o, e, a, legs, delta, line = pose_scratch()
     J, bias = np.empty((6, 6)), np.empty(6)
     pose_terms(G, q, R, o, e, a, legs, delta, line)
     jacobian_rows(q, e, delta, line, J)
     velocity_bias(G, q, e, delta, legs, line, V, bias)
-    out = np.empty(DS_SIZE)
     actuator_terms(D, R, e, delta, legs, J, bias, V, out)
-    return out
 
 
 @kernel
@@ -259,14 +261,16 @@ def forward_dynamics(D, R, e, delta, legs, J, bias, V, tau, W, acc):
     return ratio, x[6]
 
 
+@warm_with((RO1, RO1, A1, A1, A1, A1, A1))
 @kernel
-def forward_dynamics_chain(G, D, q, V, tau, W):
-    """forward_dynamics at pose q with admissible twist V, from the pose up: [acc (5), Fc, Hadamard ratio]."""
+def forward_dynamics_chain(G, D, q, V, tau, W, out):
+    """forward_dynamics at pose q with admissible twist V, from the pose up, into out (FD_*: the actuator
+    accelerations, Fc, the Hadamard ratio)."""
     R, o, e, a, legs, delta, line = pose_scratch()
     J, bias = np.empty((6, 6)), np.empty(6)
     pose_terms(G, q, R, o, e, a, legs, delta, line)
     jacobian_rows(q, e, delta, line, J)
     velocity_bias(G, q, e, delta, legs, line, V, bias)
-    out = np.zeros(7)
-    out[6], out[5] = forward_dynamics(D, R, e, delta, legs, J, bias, V, tau, W, out[0:5])
-    return out
+    for k in range(FD_SIZE):
+        out[k] = 0.0
+    out[FD_RATIO], out[FD_FC] = forward_dynamics(D, R, e, delta, legs, J, bias, V, tau, W, out[FD_ACC:FD_ACC + 5])

@@ -12,11 +12,12 @@ import math
 import numpy as np
 
 from ..constants import MIN_LEG
-from .jit import kernel
+from .jit import A1, A2, FLOAT, kernel, warm_with
 from .layout import G_A, G_E, G_M
 
 
 
+@warm_with((A1, A2))
 @kernel
 def rotation_into(q, R):
     """R = Rz(alpha) Rx(beta) Ry(lambda) (Eq. 4a)."""
@@ -41,6 +42,7 @@ def pose_scratch():
             np.empty(9))
 
 
+@warm_with((FLOAT, A1, A1))
 @kernel
 def origin_into(E, q, o):
     """o = ((E - Yo) tan(alpha), Yo, Zo) (Eq. 4c: the UPU leg's plane fixes Xo)."""
@@ -136,6 +138,7 @@ def velocity_bias(G, q, e, delta, legs, line, V, out):
     out[5] = cd0 * v0 + cd1 * v1 + (m0 + n0) * w0 + (m1 + n1) * w1 + (m2 + n2) * w2   # Eq. 16a
 
 
+@warm_with((A1,))
 @kernel
 def quaternion_from_q(q):
     """Unit quaternion (x, y, z, w), w >= 0, of R = Rz(alpha) Rx(beta) Ry(lambda): the product qz qx qy."""

@@ -18,7 +18,7 @@ from ..constants import (CIRCLE_TOL, CONTINUUM_TOL, FK_CONTINUUM, FK_DEPENDENT, 
                          SAME_MODE)
 from .equations import pose_scratch, pose_distance, pose_terms
 from .layout import G_A, G_E, G_L, G_M, G_e, G_l
-from .jit import kernel
+from .jit import A1, A2, B1, RO1, kernel, warm_with
 
 
 @kernel
@@ -170,6 +170,7 @@ def _newton(C, beta, theta, tol):
     return beta, theta, res
 
 
+@warm_with((RO1, A1, A2, B1))
 @kernel
 def forward_modes(G, act, out_q, out_upright):
     """Every real assembly mode of actuators act = (r1, r2, r3, alpha, lambda), sorted by beta, into out_q (6, 5)
@@ -208,7 +209,7 @@ def forward_modes(G, act, out_q, out_upright):
     for n in range(2):
         for j in range(8):
             kscale = max(kscale, abs(C[n, j]))
-    R, o, e, a, legs, delta, line = pose_scratch()
+    pose = pose_scratch()
     q = np.empty(5)
     thetas = np.empty(3)
     leg_scale = max(1.0, act[0], act[1], act[2])
@@ -235,8 +236,7 @@ def forward_modes(G, act, out_q, out_upright):
             beta, theta, res = _newton(C, beta0, thetas[it], FK_NEWTON_STOP * kscale)
             if not res <= FK_NEWTON_ACCEPT * kscale:
                 continue
-            count = _keep_mode(G, act, beta, theta, leg_scale, q, R, o, e, a, legs, delta, line, out_q,
-                               out_upright, count)
+            count = _keep_mode(G, act, beta, theta, leg_scale, q, pose, out_q, out_upright, count)
     for s in range(count, MAX_SOLUTIONS):
         for j in range(5):
             out_q[s, j] = 0.0
@@ -245,9 +245,11 @@ def forward_modes(G, act, out_q, out_upright):
 
 
 @kernel
-def _keep_mode(G, act, beta, theta, leg_scale, q, R, o, e, a, legs, delta, line, out_q, out_upright, count):
+def _keep_mode(G, act, beta, theta, leg_scale, q, pose, out_q, out_upright, count):
     """Add the mode of a polished (beta, theta) to out_q (sorted by beta) when it passes the inverse-displacement
-    round trip and is not one already there; returns the new count."""
+    round trip and is not one already there; returns the new count. q and pose (equations.pose_scratch) are
+    scratch."""
+    R, o, e, a, legs, delta, line = pose
     beta = math.atan2(math.sin(beta), math.cos(beta))
     theta = math.atan2(math.sin(theta), math.cos(theta))
     # q from (beta, theta): o - A2 = rho u + h Z with o = a2 - e y(beta)
@@ -293,6 +295,7 @@ def nearest_upright(G, out_q, out_upright, count, previous):
     return best, dist
 
 
+@warm_with((A1,))
 @kernel
 def actuators_valid(act):
     """The checks of core.forward.validate_actuators on one vector: True when finite, legs > 0, |alpha| < 90 deg."""

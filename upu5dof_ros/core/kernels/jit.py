@@ -74,6 +74,58 @@ def batch_kernel(fn):
         return numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")(fn)
 
 
+# -- The warm-up registry. Every entry point (a kernel called from Python: core/'s typed faces) names the argument
+#    types it is called with, next to its definition (`@warm_with(...)` above `@kernel`); core.warm_up.warm_kernels
+#    compiles (or loads from the cache) every one, so that nothing compiles later, mid-run. numba compiles one
+#    specialisation per argument type: a read-only array (Geometry.packed, MassModel.packed, ...) is a type of its
+#    own, so is an array's dtype and number of dimensions, and a Python float, bool or int. Kernels called only
+#    from other kernels need no entry: they are compiled into their callers.
+#    The argument types, without numba (values are never needed: nothing runs):
+A1, A2, A3 = ("array", "float64", 1, False), ("array", "float64", 2, False), ("array", "float64", 3, False)
+RO1, RO2, RO3 = ("array", "float64", 1, True), ("array", "float64", 2, True), ("array", "float64", 3, True)
+I1, RI2 = ("array", "int64", 1, False), ("array", "int64", 2, True)
+B1, B2 = ("array", "bool", 1, False), ("array", "bool", 2, False)
+FLOAT, BOOL, INT = "float64", "boolean", "int64"
+
+#: (entry point, its signatures), in the order the kernel modules registered them.
+ENTRIES: list = []
+
+
+def warm_with(*signatures):
+    """Register a compiled entry point's signatures (tuples of the types above) for the warm-up; stacked above
+    @kernel or @batch_kernel, it returns the kernel unchanged."""
+    for sig in signatures:
+        if not isinstance(sig, tuple) or not all(isinstance(t, (str, tuple)) for t in sig):
+            raise TypeError(f"warm_with takes tuples of argument types, got {sig!r}")
+
+    def register(fn):
+        ENTRIES.append((fn, signatures))
+        return fn
+    return register
+
+
+def numba_type(t):
+    """The numba type of one argument type above."""
+    if isinstance(t, str):
+        return getattr(numba.types, t)
+    _, dtype, ndim, readonly = t
+    return numba.types.Array(getattr(numba.types, "boolean" if dtype == "bool" else dtype), ndim, "C",
+                             readonly=readonly)
+
+
+def warm_entries() -> int:
+    """Compile (or load from the cache) every registered signature of the kernels imported so far; the number of
+    signatures (0 without numba: nothing to compile)."""
+    if not JIT:
+        return 0
+    n = 0
+    for fn, signatures in ENTRIES:
+        for sig in signatures:
+            fn.compile(tuple(numba_type(t) for t in sig))
+            n += 1
+    return n
+
+
 def backend() -> str:
     """'numba <version>' or 'python (UPU5DOF_JIT=0)' / 'python (numba not installed)'."""
     if JIT:

@@ -7,13 +7,16 @@ import math
 
 import numpy as np
 
-from .jit import kernel
-from .layout import JOG_ACCELERATION, JOG_CONDITION, JOG_LIMIT, JOG_VELOCITY
+from .jit import A1, A2, BOOL, FLOAT, kernel, warm_with
+from .layout import (JOG_ACCELERATION, JOG_CONDITION, JOG_LIMIT, JOG_VELOCITY, JP_A_LIM, JP_BETA, JP_C_MAX, JP_DT,
+                     JP_LOWER, JP_MARGIN, JP_SLACK, JP_SLOWDOWN, JP_UPPER, JP_V_LIM)
 from .linalg6 import mat_vec_into, solve_square
 
-# The kernel's return value: the JOG_* bits of kernels.layout (what bound the step).
+# The kernel's parameters come packed (JP_* of kernels.layout: the limits, the period, the slowdown, fixed for a
+# jogger), its return value is the JOG_* bits (what bound the step).
 
 
+@warm_with((FLOAT, FLOAT, FLOAT, FLOAT))
 @kernel
 def braking_speed(d, a, dt, slack):
     """The largest speed from which steps of dt, each slower by slack a dt, stop within d: v^2 / (2 a') + v dt / 2
@@ -24,10 +27,16 @@ def braking_speed(d, a, dt, slack):
     return a * (-0.5 * dt + math.sqrt(0.25 * dt * dt + 2.0 * d / a))
 
 
+@warm_with((A1, A1, A2, A1, FLOAT, A1, A1, BOOL, A1, A1, A1))
 @kernel
-def jog_kernel(q, J, act, condition, prev, twist, has_twist, dt, slowdown, c_max, lower, upper, beta_lo, beta_hi,
-               v_lim, a_lim, margin, slack, q_out, V_out, rates_out):
-    """The step into q_out (5), V_out (6), rates_out (5); returns the JOG_* bits of what bound it."""
+def jog_kernel(P, q, J, act, condition, prev, twist, has_twist, q_out, V_out, rates_out):
+    """The step from pose q (J, actuator positions act and the condition number there, the previous rates prev)
+    towards twist (if has_twist) under the parameters P (JP_*), into q_out (5), V_out (6), rates_out (5); returns
+    the JOG_* bits of what bound it."""
+    dt, slowdown, c_max = P[JP_DT], P[JP_SLOWDOWN], P[JP_C_MAX]
+    lower, upper, v_lim, a_lim = P[JP_LOWER:JP_LOWER + 5], P[JP_UPPER:JP_UPPER + 5], P[JP_V_LIM:JP_V_LIM + 5], \
+        P[JP_A_LIM:JP_A_LIM + 5]
+    beta_lo, beta_hi, margin, slack = P[JP_BETA], P[JP_BETA + 1], P[JP_MARGIN], P[JP_SLACK]
     flags = 0
     desired = np.zeros(5)
     rhs = np.zeros(6)

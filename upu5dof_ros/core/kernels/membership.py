@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from .equations import pose_scratch, jacobian_rows, pose_terms
-from .jit import batch_kernel, kernel, prange
+from .jit import A1, A2, B1, FLOAT, I1, INT, RO1, batch_kernel, kernel, prange, warm_with
 from .layout import G_A, G_E, G_e
 from .linalg6 import condition_number
 
@@ -56,8 +56,10 @@ def segment_distance(p0, p1, q0, q1):
 
 
 @kernel
-def constraints(G, L, O, q, g, R, o, e, a, legs, delta, line):
-    """g (MB_N_CONSTRAINTS,) at pose q: the margins listed in the module docstring (0 where an option is off)."""
+def constraints(G, L, O, q, g, pose):
+    """g (MB_N_CONSTRAINTS,) at pose q: the margins listed in the module docstring (0 where an option is off);
+    pose (equations.pose_scratch) is scratch."""
+    R, o, e, a, legs, delta, line = pose
     pose_terms(G, q, R, o, e, a, legs, delta, line)
     r2min, r2max = L[0] * L[0], L[1] * L[1]
     for i in range(3):
@@ -88,6 +90,7 @@ def alpha_of_position(E, p):
     return math.atan(p[0] / K), True
 
 
+@warm_with((FLOAT, A2, A1, B1))
 @batch_kernel
 def alphas_of_positions(E, points, alpha, defined):
     for n in prange(points.shape[0]):
@@ -114,14 +117,14 @@ def member(G, L, O, p, w):
     stack[0, 0], stack[0, 1], stack[0, 2], stack[0, 3], stack[0, 4] = L[4], L[5], L[6], L[7], 0.0
     sp = 1
     q, g = np.empty(5), np.empty(MB_N_CONSTRAINTS)
-    R, o, ei, a, legs, delta, line = pose_scratch()
+    pose = pose_scratch()
     q[0], q[3], q[4] = alpha, p[1], p[2]
     evals, undecided = 0, False
     while sp > 0:
         sp -= 1
         b0, b1, l0, l1, depth = stack[sp, 0], stack[sp, 1], stack[sp, 2], stack[sp, 3], stack[sp, 4]
         q[1], q[2] = 0.5 * (b0 + b1), 0.5 * (l0 + l1)
-        constraints(G, L, O, q, g, R, o, ei, a, legs, delta, line)
+        constraints(G, L, O, q, g, pose)
         evals += 1
         slack = 0.5 * ((b1 - b0) + (l1 - l0))
         feasible, excluded = True, False
@@ -152,6 +155,7 @@ def member(G, L, O, p, w):
     return MB_UNDECIDED if undecided else MB_OUTSIDE
 
 
+@warm_with((RO1, RO1, A1, A2, I1, A2))
 @batch_kernel
 def members(G, L, O, points, status, witness):
     for n in prange(points.shape[0]):
@@ -159,13 +163,14 @@ def members(G, L, O, points, status, witness):
 
 
 @kernel
-def beta_condition(G, L, O, q, n_lambda, g, R, o, e, a, legs, delta, line, J, ok):
+def beta_condition(G, L, O, q, n_lambda, g, pose, J, ok):
     """The condition number of J on one beta (q's alpha, beta, Yo, Zo): at the middle one of the feasible samples
-    among n_lambda lambdas (q[2] is left there); inf when none is feasible. The rest are scratch arrays."""
+    among n_lambda lambdas (q[2] is left there); inf when none is feasible. The rest (pose: equations.pose_scratch)
+    are scratch."""
     count = 0
     for il in range(n_lambda):
         q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
-        constraints(G, L, O, q, g, R, o, e, a, legs, delta, line)
+        constraints(G, L, O, q, g, pose)
         ok[il] = True
         for c in range(MB_N_CONSTRAINTS):
             if g[c] < 0.0:
@@ -180,6 +185,7 @@ def beta_condition(G, L, O, q, n_lambda, g, R, o, e, a, legs, delta, line, J, ok
             if k == pick:
                 q[2] = L[6] + (L[7] - L[6]) * il / max(1, n_lambda - 1)
             k += 1
+    R, o, e, a, legs, delta, line = pose
     pose_terms(G, q, R, o, e, a, legs, delta, line)
     jacobian_rows(q, e, delta, line, J)
     return condition_number(G[G_e], J)
@@ -193,23 +199,25 @@ def best_condition(G, L, O, p, n_beta, n_lambda):
     if not defined:
         return math.inf
     q, g = np.empty(5), np.empty(MB_N_CONSTRAINTS)
-    R, o, e, a, legs, delta, line = pose_scratch()
+    pose = pose_scratch()
     J = np.empty((6, 6))
     ok = np.empty(n_lambda, dtype=np.bool_)
     q[0], q[3], q[4] = alpha, p[1], p[2]
     best = math.inf
     for ib in range(n_beta):
         q[1] = L[4] + (L[5] - L[4]) * ib / max(1, n_beta - 1)
-        best = min(best, beta_condition(G, L, O, q, n_lambda, g, R, o, e, a, legs, delta, line, J, ok))
+        best = min(best, beta_condition(G, L, O, q, n_lambda, g, pose, J, ok))
     return best
 
 
+@warm_with((RO1, RO1, A1, A2, INT, INT, A1))
 @batch_kernel
 def best_conditions(G, L, O, points, n_beta, n_lambda, out):
     for n in prange(points.shape[0]):
         out[n] = best_condition(G, L, O, points[n], n_beta, n_lambda)
 
 
+@warm_with((A2, A2, A2, A2, A1))
 @batch_kernel
 def segment_distances(p0, p1, q0, q1, out):
     for n in prange(p0.shape[0]):

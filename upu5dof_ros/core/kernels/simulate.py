@@ -21,7 +21,7 @@ import numpy as np
 from ..constants import HALF_PI_DOMAIN, SIM_CONDITION_EVERY, SIM_NEWTON_ITERATIONS, SIM_NEWTON_TOL, SINGULAR_RATIO
 from .dynamics import forward_dynamics
 from .equations import pose_scratch, jacobian_rows, pose_terms, velocity_bias
-from .jit import kernel
+from .jit import A1, A2, INT, RO1, kernel, warm_with
 from .layout import (SC_EFF, SC_POS, SC_VEL, SIM_ILL_CONDITIONED, SIM_NONFINITE, SIM_NO_POSE, SIM_OK, SIM_SINGULAR,
                      SO_COND, SO_CONTACT, SO_EFFORT, SO_STATUS, SO_STEPS, SP_H, SP_HI, SP_KD, SP_KP, SP_LO, SP_MAX,
                      SP_MAX_COND)
@@ -116,6 +116,7 @@ def condition_at(G, q):
     return condition_number(G[1], J)
 
 
+@warm_with((RO1, RO1, A1, A1, A1, A1, A2, INT, A1))
 @kernel
 def simulate_steps(G, D, S, W, y, q, C, n, out):
     """Up to n RK4 steps of h = S[SP_H] from state y = [x (5), v (5)] (in place) and pose guess q (in place), with

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .equations import pose_scratch
-from .jit import batch_kernel, kernel, prange
+from .jit import A1, A2, B1, FLOAT, INT, RO1, batch_kernel, kernel, prange, warm_with
 from .layout import G_E
 from .membership import MB_N_CONSTRAINTS, alpha_of_position, beta_condition, constraints
 
@@ -25,7 +25,7 @@ def usable_at(G, L, O, p, n_beta, n_lambda, threshold):
     if not defined:
         return False
     q, g = np.empty(5), np.empty(MB_N_CONSTRAINTS)
-    R, o, e, a, legs, delta, line = pose_scratch()
+    pose = pose_scratch()
     J = np.empty((6, 6))
     ok = np.empty(n_lambda, dtype=np.bool_)
     q[0], q[3], q[4] = alpha, p[1], p[2]
@@ -33,11 +33,12 @@ def usable_at(G, L, O, p, n_beta, n_lambda, threshold):
     for k_beta in range(n_beta):                    # the betas from the middle outwards: the same set, any order
         ib = mid + (k_beta + 1) // 2 if k_beta % 2 else mid - k_beta // 2
         q[1] = L[4] + (L[5] - L[4]) * ib / max(1, n_beta - 1)
-        if beta_condition(G, L, O, q, n_lambda, g, R, o, e, a, legs, delta, line, J, ok) <= threshold:
+        if beta_condition(G, L, O, q, n_lambda, g, pose, J, ok) <= threshold:
             return True
     return False
 
 
+@warm_with((RO1, RO1, A1, A2, INT, INT, FLOAT, B1))
 @batch_kernel
 def usable_flags(G, L, O, points, n_beta, n_lambda, threshold, out):
     for n in prange(points.shape[0]):
@@ -46,10 +47,10 @@ def usable_flags(G, L, O, points, n_beta, n_lambda, threshold, out):
 
 @kernel
 def margins_at(G, L, O, q, g):
-    R, o, e, a, legs, delta, line = pose_scratch()
-    constraints(G, L, O, q, g, R, o, e, a, legs, delta, line)
+    constraints(G, L, O, q, g, pose_scratch())
 
 
+@warm_with((RO1, RO1, A1, A2, A2))
 @batch_kernel
 def pose_margins(G, L, O, qs, out):
     """out (N, MB_N_CONSTRAINTS): membership.constraints at each pose qs[n] (>= 0 where it holds; 0 where off)."""
