@@ -9,7 +9,6 @@ import re
 from functools import lru_cache
 from pathlib import Path
 
-import pytest
 from test_docs import anchors, prose_lines, slug
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -141,7 +140,6 @@ def issue_references(trees=("upu5dof_ros", "docs")):
     return out
 
 
-@pytest.mark.xfail(strict=False, reason="remaining references in files being edited")
 def test_no_issue_numbers_in_the_package_and_the_manuals():
     """'issue 19' means nothing to a reader of the repository: the feature is named instead."""
     found = issue_references()

@@ -75,7 +75,7 @@ JOG_BRAKING_SLACK = 0.8
 #: another input (a pose, a plan) moved the set-point and the jog starts again from there, at rest.
 JOG_SAME_SET_POINT = 1e-9
 
-# Messages (nodes.common.messages, nodes.plans).
+# Messages (nodes.common.messages, nodes.inverse.trajectory_chunks).
 #: A quaternion whose norm is within this of 1 is normalised; anything further off is rejected.
 QUATERNION_NORM_TOLERANCE = 1e-6
 #: A measured orientation (MEASUREMENTS.yaml) is normalised when its norm is within this of 1 (tracker data is

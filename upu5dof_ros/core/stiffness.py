@@ -192,9 +192,9 @@ def _refuse(status: float, q: NDArray[np.float64], wrench) -> None:
     """The exception of a pose the kernel stopped at, in the order of the checks (wrench, then q)."""
     if wrench is not None:
         _wrench(wrench)                               # NonFiniteInputError
-    if status == ks.ST_SINGULAR:
+    if status == ks.STIFF_SINGULAR:
         raise SingularPoseError(singular_reason(q))
-    if status == ks.ST_NONFINITE:
+    if status == ks.STIFF_NONFINITE:
         raise NonFiniteResultError(NONFINITE_RESULT)
     validate_q(q)                                     # NaN, Inf, outside the domain
     raise LegLengthError(f"a platform joint coincides with its base joint (leg length <= {MIN_LEG:g} m)")
@@ -345,14 +345,14 @@ def stiffness_batch(geom: Geometry, model: StiffnessModel, tool: Tool, q: ArrayL
     else:
         ks.stiffness_poses(geom.packed, model.k, d0, d1, d2, io)
     status = io[:, ks.ST_STATUS]
-    if np.any(status == ks.ST_LEG):
+    if np.any(status == ks.STIFF_LEG):
         raise LegLengthError(f"a platform joint coincides with its base joint (leg length <= {MIN_LEG:g} m)")
     loaded = W is not None or pre is not None
     return StiffnessBatch(K_o=_field(io, ks.ST_K_O, (6, 6)), K_tool=_field(io, ks.ST_K_TOOL, (6, 6)),
                           C_tool=_field(io, ks.ST_C_TOOL, (6, 6)), min_translational_stiffness=io[:, ks.ST_MIN_K],
                           weakest_direction=_field(io, ks.ST_DIR, (3,)), under_force_stiffness=io[:, ks.ST_FORCE_K],
                           under_force_direction=_field(io, ks.ST_FORCE_DIR, (3,)), tip=_field(io, ks.ST_TIP, (3,)),
-                          regular=status != ks.ST_SINGULAR,
+                          regular=status != ks.STIFF_SINGULAR,
                           deflection=_field(io, ks.ST_DEFL, (6,)) if W is not None else None,
                           load_term=_field(io, ks.ST_LOAD, (6, 6)) if loaded else None)
 

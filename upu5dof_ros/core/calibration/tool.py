@@ -1,4 +1,4 @@
-"""The tool-centre point (TCP) on a calibrated machine (issue 28, "Tool and workpiece"): the pose of the measured
+"""The tool-centre point (TCP) on a calibrated machine: the pose of the measured
 frame, and its readings, that put the tool tip at a point and the tool axis along a direction.
 
 On a calibrated machine "the platform pose" is the measured frame's (docs/calibration.md), so the tool sits in

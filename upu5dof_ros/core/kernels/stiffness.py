@@ -11,7 +11,7 @@ The chain terms (R, o, e, legs, J) come from `equations` (stiffness_pose) or fro
 (stiffness_chain: a pose solve_inverse has solved); J's regularity is the chain's own test (solve_square of J^T,
 its Hadamard ratio against SINGULAR_RATIO), so a pose is singular here exactly when InverseSolution.regular is False.
 
-The buffer `io` of one pose is declared once below (ST_FIELDS: name, width, meaning); the caller preallocates it
+The buffer `io` of one pose is declared once below (layout.ST: name, shape, meaning); the caller preallocates it
 (ST_SIZE floats, or a row per pose) and writes the inputs, the kernel writes the outputs.
 """
 from __future__ import annotations
@@ -21,46 +21,17 @@ import math
 import numpy as np
 
 from ..constants import HALF_PI_DOMAIN, SINGULAR_RATIO
-from .clearance import offsets
 from .equations import jacobian_rows, pose_scratch, pose_terms
-from .jit import batch_kernel, kernel, prange
-from .layout import CX_E, CX_J, CX_LEGS, CX_O, CX_Q, CX_R, G_E
+from .jit import A1, A2, A3, FLOAT, INT, RO1, batch_kernel, kernel, prange, warm_with
+from .layout import (CX_E, CX_J, CX_LEGS, CX_O, CX_Q, CX_R, G_E, ST_C_TOOL, ST_DEFL, ST_DIR, ST_EFF, ST_FORCE_DIR,  # noqa: F401
+                     ST_FORCE_K, ST_HAS_PRE, ST_HAS_W, ST_K_O, ST_K_TOOL, ST_LOAD, ST_MIN_K, ST_PRE, ST_Q, ST_SIZE,
+                     ST_STATUS, ST_TIP, ST_W, ST_WANT_FORCE, STIFF_BAD_Q, STIFF_BAD_WRENCH, STIFF_LEG, STIFF_NONFINITE,
+                     STIFF_OK, STIFF_SINGULAR)
 from .linalg6 import invert_into, solve_square
 
-#: One pose's buffer: (name, width), in order. Matrices are 6x6 row-major, twists [v; w] and wrenches [F; T], SI.
-ST_FIELDS = (
-    ("q", 5),                # in: the pose (alpha, beta, lambda, Yo, Zo); stiffness_chain reads the chain's CX_Q
-    ("wrench", 6),           # in: [F; T] at the tool tip (force at p = o + R d, torque about p), base frame
-    ("preload", 6),          # in: efforts added to the wrench's (the weights' [Fa1 .. Fc]), when has_preload
-    ("has_wrench", 1),       # in: 1.0 the wrench is applied (load term, deflection), 0.0 no wrench
-    ("has_preload", 1),      # in: 1.0 the preload is applied (load term), 0.0 none
-    ("want_force", 1),       # in: 1.0 compute force_k and force_direction (else left untouched)
-    ("status", 1),           # out: ST_OK or the first ST_* code that stopped the pose
-    ("K_o", 36),             # out: K at o (N/m, N/rad, N m/m, N m/rad)
-    ("K_tool", 36),          # out: K at the tip
-    ("C_tool", 36),          # out: K_tool^-1
-    ("load_term", 36),       # out: G - M at o (zeros without a load)
-    ("efforts", 6),          # out: f (zeros without a load)
-    ("deflection", 6),       # out: C_tool [F; T], the tip's [dp; dtheta] (zeros without the wrench)
-    ("tip", 3),              # out: p = o + R d
-    ("min_k", 1),            # out: the smallest eigenvalue of sym(K_tool[0:3, 0:3]) (rotation held), N/m
-    ("direction", 3),        # out: its unit eigenvector, the largest component positive
-    ("force_k", 1),          # out: 1 / the largest eigenvalue of sym(C_tool[0:3, 0:3]) (free to turn; the smallest
-                             #      eigenvalue's when that is <= 0: a load-made instability), N/m
-    ("force_direction", 3),  # out: its unit eigenvector, the largest component positive
-)
-ST_AT, ST_SIZE = offsets(ST_FIELDS)
-ST_Q, ST_W, ST_PRE = ST_AT["q"][0], ST_AT["wrench"][0], ST_AT["preload"][0]
-ST_HAS_W, ST_HAS_PRE, ST_WANT_FORCE = ST_AT["has_wrench"][0], ST_AT["has_preload"][0], ST_AT["want_force"][0]
-ST_STATUS = ST_AT["status"][0]
-ST_K_O, ST_K_TOOL, ST_C_TOOL = ST_AT["K_o"][0], ST_AT["K_tool"][0], ST_AT["C_tool"][0]
-ST_LOAD, ST_EFF, ST_DEFL, ST_TIP = ST_AT["load_term"][0], ST_AT["efforts"][0], ST_AT["deflection"][0], ST_AT["tip"][0]
-ST_MIN_K, ST_DIR, ST_FORCE_K, ST_FORCE_DIR = (ST_AT["min_k"][0], ST_AT["direction"][0], ST_AT["force_k"][0],
-                                              ST_AT["force_direction"][0])
-#: status: the first check a pose failed (inverse_chain's input checks, then J's regularity, then the outputs').
-ST_OK, ST_BAD_Q, ST_BAD_WRENCH, ST_LEG, ST_SINGULAR, ST_NONFINITE = 0, 1, 2, 3, 4, 5
 
 
+@warm_with((A2, A1, A2))
 @kernel
 def sym_eig3(M, lam, V):
     """The eigenvalues lam (3, ascending) and unit eigenvectors (the columns of V, 3x3) of the symmetric part of the
@@ -113,6 +84,7 @@ def sym_eig3(M, lam, V):
         lam[j] = A[j, j]
 
 
+@warm_with((A2, INT, A1, INT))
 @kernel
 def signed_into(V, j, out, at):
     """out[at:at + 3] = column j of V, with its largest component (the first of equal ones) positive."""
@@ -125,6 +97,7 @@ def signed_into(V, j, out, at):
         out[at + k] = sign * V[k, j]
 
 
+@warm_with((A2, A1, INT, A1, A2))
 @kernel
 def force_figure_into(C, out, at, lam, V):
     """out[at] = 1 / the largest eigenvalue of sym(C[0:3, 0:3]) (the smallest's when that is <= 0: unstable),
@@ -205,8 +178,8 @@ def _tip_columns(M, r):
 
 @kernel
 def figures_into(G, k, d0, d1, d2, q, R, o, e, legs, J, io):
-    """Every output field of io (ST_*) from one pose's chain terms; returns the status (ST_OK, ST_BAD_WRENCH,
-    ST_SINGULAR: the figures NaN, or ST_NONFINITE: some output not finite)."""
+    """Every output field of io (ST_*) from one pose's chain terms; returns the status (STIFF_OK, STIFF_BAD_WRENCH,
+    STIFF_SINGULAR: the figures NaN, or STIFF_NONFINITE: some output not finite)."""
     scratch = np.empty(3 + 6 + 6 + 6 + 36 + 36 + 3 + 9)
     r, W, rhs, f = scratch[0:3], scratch[3:9], scratch[9:15], scratch[15:21]
     Jt, Ji = scratch[21:57].reshape((6, 6)), scratch[57:93].reshape((6, 6))
@@ -219,7 +192,7 @@ def figures_into(G, k, d0, d1, d2, q, R, o, e, legs, J, io):
     for a in range(6):
         W[a] = io[ST_W + a] if has_w else 0.0
         if not math.isfinite(W[a]):
-            return ST_BAD_WRENCH
+            return STIFF_BAD_WRENCH
     rhs[0], rhs[1], rhs[2] = -W[0], -W[1], -W[2]         # -[F; T + r x F]: the load about o
     rhs[3] = -(W[3] + (r[1] * W[2] - r[2] * W[1]))
     rhs[4] = -(W[4] + (r[2] * W[0] - r[0] * W[2]))
@@ -229,7 +202,7 @@ def figures_into(G, k, d0, d1, d2, q, R, o, e, legs, J, io):
         for a in range(ST_K_O, end):                     # no figure but the tip
             if not ST_TIP <= a < ST_TIP + 3:
                 io[a] = math.nan
-        return ST_SINGULAR
+        return STIFF_SINGULAR
     K = io[ST_K_O:ST_K_O + 36].reshape((6, 6))
     Kt = io[ST_K_TOOL:ST_K_TOOL + 36].reshape((6, 6))
     C = io[ST_C_TOOL:ST_C_TOOL + 36].reshape((6, 6))
@@ -292,10 +265,11 @@ def figures_into(G, k, d0, d1, d2, q, R, o, e, legs, J, io):
         force_figure_into(C, io, ST_FORCE_K, lam, V)
     for a in range(ST_K_O, end):
         if not math.isfinite(io[a]):
-            return ST_NONFINITE
-    return ST_OK
+            return STIFF_NONFINITE
+    return STIFF_OK
 
 
+@warm_with((RO1, RO1, FLOAT, FLOAT, FLOAT, A1))
 @kernel
 def stiffness_pose(G, k, d0, d1, d2, io):
     """One pose from io[ST_Q] up: inverse_chain's input checks (finite q, |alpha|, |beta| < HALF_PI_DOMAIN), the
@@ -303,15 +277,15 @@ def stiffness_pose(G, k, d0, d1, d2, io):
     q = io[ST_Q:ST_Q + 5]
     for j in range(5):
         if not math.isfinite(q[j]):
-            io[ST_STATUS] = ST_BAD_Q
-            return ST_BAD_Q
+            io[ST_STATUS] = STIFF_BAD_Q
+            return STIFF_BAD_Q
     if not (abs(q[0]) < HALF_PI_DOMAIN and abs(q[1]) < HALF_PI_DOMAIN):
-        io[ST_STATUS] = ST_BAD_Q
-        return ST_BAD_Q
+        io[ST_STATUS] = STIFF_BAD_Q
+        return STIFF_BAD_Q
     R, o, e, a, legs, delta, line = pose_scratch()
     if pose_terms(G, q, R, o, e, a, legs, delta, line) != 0:
-        io[ST_STATUS] = ST_LEG
-        return ST_LEG
+        io[ST_STATUS] = STIFF_LEG
+        return STIFF_LEG
     J = np.empty((6, 6))
     jacobian_rows(q, e, delta, line, J)
     status = figures_into(G, k, d0, d1, d2, q, R, o, e, legs, J, io)
@@ -319,6 +293,7 @@ def stiffness_pose(G, k, d0, d1, d2, io):
     return status
 
 
+@warm_with((RO1, RO1, FLOAT, FLOAT, FLOAT, A1, A1))
 @kernel
 def stiffness_chain(G, k, d0, d1, d2, cx, io):
     """One pose that the inverse chain has solved (its buffer cx, CX_*: q, R, o, e, legs, J): figures_into.
@@ -330,6 +305,7 @@ def stiffness_chain(G, k, d0, d1, d2, cx, io):
     return status
 
 
+@warm_with((RO1, RO1, FLOAT, FLOAT, FLOAT, A2))
 @batch_kernel
 def stiffness_poses(G, k, d0, d1, d2, io):
     """stiffness_pose for every row of io (n, ST_SIZE), in parallel."""
@@ -337,6 +313,7 @@ def stiffness_poses(G, k, d0, d1, d2, io):
         stiffness_pose(G, k, d0, d1, d2, io[n])
 
 
+@warm_with((RO1, RO1, FLOAT, FLOAT, FLOAT, A3, A2, A3, A2, A3, A2))
 @kernel
 def figures_rows(G, k, d0, d1, d2, R, o, e, legs, J, io):
     """figures_into for every row of io (n, ST_SIZE) from given chain terms (R, o, e (n, 3, 3), legs (n, 3), J
@@ -346,6 +323,7 @@ def figures_rows(G, k, d0, d1, d2, R, o, e, legs, J, io):
         row[ST_STATUS] = figures_into(G, k, d0, d1, d2, row[ST_Q:ST_Q + 5], R[n], o[n], e[n], legs[n], J[n], row)
 
 
+@warm_with((FLOAT, A2, A3, A3, A2, A2, A3))
 @kernel
 def load_terms(E, q, J, e, legs, f, L):
     """load_term_into for n poses: q (n, 5), J (n, 6, 6), e (n, 3, 3), legs (n, 3), f (n, 6) -> L (n, 6, 6)."""
