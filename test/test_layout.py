@@ -19,7 +19,7 @@ pytestmark = pytest.mark.core
 
 #: The offsets as the kernels were written against them (before the declarations made them).
 PINNED = {
-    "G": dict(E=0, e=1, L=2, l=3, A=4, M=13),
+    "G": dict(BASE_RADIUS=0, PLATFORM_RADIUS=1, BASE_SIDE=2, PLATFORM_SIDE=3, A=4, M=13),
     "D": dict(GRAVITY=0, P_MASS=3, P_COM=4, P_INERTIA=7, L_MASS=13, L_COM=14, L_IT=15, L_IA=16, U_MASS=17, U_COM=18,
               U_IT=19, U_IA=20, ON=21, SIZE=22),
     "DS": dict(M=0, MC=25, H=30, G=36, SIZE=42),

@@ -77,7 +77,7 @@ def forward_displacement(geom: Geometry, actuators: ArrayLike) -> ForwardSolutio
     q, up = np.empty((n, MAX_SOLUTIONS, 5)), np.empty((n, MAX_SOLUTIONS), bool)
     count, status = np.empty(n, np.int64), np.empty(n, np.int64)
     if n == 1 and lead == ():                        # one call: no parallel loop, light packing
-        code, c = kernel.forward_modes(geom.packed, af[0], q[0], up[0])
+        code, c = kernel.assembly_modes(geom.packed, af[0], q[0], up[0])
         real = _FIRST[c]
         upright = real & up[0]
         nu = int(np.count_nonzero(upright))

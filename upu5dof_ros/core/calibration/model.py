@@ -108,7 +108,7 @@ class CalibratedModel(Rebuilt):
         """Every assembly mode for readings (5,) = (r1, r2, r3, alpha, lambda)."""
         act = _readings(readings)
         out = np.empty((MAX_SOLUTIONS, CF_SIZE))
-        code, n = kernel.forward_modes(self.geometry.packed, self.packed, act, out)
+        code, n = kernel.calibrated_modes(self.geometry.packed, self.packed, act, out)
         return _modes(out[:n], STATUSES[code])
 
     def track(self, readings: ArrayLike, passive: ArrayLike) -> Optional[CalibratedModes]:

@@ -56,7 +56,7 @@ def measured_mode(model: CalibratedModel, mode: ForwardMode, readings: NDArray[n
 
 
 #: Why a calibrated target has no statics (the same words on every path).
-SINGULAR_CLOSURE = "the calibrated machine's SPS closure is singular at this pose: efforts undefined"
+SINGULAR_STATICS = "the calibrated machine's SPS closure is singular at this pose: efforts undefined"
 
 
 def pose_set_notes(geom, policy: str, tolerance: float, position_residual: float, orientation_residual: float
@@ -103,12 +103,12 @@ class CalibratedPoseSolver:
         """The notes of an equivalent_pose result (layout.EQ_*; CalibrationError when it failed or the policy
         refuses it)."""
         code = int(out[layout.EQ_CODE])
-        if code == layout.EQUIV_NO_IK:                      # the kernel also says so for a non-finite result
+        if code == layout.TARGET_NO_IK:                      # the kernel also says so for a non-finite result
             raise CalibrationError("calibrated IK did not converge for this pose (far outside the workspace?)")
-        if code == layout.EQUIV_NO_NOMINAL:
+        if code == layout.TARGET_NO_NOMINAL:
             raise CalibrationError("the nominal machine has no upright pose for these calibrated readings")
-        if code == layout.EQUIV_SINGULAR:
-            raise CalibrationError(SINGULAR_CLOSURE)
+        if code == layout.TARGET_SINGULAR:
+            raise CalibrationError(SINGULAR_STATICS)
         return pose_set_notes(self.geom, self.policy, self.tolerance, float(out[layout.EQ_RES_POS]),
                               float(out[layout.EQ_RES_ROT]))
 
@@ -157,7 +157,7 @@ class CalibratedPoseSolver:
         if wrench is None or sol.status != layout.CHAIN_OK:
             return
         if eq.jacobian is None:
-            raise CalibrationError(SINGULAR_CLOSURE)
+            raise CalibrationError(SINGULAR_STATICS)
         sol.replace_static_efforts(-eq.jacobian.T @ np.asarray(wrench, dtype=np.float64))
 
     def solve(self, position, quaternion, twist=None, accel=None, wrench=None):
@@ -174,12 +174,12 @@ class CalibratedPoseSolver:
         extra, out = np.empty(layout.EQ_SIZE), np.empty(layout.CX_SIZE)
         ik_kernel.calibrated_inverse_chain(self.geom.packed, self.model.packed, inp, extra, out)
         code = extra[layout.EQ_CODE]
-        if code == layout.EQUIV_OK:                                      # on the pose set, within tolerance
+        if code == layout.TARGET_OK:                                      # on the pose set, within tolerance
             return self.inner.solution_of(out, inp)
-        if code == layout.EQUIV_BAD_INPUT:
+        if code == layout.TARGET_BAD_INPUT:
             self.equivalent(position, quaternion, None)                  # the validators say why
             raise CalibrationError("calibrated IK refused this target")
-        notes = self._judge(extra)              # raises why it failed, or the policy's verdict on EQUIV_OFF_SET
+        notes = self._judge(extra)              # raises why it failed, or the policy's verdict on TARGET_OFF_SET
         sol = self.inner.solution_of(out, inp)
         sol.notes.extend(notes)
         return sol

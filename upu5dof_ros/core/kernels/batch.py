@@ -10,7 +10,7 @@ import numpy as np
 from .equations import (pose_scratch, jacobian_rows, origin_into, pose_distance, pose_terms, q_from_position_quaternion,
                         quaternion_from_q, rotation_into, velocity_bias)
 from .chains import inverse_chain as one_inverse_chain
-from .forward import eliminant, forward_modes, leg_coefficients
+from .forward import assembly_modes, eliminant, leg_coefficients
 from .jit import A1, A2, A3, B2, BOOL, FLOAT, I1, RO1, RO2, RO3, batch_kernel, prange, warm_with
 from .linalg6 import affine_into, condition_number, mat_vec_into, solve_square
 
@@ -54,7 +54,7 @@ def condition(e, J, out):
 @batch_kernel
 def forward(G, act, q, upright, count, status):
     for n in prange(act.shape[0]):
-        status[n], count[n] = forward_modes(G, act[n], q[n], upright[n])
+        status[n], count[n] = assembly_modes(G, act[n], q[n], upright[n])
 
 
 @warm_with((A2, A2))

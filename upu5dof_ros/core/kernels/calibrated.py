@@ -26,7 +26,7 @@ from . import forward as nominal
 from .jit import A1, A2, A3, FLOAT, RO1, kernel, warm_with
 from .layout import (CAL_ALPHA, CAL_AXES, CAL_BASE_BALLS, CAL_HOME_BALLS, CAL_HOME_R, CAL_HOME_T, CAL_LAMBDA,
                      CAL_OFFSETS, CAL_POINTS, CAL_R2, CAL_THETA2, CAL_THETA3, CF_POS, CF_QUAT, CF_THETA, CF_UPRIGHT,
-                     G_A, G_E, G_M)
+                     G_A, G_BASE_RADIUS, G_M)
 from .rotations import matrix_from_axis_angle, quaternion_from_matrix
 
 
@@ -229,7 +229,7 @@ def nominal_passive(G, q):
     theta3 = beta - theta2."""
     R, o = np.empty((3, 3)), np.empty(3)
     equations.rotation_into(q, R)
-    equations.origin_into(G[G_E], q, o)
+    equations.origin_into(G[G_BASE_RADIUS], q, o)
     d = np.empty(3)
     for a in range(3):
         s = o[a] - G[G_A + 3 + a]
@@ -244,7 +244,7 @@ def nominal_passive(G, q):
 
 @kernel
 def write_mode(cal, RG, tG, theta, upright, row):
-    """One row of forward_modes' output (layout.CF_*) from the chain at a solution."""
+    """One row of calibrated_modes' output (layout.CF_*) from the chain at a solution."""
     pos, RT, quat = np.empty(3), np.empty((3, 3)), np.empty(4)
     frame_pose(cal, RG, tG, pos, RT)
     quaternion_from_matrix(RT, quat)
@@ -258,7 +258,7 @@ def write_mode(cal, RG, tG, theta, upright, row):
 
 @warm_with((RO1, RO1, A1, A2))
 @kernel
-def forward_modes(G, cal, act, out):
+def calibrated_modes(G, cal, act, out):
     """Every assembly mode of the calibrated machine for readings act (5,) into out (6, CF_SIZE), in the order of
     the nominal modes they start from (kernels.forward on the joint values: readings + offsets), or from a grid
     of passive angles (upright modes) when none of those leads to one. Returns (FK_OK when a mode was found, else
@@ -267,7 +267,7 @@ def forward_modes(G, cal, act, out):
     for a in range(5):
         true_act[a] = act[a] + cal[CAL_OFFSETS + a]
     qn, up = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, np.bool_)
-    code, count = nominal.forward_modes(G, true_act, qn, up)
+    code, count = nominal.assembly_modes(G, true_act, qn, up)
     j, RG, tG, W, P = np.empty(5), np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
     theta = np.empty(2)
     n = 0
@@ -306,7 +306,7 @@ def forward_modes(G, cal, act, out):
 @kernel
 def track_mode(cal, act, theta, row):
     """The calibrated mode nearest the previous passive angles theta (2,) (Newton from them, in place), into row.
-    Returns False when Newton did not converge (the caller falls back to forward_modes)."""
+    Returns False when Newton did not converge (the caller falls back to calibrated_modes)."""
     j, RG, tG, W, P = np.empty(5), np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
     return track_mode_into(cal, act, theta, row, j, RG, tG, W, P)
 

@@ -19,8 +19,8 @@ from .jit import A1, A2, RO1, kernel, warm_with
 from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CAL_THETA2, CAL_THETA3, CI_POS, CI_POSE_TOL,
                      CI_QUAT, CI_W, CX_EFF, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CLOSURE, EQ_CODE, EQ_ITERATIONS,
                      EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q, EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_THETA,
-                     EQUIV_BAD_INPUT, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_OFF_SET, EQUIV_OK, EQUIV_SINGULAR, G_A, G_E,
-                     G_M, G_e)
+                     TARGET_BAD_INPUT, TARGET_NO_IK, TARGET_NO_NOMINAL, TARGET_OFF_SET, TARGET_OK, TARGET_SINGULAR,
+                     G_A, G_BASE_RADIUS, G_M, G_PLATFORM_RADIUS)
 from .linalg6 import solve_square
 from .rotations import quaternion_from_matrix, rotvec_from_matrix, unit_quaternion_into
 from .simulate import pose_from_actuators
@@ -48,18 +48,19 @@ def inverse_pose(G, cal, pos, quat, out, J):
     passive angles, EQ_ITERATIONS, and EQ_CLOSURE the closure's determinant ratio there, with the actuator Jacobian
     into J (6x5; kernels.calibrated_motion.actuator_jacobian, not written when the ratio is 0). Returns the iterations,
     -1 when it did not converge."""
-    e = G[G_e]
+    e = G[G_PLATFORM_RADIUS]
     x, y, z, w = quat[0], quat[1], quat[2], quat[3]
     Rt = np.empty((3, 3))
     Rt[0, 0], Rt[0, 1], Rt[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
     Rt[1, 0], Rt[1, 1], Rt[1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
     Rt[2, 0], Rt[2, 1], Rt[2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-    alpha, beta, lam, yo, zo, _ = equations.q_from_position_quaternion(G[G_E], pos[0], pos[1], pos[2], x, y, z, w)
+    alpha, beta, lam, yo, zo, _ = equations.q_from_position_quaternion(G[G_BASE_RADIUS], pos[0], pos[1], pos[2],
+                                                                       x, y, z, w)
     q0 = np.array([alpha, beta, lam, yo, zo])
     theta2, theta3 = nominal_passive(G, q0)
     R, o = np.empty((3, 3)), np.empty(3)
     equations.rotation_into(q0, R)
-    equations.origin_into(G[G_E], q0, o)
+    equations.origin_into(G[G_BASE_RADIUS], q0, o)
     r2 = 0.0
     for a in range(3):
         s = o[a]
@@ -160,31 +161,32 @@ def equivalent_pose(G, cal, pos, quat, out, J):
     IK's part (inverse_pose; J its actuator Jacobian), then the nominal q, position and quaternion. The nominal
     pose: Newton on the nominal legs from the reached pose's Z-X-Y decomposition
     (kernels.simulate.pose_from_actuators), or, if that fails, the upright nominal mode nearest it.
-    Returns EQUIV_OK, EQUIV_NO_IK (calibrated IK did not converge) or EQUIV_NO_NOMINAL (no upright nominal
+    Returns TARGET_OK, TARGET_NO_IK (calibrated IK did not converge) or TARGET_NO_NOMINAL (no upright nominal
     mode)."""
     if inverse_pose(G, cal, pos, quat, out, J) < 0:
-        return EQUIV_NO_IK
+        return TARGET_NO_IK
     act, p_out = out[EQ_ACT:EQ_ACT + 5], out[EQ_POS:EQ_POS + 3]
     qn = np.empty(5)
     qn[0], qn[1], qn[2], qn[3], qn[4], _ = equations.q_from_position_quaternion(
-        G[G_E], p_out[0], p_out[1], p_out[2], out[EQ_QUAT], out[EQ_QUAT + 1], out[EQ_QUAT + 2], out[EQ_QUAT + 3])
+        G[G_BASE_RADIUS], p_out[0], p_out[1], p_out[2], out[EQ_QUAT], out[EQ_QUAT + 1], out[EQ_QUAT + 2],
+        out[EQ_QUAT + 3])
     R, o, e, a_, legs, delta, line = equations.pose_scratch()
     if not pose_from_actuators(G, act, qn, R, o, e, a_, legs, delta, line):
         modes, up = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, np.bool_)
-        _, count = nominal.forward_modes(G, act, modes, up)
+        _, count = nominal.assembly_modes(G, act, modes, up)
         best, best_d = -1, 1e300
         for m in range(count):
             if not up[m]:
                 continue
-            equations.origin_into(G[G_E], modes[m], o)
+            equations.origin_into(G[G_BASE_RADIUS], modes[m], o)
             d = (o[0] - p_out[0]) ** 2 + (o[1] - p_out[1]) ** 2 + (o[2] - p_out[2]) ** 2
             if d < best_d:
                 best, best_d = m, d
         if best < 0:
-            return EQUIV_NO_NOMINAL
+            return TARGET_NO_NOMINAL
         for a in range(5):
             qn[a] = modes[best, a]
-    equations.origin_into(G[G_E], qn, o)
+    equations.origin_into(G[G_BASE_RADIUS], qn, o)
     for a in range(5):
         out[EQ_Q + a] = qn[a]
     for a in range(3):
@@ -192,8 +194,8 @@ def equivalent_pose(G, cal, pos, quat, out, J):
     x, y, z, w = equations.quaternion_from_q(qn)
     out[EQ_NOM_QUAT], out[EQ_NOM_QUAT + 1], out[EQ_NOM_QUAT + 2], out[EQ_NOM_QUAT + 3] = x, y, z, w
     if not finite_span(out, 0, EQ_CODE):
-        return EQUIV_NO_IK
-    return EQUIV_OK
+        return TARGET_NO_IK
+    return TARGET_OK
 
 
 @warm_with((RO1, RO1, A1, A1, A1))
@@ -205,13 +207,13 @@ def calibrated_inverse_chain(G, cal, inp, extra, out):
     actuator Jacobian (W on the platform at the measured frame's origin), and the total changes by as much. One
     call per target of the inverse node (out all zero when the equivalent pose failed: EQ_CODE says why)."""
     if not unit_target(inp[CI_POS:CI_QUAT + 4]):
-        extra[EQ_CODE] = EQUIV_BAD_INPUT              # the caller says why
+        extra[EQ_CODE] = TARGET_BAD_INPUT              # the caller says why
         out[:] = 0.0
         return
     J = np.empty((6, 5))
     code = equivalent_pose(G, cal, inp[CI_POS:CI_POS + 3], inp[CI_QUAT:CI_QUAT + 4], extra, J)
     extra[EQ_CODE] = code
-    if code != EQUIV_OK:
+    if code != TARGET_OK:
         out[:] = 0.0
         return
     for a in range(3):
@@ -219,12 +221,12 @@ def calibrated_inverse_chain(G, cal, inp, extra, out):
     for a in range(4):
         inp[CI_QUAT + a] = extra[EQ_NOM_QUAT + a]
     inverse_chain(G, inp, out)
-    if max(extra[EQ_RES_POS], extra[EQ_RES_ROT] * G[G_e]) > inp[CI_POSE_TOL]:
-        extra[EQ_CODE] = EQUIV_OFF_SET
+    if max(extra[EQ_RES_POS], extra[EQ_RES_ROT] * G[G_PLATFORM_RADIUS]) > inp[CI_POSE_TOL]:
+        extra[EQ_CODE] = TARGET_OFF_SET
     if out[CX_STATUS] != 0:
         return
     if extra[EQ_CLOSURE] == 0.0:
-        extra[EQ_CODE] = EQUIV_SINGULAR
+        extra[EQ_CODE] = TARGET_SINGULAR
         return
     for k in range(5):
         s = 0.0

@@ -15,17 +15,18 @@ from .equations import (pose_scratch, jacobian_rows, pose_terms, q_from_position
 from .dynamics import dynamic_efforts
 from .forward import track_modes
 from .jit import A1, BOOL, INT, RO1, kernel, warm_with
-from .layout import (CHAIN_ACCEL, CHAIN_DOMAIN, CHAIN_LEG, CHAIN_NONFINITE_A, CHAIN_NONFINITE_POS, CHAIN_NONFINITE_Q,
-                     CHAIN_NONFINITE_QUAT, CHAIN_NONFINITE_RESULT, CHAIN_NONFINITE_V, CHAIN_NONFINITE_W, CHAIN_POSE,
-                     CHAIN_TWIST, CI_A, CI_ACCEL_GIVEN, CI_ACCEL_TOL, CI_CHECK_LIMITS, CI_FROM_POSE, CI_LIMITS,
-                     CI_MASS, CI_POS, CI_POSE_TOL, CI_PROJECT, CI_Q, CI_QUAT, CI_TWIST_TOL, CI_V, CI_W, CX_A, CX_ACC,
-                     CX_ACCEL_PROJECTED, CX_ACCEL_RES, CX_ACT, CX_AIN, CX_COND, CX_CWRENCH, CX_DELTA, CX_DET, CX_E,
-                     CX_EFF, CX_GRAVITY, CX_INERTIAL, CX_INSIDE, CX_J, CX_LEGS, CX_LINE, CX_O, CX_POSE_PROJECTED,
-                     CX_POSE_RES, CX_Q, CX_R, CX_RATES, CX_RATIO, CX_SIZE, CX_STATIC, CX_STATUS, CX_TWIST_PROJECTED,
-                     CX_TWIST_RES, CX_V, D_ON, D_SIZE, FC_INVALID_ACTUATORS, FC_INVALID_RATES, FC_NONFINITE_RESULT,
-                     FC_VALID, FIN_ACCELS, FIN_ACT, FIN_HAS_ACCELS, FIN_HAS_RATES, FIN_LIMITS, FIN_PREV, FIN_RATES,
-                     FM_ACCEL, FM_COND, FM_DET, FM_POS, FM_SIZE, FM_STATUS, FM_TWIST, FX_BEST, FX_COUNT, FX_INSIDE,
-                     FX_JUMP, FX_MODES, FX_MOTION, FX_QUAT, FX_SIZE, FX_STATUS, FX_UPRIGHT, FX_VALID, G_E, G_e,
+from .layout import (CHAIN_ACCEL, CHAIN_DOMAIN, CHAIN_LEG, CHAIN_NONFINITE_A, CHAIN_NONFINITE_POS,
+                     CHAIN_NONFINITE_Q, CHAIN_NONFINITE_QUAT, CHAIN_NONFINITE_RESULT, CHAIN_NONFINITE_V,
+                     CHAIN_NONFINITE_W, CHAIN_POSE, CHAIN_TWIST, CI_A, CI_ACCEL_GIVEN, CI_ACCEL_TOL,
+                     CI_CHECK_LIMITS, CI_FROM_POSE, CI_LIMITS, CI_MASS, CI_POS, CI_POSE_TOL, CI_PROJECT, CI_Q,
+                     CI_QUAT, CI_TWIST_TOL, CI_V, CI_W, CX_A, CX_ACC, CX_ACCEL_PROJECTED, CX_ACCEL_RES, CX_ACT,
+                     CX_AIN, CX_COND, CX_CWRENCH, CX_DELTA, CX_DET, CX_E, CX_EFF, CX_GRAVITY, CX_INERTIAL,
+                     CX_INSIDE, CX_J, CX_LEGS, CX_LINE, CX_O, CX_POSE_PROJECTED, CX_POSE_RES, CX_Q, CX_R, CX_RATES,
+                     CX_RATIO, CX_SIZE, CX_STATIC, CX_STATUS, CX_TWIST_PROJECTED, CX_TWIST_RES, CX_V, D_ON, D_SIZE,
+                     FC_INVALID_ACTUATORS, FC_INVALID_RATES, FC_NONFINITE_RESULT, FC_VALID, FIN_ACCELS, FIN_ACT,
+                     FIN_HAS_ACCELS, FIN_HAS_RATES, FIN_LIMITS, FIN_PREV, FIN_RATES, FM_ACCEL, FM_COND, FM_DET,
+                     FM_POS, FM_SIZE, FM_STATUS, FM_TWIST, FX_BEST, FX_COUNT, FX_INSIDE, FX_JUMP, FX_MODES,
+                     FX_MOTION, FX_QUAT, FX_SIZE, FX_STATUS, FX_UPRIGHT, FX_VALID, G_BASE_RADIUS, G_PLATFORM_RADIUS,
                      MOTION_SINGULAR_VELOCITY)
 from .linalg6 import affine_into, condition_number, mat_vec_into, solve_square
 
@@ -69,7 +70,7 @@ def inverse_chain(G, inp, out):
             out[CX_STATUS] = CHAIN_NONFINITE_QUAT
             return
         q[0], q[1], q[2], q[3], q[4], res = q_from_position_quaternion(
-            G[G_E], inp[CI_POS], inp[CI_POS + 1], inp[CI_POS + 2], inp[CI_QUAT], inp[CI_QUAT + 1],
+            G[G_BASE_RADIUS], inp[CI_POS], inp[CI_POS + 1], inp[CI_POS + 2], inp[CI_QUAT], inp[CI_QUAT + 1],
             inp[CI_QUAT + 2], inp[CI_QUAT + 3])
         out[CX_POSE_RES] = res
         if abs(res) > inp[CI_POSE_TOL]:              # off the constraint: Xo is recomputed, or rejected
@@ -131,7 +132,7 @@ def inverse_chain(G, inp, out):
         dynamic_efforts(inp[CI_MASS:CI_MASS + D_SIZE], R, e, delta, legs, J, V, A, alpha_rate, ain[3], fi, fg)
         for i in range(6):
             f[i] += fg[i] + fi[i]
-    out[CX_COND] = condition_number(G[G_e], J)
+    out[CX_COND] = condition_number(G[G_PLATFORM_RADIUS], J)
     for i in range(3):
         for k in range(3):
             out[CX_R + 3 * i + k] = R[i, k]
@@ -175,7 +176,7 @@ def forward_motion(G, q, rates, accels, has_rates, has_accels, out):
     J = np.empty((6, 6))
     pose_terms(G, q, R, o, e, a, legs, delta, line)
     jacobian_rows(q, e, delta, line, J)
-    out[FM_COND] = condition_number(G[G_e], J)
+    out[FM_COND] = condition_number(G[G_PLATFORM_RADIUS], J)
     for k in range(3):
         out[FM_POS + k] = o[k]
     if not (has_rates or has_accels):

@@ -15,7 +15,7 @@ from .distance import segment_box, segment_segment_xyz, segment_triangle, triang
 from .equations import origin_into, rotation_into
 from .buffer import Buffer
 from .jit import A1, A2, I1, RI2, RO1, batch_kernel, kernel, prange, warm_with
-from .layout import G_A, G_E, G_M
+from .layout import G_A, G_BASE_RADIUS, G_M
 
 
 #: The packed bodies (core.clearance.Bodies.packed): per-leg values (legs 1, 2, 3) first, metres throughout.
@@ -81,7 +81,7 @@ def place_bodies(G, q, B, W):
     R = W[W_ROT:W_ROT + 9].reshape((3, 3))
     o = W[W_ORIGIN:W_ORIGIN + 3]
     rotation_into(q, R)
-    origin_into(G[G_E], q, o)
+    origin_into(G[G_BASE_RADIUS], q, o)
     tp, tb = B[B_PLAT_T], B[B_BASE_T]
     status = 0
     for i in range(3):

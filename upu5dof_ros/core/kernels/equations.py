@@ -13,7 +13,7 @@ import numpy as np
 
 from ..constants import MIN_LEG
 from .jit import A1, A2, FLOAT, kernel, warm_with
-from .layout import G_A, G_E, G_M
+from .layout import G_A, G_BASE_RADIUS, G_M
 
 
 
@@ -59,8 +59,8 @@ def pose_terms(G, q, R, o, e, a, legs, delta, line):
     """
     rotation_into(q, R)
     ca, sa, cb = math.cos(q[0]), math.sin(q[0]), math.cos(q[1])
-    K = G[G_E] - q[3]
-    origin_into(G[G_E], q, o)
+    K = G[G_BASE_RADIUS] - q[3]
+    origin_into(G[G_BASE_RADIUS], q, o)
     code = 0
     for i in range(3):
         mx, my, mz = G[G_M + 3 * i], G[G_M + 3 * i + 1], G[G_M + 3 * i + 2]
@@ -122,7 +122,7 @@ def velocity_bias(G, q, e, delta, legs, line, V, out):
                   + (va0 * va0 + va1 * va1 + va2 * va2 - dv * dv) / legs[i])
     ca, sa, cb, sb = math.cos(q[0]), math.sin(q[0]), math.cos(q[1]), math.sin(q[1])
     tb = sb / cb
-    K = G[G_E] - q[3]
+    K = G[G_BASE_RADIUS] - q[3]
     ad = sa * tb * w0 - ca * tb * w1 + w2                                   # alpha_dot, beta_dot (Eq. 10d)
     bd = ca * w0 + sa * w1
     s = sa * w0 - ca * w1

@@ -17,7 +17,7 @@ from ..constants import (CIRCLE_TOL, CONTINUUM_TOL, FK_CONTINUUM, FK_DEPENDENT, 
                          FK_NEWTON_STOP, FK_NONE, FK_OK, FK_SAMPLES, HALF_PI_DOMAIN, MAX_SOLUTIONS, ROUND_TRIP_TOL,
                          SAME_MODE)
 from .equations import pose_scratch, pose_distance, pose_terms
-from .layout import G_A, G_E, G_L, G_M, G_e, G_l
+from .layout import G_A, G_BASE_RADIUS, G_BASE_SIDE, G_M, G_PLATFORM_RADIUS, G_PLATFORM_SIDE
 from .jit import A1, A2, B1, RO1, kernel, warm_with
 
 
@@ -35,7 +35,8 @@ def leg_coefficients(G, act, C):
         m1 = G[G_M + 3 * i + 1] - G[G_M + 4]
         m2 = G[G_M + 3 * i + 2] - G[G_M + 5]
         px, py, pz = cl * m0 + sl * m2, m1, -sl * m0 + cl * m2
-        C[n, 0] = G[G_L] * G[G_L] + r2 * r2 + G[G_l] * G[G_l] - act[i] * act[i] + 2.0 * Bx * px
+        C[n, 0] = (G[G_BASE_SIDE] * G[G_BASE_SIDE] + r2 * r2 + G[G_PLATFORM_SIDE] * G[G_PLATFORM_SIDE] - act[i] * act[i]
+                   + 2.0 * Bx * px)
         C[n, 1], C[n, 2] = 2.0 * By * py, -2.0 * By * pz
         C[n, 3], C[n, 4], C[n, 5] = 2.0 * r2 * By, 2.0 * r2 * py, -2.0 * r2 * pz
         C[n, 6], C[n, 7] = 2.0 * r2 * pz, 2.0 * r2 * py
@@ -172,7 +173,7 @@ def _newton(C, beta, theta, tol):
 
 @warm_with((RO1, A1, A2, B1))
 @kernel
-def forward_modes(G, act, out_q, out_upright):
+def assembly_modes(G, act, out_q, out_upright):
     """Every real assembly mode of actuators act = (r1, r2, r3, alpha, lambda), sorted by beta, into out_q (6, 5)
     and out_upright (6,) (|beta| < pi/2: the pose domain). Returns (status code FK_*, number of modes)."""
     C = np.empty((2, 8))
@@ -253,10 +254,10 @@ def _keep_mode(G, act, beta, theta, leg_scale, q, pose, out_q, out_upright, coun
     beta = math.atan2(math.sin(beta), math.cos(beta))
     theta = math.atan2(math.sin(theta), math.cos(theta))
     # q from (beta, theta): o - A2 = rho u + h Z with o = a2 - e y(beta)
-    rho = act[1] * math.cos(theta) - G[G_e] * math.cos(beta)
+    rho = act[1] * math.cos(theta) - G[G_PLATFORM_RADIUS] * math.cos(beta)
     q[0], q[1], q[2] = act[3], beta, act[4]
-    q[3] = G[G_E] + math.cos(act[3]) * rho
-    q[4] = act[1] * math.sin(theta) - G[G_e] * math.sin(beta)
+    q[3] = G[G_BASE_RADIUS] + math.cos(act[3]) * rho
+    q[4] = act[1] * math.sin(theta) - G[G_PLATFORM_RADIUS] * math.sin(beta)
     if abs(math.cos(beta)) < 1e-12:                            # R4 || R1: Q (and so J) undefined
         return count
     pose_terms(G, q, R, o, e, a, legs, delta, line)            # round trip: r_i(q) must give the legs back
@@ -289,7 +290,7 @@ def nearest_upright(G, out_q, out_upright, count, previous):
     best, dist = -1, math.inf
     for s in range(count):
         if out_upright[s]:
-            d = pose_distance(G[G_e], out_q[s], previous)
+            d = pose_distance(G[G_PLATFORM_RADIUS], out_q[s], previous)
             if d < dist:
                 best, dist = s, d
     return best, dist
@@ -307,10 +308,10 @@ def actuators_valid(act):
 
 @kernel
 def track_modes(G, act, previous, out_q, out_upright):
-    """One call for a tracking node: validity, every mode (forward_modes) and the upright one nearest `previous`.
+    """One call for a tracking node: validity, every mode (assembly_modes) and the upright one nearest `previous`.
     Returns (valid, status code, number of modes, chosen index or -1, its distance)."""
     if not actuators_valid(act):
         return False, FK_NONE, 0, -1, math.inf
-    code, count = forward_modes(G, act, out_q, out_upright)
+    code, count = assembly_modes(G, act, out_q, out_upright)
     best, dist = nearest_upright(G, out_q, out_upright, count, previous)
     return True, code, count, best, dist

@@ -21,7 +21,7 @@ kernel's own scratch inside compiled code.
     SP_   simulator parameters                         SC_    simulator command row
     SO_   simulator output; SIM_ its status codes      JP_    jog parameters; JOG_ bits of what bound a step
     CAL_  calibrated machine (packed)                  CF_    calibrated forward mode row; MEASURED_ codes
-    EQ_   calibrated target as its equivalent nominal pose; EQUIV_ its codes
+    EQ_   calibrated target as its equivalent nominal pose; TARGET_ its codes
 The workspace-membership kernel's own options and status codes (MB_*) stay beside it in kernels/membership.py:
 core.membership is their only reader.
 """
@@ -30,10 +30,10 @@ from .buffer import Buffer
 
 # -- Packed geometry (Geometry.packed).
 G = Buffer("G", "packed geometry (Geometry.packed)")
-G_E = G.field("E", 1, "distance O-A_i (m)")
-G_e = G.field("e", 1, "distance o-a_i (m)")
-G_L = G.field("L", 1, "base triangle side (m)")
-G_l = G.field("l", 1, "platform triangle side (m)")
+G_BASE_RADIUS = G.field("BASE_RADIUS", 1, "distance O-A_i (m)")
+G_PLATFORM_RADIUS = G.field("PLATFORM_RADIUS", 1, "distance o-a_i (m)")
+G_BASE_SIDE = G.field("BASE_SIDE", 1, "base triangle side (m)")
+G_PLATFORM_SIDE = G.field("PLATFORM_SIDE", 1, "platform triangle side (m)")
 G_A = G.field("A", (3, 3), "base joints A_1..A_3 (rows, base frame, m)")
 G_M = G.field("M", (3, 3), "platform joints a_1^m..a_3^m (rows, platform frame, m)")
 G_SIZE = G.end()
@@ -218,7 +218,7 @@ CAL_SIZE = CAL.end()
 #: The chain's joint order: which actuator reading drives joints 0, 2 and 4 (joints 1 and 3 are passive).
 #: (Indices into the chain's joints, not offsets of the CAL buffer.)
 CAL_ALPHA, CAL_THETA2, CAL_R2, CAL_THETA3, CAL_LAMBDA = range(5)
-# -- Calibrated forward modes (kernels.calibrated.forward_modes), a row each.
+# -- Calibrated forward modes (kernels.calibrated.calibrated_modes), a row each.
 CF = Buffer("CF", "calibrated forward mode row")
 CF_THETA = CF.field("THETA", 2, "passive angles theta2, theta3")
 CF_POS = CF.field("POS", 3, "the measured frame's position")
@@ -229,7 +229,7 @@ CF_SIZE = CF.end()
 MEASURED_OK, MEASURED_NO_MODE, MEASURED_SINGULAR = 0, 1, 2
 # -- A target of the calibrated machine as its equivalent nominal pose (kernels.calibrated_ik.equivalent_pose).
 #    kernels.calibrated_ik.inverse_pose fills the calibrated IK's part (all but EQ_Q, EQ_NOM_*, EQ_CODE).
-#    EQUIV_OFF_SET: solved, but the target is off the calibrated 5-D pose set by more than the chain input's
+#    TARGET_OFF_SET: solved, but the target is off the calibrated 5-D pose set by more than the chain input's
 #    CI_POSE_TOL (the constraint policy decides: core.calibration.solver).
 EQ = Buffer("EQ", "calibrated target as its equivalent nominal pose")
 EQ_ACT = EQ.field("ACT", 5, "readings")
@@ -243,9 +243,9 @@ EQ_RES_ROT = EQ.field("RES_ROT", 1, "orientation residual (rad)")
 EQ_THETA = EQ.field("THETA", 2, "passive angles")
 EQ_ITERATIONS = EQ.field("ITERATIONS", 1, "Gauss-Newton iterations")
 EQ_CLOSURE = EQ.field("CLOSURE", 1, "the closure's determinant ratio (0: singular, no actuator Jacobian)")
-EQ_CODE = EQ.field("CODE", 1, "EQUIV_* code")
+EQ_CODE = EQ.field("CODE", 1, "TARGET_* code")
 EQ_SIZE = EQ.end()
-EQUIV_OK, EQUIV_NO_IK, EQUIV_NO_NOMINAL, EQUIV_BAD_INPUT, EQUIV_SINGULAR, EQUIV_OFF_SET = 0, 1, 2, 3, 4, 5
+TARGET_OK, TARGET_NO_IK, TARGET_NO_NOMINAL, TARGET_BAD_INPUT, TARGET_SINGULAR, TARGET_OFF_SET = 0, 1, 2, 3, 4, 5
 # -- One pose's stiffness (kernels.stiffness; core.stiffness is its reader). Matrices are 6x6 row-major, twists
 #    [v; w] and wrenches [F; T], SI. STIFF_* are its status codes (the first check a pose failed: inverse_chain's
 #    input checks, then J's regularity, then the outputs').

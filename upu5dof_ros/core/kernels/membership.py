@@ -22,7 +22,7 @@ import numpy as np
 
 from .equations import pose_scratch, jacobian_rows, pose_terms
 from .jit import A1, A2, B1, FLOAT, I1, INT, RO1, batch_kernel, kernel, prange, warm_with
-from .layout import G_A, G_E, G_e
+from .layout import G_A, G_BASE_RADIUS, G_PLATFORM_RADIUS
 from .linalg6 import condition_number
 
 #: Status of a position: inside (with a witness pose), outside (proved), undecided (the budget ran out).
@@ -100,10 +100,10 @@ def alphas_of_positions(E, points, alpha, defined):
 @kernel
 def member(G, L, O, p, w):
     """MB_INSIDE (w = a witness pose q), MB_OUTSIDE (proved) or MB_UNDECIDED for position p; L = Limits.packed."""
-    alpha, defined = alpha_of_position(G[G_E], p)
+    alpha, defined = alpha_of_position(G[G_BASE_RADIUS], p)
     if not defined or not (L[2] <= alpha <= L[3]):
         return MB_OUTSIDE
-    e = G[G_e]
+    e = G[G_PLATFORM_RADIUS]
     lip = np.empty(MB_N_CONSTRAINTS)
     for i in range(3):
         dx, dy, dz = p[0] - G[G_A + 3 * i], p[1] - G[G_A + 3 * i + 1], p[2] - G[G_A + 3 * i + 2]
@@ -188,14 +188,14 @@ def beta_condition(G, L, O, q, n_lambda, g, pose, J, ok):
     R, o, e, a, legs, delta, line = pose
     pose_terms(G, q, R, o, e, a, legs, delta, line)
     jacobian_rows(q, e, delta, line, J)
-    return condition_number(G[G_e], J)
+    return condition_number(G[G_PLATFORM_RADIUS], J)
 
 
 @kernel
 def best_condition(G, L, O, p, n_beta, n_lambda):
     """Smallest condition number of J over feasible configurations at position p: on each of n_beta betas, the
     middle one of the feasible samples among n_lambda lambdas (inf when none is feasible)."""
-    alpha, defined = alpha_of_position(G[G_E], p)
+    alpha, defined = alpha_of_position(G[G_BASE_RADIUS], p)
     if not defined:
         return math.inf
     q, g = np.empty(5), np.empty(MB_N_CONSTRAINTS)

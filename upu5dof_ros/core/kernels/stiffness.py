@@ -23,10 +23,10 @@ import numpy as np
 from ..constants import HALF_PI_DOMAIN, SINGULAR_RATIO
 from .equations import jacobian_rows, pose_scratch, pose_terms
 from .jit import A1, A2, A3, FLOAT, INT, RO1, batch_kernel, kernel, prange, warm_with
-from .layout import (CX_E, CX_J, CX_LEGS, CX_O, CX_Q, CX_R, G_E, ST_C_TOOL, ST_DEFL, ST_DIR, ST_EFF, ST_FORCE_DIR,  # noqa: F401
-                     ST_FORCE_K, ST_HAS_PRE, ST_HAS_W, ST_K_O, ST_K_TOOL, ST_LOAD, ST_MIN_K, ST_PRE, ST_Q, ST_SIZE,
-                     ST_STATUS, ST_TIP, ST_W, ST_WANT_FORCE, STIFF_BAD_Q, STIFF_BAD_WRENCH, STIFF_LEG, STIFF_NONFINITE,
-                     STIFF_OK, STIFF_SINGULAR)
+from .layout import (CX_E, CX_J, CX_LEGS, CX_O, CX_Q, CX_R, G_BASE_RADIUS, ST_C_TOOL, ST_DEFL, ST_DIR, ST_EFF,  # noqa: F401
+                     ST_FORCE_DIR, ST_FORCE_K, ST_HAS_PRE, ST_HAS_W, ST_K_O, ST_K_TOOL, ST_LOAD, ST_MIN_K, ST_PRE,
+                     ST_Q, ST_SIZE, ST_STATUS, ST_TIP, ST_W, ST_WANT_FORCE, STIFF_BAD_Q, STIFF_BAD_WRENCH,
+                     STIFF_LEG, STIFF_NONFINITE, STIFF_OK, STIFF_SINGULAR)
 from .linalg6 import invert_into, solve_square
 
 
@@ -236,7 +236,7 @@ def figures_into(G, k, d0, d1, d2, q, R, o, e, legs, J, io):
         if has_pre:
             for a in range(6):
                 f[a] += io[ST_PRE + a]
-        load_term_into(G[G_E], q, J, e, legs, f, L)
+        load_term_into(G[G_BASE_RADIUS], q, J, e, legs, f, L)
         fr = W[0] * r[0] + W[1] * r[1] + W[2] * r[2]     # - M: the lever arm r turning under the force F
         for a in range(3):
             for b in range(3):

@@ -14,14 +14,14 @@ import numpy as np
 
 from .equations import pose_scratch
 from .jit import A1, A2, B1, FLOAT, INT, RO1, batch_kernel, kernel, prange, warm_with
-from .layout import G_E
+from .layout import G_BASE_RADIUS
 from .membership import MB_N_CONSTRAINTS, alpha_of_position, beta_condition, constraints
 
 
 @kernel
 def usable_at(G, L, O, p, n_beta, n_lambda, threshold):
     """True when membership.best_condition(G, L, O, p, n_beta, n_lambda) <= threshold (early exit)."""
-    alpha, defined = alpha_of_position(G[G_E], p)
+    alpha, defined = alpha_of_position(G[G_BASE_RADIUS], p)
     if not defined:
         return False
     q, g = np.empty(5), np.empty(MB_N_CONSTRAINTS)
