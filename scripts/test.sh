@@ -11,6 +11,12 @@ cd "$ROOT"
 # The suite (and the nodes it starts as subprocesses) imports this checkout, whose numba cache is its own: compile it
 # first, so that no node in a timed launch test compiles mid-run.
 python -m upu5dof_ros.warm >&2
+# ... and keep a copy of what the warm-up alone compiled: test_warm_up.py runs the nodes' workload on that copy and
+# fails on any file compiled after it (without the copy it compiles a fresh cache itself: two minutes more).
+UPU5DOF_WARM_SNAPSHOT="$(mktemp -d)"
+export UPU5DOF_WARM_SNAPSHOT
+trap 'rm -rf "$UPU5DOF_WARM_SNAPSHOT"' EXIT
+cp -r "$(python -c 'from upu5dof_ros.core.kernels.jit import CACHE_DIR; print(CACHE_DIR)')" "$UPU5DOF_WARM_SNAPSHOT/"
 echo "[test] lint (ruff.toml)" >&2
 python -m ruff check .
 echo "[test] whole suite, compiled kernels" >&2

@@ -23,10 +23,9 @@ from upu5dof_ros.core.tool_kinematics import ToolPoseError, tool_inverse, tool_p
 
 ROOT = Path(__file__).resolve().parents[1]
 CONE = ROOT / "docs" / "programs" / "cone_frustum.apt"
-#: Finite differences of the samples against the limits: the plan keeps 0.97 of each limit
-#: (timing.PLAN_MARGIN); a difference over one 1 ms interval is the mean of the derivative there, so it is within
-#: the peak. The slack covers what the plan's margin is for (the grid's interpolation of the caps).
-SLACK = 1.02
+#: Finite differences of the samples against the limits: the plan judges its own samples this way and corrects
+#: any excess (core.machining.plan), so none is allowed here.
+SLACK = 1.0
 
 
 @pytest.fixture(scope="module")

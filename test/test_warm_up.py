@@ -4,10 +4,11 @@ the compiled files (*.nbc, one per specialisation) must be the same set before a
 without its signature registered (kernels.jit.warm_with), or called with an argument type its registration does
 not name (a read-only or 2-D array, an int for a float), shows here as a new file named after the kernel.
 
-That one is slow (the first compile of every kernel: two minutes on a quiet 2-core machine), bounded by the
-timeouts below, and skipped when the kernels run interpreted (UPU5DOF_JIT=0: nothing compiles); the others are
-fast static checks of the registry."""
+That one is slow (the first compile of every kernel: two minutes on a quiet 2-core machine, unless scripts/test.sh's
+copy of its own fresh warm-up is there), bounded by the timeouts below, and skipped when the kernels run interpreted
+(UPU5DOF_JIT=0: nothing compiles); the others are fast static checks of the registry."""
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -35,10 +36,16 @@ def _compiled(cache: Path) -> set:
 @pytest.mark.skipif(not jit.JIT, reason="kernels interpreted: nothing compiles")
 @pytest.mark.timeout(1500)
 def test_nothing_compiles_after_the_warm_up(tmp_path):
+    """scripts/test.sh keeps a copy of the cache its warm-up compiled on a fresh clone (UPU5DOF_WARM_SNAPSHOT): the
+    workload runs on a copy of that; without it (a test run by hand), the warm-up runs here into a fresh cache."""
     cache = tmp_path / "numba"
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), "PYTHONPATH": str(ROOT), "UPU5DOF_JIT": "1"}
-    out = _run(["-m", "upu5dof_ros.warm"], env, timeout=1200)
-    assert "kernels ready" in out
+    snapshot = Path(os.environ.get("UPU5DOF_WARM_SNAPSHOT", "/nonexistent")) / Path(jit.CACHE_DIR).name
+    if snapshot.is_dir():
+        shutil.copytree(snapshot, cache / snapshot.name)
+    else:
+        out = _run(["-m", "upu5dof_ros.warm"], env, timeout=1200)
+        assert "kernels ready" in out
     before = _compiled(cache)
     assert before, "the warm-up wrote no compiled file: is NUMBA_CACHE_DIR honoured?"
     assert "workload done" in _run([str(ROOT / "test" / "warm_workload.py")], env, timeout=280)

@@ -57,6 +57,7 @@ def machine_command(args: argparse.Namespace, settings: Settings) -> dict:
                           "tool_position": smp.tool_position, "tool_axis": smp.tool_axis, "feed": smp.feed,
                           "limit": smp.limit, "contour_error": smp.contour_error}}
     report["feed_bound_s"] = _feed_bound(program)
+    report["time_at_feed_s"] = plan.time_at_feed
     report.update(tip_deflection(settings, smp.q, args.wrench))
     if report["max_deflection"] is not None and report["max_deflection"] > args.tolerance:
         report["warnings"].append(f"the tip deflects up to {report['max_deflection'] * 1e6:.3g} um under --wrench "
@@ -104,6 +105,9 @@ def print_machine_table(report: dict) -> None:
           f"the feed alone: {report['feed_bound_s']:.3f} s)")
     print(f"tip speed: mean {np.sum(feed * dt) / max(report['duration'], 1e-300) * 6e4:.0f} mm/min, "
           f"peak {np.max(feed) * 6e4:.0f} mm/min")
+    if "time_at_feed_s" in report:
+        print(f"at the programmed feed (99 % or more): {report['time_at_feed_s']:.3f} s, "
+              f"{100 * report['time_at_feed_s'] / max(report['duration'], 1e-300):.1f} % of the cycle")
     print(f"contour error: {report['max_contour_error'] * 1e6:.2f} um, axis error: "
           f"{report['max_axis_error'] * 1e3:.3f} mrad")
     if report.get("max_deflection") is not None:

@@ -1,6 +1,6 @@
 """The machining path in joint space: q and the actuators (r1 r2 r3 alpha lambda) at any s, with their first three
-derivatives along s by five-point finite differences of the exact path (each run's pieces extended beyond its
-ends, so a stop's kink is never differenced across).
+derivatives along s by five-point finite differences of the exact path (or the first two by three-point ones, at
+the output samples), each run's pieces extended beyond its ends, so a stop's kink is never differenced across.
 
 The pose of a tip and an axis is core.tool_kinematics.tool_inverse's; for the usual mount (the tip on the tool
 axis through o, the default) its closed form is evaluated here over whole batches (the same formulas: o = p - h n,
@@ -10,6 +10,7 @@ tool_inverse itself, which then gives the refusal's reason (ToolPoseError).
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,10 +32,15 @@ STEP_FRACTION = 1.0 / 16.0
 #: straights, parts of a C2 curve that the stencils may cross.
 MIN_SPAN = 1e-6
 _OFFSETS = np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
+_OFFSETS3 = np.array([-1.0, 0.0, 1.0])
+CHUNK = 1 << 16
+#: The step is at most this fraction of the half-width of a blend acting on the piece (2 h / 16, as for a piece).
+BLEND_FRACTION = 1.0 / 8.0
 
 
 def _wrap(x):
-    return np.arctan2(np.sin(x), np.cos(x))
+    """x wrapped into [-pi, pi) (angle differences)."""
+    return x - 2.0 * np.pi * np.floor((x + np.pi) / (2.0 * np.pi))
 
 
 def tool_inverse_batch(geom: Geometry, tool: Tool, tips: NDArray[np.float64], axes: NDArray[np.float64],
@@ -60,15 +66,16 @@ def tool_inverse_batch(geom: Geometry, tool: Tool, tips: NDArray[np.float64], ax
     ok = np.abs(den) > 1e-12 * geom.E
     alpha = np.arctan(o[:, 0] / np.where(ok, den, 1.0))
     ca, sa = np.cos(alpha), np.sin(alpha)
-    m = np.column_stack([ca * n[:, 0] + sa * n[:, 1], -sa * n[:, 0] + ca * n[:, 1], n[:, 2]])
+    m0, m1, m2 = ca * n[:, 0] + sa * n[:, 1], -sa * n[:, 0] + ca * n[:, 1], n[:, 2]
     rho, phi = np.hypot(a[0], a[2]), np.arctan2(a[2], a[0])
-    ok &= (rho > 0) & (np.abs(m[:, 0]) <= rho * (1 + 1e-12))
-    c = np.clip(m[:, 0] / max(rho, 1e-300), -1.0, 1.0)
+    ok &= (rho > 0) & (np.abs(m0) <= rho * (1 + 1e-12))
+    c = np.clip(m0 / max(rho, 1e-300), -1.0, 1.0)
     best_b, best_l, best_cost = np.full(len(p), np.nan), np.full(len(p), np.nan), np.full(len(p), np.inf)
+    theta, acos = np.arctan2(m2, m1), np.arccos(c)
     for sign in (1.0, -1.0):
-        lam = _wrap(phi + sign * np.arccos(c))
+        lam = _wrap(phi + sign * acos)
         uy, uz = a[1], -a[0] * np.sin(lam) + a[2] * np.cos(lam)
-        beta = _wrap(np.arctan2(m[:, 2], m[:, 1]) - np.arctan2(uz, uy))
+        beta = _wrap(theta - np.arctan2(uz, uy))
         good = (np.abs(lam) < HALF_PI_DOMAIN) & (np.abs(beta) < HALF_PI_DOMAIN)
         cost = np.where(good, np.abs(beta) + np.abs(lam), np.inf)
         take = cost < best_cost
@@ -112,10 +119,12 @@ class JointSamples:
 
 
 def piece_steps(path: MachiningPath) -> NDArray[np.float64]:
-    """The finite-difference step of each piece: STEP_MAX, or a fraction of it and of its run neighbours."""
+    """The finite-difference step of each piece: STEP_MAX, or a fraction of it, of the blends acting on it and of
+    its run neighbours."""
     span = np.maximum(path.s1 - path.s0, 0.0)
     span = np.where(span > MIN_SPAN, span, np.inf)
-    h = np.minimum(STEP_MAX, STEP_FRACTION * span)
+    blend = path.blend_scale()
+    h = np.minimum(np.minimum(STEP_MAX, STEP_FRACTION * span), BLEND_FRACTION * blend)
     left, right = np.roll(h, 1), np.roll(h, -1)
     same_left = np.concatenate([[False], path.run[1:] == path.run[:-1]])
     same_right = np.concatenate([path.run[:-1] == path.run[1:], [False]])
@@ -124,30 +133,45 @@ def piece_steps(path: MachiningPath) -> NDArray[np.float64]:
 
 
 def joint_samples(geom: Geometry, tool: Tool, part: Workpiece, path: MachiningPath, s: NDArray[np.float64],
-                  piece: NDArray[np.int64], steps: NDArray[np.float64] | None = None) -> JointSamples:
-    """JointSamples at s on the given pieces (each evaluated within its run)."""
+                  piece: NDArray[np.int64], steps: NDArray[np.float64] | None = None,
+                  third: bool = True) -> JointSamples:
+    """JointSamples at s on the given pieces (each evaluated within its run); without `third`, by three-point
+    differences (C zero): the output samples, which need the first two derivatives only. Over chunks of CHUNK
+    points (the memory stays bounded)."""
     s = np.asarray(s, dtype=np.float64)
     steps = piece_steps(path) if steps is None else steps
+    if len(s) > CHUNK:
+        parts = [joint_samples(geom, tool, part, path, s[i:i + CHUNK], piece[i:i + CHUNK], steps, third)
+                 for i in range(0, len(s), CHUNK)]
+        return JointSamples(**{f.name: np.concatenate([getattr(x, f.name) for x in parts])
+                               for f in dataclasses.fields(JointSamples)})
     h = steps[piece]
     run = path.run[piece]
-    S = s[None, :] + _OFFSETS[:, None] * h[None, :]               # (5, n)
-    pc = path.piece_at(S.ravel(), np.tile(run, 5))
+    offsets = _OFFSETS if third else _OFFSETS3
+    w, c = len(offsets), len(offsets) // 2
+    S = s[None, :] + offsets[:, None] * h[None, :]               # (w, n)
+    pc = path.piece_at(S.ravel(), np.tile(run, w))
     tips, axes = path.evaluate(S.ravel(), pc)
     q, ok = tool_inverse_batch(geom, tool, tips, axes, part)
-    good = ok.reshape(5, -1).all(axis=0)
+    good = ok.reshape(w, -1).all(axis=0)
     act = np.full((len(q), 5), np.nan)
-    okr = np.tile(good, 5)
+    okr = np.tile(good, w)
     if np.any(okr):
         act[okr] = inverse_displacement(geom, q[okr], check_legs=False).actuators
-    Q, T, X = q.reshape(5, -1, 5), tips.reshape(5, -1, 3), act.reshape(5, -1, 5)
+    Q, T, X = q.reshape(w, -1, 5), tips.reshape(w, -1, 3), act.reshape(w, -1, 5)
     hh = h[:, None]
-    d1 = lambda F: (F[0] - 8 * F[1] + 8 * F[3] - F[4]) / (12 * hh)                       # noqa: E731
-    d2 = lambda F: (-F[0] + 16 * F[1] - 30 * F[2] + 16 * F[3] - F[4]) / (12 * hh**2)      # noqa: E731
-    d3 = lambda F: (-F[0] + 2 * F[1] - 2 * F[3] + F[4]) / (2 * hh**3)                     # noqa: E731
+    if third:
+        d1 = lambda F: (F[0] - 8 * F[1] + 8 * F[3] - F[4]) / (12 * hh)                       # noqa: E731
+        d2 = lambda F: (-F[0] + 16 * F[1] - 30 * F[2] + 16 * F[3] - F[4]) / (12 * hh**2)      # noqa: E731
+        d3 = lambda F: (-F[0] + 2 * F[1] - 2 * F[3] + F[4]) / (2 * hh**3)                     # noqa: E731
+    else:
+        d1 = lambda F: (F[2] - F[0]) / (2 * hh)                                                # noqa: E731
+        d2 = lambda F: (F[2] - 2 * F[1] + F[0]) / hh**2                                        # noqa: E731
+        d3 = lambda F: np.zeros_like(F[1])                                                     # noqa: E731
     Qu = Q.copy()
-    Qu[..., [0, 1, 2]] = Q[2][None, :, [0, 1, 2]] + _wrap(Q[..., [0, 1, 2]] - Q[2][None, :, [0, 1, 2]])
-    bad = ~ok.reshape(5, -1)
-    return JointSamples(s=s, piece=piece, tip=T[2], axis=axes.reshape(5, -1, 3)[2], q=Q[2], dq=d1(Qu),
-                        ddq=d2(Qu), act=X[2], A=d1(X), B=d2(X), C=d3(X), dtip=np.linalg.norm(d1(T), axis=1),
-                        ok=good, bad_tip=tips.reshape(5, -1, 3).transpose(1, 0, 2)[bad.T],
-                        bad_axis=axes.reshape(5, -1, 3).transpose(1, 0, 2)[bad.T])
+    Qu[..., :3] = Q[c][None, :, :3] + _wrap(Q[..., :3] - Q[c][None, :, :3])
+    bad = ~ok.reshape(w, -1)
+    return JointSamples(s=s, piece=piece, tip=T[c], axis=axes.reshape(w, -1, 3)[c], q=Q[c], dq=d1(Qu),
+                        ddq=d2(Qu), act=X[c], A=d1(X), B=d2(X), C=d3(X), dtip=np.linalg.norm(d1(T), axis=1),
+                        ok=good, bad_tip=tips.reshape(w, -1, 3).transpose(1, 0, 2)[bad.T],
+                        bad_axis=axes.reshape(w, -1, 3).transpose(1, 0, 2)[bad.T])

@@ -1,27 +1,38 @@
 """The machining path of a Program: the tip straight between consecutive points and the axis on the great circle
 between their vectors, in proportion to the same parameter, with the corners blended within a tolerance.
 
-The path parameter s is the tip's arc length on straight pieces (a pure reorientation, a move of the axis alone, has
-s = REORIENT_LENGTH x its angle). A corner between two feed (or two rapid) moves is blended by a quintic Bezier
-b0..b5 with b0, b1, b2 equally spaced on the incoming segment and b3, b4, b5 on the outgoing one, at distances L,
-3L/5, L/5 from the corner: its curvature and its parametric acceleration vanish at both ends, so with s = 2L u the
-tip is C2 in s (and, on a straight corner, moves uniformly). Its largest distance from the polyline is L dev1(angle)
-(dev1: that of L = 1), so L = tolerance / dev1, never more than half of either segment. Over the blend the axis goes
-from the incoming great circle to the outgoing one with the quintic smoothstep weight (C2 as well); L shrinks until
-the axis stays within the angle tolerance of the programmed axis. No blend (a stop, speed 0) with `exact_stop`,
-between a rapid and a feed move, at a pure reorientation and at a reversal (a turn above REVERSAL_ANGLE). The runs
-between stops are C2 in s; each piece extends naturally beyond its ends (straights as lines and great circles),
-which the finite-difference derivatives use at a run's ends.
+The path parameter s is the polyline's arc length: the moves follow each other along s, each as long as its tip
+move (a pure reorientation, a move of the axis alone, has s = REORIENT_LENGTH x its angle). Each blended corner k
+(at s_k, between move k-1 and move k) adds to the polyline a correction of half-width h_k along s,
+    tip:  (t_k - t_{k-1}) (h_k u^3 (2 - u) - max(sigma, 0)),   u = (sigma / h_k + 1) / 2,   sigma = s - s_k,
+    axis: (S(u) - H(sigma)) (n_k(s) - n_{k-1}(s)),   S the quintic smoothstep, n_j the great circle of move j
+          extended, and the sum normalised,
+zero for |sigma| >= h_k. Alone (h_k at most half of either move) the tip's correction is the quintic Bezier with
+control points at h, 3h/5, h/5 on either side of the corner: the tip's direction turns with the cubic smoothstep,
+its curvature vanishes at both ends, so the tip is C2 in s. The corrections add up, so a blend may reach over its
+neighbours' (at most REACH moves on either side, never across a stop): on a dense program of gentle corners (a
+surface sampled every millimetre) they overlap into one smooth curve whose curvature is the surface's rather than
+each corner's turn concentrated within half a step (the cause of the slow dense programs of the first version).
+Each h_k starts at tolerance / dev1(turn) (dev1: the largest deviation of a lone blend of h = 1) within its
+reach, and the blends are shrunk where the tip leaves the polyline by more than the tolerance, or the axis the
+programmed axis by more than the angle tolerance (measured on CHECK_SAMPLES points over every blend, the deviation
+kept within FILL of the tolerance). No blend (a stop, speed 0) with `exact_stop`, between a rapid and a feed move,
+at a pure reorientation, at a reversal (a turn above REVERSAL_ANGLE) and where the blend would be narrower than
+MIN_BLEND. Between stops (a run) the path is C2 in s; each move extends naturally beyond its ends (lines and
+great circles), which the finite-difference derivatives use at a run's ends.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import sparse
 
-from .program import Program
+from ..rotations import angle_between, great_circle
+from .program import Program, ProgramError
 
 #: The parameter length (m) per radian of a pure reorientation (a move of the axis with the tip still).
 REORIENT_LENGTH = 0.1
@@ -29,46 +40,30 @@ REORIENT_LENGTH = 0.1
 ZERO_MOVE = 1e-9
 #: A turn of the tip's direction above this (rad) is a reversal: a stop, never a blend.
 REVERSAL_ANGLE = math.radians(175.0)
-#: Points over u in [0, 1] at which a blend's deviations are measured.
+#: A blend reaches at most this many moves on either side of its corner.
+REACH = 3
+#: The blends keep the measured deviations within this fraction of the tolerances (the check points' resolution).
+FILL = 0.995
+#: Points over u in [0, 1] at which a lone blend's deviation dev1 is measured, and points over each blend at which
+#: the deviations of the path (the blends added up) are checked (a lone blend; one that overlaps others).
 BLEND_SAMPLES = 65
-STRAIGHT, BLEND = 0, 1
+CHECK_SAMPLES = 65
+OVERLAP_SAMPLES = 13
+SHRINK_ROUNDS = 40
+CHUNK = 1 << 17
+#: The smallest half-width of a blend (m): a corner that would need less is a stop (its speed would be nearly zero
+#: anyway, and the finite-difference steps stay above a fraction of it).
+MIN_BLEND = 2e-6
 _U = np.linspace(0.0, 1.0, BLEND_SAMPLES)
 _BERN = np.array([math.comb(5, i) * _U**i * (1 - _U) ** (5 - i) for i in range(6)]).T      # (U, 6)
 _OFFS = np.array([-1.0, -0.6, -0.2, 0.2, 0.6, 1.0])        # control points: corner + L * off * dir
-
-
-def rotate(v: NDArray[np.float64], w: NDArray[np.float64], angle: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rodrigues: v (..., 3) turned about the unit axes w (..., 3) by angle (...)."""
-    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
-    return v * c + np.cross(w, v) * s + w * np.sum(w * v, axis=-1, keepdims=True) * (1 - c)
-
-
-def great_circle(a: NDArray[np.float64], b: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(unit rotation axes (n, 3), angles (n,)) turning unit a into unit b on their great circle (any axis
-    perpendicular to a when they are opposite, none needed when equal)."""
-    cr = np.cross(a, b)
-    sn, cs = np.linalg.norm(cr, axis=1), np.sum(a * b, axis=1)
-    angle = np.arctan2(sn, cs)
-    w = np.zeros_like(a)
-    ok = sn > 1e-15
-    w[ok] = cr[ok] / sn[ok, None]
-    fallback = np.cross(a[~ok], np.array([1.0, 0.0, 0.0]))
-    small = np.linalg.norm(fallback, axis=1) < 1e-6
-    fallback[small] = np.cross(a[~ok][small], np.array([0.0, 1.0, 0.0]))
-    w[~ok] = fallback / np.linalg.norm(fallback, axis=1)[:, None]
-    return w, angle
-
-
-def _angle(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
-
-
-def _smoothstep(u):
-    return u**3 * (10 - 15 * u + 6 * u**2)
+_CHECK = np.linspace(-1.0, 1.0, CHECK_SAMPLES)
+_CHECK_OVERLAP = np.linspace(-1.0, 1.0, OVERLAP_SAMPLES)
 
 
 def _dev1(t1: NDArray[np.float64], t2: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The largest distance from the polyline of the blend of size L = 1 at corners with unit directions t1, t2."""
+    """The largest distance from the polyline of the blend of size L = 1 at corners with unit directions t1, t2
+    (on BLEND_SAMPLES points; it is the middle one's, where the nearest move changes)."""
     ctrl = _OFFS[None, :, None] * np.where((_OFFS < 0)[None, :, None], t1[:, None], t2[:, None])   # corner at 0
     b = np.einsum("uk,nkd->nud", _BERN, ctrl)
     d_in = _dist_to_segment(b, -t1[:, None], np.zeros_like(t1)[:, None])
@@ -86,29 +81,31 @@ def _dist_to_segment(x, a, b):
 
 @dataclass(frozen=True)
 class MachiningPath:
-    """The pieces of the path, in order along s: kind (STRAIGHT/BLEND), s0, s1, the segment (the move k: from
-    point k to point k+1) or corner (the point k) they belong to, the run (between stops) and, for straights, the
-    line p0 + tdir (s - s0) and the axis n0 turned about w by rate (s - s0); for blends, the 6 control points, the
-    incoming and outgoing straights. stops: the s of every stop (with 0 and the end)."""
+    """The path along s. Per piece (a move with a length, in order): s0, s1, its move (`segment`, k: from point
+    k to k+1), its run (between stops) and feed cap (m/s of the tip; inf for rapids). Per move: the tip's unit
+    direction, the axis' great circle (unit axis w, rad per m of s). Per point: its s, its blend's half-width
+    (`blend_sizes`, 0 at the ends and at stops) and the change of tip direction there. stops: the s of every stop
+    (with 0 and the end); run_first, run_last: the first and last piece of each run."""
 
     program: Program
-    kind: NDArray[np.int64]
     s0: NDArray[np.float64]
     s1: NDArray[np.float64]
     segment: NDArray[np.int64]
     run: NDArray[np.int64]
-    p0: NDArray[np.float64]
-    tdir: NDArray[np.float64]
-    n0: NDArray[np.float64]
-    w: NDArray[np.float64]
-    rate: NDArray[np.float64]
-    ctrl: NDArray[np.float64]               # (pieces, 6, 3), zero for straights
-    incoming: NDArray[np.int64]             # blends: the straight before and after (-1 for straights)
-    outgoing: NDArray[np.int64]
-    feed: NDArray[np.float64]               # the feed cap of the piece (m/s of the tip; inf for rapids)
+    feed: NDArray[np.float64]
+    seg_tdir: NDArray[np.float64]
+    seg_w: NDArray[np.float64]
+    seg_rate: NDArray[np.float64]
+    seg_angle: NDArray[np.float64]
+    seg_tan: NDArray[np.float64]            # w x N at the move's start: the axis there turns toward it
+    in_tan: NDArray[np.float64]             # per point: w x N of the incoming move (its great circle's tangent)
+    point_s: NDArray[np.float64]
+    blend_sizes: NDArray[np.float64]
+    corner_dt: NDArray[np.float64]
+    corner_run: NDArray[np.int64]           # per point: the run of its blend (-1: none)
+    seg_run: NDArray[np.int64]              # per move: its run (-2: no piece)
     stops: NDArray[np.float64]
-    blend_sizes: NDArray[np.float64]        # L per point (0 at the ends and at stops)
-    run_first: NDArray[np.int64]            # per run: first and last piece
+    run_first: NDArray[np.int64]
     run_last: NDArray[np.int64]
 
     @property
@@ -123,56 +120,141 @@ class MachiningPath:
             i = np.clip(i, self.run_first[run], self.run_last[run])
         return i
 
-    def _straight(self, i, s):
-        ds = s - self.s0[i]
-        return self.p0[i] + self.tdir[i] * ds[:, None], rotate(self.n0[i], self.w[i], self.rate[i] * ds)
+    def _blends(self, s, j):
+        """Per offset of the corners of j's run that can reach move j: (rows, corner, sigma, u, below) of the
+        active ones."""
+        m = len(self.point_s) - 1
+        for o in range(1 - REACH, REACH + 1):
+            k = np.clip(j + o, 0, m)                    # the ends (points 0 and m) have no blend
+            sig = s - self.point_s[k]
+            rows = np.flatnonzero((np.abs(sig) < self.blend_sizes[k]) & (self.corner_run[k] == self.seg_run[j]))
+            if len(rows):
+                sg = sig[rows]
+                yield rows, k[rows], sg, 0.5 * (sg / self.blend_sizes[k[rows]] + 1.0), o <= 0
 
     def evaluate(self, s: NDArray[np.float64], piece: NDArray[np.int64]) -> tuple[NDArray, NDArray]:
         """(tips (n, 3), unit axes (n, 3)) in the part frame at s (n,) on the given pieces (extended beyond
-        their ends)."""
+        their ends). The blends of the corners within REACH of each piece's move add up as one sparse product
+        (over chunks of CHUNK points: the memory stays bounded)."""
         s, piece = np.asarray(s, dtype=np.float64), np.asarray(piece)
-        p, n = self._straight(piece, s)
-        bl = self.kind[piece] == BLEND
-        if np.any(bl):
-            i = piece[bl]
-            span = self.s1[i] - self.s0[i]
-            u = (s[bl] - self.s0[i]) / span
-            bern = np.array([math.comb(5, k) * u**k * (1 - u) ** (5 - k) for k in range(6)]).T
-            p[bl] = np.einsum("nk,nkd->nd", bern, self.ctrl[i])
-            _, n_in = self._straight(self.incoming[i], s[bl])
-            _, n_out = self._straight(self.outgoing[i], self.s0[self.outgoing[i]] - (self.s1[i] - s[bl]))
-            wgt = _smoothstep(np.clip(u, 0.0, 1.0))[:, None]
-            m = (1 - wgt) * n_in + wgt * n_out
-            n[bl] = m / np.linalg.norm(m, axis=1)[:, None]
-        return p, n
+        if len(s) > CHUNK:
+            parts = [self.evaluate(s[i:i + CHUNK], piece[i:i + CHUNK]) for i in range(0, len(s), CHUNK)]
+            return np.concatenate([x[0] for x in parts]), np.concatenate([x[1] for x in parts])
+        P, N = self.program.points, self.program.axes
+        j = self.segment[piece]
+        x = s - self.point_s[j]
+        a = self.seg_rate[j] * x                 # w is perpendicular to N: Rodrigues without its last term
+        p = P[j] + self.seg_tdir[j] * x[:, None]
+        n = N[j] * np.cos(a)[:, None] + self.seg_tan[j] * np.sin(a)[:, None]
+        m1 = len(self.point_s)
+        off = np.arange(1 - REACH, REACH + 1)
+        K = np.clip(j[:, None] + off[None], 0, m1 - 1)         # the ends (points 0 and m) have no blend
+        sig = s[:, None] - self.point_s[K]
+        h = self.blend_sizes[K]
+        act = (np.abs(sig) < h) & (self.corner_run[K] == self.seg_run[j][:, None])
+        below = off <= 0                                        # corners behind: the polyline has turned there
+        with np.errstate(divide="ignore", invalid="ignore"):    # inactive: at the blend's end on their side
+            u = np.where(act, 0.5 * (sig / h + 1.0), below.astype(float))
+        sg = np.where(act, sig, np.where(below, h, -h))
+        u2 = u * u
+        shape = h * u2 * u * (2.0 - u) - below * sg
+        wgt = u2 * u * (10.0 - 15.0 * u + 6.0 * u2) - below
+        ra = np.append(self.seg_rate, 0.0)[K] * sg              # both great circles pass N_k at s_k
+        rb = np.append(0.0, self.seg_rate)[K] * sg
+        rows, w = len(s), len(off)
+        tip = sparse.csr_matrix((shape.ravel(), K.ravel(), np.arange(0, rows * w + 1, w)), shape=(rows, m1))
+        p += tip @ self.corner_dt
+        data, idx = np.empty((rows, 3 * w)), np.empty((rows, 3 * w), dtype=K.dtype)
+        data[:, :w] = wgt * (np.cos(ra) - np.cos(rb))
+        data[:, w:2 * w], data[:, 2 * w:] = wgt * np.sin(ra), -wgt * np.sin(rb)
+        idx[:, :w], idx[:, w:2 * w], idx[:, 2 * w:] = K, K + m1, K + 2 * m1
+        axis = sparse.csr_matrix((data.ravel(), idx.ravel(), np.arange(0, rows * 3 * w + 1, 3 * w)),
+                                 shape=(rows, 3 * m1))
+        n += axis @ np.vstack([N, self.seg_tan, np.zeros((1, 3)), self.in_tan])
+        return p, n / np.linalg.norm(n, axis=1)[:, None]
 
-    def lines(self, piece: NDArray[np.int64]) -> NDArray[np.int64]:
-        """The program line of each piece: a straight's move's end point, a blend's corner point."""
-        k = self.segment[piece] + (self.kind[piece] == STRAIGHT)
+    def lone_blends(self) -> NDArray[np.bool_]:
+        """Per point: a blend within half of either move (no other blend reaches its corner)."""
+        d = np.diff(self.point_s)
+        half = 0.5 * np.minimum(np.concatenate([[np.inf], d]), np.concatenate([d, [np.inf]]))
+        return (self.blend_sizes > 0) & (self.blend_sizes <= half * (1 + 1e-12))
+
+    def in_blend(self, s: NDArray[np.float64], piece: NDArray[np.int64], lone_only: bool = False
+                 ) -> NDArray[np.bool_]:
+        """Whether a blend's correction (a lone blend's, with lone_only) acts at each s (on the given pieces)."""
+        s = np.asarray(s, dtype=np.float64)
+        out = np.zeros(len(s), dtype=bool)
+        lone = self.lone_blends() if lone_only else None
+        for rows, k, *_ in self._blends(s, self.segment[np.asarray(piece)]):
+            out[rows] |= True if lone is None else lone[k]
+        return out
+
+    def blend_scale(self) -> NDArray[np.float64]:
+        """Per piece: the smallest half-width of the blends that act on it (inf where none does)."""
+        j = self.segment
+        out = np.full(len(j), np.inf)
+        m = len(self.point_s) - 1
+        for o in range(1 - REACH, REACH + 1):
+            k = np.clip(j + o, 0, m)
+            h = self.blend_sizes[k]
+            near = (h > 0) & (self.point_s[k] - h < self.s1) & (self.point_s[k] + h > self.s0)
+            out = np.where(near, np.minimum(out, h), out)
+        return out
+
+    def lines(self, piece: NDArray[np.int64], s: NDArray[np.float64] | None = None) -> NDArray[np.int64]:
+        """The program line of each piece: its move's end point; with s, its start point where s lies within the
+        first half of the blend at that point (the blend's corner)."""
+        k = self.segment[piece] + 1
+        if s is not None:
+            start = self.segment[piece]
+            k = np.where(np.asarray(s) - self.point_s[start] < 0.5 * self.blend_sizes[start], start, k)
         return self.program.lines[np.clip(k, 0, len(self.program) - 1)]
 
+    def deviations(self, s: NDArray[np.float64], piece: NDArray[np.int64], tips=None, axes=None, tube=None):
+        """(distance to the polyline, angle to the programmed axis) at s: against the moves next to each piece's
+        (the nearest of them; an upper bound of the distance to the whole polyline). tips/axes (part frame):
+        those to measure instead of the path's own. With `tube` (m), the angle is the largest against every one of
+        those moves the tip is within `tube` of (or nearest to): where two moves are nearly as near, which one
+        is nearest changes the angle by a step, and the blends are checked against both."""
+        if tips is None:
+            tips, axes = self.evaluate(s, piece)
+        j = self.segment[np.asarray(piece)]
+        return programmed_axis_error(self.program, tips, axes, j[:, None] + np.array([-1, 0, 1])[None],
+                                     (self.seg_w, self.seg_angle, self.seg_tan), tube)
 
-def programmed_axis_error(program: Program, tips, axes, segments) -> tuple[NDArray, NDArray]:
+
+def programmed_axis_error(program: Program, tips, axes, segments, circles=None, tube=None) -> tuple[NDArray, NDArray]:
     """(distance to the polyline, angle to the programmed axis there) of tips/axes (n, 3), each against the
-    moves listed in segments (n, m) (clipped to the program): the nearest of them."""
+    moves listed in segments (n, m) (clipped to the program): the distance to the nearest of them, the angle at
+    the nearest point of the move nearest by distance + 1e-3 m/rad x angle (a tie, as at a pure reorientation: the
+    nearer axis); with `tube`, the largest angle of the moves within it (MachiningPath.deviations). circles: the
+    moves' great circles (w, angle, w x N) when known."""
     P, N = program.points, program.axes
+    if circles is None:
+        w, ang = great_circle(N[:-1], N[1:])
+        circles = (w, ang, np.cross(w, N[:-1]))
+    W, ANG, TAN = circles
     seg = np.clip(segments, 0, len(P) - 2)
     a, b = P[seg], P[seg + 1]
     ab = b - a
     den = np.sum(ab * ab, axis=-1)
     u = np.clip(np.sum((tips[:, None] - a) * ab, axis=-1) / np.maximum(den, 1e-300), 0.0, 1.0)
     dist = np.linalg.norm(tips[:, None] - a - u[..., None] * ab, axis=-1)
-    w, ang = great_circle(N[seg].reshape(-1, 3), N[seg + 1].reshape(-1, 3))
-    nprog = rotate(N[seg].reshape(-1, 3), w, (u.ravel() * ang)).reshape(seg.shape + (3,))
-    angle = _angle(axes[:, None], nprog)
+    phi = u * ANG[seg]
+    nprog = N[seg] * np.cos(phi)[..., None] + TAN[seg] * np.sin(phi)[..., None]
+    angle = 2.0 * np.arcsin(np.minimum(1.0, 0.5 * np.linalg.norm(axes[:, None] - nprog, axis=-1)))
     zero = den <= ZERO_MOVE**2                       # a pure reorientation: the distance to its arc
     if np.any(zero):
         ok = np.sum(axes[:, None] * (N[seg] + N[seg + 1]), axis=-1)  # on the near side of the arc
-        arc = np.abs(np.arcsin(np.clip(np.sum(axes[:, None] * w.reshape(seg.shape + (3,)), axis=-1), -1, 1)))
+        arc = np.abs(np.arcsin(np.clip(np.sum(axes[:, None] * W[seg], axis=-1), -1, 1)))
         angle = np.where(zero & (ok > 0), np.minimum(angle, arc), angle)
-    best = np.argmin(dist + 1e-3 * angle, axis=1)
+    best = np.argmin(dist + 1e-3 * angle, axis=1)      # the axis' move: the nearest (a tie: the nearer axis)
     r = np.arange(len(tips))
-    return dist[r, best], angle[r, best]
+    nearest = np.min(dist, axis=1)
+    if tube is not None:
+        near = dist <= np.maximum(tube, nearest)[:, None]
+        return nearest, np.max(np.where(near, angle, 0.0), axis=1)
+    return nearest, angle[r, best]
 
 
 def machining_path(program: Program, tolerance: float = 1e-5, angle_tolerance: float = 1e-3,
@@ -186,112 +268,129 @@ def machining_path(program: Program, tolerance: float = 1e-5, angle_tolerance: f
     tdir = np.where(moving[:, None], d / np.maximum(dist, 1e-300)[:, None], 0.0)
     w, ang = great_circle(N[:-1], N[1:])
     seg_len = np.where(moving, dist, REORIENT_LENGTH * ang)
-    still = ~moving & (seg_len <= ZERO_MOVE)               # no move at all: a repeated point, skipped
-    seg_len = np.where(still, 0.0, seg_len)
+    seg_len = np.where(~moving & (seg_len <= ZERO_MOVE), 0.0, seg_len)   # no move at all: a repeated point
     rate = np.where(seg_len > 0, ang / np.maximum(seg_len, 1e-300), 0.0)
     feed = np.where(program.rapid[1:], np.inf, program.feed[1:])
-    # corners 1..m-1 between move k-1 and k: blend or stop
-    L = np.zeros(m + 1)
+    if not np.any(seg_len > 0):
+        raise ProgramError("the program does not move: every point is the same, with the same axis", None,
+                           program.source)
+    point_s = np.concatenate([[0.0], np.cumsum(seg_len)])
+    corner_dt = np.zeros((m + 1, 3))
+    corner_dt[1:m] = tdir[1:] - tdir[:-1]
+    blended = np.zeros(m + 1, dtype=bool)
+    single = np.zeros(m + 1)
     if m >= 2 and not exact_stop:
         k = np.arange(1, m)
-        turn = _angle(tdir[k - 1], tdir[k])
-        ok = (moving[k] & moving[k - 1] & (program.rapid[k] == program.rapid[k + 1]) & (turn < REVERSAL_ANGLE)
-              & (seg_len[k - 1] > 0) & (seg_len[k] > 0))
-        kk = k[ok]
-        dev = _dev1(tdir[kk - 1], tdir[kk])
+        turn = angle_between(tdir[k - 1], tdir[k])
+        blended[k] = (moving[k] & moving[k - 1] & (program.rapid[k] == program.rapid[k + 1])
+                      & (turn < REVERSAL_ANGLE) & (seg_len[k - 1] > 0) & (seg_len[k] > 0))
+        dev = _dev1(tdir[k - 1], tdir[k])
         with np.errstate(divide="ignore"):
-            size = np.minimum(np.where(dev > 0, tolerance / np.maximum(dev, 1e-300), np.inf),
-                              0.5 * np.minimum(dist[kk - 1], dist[kk]))
-        L[kk] = size
-    pieces = _build(P, N, tdir, w, rate, seg_len, feed, L, moving)
-    path = _path(program, pieces, L)
-    if m >= 2 and not exact_stop:
-        for _ in range(40):                        # shrink blends whose axis leaves the angle tolerance
-            bad = _axis_violations(path, angle_tolerance)
-            if not len(bad):
-                break
-            L[bad] *= 0.7
-            L[L < 1e-12] = 0.0
-            path = _path(program, _build(P, N, tdir, w, rate, seg_len, feed, L, moving), L)
-    return path
-
-
-def _build(P, N, tdir, w, rate, seg_len, feed, L, moving):
-    """The piece rows: for each move a straight between its blends, for each blended corner a blend."""
-    rows = []
-    s = 0.0
-    m = len(seg_len)
-    for k in range(m):
-        if seg_len[k] <= 0.0:
+            single[k] = np.where(dev > 0, FILL * tolerance / np.maximum(dev, 1e-300), np.inf)
+    hw = np.where(blended, single, 0.0)
+    for _ in range(8):
+        path = _path(program, seg_len, feed, tdir, w, rate, point_s, corner_dt, hw, blended)
+        hw = np.minimum(hw, _reach_limits(path, blended))
+        small = blended & (hw < MIN_BLEND)
+        if np.any(small):                            # stops instead: the runs change, and with them the reaches
+            blended &= ~small
+            hw[small] = 0.0
             continue
-        a, b = L[k], L[k + 1]
-        if a > 0.0:                                # the blend at corner k, from the previous straight
-            span = 2.0 * a
-            rows.append((BLEND, s, s + span, k, None, None, None, None, 0.0, a, feed[k]))
-            s += span
-        start_u = a                                 # the tip distance along move k where its straight starts
-        length = seg_len[k] - a - b
-        length = 0.0 if length < 1e-12 * max(1.0, seg_len[k]) else length     # blends that meet
-        p0 = P[k] + tdir[k] * start_u
-        n0 = rotate(N[k][None], w[k][None], np.array([rate[k] * start_u]))[0]
-        rows.append((STRAIGHT, s, s + max(length, 0.0), k, p0, tdir[k] if moving[k] else np.zeros(3), n0, w[k],
-                     rate[k], 0.0, feed[k]))
-        s += max(length, 0.0)
-    return rows
+        hw, failed = _shrink(dataclasses.replace(path, blend_sizes=hw), tolerance, angle_tolerance)
+        if not len(failed):
+            break
+        blended[failed] = False                      # blends that cannot be held: stops
+        hw[failed] = 0.0
+    return _path(program, seg_len, feed, tdir, w, rate, point_s, corner_dt, hw, blended)
 
 
-def _path(program, rows, L) -> MachiningPath:
-    n = len(rows)
-    kind = np.array([r[0] for r in rows], dtype=np.int64)
-    s0, s1 = np.array([r[1] for r in rows]), np.array([r[2] for r in rows])
-    seg = np.array([r[3] for r in rows], dtype=np.int64)
-    p0, tdir, n0, w = (np.zeros((n, 3)) for _ in range(4))
-    rate, ctrl = np.zeros(n), np.zeros((n, 6, 3))
-    inc, out = -np.ones(n, dtype=np.int64), -np.ones(n, dtype=np.int64)
-    feed = np.array([r[10] for r in rows])
-    for i, r in enumerate(rows):
-        if r[0] == STRAIGHT:
-            p0[i], tdir[i], n0[i], w[i], rate[i] = r[4], r[5], r[6], r[7], r[8]
-    for i in np.flatnonzero(kind == BLEND):
-        inc[i], out[i] = i - 1, i + 1
-        size, corner = rows[i][9], program.points[seg[i]]
-        t1, t2 = tdir[i - 1], tdir[i + 1]
-        ctrl[i] = corner + size * _OFFS[:, None] * np.where((_OFFS < 0)[:, None], t1, t2)
-        feed[i] = min(feed[i - 1], feed[i + 1])
-        # the straights' own pieces extend into the blend: rebase them on the blend's ends
-    for i in np.flatnonzero(kind == BLEND):
-        p0[i], n0[i], w[i], rate[i] = p0[i - 1], n0[i - 1], w[i - 1], rate[i - 1]
-        tdir[i] = tdir[i - 1]
-    # runs: a new run after every stop (a corner with no blend)
-    run = np.zeros(n, dtype=np.int64)
-    stops = [0.0]
-    for i in range(1, n):
-        new = kind[i] == STRAIGHT and kind[i - 1] == STRAIGHT
-        run[i] = run[i - 1] + (1 if new else 0)
-        if new:
-            stops.append(s0[i])
-    stops.append(float(s1[-1]))
-    runs = run[-1] + 1
-    first = np.array([np.flatnonzero(run == r)[0] for r in range(runs)], dtype=np.int64)
-    last = np.array([np.flatnonzero(run == r)[-1] for r in range(runs)], dtype=np.int64)
-    # a blend's straight functions are those of its neighbours: store their indices, the s0 of the blend piece
-    # rows above copies the incoming straight's line so that _straight(i) extends it (s0 of the incoming)
-    path = MachiningPath(program=program, kind=kind, s0=s0, s1=s1, segment=seg, run=run, p0=p0, tdir=tdir, n0=n0,
-                         w=w, rate=rate, ctrl=ctrl, incoming=inc, outgoing=out, feed=feed, stops=np.array(stops),
-                         blend_sizes=L.copy(), run_first=first, run_last=last)
-    return path
+def _path(program, seg_len, feed, tdir, w, rate, point_s, corner_dt, hw, blended) -> MachiningPath:
+    """The pieces (the moves with a length) and their runs: a new run after every corner that is no blend."""
+    seg = np.flatnonzero(seg_len > 0).astype(np.int64)
+    new = np.ones(len(seg), dtype=bool)
+    new[1:] = ~((seg[1:] == seg[:-1] + 1) & blended[seg[1:]] & (hw[seg[1:]] > 0))
+    run = np.cumsum(new) - 1
+    s0, s1 = point_s[seg], point_s[seg + 1]
+    first = np.flatnonzero(new).astype(np.int64)
+    last = np.append(first[1:] - 1, len(seg) - 1).astype(np.int64)
+    stops = np.concatenate([[0.0], s0[first[1:]], [s1[-1]]])
+    hw = np.where(blended, hw, 0.0)
+    seg_run = np.full(len(seg_len), -2, dtype=np.int64)
+    seg_run[seg] = run
+    corner_run = np.full(len(point_s), -1, dtype=np.int64)
+    inner = np.flatnonzero(blended[1:-1] & (hw[1:-1] > 0)) + 1
+    corner_run[inner] = seg_run[inner]
+    N = program.axes
+    tan = np.cross(w, N[:-1])
+    in_tan = np.zeros_like(N)
+    in_tan[1:] = np.cross(w, N[1:])
+    return MachiningPath(program=program, s0=s0, s1=s1, segment=seg, run=run.astype(np.int64), feed=feed[seg],
+                         seg_tdir=tdir, seg_w=w, seg_rate=rate, seg_angle=rate * np.diff(point_s), seg_tan=tan,
+                         in_tan=in_tan, point_s=point_s, blend_sizes=hw, corner_run=corner_run, seg_run=seg_run,
+                         corner_dt=np.where(blended[:, None], corner_dt, 0.0), stops=stops, run_first=first,
+                         run_last=last)
 
 
-def _axis_violations(path: MachiningPath, angle_tolerance: float) -> NDArray[np.int64]:
-    """The corners (point indices) whose blend's axis leaves the angle tolerance of the programmed axis."""
-    bl = np.flatnonzero(path.kind == BLEND)
-    if not len(bl):
-        return np.zeros(0, dtype=np.int64)
-    u = _U[1:-1]
-    s = (path.s0[bl][:, None] + u[None] * (path.s1[bl] - path.s0[bl])[:, None]).ravel()
-    piece = np.repeat(bl, len(u))
-    p, n = path.evaluate(s, piece)
-    k = path.segment[piece]
-    _, angle = programmed_axis_error(path.program, p, n, np.column_stack([k - 1, k]))
-    worst = np.max(angle.reshape(len(bl), len(u)), axis=1)
-    return path.segment[bl][worst > angle_tolerance]
+def _reach_limits(path: MachiningPath, blended) -> NDArray[np.float64]:
+    """Per point: the largest half-width of its blend, REACH moves on either side within its run."""
+    out = np.zeros(len(path.point_s))
+    k = np.flatnonzero(blended)
+    if not len(k):
+        return out
+    run = path.run[np.searchsorted(path.segment, k)]          # the run of move k (the corner's outgoing move)
+    a, b = path.segment[path.run_first[run]], path.segment[path.run_last[run]] + 1
+    lo = path.point_s[k] - path.point_s[np.maximum(k - REACH, a)]
+    hi = path.point_s[np.minimum(k + REACH, b)] - path.point_s[k]
+    out[k] = np.minimum(lo, hi)
+    return out
+
+
+def _check_points(path: MachiningPath, corners: NDArray[np.int64]):
+    """(s, piece, corner) of the points at which the deviations of the given blends are checked: CHECK_SAMPLES over
+    a lone blend, OVERLAP_SAMPLES over one that overlaps others (they check each other's span as well)."""
+    lone = path.lone_blends()[corners]
+    out = []
+    for sel, x in ((lone, _CHECK), (~lone, _CHECK_OVERLAP)):
+        k = corners[sel]
+        s = (path.point_s[k][:, None] + path.blend_sizes[k][:, None] * x[None]).ravel()
+        out.append((s, np.repeat(k, len(x))))
+    s, corner = np.concatenate([out[0][0], out[1][0]]), np.concatenate([out[0][1], out[1][1]])
+    run = path.run[np.searchsorted(path.segment, corner)]
+    return s, path.piece_at(s, run), corner
+
+
+def _shrink(path: MachiningPath, tolerance: float, angle_tolerance: float):
+    """(half-widths, corners that could not be held) after shrinking the blends where the path leaves the
+    tolerances (module docstring)."""
+    hw = path.blend_sizes.copy()
+    todo = np.flatnonzero(hw > 0)
+    for _ in range(SHRINK_ROUNDS):
+        if not len(todo):
+            return hw, np.zeros(0, dtype=np.int64)
+        s, piece, _ = _check_points(path, todo)
+        dist, angle = path.deviations(s, piece, tube=tolerance)
+        ratio = np.maximum(dist / (FILL * tolerance), angle / (FILL * angle_tolerance))
+        bad = np.flatnonzero(ratio > 1.0)
+        if not len(bad):
+            return hw, np.zeros(0, dtype=np.int64)
+        factor = np.ones(len(hw))
+        f = np.clip(0.99 / np.sqrt(ratio[bad]), 0.5, 0.99)
+        for rows, k, *_ in path._blends(s[bad], path.segment[piece[bad]]):
+            np.minimum.at(factor, k, f[rows])
+        changed = np.flatnonzero(factor < 1.0)
+        hw[changed] *= factor[changed]
+        gone = changed[hw[changed] < MIN_BLEND]
+        if len(gone):
+            return hw, gone
+        path = dataclasses.replace(path, blend_sizes=hw)
+        near = (changed[:, None] + np.arange(-2 * REACH, 2 * REACH + 1)[None]).ravel()
+        todo = np.unique(near[(near >= 0) & (near < len(hw))])
+        todo = todo[hw[todo] > 0]
+    return hw, _unresolved(path, tolerance, angle_tolerance)
+
+
+def _unresolved(path: MachiningPath, tolerance: float, angle_tolerance: float) -> NDArray[np.int64]:
+    """The blended corners whose check points still leave the tolerances (after SHRINK_ROUNDS)."""
+    s, piece, corner = _check_points(path, np.flatnonzero(path.blend_sizes > 0))
+    dist, angle = path.deviations(s, piece, tube=tolerance)
+    return np.unique(corner[(dist > FILL * tolerance) | (angle > FILL * angle_tolerance)])

@@ -1,11 +1,17 @@
 """plan_program: a CAM Program to drive trajectories, within the tolerance, the feed and every drive limit
 (docs/machining.md). No ROS.
 
-The path (machining.path) is sampled on a grid (GRID_STEP along straights, BLEND_POINTS per blend), mapped to q and
-the actuators (machining.joints), checked like `upu5dof plan` checks its path (stroke, angles, condition,
-clearance: core.planning.checks.check_path on the q of the grid and of every output sample), and timed
-(machining.timing). Efforts (the mass model, gravity and the process load) are checked at the output samples; where
-one exceeds its limit the speed cap is lowered around it and the timing solved again (EFFORT_ROUNDS).
+The path (machining.path) is sampled on a grid (GRID_STEP along the moves, at most a quarter of a move apart,
+BLEND_POINTS over each lone blend), mapped to q and the actuators (machining.joints), checked like `upu5dof plan`
+checks its path (stroke, angles, condition, clearance: core.planning.checks.check_path on the q of every grid
+point and of the output samples at least every CHECK_STEP of the path), and timed (machining.timing). The output
+samples are then judged as the issue judges them: each drive's velocity and acceleration at the samples, and the
+finite differences at the output rate of the actuators, of the velocities and of the accelerations (the jerk), and
+the efforts. Where a sample exceeds a velocity, acceleration or jerk limit, the fraction of that limit the timing
+takes (from timing.PLAN_MARGIN) is lowered on the grid around it, and where an effort exceeds EFFORT_MARGIN of
+its limit the speed cap is; the timing is then solved again, ROUNDS times at most. A run that still exceeds a limit
+is slowed as a whole (the same motion in a longer time: velocities by k, accelerations by k^2, jerks by k^3), so
+every sample is within its limits by that judgement.
 """
 from __future__ import annotations
 
@@ -29,13 +35,29 @@ from ..rates import accel_from_rates, twist_from_rates
 from ..tool import Tool, Workpiece
 from ..tool_kinematics import tool_pose
 from .joints import MIN_SPAN, JointSamples, first_unreachable, joint_samples, piece_steps
-from .path import BLEND, MachiningPath, machining_path, programmed_axis_error
+from .path import MachiningPath, machining_path
 from .program import Program, ProgramError
-from .timing import PLAN_MARGIN, jerk_limited_profile, speed_caps
+from .timing import PLAN_MARGIN, jerk_limited_profile, run_starts, speed_caps
 
-GRID_STEP = 5e-4          # m of s between grid points on straights
+GRID_STEP = 5e-4          # m of s between grid points along the moves
+#: Grid points over a lone blend (one that stays within half of either move).
 BLEND_POINTS = 9
-EFFORT_ROUNDS = 6
+ROUNDS = 6
+#: Rounds of slowing a run that still exceeds a limit after ROUNDS (each by what its worst sample needs).
+SLOW_ROUNDS = 8
+#: The efforts are kept within this fraction of their limits (they are interpolated between samples).
+EFFORT_MARGIN = 0.97
+#: A limit's fraction is lowered over this many grid points on either side of a sample that exceeds it.
+NEAR = 2
+#: What a lowered fraction keeps below the limit (the judged excess removed, and this much more).
+BACKOFF = 0.995
+#: The output samples are checked (stroke, angles, condition, clearance) at least this often along the path (m of s);
+#: the grid, at most GRID_STEP apart, is checked at every point.
+CHECK_STEP = 5e-4
+#: A sample at this fraction of its move's programmed feed or more is "at the feed" (MachiningPlan.time_at_feed).
+AT_FEED = 0.99
+#: The efforts are computed at every this many output samples and interpolated in between.
+EFFORT_EVERY = 4
 
 
 class MachiningRefusedError(ProgramError):
@@ -70,17 +92,28 @@ class _QPath:
 
 
 def _grid(path: MachiningPath):
-    s, piece = [], []
-    for i in range(len(path.s0)):
-        span = path.s1[i] - path.s0[i]
-        if span <= MIN_SPAN and not (path.kind[i] == BLEND and span > 0):
-            continue
-        n = BLEND_POINTS if path.kind[i] == BLEND else max(2, int(np.ceil(span / GRID_STEP)) + 1)
-        x = np.linspace(path.s0[i], path.s1[i], n)
-        first = not s or path.run[piece[-1][0]] != path.run[i]
-        s.append(x if first else x[1:])
-        piece.append(np.full(len(s[-1]), i))
-    return np.concatenate(s), np.concatenate(piece)
+    """(s, piece, edge) of the grid: per run ascending (a stop's s again as the next run's first point); edge: the
+    ends of the lone blends (critical points of the timing: their bounds stay within them)."""
+    span = path.s1 - path.s0
+    use = np.flatnonzero(span > MIN_SPAN)
+    n = np.maximum(2, np.ceil(span[use] / np.minimum(GRID_STEP, span[use] / 4.0)).astype(np.int64) + 1)
+    piece = np.repeat(use, n)
+    x = np.arange(len(piece)) - np.repeat(np.cumsum(n) - n, n)
+    s = path.s0[piece] + span[piece] * x / np.repeat(n - 1, n)
+    edge = np.zeros(len(s), dtype=bool)
+    k = np.flatnonzero(path.lone_blends())
+    if len(k):
+        x = np.linspace(-1, 1, BLEND_POINTS)
+        sb = (path.point_s[k][:, None] + path.blend_sizes[k][:, None] * x).ravel()
+        run = np.repeat(path.run[np.searchsorted(path.segment, k)], BLEND_POINTS)
+        s, piece = np.concatenate([s, sb]), np.concatenate([piece, path.piece_at(sb, run)])
+        edge = np.concatenate([edge, np.tile(np.abs(x) == 1, len(k))])
+    run = path.run[piece]
+    order = np.lexsort((~edge, s, run))
+    s, piece, run, edge = s[order], piece[order], run[order], edge[order]
+    keep = np.ones(len(s), dtype=bool)
+    keep[1:] = (run[1:] != run[:-1]) | (s[1:] - s[:-1] > 1e-12 * max(1.0, path.length))
+    return s[keep], piece[keep], edge[keep]
 
 
 def tool_wrench(geom: Geometry, tool: Tool, part: Workpiece, q, wrench) -> NDArray[np.float64]:
@@ -92,8 +125,8 @@ def tool_wrench(geom: Geometry, tool: Tool, part: Workpiece, q, wrench) -> NDArr
     return np.column_stack([np.broadcast_to(F, (len(q), 3)), T + np.cross(tip - o, F)])
 
 
-def _refuse(path: MachiningPath, piece: int, reason: str):
-    line = int(path.lines(np.array([piece]))[0])
+def _refuse(path: MachiningPath, piece: int, reason: str, s: Optional[float] = None):
+    line = int(path.lines(np.array([piece]), None if s is None else np.array([s]))[0])
     raise MachiningRefusedError(reason, line, path.program.source)
 
 
@@ -102,11 +135,12 @@ def _checked(geom, limits, tool, part, path, s, piece, clearance) -> JointSample
     if not js.ok.all():
         k = int(np.flatnonzero(~js.ok)[0])
         _, reason = first_unreachable(geom, tool, part, js.bad_tip, js.bad_axis, np.zeros(len(js.bad_tip), bool))
-        _refuse(path, int(piece[k]), f"the tool cannot reach there: {reason}")
+        _refuse(path, int(piece[k]), f"the tool cannot reach there: {reason}", s[k])
     try:
         check_path(geom, limits, _QPath(js.q), np.arange(len(s), dtype=np.float64), clearance)
     except PathRefusedError as exc:
-        _refuse(path, int(piece[int(exc.s)]), exc.reason)
+        k = int(exc.s)
+        _refuse(path, int(piece[k]), exc.reason, s[k])
     return js
 
 
@@ -120,11 +154,44 @@ class MachiningPlan:
     jerk_limited: bool
 
     @property
+    def time_at_feed(self) -> float:
+        """Seconds of the cycle with the tip at AT_FEED or more of its move's programmed feed (feed moves only)."""
+        smp = self.samples
+        F = self.path.feed[self.path.piece_at(smp.s)]
+        dt = np.diff(smp.t, append=smp.t[-1])
+        return float(np.sum(dt[np.isfinite(F) & (smp.feed >= AT_FEED * F)]))
+
+    @property
     def peak_jerk(self) -> NDArray[np.float64]:
         a, t = self.samples.acceleration, self.samples.t
         if len(t) < 2:
             return np.zeros(5)
         return np.max(np.abs(np.diff(a, axis=0)) / np.diff(t)[:, None], axis=0)
+
+
+def limit_use(smp: MachiningSamples, vel, acc, jerk) -> NDArray[np.float64]:
+    """(n, 3, 5): each sample's use of each drive's velocity, acceleration and jerk limit, judged at the output
+    rate: the larger of the reported value and the finite differences over the intervals on either side (the
+    actuators for the velocity, the velocities for the acceleration; the jerk from the accelerations only)."""
+    n = len(smp.t)
+    out = np.zeros((n, 3, 5))
+    out[:, 0] = np.abs(smp.velocity) / vel
+    out[:, 1] = np.abs(smp.acceleration) / acc
+    if n < 2:
+        return out
+    dt = np.diff(smp.t)[:, None]
+    for i, (x, lim) in enumerate(((smp.actuators, vel), (smp.velocity, acc), (smp.acceleration, jerk))):
+        d = np.abs(np.diff(x, axis=0)) / dt / lim
+        out[:-1, i] = np.maximum(out[:-1, i], d)
+        out[1:, i] = np.maximum(out[1:, i], d)
+    return out
+
+
+def _near(grid_s, s, radius):
+    """The grid indices within `radius` grid points of each of s (flattened, with the index of its s)."""
+    g = np.searchsorted(grid_s, s)
+    idx = (g[:, None] + np.arange(-radius, radius + 1)[None]).clip(0, len(grid_s) - 1)
+    return idx.ravel(), np.repeat(np.arange(len(s)), 2 * radius + 1)
 
 
 def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits, mass: MassModel, tool: Tool,
@@ -141,46 +208,97 @@ def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits
     if W.shape != (6,) or not np.all(np.isfinite(W)):
         raise ProgramError(f"the wrench must be 6 finite numbers (Fx Fy Fz Tx Ty Tz), got {wrench}")
     path = machining_path(program, tolerance, angle_tolerance, exact_stop)
-    s, piece = _grid(path)
+    s, piece, edge = _grid(path)
     run = path.run[piece]
     js = _checked(geom, limits, tool, part, path, s, piece, clearance)
     feed = path.feed[piece]
     vel, acc, jerk = (actuator_limits.array(k) for k in ("velocity", "acceleration", "jerk"))
     effort_limit = actuator_limits.array("effort")
-    scale = np.ones(len(s))
+    scale, margin = np.ones(len(s)), np.full((len(s), 3), PLAN_MARGIN)
     steps = piece_steps(path)
-    for _ in range(EFFORT_ROUNDS):
+    judged = (vel, acc, jerk if jerk_limit else np.full(5, np.inf))
+    for _ in range(ROUNDS):
         if jerk_limit:
-            caps = speed_caps(js.A, js.B, js.C, js.dtip, feed, vel, acc, jerk, scale)
-            prof, _ = jerk_limited_profile(s, run, caps)
-            duration, state = prof.duration, prof.state
+            caps = speed_caps(js.A, js.B, js.C, js.dtip, feed, vel, acc, jerk, scale, margin)
+            prof, sections = jerk_limited_profile(s, run, caps, edge)
+            duration, state, starts = prof.duration, prof.state, run_starts(prof, sections, run)
         else:
-            caps = speed_caps(js.A, js.B, np.zeros_like(js.C), js.dtip, feed, vel, acc, np.full(5, 1e300), scale)
-            duration, state = _topp(s, run, js, caps, acc, mass, geom, effort_limit)
+            caps = speed_caps(js.A, js.B, np.zeros_like(js.C), js.dtip, feed, vel, acc, np.full(5, 1e300), scale,
+                              margin)
+            duration, state, starts = _topp(s, run, js, caps, acc, margin[:, 1])
         t = sample_times(duration, rate)
         smp = _samples(geom, tool, part, mass, path, steps, t, state, caps, s, W)
         over = np.max(np.abs(smp.effort[:, :5]) / effort_limit, axis=1)
-        if not np.any(over > PLAN_MARGIN):
+        use = limit_use(smp, *judged)
+        if not np.any(over > EFFORT_MARGIN) and not np.any(use > 1.0):
             break
-        hot = smp.s[over > PLAN_MARGIN]
-        near = np.any(np.abs(s[:, None] - hot[None]) <= 5 * GRID_STEP, axis=1)
-        scale[near] *= 0.8
+        if np.any(over > EFFORT_MARGIN):
+            scale[_within(s, smp.s[over > EFFORT_MARGIN], 5 * GRID_STEP)] *= 0.8
+        k, kind = np.nonzero(np.max(use, axis=2) > 1.0)
+        if len(k):
+            f = np.clip(BACKOFF / np.max(use[k, kind], axis=1), 0.5, BACKOFF)
+            g, which = _near(s, smp.s[k], NEAR)
+            np.minimum.at(margin, (g, kind[which]), margin[g, kind[which]] * f[which])
     else:
-        k = int(np.argmax(over))
-        _refuse(path, int(path.piece_at(np.array([smp.s[k]]))[0]), "the drives cannot hold the efforts there "
-                f"(the load at rest, or its inertia, is at an effort limit: {over[k]:.3g} x the limit)")
+        if np.any(over > EFFORT_MARGIN):
+            k = int(np.argmax(over))
+            _refuse(path, int(path.piece_at(np.array([smp.s[k]]))[0]), "the drives cannot hold the efforts there "
+                    f"(the load at rest, or its inertia, is at an effort limit: {over[k]:.3g} x the limit)",
+                    smp.s[k])
+        duration, smp = _slowed(geom, tool, part, mass, path, steps, caps, s, W, rate, duration, state, starts,
+                                smp, judged)
     _check_samples(geom, limits, tool, part, path, smp, clearance)
     return MachiningPlan(path=path, samples=smp, duration=duration, rate=rate,
                          solve_time_s=time.perf_counter() - start, jerk_limited=jerk_limit)
 
 
-def _topp(s, run, js, caps, acc, mass, geom, effort_limit):
-    """The acceleration-limited plan: TOPP-RA per run (rest to rest) under the caps and the acceleration rows."""
+def _within(grid_s, hot, radius):
+    """Whether each grid point is within `radius` (m of s) of one of the s values `hot`."""
+    hot = np.sort(hot)
+    i = np.searchsorted(hot, grid_s)
+    lo = np.abs(grid_s - hot[np.clip(i - 1, 0, len(hot) - 1)])
+    hi = np.abs(grid_s - hot[np.clip(i, 0, len(hot) - 1)])
+    return np.minimum(lo, hi) <= radius
+
+
+def _slowed(geom, tool, part, mass, path, steps, caps, grid_s, W, rate, duration, state, starts, smp, judged):
+    """The plan with each run whose samples still exceed a limit slowed as a whole (module docstring);
+    MachiningRefusedError if a run still does after SLOW_ROUNDS."""
+    bounds = np.append(starts, duration)
+    k = np.ones(len(starts))
+    new = bounds.copy()
+    for _ in range(SLOW_ROUNDS + 1):
+        worst = np.max(limit_use(smp, *judged), axis=2)                     # (n, 3)
+        if not np.any(worst > 1.0):
+            return duration, smp
+        r = np.clip(np.searchsorted(new, smp.t, side="right") - 1, 0, len(k) - 1)
+        with np.errstate(divide="ignore"):
+            need = np.minimum.reduce([1 / worst[:, 0], 1 / np.sqrt(worst[:, 1]), 1 / np.cbrt(worst[:, 2])])
+        f = np.ones(len(k))
+        np.minimum.at(f, r, np.minimum(1.0, 0.999 * need))
+        k = k * f
+        new = np.concatenate([[0.0], np.cumsum(np.diff(bounds) / k)])
+
+        def scaled(t, new=new, k=k):
+            i = np.clip(np.searchsorted(new, t, side="right") - 1, 0, len(k) - 1)
+            ss, sd, sdd, sddd, sec = state(np.minimum(bounds[i] + (t - new[i]) * k[i], bounds[i + 1]))
+            return ss, sd * k[i], sdd * k[i] ** 2, sddd * k[i] ** 3, sec
+        duration = float(new[-1])
+        smp = _samples(geom, tool, part, mass, path, steps, sample_times(duration, rate), scaled, caps, grid_s, W)
+    i = int(np.argmax(np.max(worst, axis=1)))
+    _refuse(path, int(path.piece_at(smp.s[i:i + 1])[0]), "the drives cannot follow the path there (a limit still "
+            f"exceeded {np.max(worst[i]):.3g} x after slowing the run)", smp.s[i])
+
+
+def _topp(s, run, js, caps, acc, margin):
+    """The acceleration-limited plan: TOPP-RA per run (rest to rest) under the caps and the acceleration rows (each
+    at its point's fraction of the limits)."""
     from ..planning.solver import time_optimal_speed
     timings, offsets, t0 = [], [], 0.0
     for r in np.unique(run):
         g = np.flatnonzero(run == r)
-        speed = time_optimal_speed(s[g], caps.cap[g] ** 2, js.A[g], js.B[g], np.zeros((len(g), 5)), PLAN_MARGIN * acc)
+        speed = time_optimal_speed(s[g], caps.cap[g] ** 2, js.A[g] / margin[g, None], js.B[g] / margin[g, None],
+                                   np.zeros((len(g), 5)), acc)
         timing = path_timing(s[g], speed)
         timings.append(timing)
         offsets.append(t0)
@@ -196,53 +314,85 @@ def _topp(s, run, js, caps, acc, mass, geom, effort_limit):
             for o, x in zip(out, st):
                 o[m] = x
         return out[0], out[1], out[2], np.zeros(len(t)), np.zeros(len(t), dtype=np.int64)
-    return t0, state
+    return t0, state, offsets
 
 
 def _samples(geom, tool, part, mass, path, steps, t, state, caps, grid_s, W) -> MachiningSamples:
     ss, sd, sdd, sddd, _ = state(t)
     ss = np.clip(ss, 0.0, path.length)
     piece = path.piece_at(ss)
-    js = joint_samples(geom, tool, part, path, ss, piece, steps)
+    js = joint_samples(geom, tool, part, path, ss, piece, steps, third=False)
     if not js.ok.all():
         k = int(np.flatnonzero(~js.ok)[0])
-        _refuse(path, int(piece[k]), "the tool cannot reach there")
+        _refuse(path, int(piece[k]), "the tool cannot reach there", ss[k])
     v = js.A * sd[:, None]
     a = js.A * sdd[:, None] + js.B * (sd**2)[:, None]
-    qd = js.dq * sd[:, None]
-    qdd = js.ddq * (sd**2)[:, None] + js.dq * sdd[:, None]
-    twist, accel = twist_from_rates(geom, js.q, qd), accel_from_rates(geom, js.q, qd, qdd)
-    wrench = tool_wrench(geom, tool, part, js.q, W)
-    effort = inverse_dynamics(geom, mass, js.q, twist, accel, wrench).total
+    effort = _efforts(geom, tool, part, mass, js, t, sd, sdd, W)
     tip_b, axis_b = tool_pose(geom, tool, js.q)
     R, o = part.rotation, np.asarray(part.position)
     tip, axis = (tip_b - o) @ R, axis_b @ R
-    k = path.segment[piece]
-    segs = np.where((path.kind[piece] == BLEND)[:, None], np.column_stack([k - 1, k]), np.column_stack([k, k]))
-    contour, angle = programmed_axis_error(path.program, tip, axis, segs)
+    contour, angle = path.deviations(ss, piece, tip, axis)
     limit = _limits(path, piece, ss, sd, sdd, sddd, caps, grid_s)
     return MachiningSamples(t=t, s=ss, q=js.q, actuators=js.act, velocity=v, acceleration=a, effort=effort,
                             tool_position=tip, tool_axis=axis, feed=js.dtip * sd, limit=limit,
                             contour_error=contour, axis_error=angle)
 
 
+def _efforts(geom, tool, part, mass, js, t, sd, sdd, W) -> NDArray[np.float64]:
+    """The efforts (n, 6) of the mass model, gravity and the process load at every EFFORT_EVERY-th sample (and the
+    last), linear in t between them (they change smoothly: the jerk is bounded)."""
+    k = np.unique(np.append(np.arange(0, len(t), EFFORT_EVERY), len(t) - 1))
+    q, dq, sdk = js.q[k], js.dq[k], sd[k, None]
+    qd, qdd = dq * sdk, js.ddq[k] * sdk**2 + dq * sdd[k, None]
+    wrench = tool_wrench(geom, tool, part, q, W) if np.any(W) else None
+    effort = inverse_dynamics(geom, mass, q, twist_from_rates(geom, q, qd), accel_from_rates(geom, q, qd, qdd),
+                              wrench).total
+    if len(k) == len(t):
+        return effort
+    return np.column_stack([np.interp(t, t[k], effort[:, i]) for i in range(effort.shape[1])])
+
+
 def _limits(path, piece, s, sd, sdd, sddd, caps, grid_s) -> list:
-    """What binds at each sample: the cap's term at the cap, else the path jerk or acceleration bound."""
+    """What binds at each sample: the cap's term at the cap ("corner" for a curvature term within a lone blend),
+    else the path jerk or acceleration bound; "stop" at rest. Between them (a change of speed below the bounds of
+    this point, held by those elsewhere in its section): the bound of the phase it is in."""
     g = np.clip(np.searchsorted(grid_s, s), 0, len(grid_s) - 1)
     cap = np.interp(s, grid_s, caps.cap)
-    out = np.where(sd >= 0.99 * cap, caps.cap_name[g], None)
-    blend = (path.kind[piece] == BLEND) & (sd >= 0.99 * cap)
-    out = np.where(blend & np.char.startswith(caps.cap_name[g].astype(str), "acceleration"), "corner", out)
-    out = np.where((out == None) & (np.abs(sddd) >= 0.98 * caps.jmax[g]), caps.jmax_name[g], out)  # noqa: E711
-    out = np.where((out == None) & (np.abs(sdd) >= 0.98 * caps.amax[g]), caps.amax_name[g], out)  # noqa: E711
-    out = np.where((out == None) & (sd <= 1e-9), "stop", out)  # noqa: E711
-    out = np.where(out == None, "corner", out)  # noqa: E711
+    name = caps.cap_name[g].astype(str)
+    at_cap = sd >= 0.99 * cap
+    out = np.where(at_cap, name, None)
+    curve = np.char.startswith(name, "acceleration") | np.char.startswith(name, "jerk")
+    out = np.where(at_cap & curve & path.in_blend(s, piece, lone_only=True), "corner", out)
+    free = out == None  # noqa: E711
+    out = np.where(free & (np.abs(sddd) >= 0.98 * caps.jmax[g]), caps.jmax_name[g], out)
+    free = out == None  # noqa: E711
+    out = np.where(free & (np.abs(sdd) >= 0.98 * caps.amax[g]), caps.amax_name[g], out)
+    free = out == None  # noqa: E711
+    out = np.where(free & (sd <= 1e-9), "stop", out)
+    free = out == None  # noqa: E711
+    out = np.where(free & (sddd != 0), caps.jmax_name[g], out)
+    free = out == None  # noqa: E711
+    out = np.where(free & (sdd != 0), caps.amax_name[g], out)
+    out = np.where(out == None, name, out)  # noqa: E711
     return [str(x) for x in out]
 
 
+def checked_samples(s: NDArray[np.float64], step: float = CHECK_STEP) -> NDArray[np.int64]:
+    """The samples check_path sees: the first of every `step` / 2 of s, and the last before each gap, so that the
+    checked ones are at most `step` apart along the path where the samples are closer (and every sample where
+    they are farther apart); the last sample too."""
+    b = np.floor(np.asarray(s) / (0.5 * step)).astype(np.int64)
+    first = np.concatenate([[True], b[1:] != b[:-1]])
+    before_gap = np.concatenate([np.abs(np.diff(b)) > 1, [True]])
+    return np.flatnonzero(first | before_gap)
+
+
 def _check_samples(geom, limits, tool, part, path, smp, clearance) -> None:
-    """check_path on the output samples."""
+    """check_path on the output samples (checked_samples: with the grid's, the whole path at least every
+    CHECK_STEP)."""
+    k = checked_samples(smp.s)
     try:
-        check_path(geom, limits, _QPath(smp.q), np.arange(len(smp.t), dtype=np.float64), clearance)
+        check_path(geom, limits, _QPath(smp.q[k]), np.arange(len(k), dtype=np.float64), clearance)
     except PathRefusedError as exc:
-        _refuse(path, int(path.piece_at(np.array([smp.s[int(exc.s)]]))[0]), exc.reason)
+        i = int(k[int(exc.s)])
+        _refuse(path, int(path.piece_at(np.array([smp.s[i]]))[0]), exc.reason, smp.s[i])

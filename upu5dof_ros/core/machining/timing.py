@@ -7,29 +7,43 @@ C sd^3 + 3 B sd sdd + A sddd. Sufficient, pointwise, with shares c_a + (1 - c_a)
     |sdd| <= (1 - c_a) Acc_i / |A_i|,   3 |B_i| cap |sdd| <= c_2 J_i                       (the path acceleration),
     |sddd| <= c_3 J_i / |A_i|                                                               (the path jerk),
 and the feed sd <= F / |tip'|. The shares are chosen per grid point: the curvature terms take what they need at the
-cap of the other terms (at most CURVE_SHARE, CUBIC_SHARE), the tangential terms the rest. Every limit is taken at
-PLAN_MARGIN of itself (the grid's interpolation and the finite differences).
+cap of the other terms (at most CURVE_SHARE, CUBIC_SHARE; a curvature term names the cap only where its share is
+full), the tangential terms the rest. Every limit is taken at a fraction of itself per grid point, PLAN_MARGIN to
+begin with: the plan (machining.plan) judges its samples and lowers the fraction where one exceeds a limit (the
+bounds hold at the grid points; between them the caps are interpolated).
 
-The jerk-limited profile: critical points at the run ends (rest) and at the cap's local minima; their speeds from
-a forward and a backward pass (the largest speed a jerk-limited change with zero end accelerations reaches within
-the distance); between them a double-S (Biagiotti & Melchiorri 2008, 3.4) with the section's smallest bounds and
-its peak speed lowered until the profile stays under the cap at every sampled point (at worst to the smaller end
-cap, where it holds by construction).
+The jerk-limited profile: critical points at the run ends (rest), at the cap's local minima deeper than PROMINENCE
+and at the ends of the lone blends; their speeds from a forward and a backward pass (the largest speed a
+jerk-limited change with zero end accelerations reaches within the distance); between them a double-S (Biagiotti &
+Melchiorri 2008, 3.4) with the section's smallest bounds (the path acceleration's without the section's ends,
+where it is zero) and its peak speed lowered, by the excess and then halfway, until the profile stays under the cap
+at every checked point (at worst to the smaller end cap, where it holds by construction); a section still above
+the cap is split at its worst point.
+
+The profile has constant path acceleration and jerk over each of its phases, so a drive's acceleration follows
+A(s) over a phase: where |A| changes along the path (it does on every move: the legs are not linear in the tip),
+the drive that binds is at its limit at one point of the phase only. That is why most samples of a straight run
+that the feed does not cap stay more than 1 % below every limit (docs/machining.md, Known limits).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.signal import find_peaks
 
-PLAN_MARGIN = 0.97
+PLAN_MARGIN = 0.99
 #: The feed cap is taken at this fraction of FEDRAT (the tip speed between grid points of a blend).
 FEED_MARGIN = 0.999
 CURVE_SHARE, CUBIC_SHARE, MIXED_SHARE = 0.5, 0.3, 0.5
 BISECTIONS = 60
 #: Profile points per section at which the speed is checked against the cap.
 CHECK_POINTS = 24
+#: A local minimum of the cap is a critical point when it lies at least this much (relative) below the cap on
+#: either side (the ripple of a smooth curve's cap is none: the profile is checked against the cap anyway).
+PROMINENCE = 5e-3
 DRIVES = ("r1", "r2", "r3", "alpha", "lambda")
 
 
@@ -45,12 +59,16 @@ class Caps:
     jmax_name: NDArray[np.object_]
 
 
-def speed_caps(A, B, C, dtip, feed, vel, acc, jerk, scale=None) -> Caps:
+def speed_caps(A, B, C, dtip, feed, vel, acc, jerk, scale=None, margin=None) -> Caps:
     """Caps of the module docstring at n grid points (A, B, C (n, 5); dtip, feed (n,); limits (5,)), with an
-    optional per-point factor on the speed (the effort iteration)."""
-    vel, acc, jerk = (PLAN_MARGIN * np.asarray(x, dtype=float) for x in (vel, acc, jerk))
+    optional per-point factor on the speed (the effort iteration) and per-point fractions (n, 3) of the velocity,
+    acceleration and jerk limits (default PLAN_MARGIN). A curvature term names the cap only where it binds (its
+    share full): elsewhere it takes just what it needs at the other terms' cap."""
+    n = len(dtip)
+    margin = np.full((n, 3), PLAN_MARGIN) if margin is None else np.asarray(margin, dtype=float)
+    vel, acc, jerk = (margin[:, i:i + 1] * np.asarray(x, dtype=float)[None] for i, x in enumerate((vel, acc, jerk)))
     aA, aB, aC = np.abs(A) + 1e-300, np.abs(B), np.abs(C)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         v_vel = vel / aA
         v_feed = np.where(dtip > 1e-12, FEED_MARGIN * feed / np.maximum(dtip, 1e-300), np.inf)
         base = np.minimum(np.min(v_vel, axis=1), v_feed)
@@ -58,8 +76,10 @@ def speed_caps(A, B, C, dtip, feed, vel, acc, jerk, scale=None) -> Caps:
             base = base * scale
         c_a = np.minimum(CURVE_SHARE, aB * base[:, None] ** 2 / acc)
         c_1 = np.minimum(CUBIC_SHARE, aC * base[:, None] ** 3 / jerk)
-        v_curve = np.where(aB > 0, np.sqrt(np.maximum(c_a, 1e-300) * acc / np.maximum(aB, 1e-300)), np.inf)
-        v_cubic = np.where(aC > 0, np.cbrt(np.maximum(c_1, 1e-300) * jerk / np.maximum(aC, 1e-300)), np.inf)
+        v_curve = np.where((aB > 0) & (c_a >= CURVE_SHARE), np.sqrt(CURVE_SHARE * acc / np.maximum(aB, 1e-300)),
+                           np.inf)
+        v_cubic = np.where((aC > 0) & (c_1 >= CUBIC_SHARE), np.cbrt(CUBIC_SHARE * jerk / np.maximum(aC, 1e-300)),
+                           np.inf)
     terms = np.column_stack([v_feed, v_vel, v_curve, v_cubic])
     if scale is not None:
         terms = np.column_stack([terms, base])
@@ -92,17 +112,21 @@ def _min_distance(v0, v1, A, J):
 
 
 def _reach(v0: float, D: float, A: float, J: float) -> float:
-    """The largest v1 >= v0 with _min_distance(v0, v1) <= D."""
+    """The largest v1 >= v0 with _min_distance(v0, v1) <= D (scalars: called once per section and pass)."""
     b = A * A / J
-    v1 = 0.5 * (-b + np.sqrt(b * b + 4 * (v0 * v0 + 2 * A * D - v0 * b)))     # the long case
+    v1 = 0.5 * (-b + math.sqrt(b * b + 4 * (v0 * v0 + 2 * A * D - v0 * b)))   # the long case
     if v1 - v0 >= b:
-        return float(v1)
+        return v1
     p, qq = 2 * v0 / J, -D / J                                                  # J x^3 + 2 v0 x - D = 0, dv = J x^2
-    r = np.sqrt(qq * qq / 4 + p**3 / 27)
-    x = np.cbrt(-qq / 2 + r) + np.cbrt(-qq / 2 - r)
+    r = math.sqrt(qq * qq / 4 + p**3 / 27)
+    x = _cbrt(-qq / 2 + r) + _cbrt(-qq / 2 - r)
     for _ in range(3):                                                           # Newton polish
         x -= (J * x**3 + 2 * v0 * x - D) / (3 * J * x * x + 2 * v0)
-    return float(v0 + J * max(x, 0.0) ** 2)
+    return v0 + J * max(x, 0.0) ** 2
+
+
+def _cbrt(x: float) -> float:
+    return math.copysign(abs(x) ** (1.0 / 3.0), x)
 
 
 def _ramp(dv, A, J):
@@ -172,26 +196,46 @@ def _phases(s_start, v_start, dur, J) -> Profile:
                    section=np.repeat(np.arange(n), 7), duration=float(np.sum(dur)))
 
 
-def jerk_limited_profile(s: NDArray[np.float64], run: NDArray[np.int64], caps: Caps):
-    """(Profile, sections) along the grid s (ascending; a stop repeats its s in the next run) under the caps.
-    sections: (first grid index, last grid index, v0, v1, vmax, A, J) per section. A section whose profile still
-    leaves the cap at its smallest peak speed is split at its worst grid point (a new critical point)."""
-    cap = caps.cap
-    ends = set()
-    crit = np.zeros(len(s), dtype=bool)
-    for r in np.unique(run):
-        g = np.flatnonzero(run == r)
-        c = cap[g]
-        inner = np.flatnonzero((c[1:-1] <= c[:-2]) & (c[1:-1] < c[2:])) + 1
-        crit[g[inner]] = True
-        crit[g[0]] = crit[g[-1]] = True
-        ends.update((int(g[0]), int(g[-1])))
+def jerk_limited_profile(s: NDArray[np.float64], run: NDArray[np.int64], caps: Caps, extra=None):
+    """(Profile, sections) along the grid s (ascending per run; a stop repeats its s in the next run) under the
+    caps. sections: (first grid index, last grid index, v0, v1, vmax, A, J) per section. The critical points: the
+    ends of the runs, the cap's local minima deeper than PROMINENCE (relative) and the grid points of `extra`
+    (bool, the ends of the blends). A section whose profile still leaves the cap at its smallest peak speed is split
+    at its worst grid point (a new critical point)."""
+    n = len(s)
+    first = np.flatnonzero(np.concatenate([[True], run[1:] != run[:-1]]))
+    last = np.append(first[1:] - 1, n - 1)
+    crit = np.zeros(n, dtype=bool) if extra is None else np.asarray(extra, dtype=bool).copy()
+    y = -np.log(np.clip(caps.cap, 1e-300, 1e12))
+    pos = np.arange(n) + np.cumsum(np.isin(np.arange(n), first)) - 1      # runs apart by one low separator
+    yy = np.full(n + len(first) - 1, float(np.min(y)) - 1e3)
+    yy[pos] = y
+    inv = np.full(len(yy), -1)
+    inv[pos] = np.arange(n)
+    peaks = inv[find_peaks(yy, prominence=PROMINENCE)[0]]
+    crit[peaks[peaks >= 0]] = True
+    crit[first] = crit[last] = True
+    ends = np.union1d(first, last)
     for _ in range(10):
         prof, sections, worst = _solve(s, run, caps, crit, ends)
         if worst is None:
             break
         crit[worst] = True
     return prof, sections
+
+
+def _range(f, x, lo, hi):
+    """f.reduce of x[lo:hi] per pair (lo < hi, ascending pairs that may share their ends)."""
+    idx = np.column_stack([lo, hi]).ravel()
+    return f.reduceat(np.append(x, x[-1]), idx)[::2]
+
+
+def run_starts(prof: Profile, sections, run: NDArray[np.int64]) -> NDArray[np.float64]:
+    """The start time of each run that moves, in order (its first section's)."""
+    lo_i = sections[0]
+    r = run[lo_i]
+    first = np.flatnonzero(np.concatenate([[True], r[1:] != r[:-1]])) if len(r) else np.zeros(0, dtype=np.int64)
+    return prof.t0[7 * first] if len(first) else np.zeros(1)
 
 
 def _solve(s, run, caps, crit, ends):
@@ -202,25 +246,31 @@ def _solve(s, run, caps, crit, ends):
     D = s[hi_i] - s[lo_i]
     keep = D > 0
     lo_i, hi_i, D = lo_i[keep], hi_i[keep], D[keep]
-    secA = np.array([np.min(amax[a:b + 1]) for a, b in zip(lo_i, hi_i)])
-    secJ = np.array([np.min(jmax[a:b + 1]) for a, b in zip(lo_i, hi_i)])
-    vmax = np.array([np.max(cap[a:b + 1]) for a, b in zip(lo_i, hi_i)])
+    if not len(lo_i):
+        raise ValueError("no section to time: the grid has no run with a length")
+    inner = hi_i - lo_i >= 2                  # the path acceleration is zero at the critical points themselves
+    secA = _range(np.minimum, amax, np.where(inner, lo_i + 1, lo_i), np.where(inner, hi_i, hi_i + 1))
+    secJ = _range(np.minimum, jmax, lo_i, hi_i + 1)
+    vmax = _range(np.maximum, cap, lo_i, hi_i + 1)
     safe = np.minimum(cap[lo_i], cap[hi_i])
     v = cap.copy()
-    for i in ends:
-        v[i] = 0.0
-    for k in range(len(lo_i)):                                          # forward
-        v[hi_i[k]] = min(v[hi_i[k]], _reach(v[lo_i[k]], D[k] * (1 - 1e-9), secA[k], secJ[k]))
-    for k in range(len(lo_i) - 1, -1, -1):                              # backward
-        v[lo_i[k]] = min(v[lo_i[k]], _reach(v[hi_i[k]], D[k] * (1 - 1e-9), secA[k], secJ[k]))
+    v[ends] = 0.0
+    vl = v.tolist()
+    lo_l, hi_l, D_l, A_l, J_l = (x.tolist() for x in (lo_i, hi_i, D * (1 - 1e-9), secA, secJ))
+    for k in range(len(lo_l)):                                          # forward
+        vl[hi_l[k]] = min(vl[hi_l[k]], _reach(vl[lo_l[k]], D_l[k], A_l[k], J_l[k]))
+    for k in range(len(lo_l) - 1, -1, -1):                              # backward
+        vl[lo_l[k]] = min(vl[lo_l[k]], _reach(vl[hi_l[k]], D_l[k], A_l[k], J_l[k]))
+    v = np.array(vl)
     v0, v1 = v[lo_i], v[hi_i]
-    for _ in range(8):
+    for i in range(8):
         dur = double_s(D, v0, v1, vmax, secA, secJ)
         prof = _phases(s[lo_i], v0, dur, secJ)
-        over, where = _over_cap(prof, s, cap, len(lo_i))
+        over, where, ratio = _over_cap(prof, s, cap, len(lo_i))
         if not np.any(over):
             return prof, (lo_i, hi_i, v0, v1, vmax, secA, secJ), None
-        vmax = np.where(over, np.maximum(safe, 0.5 * (vmax + safe)), vmax)
+        lower = vmax / ratio * (1 - 1e-7) if i < 4 else 0.5 * (vmax + safe)     # by the excess, then halfway
+        vmax = np.where(over, np.maximum(safe, lower), vmax)
     worst = []
     for k in np.flatnonzero(over):
         g = int(np.clip(np.searchsorted(s, where[k]), lo_i[k] + 1, hi_i[k] - 1)) if hi_i[k] - lo_i[k] > 1 else -1
@@ -229,8 +279,9 @@ def _solve(s, run, caps, crit, ends):
     return prof, (lo_i, hi_i, v0, v1, vmax, secA, secJ), (np.array(worst, dtype=np.int64) if worst else None)
 
 
-def _over_cap(prof: Profile, s, cap, n) -> NDArray[np.bool_]:
-    """Per section: does its profile exceed the cap (interpolated on the grid) at one of its check points?"""
+def _over_cap(prof: Profile, s, cap, n):
+    """Per section: does its profile exceed the cap (interpolated on the grid) at one of its check points; where
+    (s) and by how much (the largest ratio of the speed to the cap)?"""
     dur = np.add.reduceat(np.diff(np.append(prof.t0, prof.duration)), np.arange(0, 7 * n, 7))
     start = prof.t0[::7]
     x = np.linspace(0.0, 1.0, CHECK_POINTS)
@@ -238,5 +289,5 @@ def _over_cap(prof: Profile, s, cap, n) -> NDArray[np.bool_]:
     ss, sd, *_ = prof.state(t)
     ratio = (sd / np.maximum(np.interp(ss, s, cap), 1e-300)).reshape(n, -1)
     worst = np.argmax(ratio, axis=1)
-    over = ratio[np.arange(n), worst] > 1 + 1e-6
-    return over, ss.reshape(n, -1)[np.arange(n), worst]
+    r = ratio[np.arange(n), worst]
+    return r > 1 + 1e-6, ss.reshape(n, -1)[np.arange(n), worst], r
