@@ -39,6 +39,10 @@ def machine_command(args: argparse.Namespace, settings: Settings) -> dict:
     from .core.clearance import check_for
     from .core.machining.plan import plan_program
     from .core.machining.program import read_program
+    if settings.calibration is not None:
+        raise ProgramError("calibration.* is set, and upu5dof machine plans with the nominal tool IK only: the built "
+                           "machine's tip would miss the program by its calibration errors (docs/machining.md, Known "
+                           "limits); the inverse node's target/tool_path takes the calibrated tool IK")
     rate = settings.plan_rate if args.rate is None else float(args.rate)
     if not (np.isfinite(rate) and rate > 0.0):
         raise ProgramError(f"--rate must be a positive number of samples per second, got {args.rate}")
