@@ -121,12 +121,17 @@ def test_every_cited_section_is_a_heading():
     assert not bad, "\n".join(bad)
 
 
+#: Folders the benchmarks write (not in a fresh clone).
+WRITTEN = ("benchmarks/results",)
+
+
 def test_every_named_docs_page_and_benchmarks_file_exists():
     missing = []
     for path in FILES:
         for n, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
             missing += [f"{rel(path)}:{n}: {m.group('path').rstrip('.')}" for m in _PATH.finditer(line)
-                        if not (ROOT / m.group("path").rstrip(".")).exists()]
+                        if not (ROOT / m.group("path").rstrip(".")).exists()
+                        and not m.group("path").rstrip(".").startswith(WRITTEN)]
     assert not missing, "no such file:\n" + "\n".join(missing)
 
 

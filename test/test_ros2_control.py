@@ -207,7 +207,7 @@ def test_readme_recipes_are_current():
     velocity_row = next(line for line in manual.splitlines() if line.startswith("| velocity |"))
     assert "ff_velocity_scale: 1.0" in velocity_row
     usage = re.search(r"`upu5dof_launch \[--params-file FILE\] \[([^\]]*)\]", readme).group(1)
-    assert usage == "--demo | --sim | --plan"
+    assert usage == "--demo | --sim | --plan | --machine PROGRAM"
     scripts = {e.name for e in entry_points(group="console_scripts") if e.value.startswith("upu5dof_ros.nodes.")}
     listed = re.search(r"also console scripts of their own: (.*?)\. With", readme, re.S).group(1)
     assert set(re.findall(r"`(upu5dof_\w+)`", listed)) == scripts

@@ -44,7 +44,7 @@ def chains(s) -> None:
     forward_displacement(s.geometry, sol.actuators)
     BranchTracker(s).update(sol.actuators, np.zeros(5))
     model = ClearanceModel(s.geometry, s.bodies)
-    for clearance in (None, JogClearance(model, s.min_clearance, s.servo.clearance_slowdown)):
+    for clearance in (None, JogClearance(model, s.limits_min_clearance, s.servo.clearance_slowdown)):
         for twist in (None, np.array([0.0, 0.01, 0.0, 0.0, 0.0, 0.02])):
             jog_step(s.limits, s.actuator_limits, home, sol.J, sol.actuators, sol.condition, np.zeros(5), twist,
                      0.01, s.servo.slowdown_condition, clearance)
