@@ -111,6 +111,32 @@ def plan_job(job: PathJob) -> PathResult:
     return PathResult(None, planned.duration, time.perf_counter() - t0, points, samples.q[-1], command, controller)
 
 
+#: A first waypoint this close (rad, m in every q) to the latest commanded set-point is that set-point.
+SAME_START = 1e-9
+
+
+def check_pose_count(settings: Settings, n: int, what: str) -> None:
+    """InputRejected when a `what` ("path", "tool path") of n poses has none or more than max_trajectory_points."""
+    if not n:
+        raise m.InputRejected(f"{what} has no poses")
+    if n > settings.max_trajectory_points:
+        raise m.InputRejected(f"{what} has {n} poses, more than max_trajectory_points = "
+                              f"{settings.max_trajectory_points}")
+
+
+def after_start(q: NDArray[np.float64], start: Optional[NDArray[np.float64]], what: str
+                ) -> Tuple[NDArray[np.float64], int]:
+    """(waypoints, the number put before pose 0): `start` (the latest commanded set-point) first when there is one
+    and it is not the first pose already; InputRejected when that leaves no motion."""
+    offset = 0
+    if start is not None and np.abs(q[0] - start).max() > SAME_START:
+        q, offset = np.vstack([start, q]), 1
+    if len(q) < 2:
+        raise m.InputRejected(f"{what}: one pose at the current set-point is no motion (give two poses, or a "
+                              "target/pose)")
+    return q, offset
+
+
 def path_waypoints(settings: Settings, solver: PoseSolver, msg, start: Optional[NDArray[np.float64]]
                    ) -> NDArray[np.float64]:
     """The waypoints q (k, 5) of a nav_msgs/Path: each pose checked and decomposed as target/pose is (frames,
@@ -118,11 +144,7 @@ def path_waypoints(settings: Settings, solver: PoseSolver, msg, start: Optional[
     when there is one and it is not the first pose already. InputRejected with the pose and the reason."""
     m.check_frame(msg.header.frame_id, settings.base_frame, "path")
     poses = msg.poses
-    if not poses:
-        raise m.InputRejected("path has no poses")
-    if len(poses) > settings.max_trajectory_points:
-        raise m.InputRejected(f"path has {len(poses)} poses, more than max_trajectory_points = "
-                              f"{settings.max_trajectory_points}")
+    check_pose_count(settings, len(poses), "path")
     pos, quat = np.empty((len(poses), 3)), np.empty((len(poses), 4))
     for i, ps in enumerate(poses):
         try:
@@ -138,12 +160,7 @@ def path_waypoints(settings: Settings, solver: PoseSolver, msg, start: Optional[
     except PointRejected as exc:
         raise m.InputRejected(f"path pose {exc.index}: {exc.reason}") from None
     q = np.array([batch.solution(i).q for i in range(len(batch))])
-    if start is not None and np.abs(q[0] - start).max() > 1e-9:
-        q = np.vstack([start, q])
-    if len(q) < 2:
-        raise m.InputRejected("path: one pose at the current set-point is no motion (give two poses, or a "
-                              "target/pose)")
-    return q
+    return after_start(q, start, "path")[0]
 
 
 class PathPlanner:

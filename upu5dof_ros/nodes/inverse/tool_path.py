@@ -35,12 +35,9 @@ from .clearance_guard import batch_q
 from ..common.targets import PointRejected, solve_targets, solver_for
 from ..common.tool_outputs import WORKPIECE_FRAME
 from .path import PlannedPaths
+from .path_worker import after_start, check_pose_count
 
 TOPIC = "target/tool_path"
-#: A waypoint this close (rad, m in every q) to the latest commanded set-point is that set-point (as target/path's).
-SAME_START = 1e-9
-
-
 def part_frame(settings: Settings) -> str:
     """The part frame's name, as tool/pose and /tf_static name it."""
     return settings.description_prefix + WORKPIECE_FRAME
@@ -54,11 +51,7 @@ def tool_targets(settings: Settings, msg: Path, start: Optional[NDArray[np.float
     if frame not in (base, part):
         raise InputRejected(f"tool path is in frame '{frame}', {expected}")
     poses = msg.poses
-    if not poses:
-        raise InputRejected("tool path has no poses")
-    if len(poses) > settings.max_trajectory_points:
-        raise InputRejected(f"tool path has {len(poses)} poses, more than max_trajectory_points = "
-                            f"{settings.max_trajectory_points}")
+    check_pose_count(settings, len(poses), "tool path")
     raw, in_part = np.empty((len(poses), 7)), np.empty(len(poses), dtype=bool)
     for i, ps in enumerate(poses):
         f = ps.header.frame_id or frame
@@ -142,12 +135,7 @@ class ToolTargets:
 
     def waypoints(self) -> NDArray[np.float64]:
         """The planner's waypoints: the start when it is not the first pose already, then the poses' q."""
-        q = tool_waypoints(self.settings, self.tips, self.axes)
-        if self.start is not None and np.abs(q[0] - self.start).max() > SAME_START:
-            q, self.offset = np.vstack([self.start, q]), 1
-        if len(q) < 2:
-            raise InputRejected("tool path: one pose at the current set-point is no motion (give two poses, or a "
-                                "target/pose)")
+        q, self.offset = after_start(tool_waypoints(self.settings, self.tips, self.axes), self.start, "tool path")
         return q
 
     def refusal(self, exc: PathRefusedError) -> str:
