@@ -1,24 +1,26 @@
-"""`upu5dof design` on Dask (issue 21), side by side in one run:
+"""`upu5dof design` on Dask, side by side in one run.
 
-* the 27-design grid of docs/design_example.yaml at (0.08, 0.04) on `--workers 1` (one process, numba on both
-  cores), on `--workers 2` (two processes, one numba thread each), and, to show how threads and processes share
-  the cores, on one process with one thread and on two processes with two threads each (oversubscribed);
-* beside it, this machine's own 2-process scaling: two single-threaded `upu5dof workspace` runs one after the other,
-  then together (measured in every round: it moves from minute to minute);
-* Dask's overhead per design: sweeps with no objective (the parameters are only validated), the slope between a
-  400- and a 1600-design grid;
-* one design with all four objectives at (0.04, 0.02), with its parts;
-* the same 27-design sweep through a `dask scheduler` and 2 `dask worker` processes over TCP on localhost;
-* the same 27-design sweep on `--workers 2` with one task per design (split off: the tail the split removes);
-* four heavy designs (the worked example's Pareto set) on 1 worker x 1 numba thread and on `--workers 2`, each
-  design split into tasks (the default) and as one task: the wall time at 1 and 2 workers and its ratio.
+The goal's figures (printed first, every --rounds N round interleaved, with the per-round values and their median):
 
-Every sweep also evaluates the paper's prototype (one more task). Sweep times run from the call to the last
-design's row, on a cluster started beforehand with cold workers (a new LocalCluster, or new `dask worker`
-processes, per sweep); the whole command (`--scheduler local`, cluster start and figure included) is timed too.
-Every sweep runs --rounds times (default 3), interleaved with the machine's scaling: the tables give the best
-and the median, and the speed-up against the scaling of its own round.
-Run: .venv/bin/python benchmarks/bench_design.py [--rounds 3] [--quick]   (about 3 minutes a round; --quick 1.5)
+* the 27-design grid of docs/design_example.yaml at (0.08, 0.04) (+ the prototype: 28 designs, 9 of which go on past
+  their heads) on 1 process x 1 numba thread and on the default `--workers 2` (2 processes x 1 numba thread), each
+  design scheduled by sweep.schedule.tail_split (the default), and their speed-up;
+* beside it, in every round, this machine's own 2-process scaling: two single-threaded `upu5dof workspace` runs one
+  after the other, then together; and the ratio speed-up / scaling of each round (goal >= 0.9);
+* four heavy designs (the worked example's Pareto set) through runner.Evaluations on 1 worker x 1 numba thread and
+  on 2 workers (1 thread each): the wall time at 1 and 2 workers, its ratio, and how many the rule split.
+
+Without --quick, also: `--workers 1` (1 process, numba on both cores), 2 processes x 2 threads (oversubscribed),
+`--workers 2` with one task per design (split off), the same sweep through a `dask scheduler` and 2 `dask worker`
+processes over TCP, the whole command, the four designs with one task each, Dask's overhead per design (sweeps
+with no objective, the slope between 400 and 1600 designs) and one design with all four objectives at (0.04, 0.02).
+
+Sweep times run from the call to the last design's row, on a cluster started beforehand with cold workers (a new
+LocalCluster, or new `dask worker` processes, per sweep); the whole command (cluster start and figure included)
+is timed too.
+Run: .venv/bin/python benchmarks/bench_design.py [--rounds 3] [--quick]
+     (--quick: about 75 s a round on a quiet machine, 145 s on a busy one; without: about 2.5 minutes a round
+     and 1 minute more at the end)
 """
 from __future__ import annotations
 
@@ -99,10 +101,11 @@ FOUR = [{"geometry.base_side": L, "geometry.platform_side": s, "limits.leg_max":
         for L, s, r in ((1.0, 0.6, 1.30), (1.0, 0.6, 1.35), (1.1, 0.5, 1.35), (1.1, 0.6, 1.35))]
 
 
-def four_designs(workers, threads, split) -> float:
-    """Wall time (s) of the 4 designs of FOUR (the example's objectives, constraints, task and resolution) through
-    runner.Evaluations on a LocalCluster started beforehand (cold workers), from the submission to the last result;
-    the prototype and the files left out: the sweep's evaluations alone."""
+def four_designs(workers, threads, split):
+    """(wall time s, the schedule's decisions {id: slabs per level}) of the 4 designs of FOUR (the example's
+    objectives, constraints, task and resolution) through runner.Evaluations on a LocalCluster started beforehand
+    (cold workers), from the submission to the last result; the prototype and the files left out: the sweep's
+    evaluations alone."""
     from distributed import Client
     from upu5dof_ros.sweep.evaluate import EvaluationJob
     from upu5dof_ros.sweep.runner import Evaluations
@@ -121,7 +124,7 @@ def four_designs(workers, threads, split) -> float:
     finally:
         cluster.close()
     assert all(r["status"] == "ok" for r in out.values()), out
-    return wall
+    return wall, ev.pieces
 
 
 def machine_scaling() -> dict:
@@ -216,68 +219,90 @@ class ExternalCluster:
                 p.wait(timeout=5)
 
 
-CONFIGS = [("--workers 1 (1 process x 2 numba threads)", 1, None),
-           ("--workers 2 (2 processes x 1 numba thread)", 2, None),
-           ("1 process x 1 numba thread", 1, 1),
-           ("2 processes x 2 numba threads (oversubscribed)", 2, 2)]
-UNSPLIT = "--workers 2, one task per design (split off)"
+SERIAL = "1 process x 1 numba thread"
+DEFAULT = "--workers 2 (2 processes x 1 numba thread), the default"
+EXTRA = [("--workers 1 (1 process x 2 numba threads)", 1, None, True),
+         ("2 processes x 2 numba threads (oversubscribed)", 2, 2, True),
+         ("--workers 2, one task per design (split off)", 2, None, False)]
 EXTERNAL = "dask scheduler + 2 dask workers (TCP)"
 CLI = "the whole command, --workers 2 (LocalCluster start included)"
+DESIGNS = 28                                    # the example's 27 and the prototype
 
 
 def fmt(xs) -> str:
     return " / ".join(f"{x:.2f}" for x in xs)
 
 
+def med(xs) -> float:
+    return statistics.median(xs)
+
+
+def one_round(tmp: Path, quick: bool) -> dict:
+    """One round, interleaved: the machine's scaling, the sweeps, the four designs. {figure: seconds or value}."""
+    row = {"machine_scaling": machine_scaling()["scaling"]}
+    runs = [(SERIAL, 1, 1, True), (DEFAULT, 2, None, True)] + ([] if quick else EXTRA)
+    for label, workers, threads, split in runs:
+        r = on_local_cluster(workers, threads, tmp / f"w{workers}t{threads}{split:d}", split=split)
+        row[label], row[f"{label} start_s"] = r["evaluation_s"], r["start_s"]
+    for w in (1, 2):                                # 1 worker x 1 thread, --workers 2 (1 thread each)
+        for split in (True,) if quick else (True, False):
+            wall, pieces = four_designs(w, 1, split)
+            row[f"four {w} {split:d}"] = wall
+            if split:
+                row[f"four {w} split"] = sum(n > 1 for n in pieces.values())
+    if not quick:
+        t0 = time.perf_counter()
+        cluster = ExternalCluster()                 # fresh (cold) workers, like a new LocalCluster
+        row[f"{EXTERNAL} start_s"] = time.perf_counter() - t0
+        try:
+            r = sweep(SPEC, tmp / "external", workers=2, scheduler=cluster.address)
+        finally:
+            cluster.stop()
+        assert r["workers"] == 2
+        row[EXTERNAL] = r["evaluation_s"]
+        row[CLI] = sweep(SPEC, tmp / "cli", workers=2)["seconds"]
+    return row
+
+
+def goal_table(rounds) -> list:
+    """The rows of the goal's figures: [figure, per round, median, goal]."""
+    col = {k: [r[k] for r in rounds] for k in rounds[0]}
+    sc = col["machine_scaling"]
+    speed = [a / b for a, b in zip(col[SERIAL], col[DEFAULT])]
+    four = [a / b for a, b in zip(col["four 1 1"], col["four 2 1"])]
+    return [
+        [f"27-design sweep (+ the prototype), {SERIAL}, s", fmt(col[SERIAL]), f"{med(col[SERIAL]):.2f}", ""],
+        [f"the same on {DEFAULT}, s", fmt(col[DEFAULT]), f"{med(col[DEFAULT]):.2f}", ""],
+        ["speed-up 1 x 1 thread -> --workers 2", fmt(speed), f"{med(speed):.2f}x", ""],
+        ["the machine's 2-process scaling (two `upu5dof workspace`, same rounds)", fmt(sc), f"{med(sc):.2f}", ""],
+        ["speed-up / the machine's scaling (each round's)", fmt(a / b for a, b in zip(speed, sc)),
+         f"{med([a / b for a, b in zip(speed, sc)]):.2f}", ">= 0.9"],
+        ["4 heavy designs, 1 worker x 1 numba thread, s", fmt(col["four 1 1"]), f"{med(col['four 1 1']):.2f}", ""],
+        ["4 heavy designs, 2 workers (1 thread each), s", fmt(col["four 2 1"]), f"{med(col['four 2 1']):.2f}",
+         "falls"],
+        ["  ratio 1 -> 2 workers; / the machine's scaling", fmt(four),
+         f"{med(four):.2f}x; {med([a / b for a, b in zip(four, sc)]):.2f}", ""],
+        ["  designs the rule split (of 4) on 1; 2 workers",
+         "; ".join(" / ".join(str(x) for x in col[f"four {w} split"]) for w in (1, 2)), "", ""]]
+
+
 def main() -> None:
     import argparse
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rounds", type=int, default=3, help="rounds of every sweep, interleaved (default 3): a busy "
-                    "neighbour skews single runs; the tables give the best and the median")
-    ap.add_argument("--quick", action="store_true", help="only the figures of the cores' use (the machine's "
-                    "scaling, 1 x 1 thread, --workers 2 split and not, the four designs): no --workers 1, no "
-                    "oversubscription, TCP, whole command, overhead or single design")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds, each with the machine's scaling beside the "
+                    "sweeps (default 3): a busy neighbour skews single runs; the tables give the median")
+    ap.add_argument("--quick", action="store_true", help="only the goal's figures (the machine's scaling, the sweep "
+                    "on 1 x 1 thread and on --workers 2, the four designs on 1 and 2 workers)")
     args = ap.parse_args()
-    configs = [c for c in CONFIGS if not args.quick or c[0] in (CONFIGS[1][0], CONFIGS[2][0])]
     tmp = Path(tempfile.mkdtemp(prefix="bench-design-"))
-    times = {label: [] for label, _, _ in configs}
-    times[UNSPLIT] = []
-    if not args.quick:
-        times[EXTERNAL], times[CLI] = [], []
-    starts = {label: [] for label in times}
-    scaling, rounds = [], []
-    four = {(w, split): [] for w in (1, 2) for split in (True, False)}
-    overhead, single, designs = {}, None, None
+    rounds, overhead, single = [], {}, None
+    t_start = time.perf_counter()
     try:
         for k in range(args.rounds):
-            scaling.append(machine_scaling())
-            row = {"machine_scaling": scaling[-1]["scaling"]}
-            for label, workers, threads, split in [(*c, True) for c in configs] + [(UNSPLIT, 2, None, False)]:
-                r = on_local_cluster(workers, threads, tmp / f"w{workers}t{threads}{split:d}", split=split)
-                times[label].append(r["evaluation_s"])
-                starts[label].append(r["start_s"])
-                row[label] = r["evaluation_s"]
-            designs = r["designs"] + 1                               # + the prototype
-            for (w, split), runs in four.items():              # 1 worker x 1 thread, --workers 2 (1 thread each)
-                runs.append(four_designs(w, 1, split))
-                row[f"4 designs, {w} worker(s), {'split' if split else 'one task each'}"] = runs[-1]
-            if not args.quick:
-                t0 = time.perf_counter()
-                cluster = ExternalCluster()                      # fresh (cold) workers, like a new LocalCluster
-                starts[EXTERNAL].append(time.perf_counter() - t0)
-                try:
-                    r = sweep(SPEC, tmp / "external", workers=2, scheduler=cluster.address)
-                finally:
-                    cluster.stop()
-                assert r["workers"] == 2
-                times[EXTERNAL].append(r["evaluation_s"])
-                row[EXTERNAL] = r["evaluation_s"]
-                r = sweep(SPEC, tmp / "cli", workers=2)
-                times[CLI].append(r["seconds"])
-                row[CLI] = r["seconds"]
-            rounds.append(row)
-            print(f"round {k + 1}: " + ", ".join(f"{key.split(' (')[0]} {v:.2f}" for key, v in row.items()),
-                  flush=True)
+            rounds.append(one_round(tmp, args.quick))
+            print(f"round {k + 1}: " + ", ".join(f"{key.split(' (')[0]} {v:.2f}" if isinstance(v, float) else
+                                                 f"{key} {v}" for key, v in rounds[-1].items()
+                                                 if not key.endswith("start_s")), flush=True)
         if not args.quick:
             for grid in (20, 40):
                 spec = {"variables": {"geometry.base_side": [0.9, 1.1], "geometry.platform_side": [0.5, 0.7]},
@@ -287,56 +312,35 @@ def main() -> None:
             single = one_design()
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-
-    best = {k: min(v) for k, v in times.items()}
-    med = {k: statistics.median(v) for k, v in times.items()}
-    w2, serial = best[CONFIGS[1][0]], best[CONFIGS[2][0]]
-    sc = [x["scaling"] for x in scaling]
-    ratio = [r_[CONFIGS[2][0]] / r_[CONFIGS[1][0]] / r_["machine_scaling"] for r_ in rounds]
-    ratio_unsplit = [r_[CONFIGS[2][0]] / r_[UNSPLIT] / r_["machine_scaling"] for r_ in rounds]
-    four_ratio = {split: [a / b for a, b in zip(four[1, split], four[2, split])] for split in (True, False)}
-    print_table("Four heavy designs (the worked example's Pareto set, (0.08, 0.04)): wall time from the submission "
-                "to the last result, 1 worker x 1 numba thread and --workers 2 (1 thread each); best of "
-                f"{args.rounds} rounds; the machine's scaling per round {fmt(sc)}",
-                ["each design as", "1 worker s", "2 workers s", "ratio 1 -> 2 workers (best times)",
-                 "ratio per round", "ratio / machine scaling, per round"],
-                [[label, min(four[1, split]), min(four[2, split]), f"{min(four[1, split]) / min(four[2, split]):.2f}x",
-                  fmt(four_ratio[split]), fmt(x / m for x, m in zip(four_ratio[split], sc))]
-                 for label, split in (("tasks (split, the default)", True), ("one task (split off)", False))])
-    print_table(f"Throughput: the 27-design grid of docs/design_example.yaml at (0.08, 0.04) (+ the prototype), "
-                f"{args.rounds} rounds; seconds from the call to the last design (cluster started beforehand)",
-                ["configuration", "best s", "median s", "designs per minute (best)", "cluster start s"],
-                [[k, best[k], med[k], 60.0 * designs / best[k],
-                  statistics.median(starts[k]) if starts[k] else "-"] for k in times])
-    figures = [
-        ["speed-up 1 process x 1 numba thread -> --workers 2 (best times)", f"{serial / w2:.2f}x", ""],
-        ["machine's 2-process scaling, per round", fmt(sc), "(1.5-1.95)"],
-        ["(1 x 1 thread -> --workers 2) / machine scaling, per round", fmt(ratio), ">= 0.9"],
-        ["  the same with one task per design (split off)", fmt(ratio_unsplit), ""],
-        ["4 heavy designs, 1 -> 2 workers (split; one task each), best times",
-         f"{min(four[1, True]) / min(four[2, True]):.2f}x; {min(four[1, False]) / min(four[2, False]):.2f}x",
-         "close to the machine's scaling"]]
+    print_table(f"The cores' use, the goal's figures ({args.rounds} interleaved rounds: per round and median; "
+                "sweep seconds from the call to the last design's row, cold workers)",
+                ["figure", "per round", "median", "goal"], goal_table(rounds))
     if not args.quick:
+        col = {k: [r[k] for r in rounds] for k in rounds[0]}
+        labels = [SERIAL, DEFAULT] + [e[0] for e in EXTRA] + [EXTERNAL, CLI]
+        print_table("All configurations: the 27-design grid at (0.08, 0.04) (+ the prototype), seconds",
+                    ["configuration", "best s", "median s", "designs per minute (median)", "cluster start s"],
+                    [[k, min(col[k]), med(col[k]), 60.0 * DESIGNS / med(col[k]),
+                      f"{med(col[k + ' start_s']):.2f}" if k + " start_s" in col else "-"] for k in labels])
         (n1, t1), (n2, t2) = sorted(overhead.items())
-        w1 = best[CONFIGS[0][0]]
-        figures = [["speed-up --workers 1 -> --workers 2 (best times)", f"{w1 / w2:.2f}x", ">= 0.9 x machine scaling"],
-                   *figures,
-                   ["Dask overhead per design (no objective; 400 -> 1600 designs, 2 workers)",
-                    f"{1e3 * (t2 - t1) / (n2 - n1):.2f} ms ({1e3 * t2 / n2:.2f} ms with the start)", "<= 20 ms"],
-                   ["one design, four objectives, (0.04, 0.02): 2 threads / 1 thread",
-                    f"{single[2]['seconds']:.2f} / {single[1]['seconds']:.2f} s", "<= 10 s"],
-                   ["  its parts (2 threads): workspace / usable / mean condition / peak effort",
-                    f"{single[2]['workspace_s']:.2f} / {single[2]['usable_s']:.2f} / {single[2]['mean_s']:.2f} / "
-                    f"{single[2]['peak_effort_s']:.3f} s", ""],
-                   ["dask scheduler + 2 workers over TCP vs LocalCluster --workers 2 (best; median)",
-                    f"{best[EXTERNAL]:.2f} vs {w2:.2f} s ({best[EXTERNAL] / w2 - 1:+.1%}; "
-                    f"{med[EXTERNAL] / med[CONFIGS[1][0]] - 1:+.1%})", "within 10 %"]]
-    print_table("Figures of issues 21 and 30", ["figure", "measured", "goal"], figures)
+        w1, w2, ext = med(col[EXTRA[0][0]]), med(col[DEFAULT]), med(col[EXTERNAL])
+        unsplit = [a / b for a, b in zip(col["four 1 0"], col["four 2 0"])]
+        print_table("Other figures (medians)", ["figure", "measured", "goal"], [
+            ["speed-up --workers 1 -> --workers 2", f"{w1 / w2:.2f}x", ""],
+            ["4 heavy designs with one task each: 1 -> 2 workers, s",
+             f"{med(col['four 1 0']):.2f} -> {med(col['four 2 0']):.2f} ({med(unsplit):.2f}x)", ""],
+            ["Dask overhead per design (no objective; 400 -> 1600 designs, 2 workers)",
+             f"{1e3 * (t2 - t1) / (n2 - n1):.2f} ms ({1e3 * t2 / n2:.2f} ms with the start)", "<= 20 ms"],
+            ["one design, four objectives, (0.04, 0.02): 2 threads / 1 thread",
+             f"{single[2]['seconds']:.2f} / {single[1]['seconds']:.2f} s", "<= 10 s"],
+            ["  its parts (2 threads): workspace / usable / mean condition / peak effort",
+             f"{single[2]['workspace_s']:.2f} / {single[2]['usable_s']:.2f} / {single[2]['mean_s']:.2f} / "
+             f"{single[2]['peak_effort_s']:.3f} s", ""],
+            ["dask scheduler + 2 workers over TCP vs LocalCluster --workers 2", f"{ext:.2f} vs {w2:.2f} s "
+             f"({ext / w2 - 1:+.1%})", "within 10 %"]])
+    print(f"\n(the benchmark took {time.perf_counter() - t_start:.0f} s)")
     write_json("design_quick" if args.quick else "design",
-               {"rounds": rounds, "machine_scaling": scaling, "times": times, "starts": starts,
-                "overhead_s": overhead, "one_design": single,
-                "four_designs_s": {f"{w} worker(s), {'split' if sp else 'one task each'}": v
-                                   for (w, sp), v in four.items()}})
+               {"rounds": rounds, "overhead_s": overhead, "one_design": single})
 
 
 if __name__ == "__main__":                      # the LocalCluster's worker processes are spawned: import-safe

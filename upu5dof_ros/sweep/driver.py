@@ -82,7 +82,8 @@ def run_sweep(spec: DesignSpec, base: Mapping[str, Any], out: Path, resume: bool
               workers: Optional[int] = None, progress: bool = False,
               on_row: Optional[Callable[[Dict], None]] = None, split: bool = True) -> Dict[str, Any]:
     """Run (or resume) a sweep into `out`; the JSON summary {designs, feasible, pareto, seconds, workers}. With
-    `split` (the default) each design is several tasks (sweep.split), else one (evaluate_design)."""
+    `split` (the default) each design is a head and its workspace as one task or, as sweep.schedule decides, as slab
+    tasks (sweep.split), else one task (evaluate_design)."""
     from .runner import Evaluations, session
     t0 = time.perf_counter()
     out = Path(out)

@@ -14,11 +14,12 @@ import os
 from collections import deque
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence, Set, Tuple
 
 from ..core.errors import Upu5dofError
 from .evaluate import THREADS_ENV, EvaluationJob, failure_reason
-from .split import CELLS_PER_SLAB, Call, Plan, design_cost, heaviest_first, split_plan, whole_plan
+from .schedule import tail_split
+from .split import Call, Plan, Ready, design_cost, heaviest_first, scheduled_plan, whole_plan
 
 #: Seconds to reach a scheduler given by address, and to wait for its workers.
 CONNECT_TIMEOUT = 5.0
@@ -118,20 +119,28 @@ def _lost(fut, result) -> Dict[str, Any]:
 class Evaluations:
     """Designs evaluated on the cluster, each handed to its callback (default `on_row`) as it finishes.
 
-    With `split` (the default) a design is sweep.split's plan: a head task, then each workspace level as several
-    slab tasks; without, one task (evaluate_design). A batch is submitted heaviest first (split.heaviest_first), at
-    most WINDOW designs under way at once; the job is sent to every worker once."""
+    With `split` (the default) a design is sweep.split's scheduled_plan: a head task, then its workspace as one task
+    or as slab tasks per level, as schedule.tail_split decides for the designs past their heads together (below);
+    without, one task (evaluate_design). A batch is submitted heaviest first (split.heaviest_first), at most WINDOW
+    designs under way at once; the job is sent to every worker once.
+
+    The decision waits until no head is under way (heads run first, and are short), so that it sees every design
+    of the batch that goes on; while designs are still queued behind WINDOW, more work follows and each design
+    is one task. `pieces` keeps each decision: {design id: slabs per level, 1 = one task}."""
 
     def __init__(self, client, job: EvaluationJob, token: str, on_row: Callable[[str, Dict], None],
-                 split: bool = True, cells_per_slab: int = CELLS_PER_SLAB) -> None:
+                 split: bool = True) -> None:
         from distributed import as_completed
         self.client, self.token, self.on_row = client, token, on_row
-        self.job, self.split, self.cells_per_slab = job, split, cells_per_slab
+        self.job, self.split = job, split
         self.job_future = client.scatter(job, broadcast=True, hash=False)
         self.pending = as_completed(with_results=True, raise_errors=False)
         self.queue: deque = deque()
         self.active: Dict[str, _Design] = {}
         self.by_key: Dict[str, Tuple[str, int]] = {}
+        self.heads: Set[str] = set()                 # started, neither past their head nor done
+        self.ready: Dict[str, int] = {}              # past their head, waiting for the decision: their cost
+        self.pieces: Dict[str, int] = {}
 
     def add(self, design_id: str, values: Dict[str, float], job: Optional[EvaluationJob] = None,
             on_done: Optional[Callable[[str, Dict], None]] = None, cost: Optional[int] = None) -> None:
@@ -142,7 +151,7 @@ class Evaluations:
         else:
             job_future = self.client.scatter(job, broadcast=True, hash=False)
         cost = design_cost(values, job) if cost is None else cost
-        plan = (split_plan(values, job, cost, self.cells_per_slab) if self.split else whole_plan(values, job, cost))
+        plan = scheduled_plan(values, job, cost) if self.split else whole_plan(values, job, cost)
         self.queue.append((design_id, _Design(values, job, job_future, plan, on_done or self.on_row)))
 
     def run(self, designs: Sequence[Tuple[str, Dict[str, float]]]) -> Dict[str, Dict]:
@@ -162,6 +171,10 @@ class Evaluations:
     def finish(self) -> None:
         """Wait until every design added is done."""
         self._drive(lambda: not self.queue and not self.active)
+
+    def slots(self) -> int:
+        """The cluster's task slots now (its workers' threads)."""
+        return max(1, sum(self.client.nthreads().values()))
 
     def _drive(self, done: Callable[[], bool]) -> None:
         self._start()
@@ -184,28 +197,54 @@ class Evaluations:
         while self.queue and len(self.active) < WINDOW:
             i, d = self.queue.popleft()
             self.active[i] = d
+            self.heads.add(i)
             self._step(i, d, None)
 
-    def _step(self, i: str, d: _Design, results: Optional[List[Dict]]) -> None:
-        """Send the step's results to the plan and submit its next calls, or hand its result over."""
+    def _decide(self) -> None:
+        """Send the designs past their heads their slabs per level, once no head is under way (or, with designs
+        still queued, at once: one task each)."""
+        if not self.ready or (self.heads and not self.queue):
+            return
+        ids = list(self.ready)
+        if self.queue:
+            pieces = [1] * len(ids)
+        else:                                          # in the order they were added: ties in that order
+            order = {i: k for k, i in enumerate(self.active)}
+            ids.sort(key=order.__getitem__)
+            pieces = tail_split([self.ready[i] for i in ids], self.slots())
+        self.ready = {}
+        for i, n in zip(ids, pieces):
+            self.pieces[i] = n
+            self._step(i, self.active[i], n)
+
+    def _step(self, i: str, d: _Design, answer) -> None:
+        """Send the plan its answer (None: start it; the step's results; the slabs per level after a Ready) and
+        submit its next calls, or hand its result over."""
         try:
-            calls = next(d.plan) if results is None else d.plan.send(results)
-            while not calls:                           # a step without tasks (none so far): its empty answer
-                calls = d.plan.send([])
+            step = next(d.plan) if answer is None else d.plan.send(answer)
+            while isinstance(step, list) and not step:     # a step without tasks (none so far): its empty answer
+                step = d.plan.send([])
         except StopIteration as stop:
             result = stop.value
         except Exception as exc:                       # noqa: BLE001  (a bug in a plan: a failed design)
             result = {"status": "failed", "reason": failure_reason(exc), "seconds": None}
         else:
-            d.calls, d.results, d.left = calls, [None] * len(calls), len(calls)
-            for slot, c in enumerate(calls):
+            if isinstance(step, Ready):
+                self.heads.discard(i)
+                self.ready[i] = step.cost
+                self._decide()
+                return
+            d.calls, d.results, d.left = step, [None] * len(step), len(step)
+            for slot, c in enumerate(step):
                 fut = self.client.submit(c.fn, d.values, d.job_future, *c.args, priority=c.priority,
                                          key=f"upu5dof-design-{self.token}-{i}-{c.name}")
                 self.by_key[fut.key] = (i, slot)
                 self.pending.add(fut)
             return
         del self.active[i]
+        self.heads.discard(i)
         d.on_done(i, result)
+        self._decide()
 
 
 __all__: List[str] = ["session", "local_cluster", "Evaluations", "ClusterError", "CONNECT_TIMEOUT", "default_workers"]

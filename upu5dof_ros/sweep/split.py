@@ -18,17 +18,22 @@ Every per-cell figure is a function of its cell alone (the kernels loop over pos
 level as the one call does: the cell counts are sums of integers, the extents the union of the slabs' index ranges
 (Grid.extents of the whole level's axes), the smallest clearance and stiffness minima of the slabs' minima, and the
 mean condition np.mean over the slabs' values put back in the grid's C order (design.usable's cond[grid.inside]).
-So the split evaluation gives the same numbers to the last bit (tested). A design's `seconds` is the sum of its
-tasks' times. Priorities (Dask's, higher first): every head before any slab (heads are short and tell which designs
-go on), a finer level before a coarser one (designs under way finish first), and within a step the larger grid
-first; runner.Evaluations also submits a batch heaviest first (design_cost).
+So the split evaluation gives the same numbers to the last bit (tested), for any number of slabs, one included. A
+design's `seconds` is the sum of its tasks' times.
+
+The sweep runs scheduled_plan: after its head a design waits (the plan yields Ready with its cost) until the heads
+of its batch are back; runner.Evaluations then decides with schedule.tail_split how many slabs per level each design
+gets: 1 is its whole workspace as one task (design_body, the same level loop in one worker), which is what most
+designs get while designs outnumber the workers. Priorities (Dask's, higher first): every head first (heads are
+short and tell which designs go on), then the one-task designs largest first (LPT), then the slabs, a finer level
+before a coarser one (designs under way finish first) and within a level the larger grid first.
 """
 from __future__ import annotations
 
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, Generator, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, Generator, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -40,10 +45,12 @@ from .evaluate import (EMPTY_WORKSPACE, EvaluationJob, _one_line, check_task, de
 #: one per x column (the prototype: 4 + 4 slabs at (0.08, 0.04), 30 + 20 at (0.04, 0.02)).
 CELLS_PER_SLAB = 16384
 MIN_SLABS = 4
-#: Priorities: STEP * step + the grid's cells (capped below STEP); heads at HEAD_STEP, a level at level + 1, the
-#: one-call evaluation (split off) at step 0 with the design's cost.
+#: Priorities: STEP * step + the grid's cells (capped below STEP); heads at HEAD_STEP, a design's workspace as one
+#: task at BODY_STEP with its cost, a level's slabs at level + 1, the one-call evaluation (split off) at step 0 with
+#: the design's cost.
 STEP = 10**10
 HEAD_STEP = 1000
+BODY_STEP = HEAD_STEP - 1
 
 
 @dataclass(frozen=True)
@@ -56,8 +63,17 @@ class Call:
     priority: int               # Dask's priority: higher runs first
 
 
-#: A plan yields the calls of a step, is sent their results in the same order, and returns the design's result.
-Plan = Generator[List[Call], List[Dict[str, Any]], Dict[str, Any]]
+@dataclass(frozen=True)
+class Ready:
+    """scheduled_plan's step after its head: the design goes on, at this cost (design_cost); the plan is sent the
+    slab tasks per level it gets (1: its workspace as one task)."""
+
+    cost: int
+
+
+#: A plan yields the calls of a step and is sent their results in the same order (or yields a Ready and is sent
+#: the slabs per level), and returns the design's result.
+Plan = Generator[Union[List[Call], Ready], Union[List[Dict[str, Any]], int], Dict[str, Any]]
 
 
 def priority(step: int, cells: int) -> int:
@@ -70,12 +86,18 @@ def design_cost(values: Mapping[str, float], job: EvaluationJob) -> int:
     do not validate (such a design ends at once)."""
     if not needs_workspace(job.objectives):
         return 0
-    from ..analysis.workspace import bounding_box, grid_axes
+    from ..analysis.workspace import bounding_box
     try:
         settings = design_settings(values, job)
     except Exception:                           # noqa: BLE001  (it fails in its worker, with the reason)
         return 0
-    x, y, z = grid_axes(bounding_box(settings.geometry, settings.limits), job.resolution[0])
+    return first_level_cells(bounding_box(settings.geometry, settings.limits), job)
+
+
+def first_level_cells(box, job: EvaluationJob) -> int:
+    """The cells of the first workspace level over `box` (the head's bounding box): design_cost."""
+    from ..analysis.workspace import grid_axes
+    x, y, z = grid_axes(box, job.resolution[0])
     return len(x) * len(y) * len(z)
 
 
@@ -187,6 +209,21 @@ def whole_design(values: Mapping[str, float], job: EvaluationJob) -> Dict[str, A
     return _timed(_whole, values, job)
 
 
+def _one(nx: int, cells: int) -> int:
+    return 1
+
+
+def _body(values: Mapping[str, float], job: EvaluationJob, out, box, seconds) -> Dict[str, Any]:
+    head = {"out": dict(out), "box": box, "seconds": seconds}
+    return {"result": run_plan(_levels(values, job, head, _one), values, job)}
+
+
+def design_body(values: Mapping[str, float], job: EvaluationJob, out, box, seconds) -> Dict[str, Any]:
+    """The workspace after a head ({"out", "box", "seconds"} of design_head) as one task: every level as one slab,
+    in this worker (the head's work is not done again); {"result": the design's result}."""
+    return _timed(_body, values, job, out, box, seconds)
+
+
 # ---- the plans (run in the client)
 
 
@@ -219,12 +256,35 @@ def _finish(task: Dict[str, Any], result: Optional[Dict[str, Any]]) -> Dict[str,
 
 def split_plan(values: Mapping[str, float], job: EvaluationJob, cost: int = 0,
                cells_per_slab: int = CELLS_PER_SLAB) -> Plan:
-    """The design as a head and n slabs per workspace level (module docstring); the result of evaluate_design."""
-    from ..analysis.design import next_box
-    from ..analysis.workspace import Grid, grid_axes
+    """The design as a head and slab_count(nx, cells, cells_per_slab) slabs per workspace level (module docstring);
+    the result of evaluate_design."""
     [head] = yield [Call(design_head, (), "head", priority(HEAD_STEP, cost))]
     if "out" not in head:
         return _finish(head, head.get("result"))
+    return (yield from _levels(values, job, head, lambda nx, cells: slab_count(nx, cells, cells_per_slab)))
+
+
+def scheduled_plan(values: Mapping[str, float], job: EvaluationJob, cost: int = 0) -> Plan:
+    """The design as a head, then (after a Ready, answered with n) its workspace as one task (n <= 1: design_body)
+    or as n slabs per level (at most one per x column); the result of evaluate_design."""
+    [head] = yield [Call(design_head, (), "head", priority(HEAD_STEP, cost))]
+    if "out" not in head:
+        return _finish(head, head.get("result"))
+    cost = first_level_cells(head["box"], job)
+    n = int((yield Ready(cost)))
+    if n <= 1:
+        [body] = yield [Call(design_body, (head["out"], head["box"], head["seconds"]), "body",
+                             priority(BODY_STEP, cost))]
+        return _finish(body, body.get("result"))
+    return (yield from _levels(values, job, head, lambda nx, cells: max(1, min(nx, n))))
+
+
+def _levels(values: Mapping[str, float], job: EvaluationJob, head: Dict[str, Any],
+            slabs: Callable[[int, int], int]) -> Plan:
+    """The workspace levels after a head that goes on, level by level as slabs(nx, cells) slab tasks (module
+    docstring); the design's result, its seconds the head's plus the slabs'."""
+    from ..analysis.design import next_box
+    from ..analysis.workspace import Grid, grid_axes
     out, box, seconds = head["out"], head["box"], head["seconds"]
 
     def result(status: str, reason: str = "") -> Dict[str, Any]:
@@ -235,11 +295,11 @@ def split_plan(values: Mapping[str, float], job: EvaluationJob, cost: int = 0,
     for level, h in enumerate(job.resolution):
         x, y, z = grid_axes(box, h)
         cells = len(x) * len(y) * len(z)
-        n = slab_count(len(x), cells, cells_per_slab)
+        n = slabs(len(x), cells)
         parts = yield [Call(level_slab, (level, box, k, n), f"L{level}.{k}", priority(level + 1, cells))
                        for k in range(n)]
         times = [p.get("seconds") for p in parts]
-        seconds = None if None in times else seconds + sum(times)         # None: a worker was lost
+        seconds = None if None in times or seconds is None else seconds + sum(times)     # None: a worker was lost
         error = next((p["error"] for p in parts if "error" in p), None)
         if error is not None:
             return result("failed", error)
@@ -268,12 +328,13 @@ def split_plan(values: Mapping[str, float], job: EvaluationJob, cost: int = 0,
     return result("ok") if why is None else result("infeasible", why)
 
 
-def run_plan(plan: Plan, values: Mapping[str, float], job: EvaluationJob) -> Dict[str, Any]:
-    """A plan's result with every task run here, one after the other (the tests; a re-verification)."""
+def run_plan(plan: Plan, values: Mapping[str, float], job: EvaluationJob, slabs: int = 1) -> Dict[str, Any]:
+    """A plan's result with every task run here, one after the other (the tests; a re-verification); a Ready is
+    answered with `slabs`."""
     try:
-        calls = next(plan)
+        step = next(plan)
         while True:
-            calls = plan.send([c.fn(values, job, *c.args) for c in calls])
+            step = plan.send(slabs if isinstance(step, Ready) else [c.fn(values, job, *c.args) for c in step])
     except StopIteration as stop:
         return stop.value
 
@@ -284,5 +345,6 @@ def evaluate_split(values: Mapping[str, float], job: EvaluationJob,
     return run_plan(split_plan(values, job, cells_per_slab=cells_per_slab), values, job)
 
 
-__all__ = ["Call", "Plan", "split_plan", "whole_plan", "run_plan", "evaluate_split", "design_cost",
-           "heaviest_first", "slab_count", "priority", "CELLS_PER_SLAB", "MIN_SLABS"]
+__all__ = ["Call", "Plan", "Ready", "split_plan", "scheduled_plan", "whole_plan", "run_plan", "evaluate_split",
+           "design_cost", "first_level_cells", "heaviest_first", "slab_count", "priority", "design_body",
+           "CELLS_PER_SLAB", "MIN_SLABS"]
