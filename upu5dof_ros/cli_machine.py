@@ -1,6 +1,7 @@
 """`upu5dof machine PROGRAM`: a CAM program (APT CL, or a CSV of x y z i j k feed) to drive trajectories within the
 tolerance, the feed and every drive limit (docs/machining.md). The machine, the tool, the part frame, the limits and
-the mass model come from --config; the rate from --rate (default plan.rate).
+the mass model come from --config; the rate from --rate (default plan.rate). With calibration.* set the plan is the
+calibrated machine's (its tool IK: its readings put its tip on the program; q: their equivalent nominal pose).
 """
 from __future__ import annotations
 
@@ -39,10 +40,6 @@ def machine_command(args: argparse.Namespace, settings: Settings) -> dict:
     from .core.clearance import check_for
     from .core.machining.plan import plan_program
     from .core.machining.program import read_program
-    if settings.calibration is not None:
-        raise ProgramError("calibration.* is set, and upu5dof machine plans with the nominal tool IK only: the built "
-                           "machine's tip would miss the program by its calibration errors (docs/machining.md, Known "
-                           "limits); the inverse node's target/tool_path takes the calibrated tool IK")
     rate = settings.plan_rate if args.rate is None else float(args.rate)
     if not (np.isfinite(rate) and rate > 0.0):
         raise ProgramError(f"--rate must be a positive number of samples per second, got {args.rate}")
@@ -50,7 +47,8 @@ def machine_command(args: argparse.Namespace, settings: Settings) -> dict:
     plan = plan_program(settings.geometry, settings.limits, settings.actuator_limits, settings.mass,
                         settings.bodies.tool, settings.bodies.workpiece, program, rate, tolerance=args.tolerance,
                         angle_tolerance=args.angle_tolerance, exact_stop=args.exact_stop,
-                        jerk_limit=not args.no_jerk_limit, wrench=args.wrench, clearance=check_for(settings))
+                        jerk_limit=not args.no_jerk_limit, wrench=args.wrench, clearance=check_for(settings),
+                        calibration=settings.calibration)
     smp = plan.samples
     report = {"duration": plan.duration, "rate": rate, "points": len(program), "length": program.length,
               "solve_time_s": plan.solve_time_s, "max_contour_error": float(np.max(smp.contour_error)),

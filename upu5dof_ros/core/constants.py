@@ -57,6 +57,13 @@ SIM_NEWTON_ITERATIONS = 12
 CAL_NEWTON_STEP = 1e-9
 CAL_NEWTON_MAX = 40
 CAL_STEP_LIMIT = 0.3
+#: The calibrated tool IK (core.calibration.tool, kernels.calibrated_tool): Newton on the chain's joints for a tip
+#: and an axis, at most CAL_TOOL_ITERATIONS steps, each at most CAL_TOOL_STEP_LIMIT (rad or m, largest component);
+#: it stops at CAL_TOOL_STOP (m, rad; rounding: ~1e-15) and accepts a result within CAL_TOOL_TOLERANCE (m, rad).
+CAL_TOOL_ITERATIONS = 30
+CAL_TOOL_STEP_LIMIT = 0.1
+CAL_TOOL_STOP = 1e-13
+CAL_TOOL_TOLERANCE = 1e-11
 #: Starts per passive angle of the grid FK falls back to when no nominal mode leads to a calibrated one.
 CAL_GRID = 7
 #: Steps between condition-number checks (10 ms at 1 kHz; each costs about 3.5 us).

@@ -33,7 +33,8 @@ from typing import Optional, Tuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..constants import HALF_PI_DOMAIN, POLICY_REJECT
+from ..constants import (CAL_TOOL_ITERATIONS, CAL_TOOL_STEP_LIMIT, CAL_TOOL_STOP, CAL_TOOL_TOLERANCE, HALF_PI_DOMAIN,
+                         POLICY_REJECT)
 from ..errors import InputShapeError, Upu5dofError
 from ..geometry import Limits
 from ..kernels import calibrated as kernel
@@ -46,10 +47,11 @@ from .model import CalibratedModel, CalibrationError
 from .solver import CalibratedPoseSolver
 
 #: Newton on the chain's joints: at most ITERATIONS steps, each at most STEP_LIMIT (rad or m, largest component).
-ITERATIONS, STEP_LIMIT = 30, 0.1
+ITERATIONS, STEP_LIMIT = CAL_TOOL_ITERATIONS, CAL_TOOL_STEP_LIMIT
 #: It stops once the tip is within STOP m and the axis within STOP rad (rounding: ~1e-15), and accepts a result
-#: within TOOL_TOLERANCE (m, rad); the calibrated IK of the result must reach it within the same.
-STOP, TOOL_TOLERANCE = 1e-13, 1e-11
+#: within TOOL_TOLERANCE (m, rad); the calibrated IK of the result must reach it within the same (core.constants,
+#: which the batch form, kernels.calibrated_tool, reads too).
+STOP, TOOL_TOLERANCE = CAL_TOOL_STOP, CAL_TOOL_TOLERANCE
 #: The smallest singular value of the scaled 5 x 5 constraint Jacobian, relative to its largest, below which the
 #: tip and axis do not determine the pose (a singular configuration of the tool constraints).
 SINGULAR = 1e-12

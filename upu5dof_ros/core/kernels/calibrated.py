@@ -243,6 +243,24 @@ def nominal_passive(G, q):
 
 
 @kernel
+def nominal_joints(G, q, j):
+    """The nominal machine's chain joint values j (5,) = (alpha, theta2, r2, theta3, lambda) at pose q: the start
+    of the calibrated IK (kernels.calibrated_ik.inverse_pose) and of the calibrated tool IK
+    (kernels.calibrated_tool)."""
+    theta2, theta3 = nominal_passive(G, q)
+    R, o = np.empty((3, 3)), np.empty(3)
+    equations.rotation_into(q, R)
+    equations.origin_into(G[G_BASE_RADIUS], q, o)
+    r2 = 0.0
+    for a in range(3):
+        s = o[a]
+        for b in range(3):
+            s += R[a, b] * G[G_M + 3 + b]
+        r2 += (s - G[G_A + 3 + a]) ** 2
+    j[CAL_ALPHA], j[CAL_THETA2], j[CAL_R2], j[CAL_THETA3], j[CAL_LAMBDA] = q[0], theta2, math.sqrt(r2), theta3, q[2]
+
+
+@kernel
 def write_mode(cal, RG, tG, theta, upright, row):
     """One row of calibrated_modes' output (layout.CF_*) from the chain at a solution."""
     pos, RT, quat = np.empty(3), np.empty((3, 3)), np.empty(4)

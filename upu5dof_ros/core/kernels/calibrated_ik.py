@@ -12,7 +12,7 @@ import numpy as np
 from ..constants import CAL_NEWTON_MAX, CAL_NEWTON_STEP, MAX_SOLUTIONS
 from . import equations
 from . import forward as nominal
-from .calibrated import chain, frame_pose, leg_rate_row, nominal_passive, nudge_chain
+from .calibrated import chain, frame_pose, leg_rate_row, nominal_joints, nudge_chain
 from .calibrated_motion import closure_jacobian, frame_jacobian
 from .chains import finite_span, inverse_chain
 from .jit import A1, A2, RO1, kernel, warm_with
@@ -20,7 +20,7 @@ from .layout import (CAL_ALPHA, CAL_LAMBDA, CAL_OFFSETS, CAL_R2, CAL_THETA2, CAL
                      CI_QUAT, CI_W, CX_EFF, CX_STATIC, CX_STATUS, EQ_ACT, EQ_CLOSURE, EQ_CODE, EQ_ITERATIONS,
                      EQ_NOM_POS, EQ_NOM_QUAT, EQ_POS, EQ_Q, EQ_QUAT, EQ_RES_POS, EQ_RES_ROT, EQ_THETA,
                      TARGET_BAD_INPUT, TARGET_NO_IK, TARGET_NO_NOMINAL, TARGET_OFF_SET, TARGET_OK, TARGET_SINGULAR,
-                     G_A, G_BASE_RADIUS, G_M, G_PLATFORM_RADIUS)
+                     G_BASE_RADIUS, G_PLATFORM_RADIUS)
 from .linalg6 import solve_square
 from .rotations import quaternion_from_matrix, rotvec_from_matrix, unit_quaternion_into
 from .simulate import pose_from_actuators
@@ -56,18 +56,8 @@ def inverse_pose(G, cal, pos, quat, out, J):
     Rt[2, 0], Rt[2, 1], Rt[2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
     alpha, beta, lam, yo, zo, _ = equations.q_from_position_quaternion(G[G_BASE_RADIUS], pos[0], pos[1], pos[2],
                                                                        x, y, z, w)
-    q0 = np.array([alpha, beta, lam, yo, zo])
-    theta2, theta3 = nominal_passive(G, q0)
-    R, o = np.empty((3, 3)), np.empty(3)
-    equations.rotation_into(q0, R)
-    equations.origin_into(G[G_BASE_RADIUS], q0, o)
-    r2 = 0.0
-    for a in range(3):
-        s = o[a]
-        for b in range(3):
-            s += R[a, b] * G[G_M + 3 + b]
-        r2 += (s - G[G_A + 3 + a]) ** 2
-    j = np.array([alpha, theta2, math.sqrt(r2), theta3, lam])
+    j = np.empty(5)
+    nominal_joints(G, np.array([alpha, beta, lam, yo, zo]), j)
     RG, tG, W, P = np.empty((3, 3)), np.empty(3), np.empty((5, 3)), np.empty((5, 3))
     RT, Jg, res, rot = np.empty((3, 3)), np.empty((6, 5)), np.empty(6), np.empty(3)
     N, g, dj, p_out = np.empty((5, 5)), np.empty(5), np.empty(5), np.empty(3)
@@ -153,6 +143,34 @@ def checked_inverse_pose(G, cal, target, out, J):
     return iterations
 
 
+@kernel
+def nominal_pose(G, act, pos, quat, qn):
+    """The nominal machine's pose qn (5,) with the readings act (5,), nearest a calibrated pose (pos, quat xyzw) of
+    the measured frame: Newton on the nominal legs from its Z-X-Y decomposition
+    (kernels.simulate.pose_from_actuators), or, if that fails, the upright nominal mode nearest it. False when
+    there is none (the one rule of "the equivalent nominal pose": equivalent_pose, calibrated_tool)."""
+    qn[0], qn[1], qn[2], qn[3], qn[4], _ = equations.q_from_position_quaternion(
+        G[G_BASE_RADIUS], pos[0], pos[1], pos[2], quat[0], quat[1], quat[2], quat[3])
+    R, o, e, a_, legs, delta, line = equations.pose_scratch()
+    if pose_from_actuators(G, act, qn, R, o, e, a_, legs, delta, line):
+        return True
+    modes, up = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, np.bool_)
+    _, count = nominal.assembly_modes(G, act, modes, up)
+    best, best_d = -1, 1e300
+    for m in range(count):
+        if not up[m]:
+            continue
+        equations.origin_into(G[G_BASE_RADIUS], modes[m], o)
+        d = (o[0] - pos[0]) ** 2 + (o[1] - pos[1]) ** 2 + (o[2] - pos[2]) ** 2
+        if d < best_d:
+            best, best_d = m, d
+    if best < 0:
+        return False
+    for a in range(5):
+        qn[a] = modes[best, a]
+    return True
+
+
 @warm_with((RO1, RO1, A1, A1, A1, A2))
 @kernel
 def equivalent_pose(G, cal, pos, quat, out, J):
@@ -167,25 +185,9 @@ def equivalent_pose(G, cal, pos, quat, out, J):
         return TARGET_NO_IK
     act, p_out = out[EQ_ACT:EQ_ACT + 5], out[EQ_POS:EQ_POS + 3]
     qn = np.empty(5)
-    qn[0], qn[1], qn[2], qn[3], qn[4], _ = equations.q_from_position_quaternion(
-        G[G_BASE_RADIUS], p_out[0], p_out[1], p_out[2], out[EQ_QUAT], out[EQ_QUAT + 1], out[EQ_QUAT + 2],
-        out[EQ_QUAT + 3])
-    R, o, e, a_, legs, delta, line = equations.pose_scratch()
-    if not pose_from_actuators(G, act, qn, R, o, e, a_, legs, delta, line):
-        modes, up = np.empty((MAX_SOLUTIONS, 5)), np.empty(MAX_SOLUTIONS, np.bool_)
-        _, count = nominal.assembly_modes(G, act, modes, up)
-        best, best_d = -1, 1e300
-        for m in range(count):
-            if not up[m]:
-                continue
-            equations.origin_into(G[G_BASE_RADIUS], modes[m], o)
-            d = (o[0] - p_out[0]) ** 2 + (o[1] - p_out[1]) ** 2 + (o[2] - p_out[2]) ** 2
-            if d < best_d:
-                best, best_d = m, d
-        if best < 0:
-            return TARGET_NO_NOMINAL
-        for a in range(5):
-            qn[a] = modes[best, a]
+    if not nominal_pose(G, act, p_out, out[EQ_QUAT:EQ_QUAT + 4], qn):
+        return TARGET_NO_NOMINAL
+    o = np.empty(3)
     equations.origin_into(G[G_BASE_RADIUS], qn, o)
     for a in range(5):
         out[EQ_Q + a] = qn[a]

@@ -22,6 +22,7 @@ kernel's own scratch inside compiled code.
     SO_   simulator output; SIM_ its status codes      JP_    jog parameters; JOG_ bits of what bound a step
     CAL_  calibrated machine (packed)                  CF_    calibrated forward mode row; MEASURED_ codes
     EQ_   calibrated target as its equivalent nominal pose; TARGET_ its codes
+    CT_   calibrated tool IK of one tip and axis; CTOOL_ its codes
 The workspace-membership kernel's own options and status codes (MB_*) stay beside it in kernels/membership.py:
 core.membership is their only reader.
 """
@@ -246,6 +247,19 @@ EQ_CLOSURE = EQ.field("CLOSURE", 1, "the closure's determinant ratio (0: singula
 EQ_CODE = EQ.field("CODE", 1, "TARGET_* code")
 EQ_SIZE = EQ.end()
 TARGET_OK, TARGET_NO_IK, TARGET_NO_NOMINAL, TARGET_BAD_INPUT, TARGET_SINGULAR, TARGET_OFF_SET = 0, 1, 2, 3, 4, 5
+# -- The calibrated tool IK of one tip and axis (kernels.calibrated_tool.tool_inverse_batch, one row per point).
+#    CTOOL_* its codes: no nominal start, singular tool constraints, no convergence, beyond the pose domain (or the
+#    axis reversed), no equivalent nominal pose.
+CT = Buffer("CT", "calibrated tool IK of one tip and axis")
+CT_ACT = CT.field("ACT", 5, "the readings r1 r2 r3 alpha lambda of the calibrated machine")
+CT_Q = CT.field("Q", 5, "the equivalent nominal pose q (the nominal machine's with the same readings)")
+CT_TIP = CT.field("TIP", 3, "the tip reached: the measured frame's t + R tool.offset (base frame, m)")
+CT_AXIS = CT.field("AXIS", 3, "the axis reached: R tool.axis")
+CT_THETA = CT.field("THETA", 2, "passive angles theta2, theta3")
+CT_ITERATIONS = CT.field("ITERATIONS", 1, "Newton steps")
+CT_CODE = CT.field("CODE", 1, "CTOOL_* code")
+CT_SIZE = CT.end()
+CTOOL_OK, CTOOL_NO_START, CTOOL_SINGULAR, CTOOL_NO_CONVERGENCE, CTOOL_DOMAIN, CTOOL_NO_NOMINAL = 0, 1, 2, 3, 4, 5
 # -- One pose's stiffness (kernels.stiffness; core.stiffness is its reader). Matrices are 6x6 row-major, twists
 #    [v; w] and wrenches [F; T], SI. STIFF_* are its status codes (the first check a pose failed: inverse_chain's
 #    input checks, then J's regularity, then the outputs').
@@ -274,4 +288,4 @@ STIFF_OK, STIFF_BAD_Q, STIFF_BAD_WRENCH, STIFF_LEG, STIFF_SINGULAR, STIFF_NONFIN
 
 
 #: Every buffer declared above.
-BUFFERS = (G, D, DS, FD, CI, CX, FM, FIN, FX, SP, SC, SO, JP, CAL, CF, EQ, ST)
+BUFFERS = (G, D, DS, FD, CI, CX, FM, FIN, FX, SP, SC, SO, JP, CAL, CF, EQ, CT, ST)

@@ -7,6 +7,13 @@ axis through o, the default) its closed form is evaluated here over whole batche
 alpha = atan(Xo / (E - Yo)), lambda from the x component of Rz(-alpha) n, beta from its y, z), and checked against
 tool_inverse in test_machining.py. Any other mount, and every point this batch cannot solve, goes through
 tool_inverse itself, which then gives the refusal's reason (ToolPoseError).
+
+On a calibrated machine (a CalibratedModel with errors: `calibration`) the closed form's pose is the start of the
+calibrated tool IK over the batch (core.calibration.tool_batch, exact to rounding, so the stencils difference the
+path's motion only): the actuators are the calibrated machine's readings, q its equivalent nominal pose (the
+nominal machine's pose with the same readings, which the checks, the efforts and the stiffness take, as on the
+nodes' target/path), and `reached` the tip and axis its measured frame reaches (tool_frames). Points it cannot
+solve get core.calibration.tool.calibrated_tool_inverse's reason. Without errors the nominal route runs as it is.
 """
 from __future__ import annotations
 
@@ -16,11 +23,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..calibration.model import CalibratedModel
+from ..calibration.tool import calibrated_tool_inverse
+from ..calibration.tool_batch import calibrated_tool_batch
 from ..constants import HALF_PI_DOMAIN
 from ..geometry import Geometry
 from ..inverse import inverse_displacement
 from ..tool import Tool, Workpiece
-from ..tool_kinematics import tool_inverse
+from ..tool_kinematics import tool_inverse, tool_pose
 from .path import MachiningPath
 
 #: The largest finite-difference step along s (m): small against the pieces, large against rounding (the third
@@ -86,11 +96,26 @@ def tool_inverse_batch(geom: Geometry, tool: Tool, tips: NDArray[np.float64], ax
     return q, ok
 
 
-def first_unreachable(geom: Geometry, tool: Tool, part: Workpiece, tips, axes, ok) -> tuple[int, str]:
-    """(index, reason) of the first row the batch could not solve: tool_inverse's ToolPoseError text."""
+def calibrated(model: CalibratedModel | None) -> CalibratedModel | None:
+    """The model when it has errors (the calibrated route), else None (the nominal route, bit for bit)."""
+    return None if model is None or model.is_nominal else model
+
+
+def first_unreachable(geom: Geometry, tool: Tool, part: Workpiece, tips, axes, ok,
+                      calibration: CalibratedModel | None = None) -> tuple[int, str]:
+    """(index, reason) of the first row the batch could not solve: tool_inverse's ToolPoseError text (on a
+    calibrated machine calibrated_tool_inverse's, or the batch's code)."""
     i = int(np.flatnonzero(~ok)[0])
+    model = calibrated(calibration)
     try:
-        tool_inverse(geom, tool, tips[i], axes[i], part)
+        if model is None:
+            tool_inverse(geom, tool, tips[i], axes[i], part)
+        else:
+            calibrated_tool_inverse(model, tool, tips[i], axes[i], part=part)
+            q0, _ = tool_inverse_batch(geom, tool, tips[i:i + 1], axes[i:i + 1], part)
+            reason = calibrated_tool_batch(model, tool, tips[i:i + 1], axes[i:i + 1], q0, part).reason(0)
+            if reason is not None:
+                return i, reason
     except Exception as exc:            # ToolPoseError, or an input error on a degenerate axis
         return i, " ".join(str(exc).split())
     return i, "the tool pose has no solution here"
@@ -116,6 +141,15 @@ class JointSamples:
     ok: NDArray[np.bool_]
     bad_tip: NDArray[np.float64]      # the stencil points without a pose (for the refusal's reason)
     bad_axis: NDArray[np.float64]
+    reached: NDArray[np.float64] | None = None   # calibrated: the tip and axis reached (n, 6), base frame
+
+
+def tool_frames(geom: Geometry, tool: Tool, js: JointSamples) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(tips, axes) (n, 3) of the machine at the samples, base frame: the nominal tool pose of q, or on a calibrated
+    machine the calibrated one its readings reach."""
+    if js.reached is None:
+        return tool_pose(geom, tool, js.q)
+    return js.reached[:, :3], js.reached[:, 3:]
 
 
 def piece_steps(path: MachiningPath) -> NDArray[np.float64]:
@@ -134,16 +168,19 @@ def piece_steps(path: MachiningPath) -> NDArray[np.float64]:
 
 def joint_samples(geom: Geometry, tool: Tool, part: Workpiece, path: MachiningPath, s: NDArray[np.float64],
                   piece: NDArray[np.int64], steps: NDArray[np.float64] | None = None,
-                  third: bool = True) -> JointSamples:
+                  third: bool = True, calibration: CalibratedModel | None = None) -> JointSamples:
     """JointSamples at s on the given pieces (each evaluated within its run); without `third`, by three-point
     differences (C zero): the output samples, which need the first two derivatives only. Over chunks of CHUNK
-    points (the memory stays bounded)."""
+    points (the memory stays bounded). With a calibrated `calibration`, on the calibrated machine (module
+    docstring)."""
     s = np.asarray(s, dtype=np.float64)
     steps = piece_steps(path) if steps is None else steps
+    model = calibrated(calibration)
     if len(s) > CHUNK:
-        parts = [joint_samples(geom, tool, part, path, s[i:i + CHUNK], piece[i:i + CHUNK], steps, third)
+        parts = [joint_samples(geom, tool, part, path, s[i:i + CHUNK], piece[i:i + CHUNK], steps, third, model)
                  for i in range(0, len(s), CHUNK)]
-        return JointSamples(**{f.name: np.concatenate([getattr(x, f.name) for x in parts])
+        return JointSamples(**{f.name: None if getattr(parts[0], f.name) is None else
+                               np.concatenate([getattr(x, f.name) for x in parts])
                                for f in dataclasses.fields(JointSamples)})
     h = steps[piece]
     run = path.run[piece]
@@ -153,10 +190,16 @@ def joint_samples(geom: Geometry, tool: Tool, part: Workpiece, path: MachiningPa
     pc = path.piece_at(S.ravel(), np.tile(run, w))
     tips, axes = path.evaluate(S.ravel(), pc)
     q, ok = tool_inverse_batch(geom, tool, tips, axes, part)
+    if model is not None:
+        cal = calibrated_tool_batch(model, tool, tips, axes, q, part)
+        q, ok = cal.q, cal.ok
     good = ok.reshape(w, -1).all(axis=0)
     act = np.full((len(q), 5), np.nan)
     okr = np.tile(good, w)
-    if np.any(okr):
+    if model is not None:
+        act[okr] = cal.actuators[okr]
+        reached = np.hstack([cal.tip, cal.axis]).reshape(w, -1, 6)[c]
+    elif np.any(okr):
         act[okr] = inverse_displacement(geom, q[okr], check_legs=False).actuators
     Q, T, X = q.reshape(w, -1, 5), tips.reshape(w, -1, 3), act.reshape(w, -1, 5)
     hh = h[:, None]
@@ -174,4 +217,5 @@ def joint_samples(geom: Geometry, tool: Tool, part: Workpiece, path: MachiningPa
     return JointSamples(s=s, piece=piece, tip=T[c], axis=axes.reshape(w, -1, 3)[c], q=Q[c], dq=d1(Qu),
                         ddq=d2(Qu), act=X[c], A=d1(X), B=d2(X), C=d3(X), dtip=np.linalg.norm(d1(T), axis=1),
                         ok=good, bad_tip=tips.reshape(w, -1, 3).transpose(1, 0, 2)[bad.T],
-                        bad_axis=axes.reshape(w, -1, 3).transpose(1, 0, 2)[bad.T])
+                        bad_axis=axes.reshape(w, -1, 3).transpose(1, 0, 2)[bad.T],
+                        reached=None if model is None else reached)

@@ -34,7 +34,7 @@ from ..pose import pose_from_q
 from ..rates import accel_from_rates, twist_from_rates
 from ..tool import Tool, Workpiece
 from ..tool_kinematics import tool_pose
-from .joints import MIN_SPAN, JointSamples, first_unreachable, joint_samples, piece_steps
+from .joints import MIN_SPAN, JointSamples, first_unreachable, joint_samples, piece_steps, tool_frames
 from .path import MachiningPath, machining_path
 from .program import Program, ProgramError
 from .timing import PLAN_MARGIN, jerk_limited_profile, run_starts, speed_caps
@@ -130,11 +130,11 @@ def _refuse(path: MachiningPath, piece: int, reason: str, s: Optional[float] = N
     raise MachiningRefusedError(reason, line, path.program.source)
 
 
-def _checked(geom, limits, tool, part, path, s, piece, clearance) -> JointSamples:
-    js = joint_samples(geom, tool, part, path, s, piece)
+def _checked(geom, limits, tool, part, path, s, piece, clearance, cal=None) -> JointSamples:
+    js = joint_samples(geom, tool, part, path, s, piece, calibration=cal)
     if not js.ok.all():
         k = int(np.flatnonzero(~js.ok)[0])
-        _, reason = first_unreachable(geom, tool, part, js.bad_tip, js.bad_axis, np.zeros(len(js.bad_tip), bool))
+        _, reason = first_unreachable(geom, tool, part, js.bad_tip, js.bad_axis, np.zeros(len(js.bad_tip), bool), cal)
         _refuse(path, int(piece[k]), f"the tool cannot reach there: {reason}", s[k])
     try:
         check_path(geom, limits, _QPath(js.q), np.arange(len(s), dtype=np.float64), clearance)
@@ -197,9 +197,10 @@ def _near(grid_s, s, radius):
 def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits, mass: MassModel, tool: Tool,
                  part: Workpiece, program: Program, rate: float, tolerance: float = 1e-5,
                  angle_tolerance: float = 1e-3, exact_stop: bool = False, jerk_limit: bool = True,
-                 wrench=None, clearance: Optional[ClearanceCheck] = None) -> MachiningPlan:
+                 wrench=None, clearance: Optional[ClearanceCheck] = None, calibration=None) -> MachiningPlan:
     """The fastest motion along the program's blended path (module docstring). MachiningRefusedError with the
-    program line where the tool cannot reach, the limits or the clearance fail, or the drives cannot follow."""
+    program line where the tool cannot reach, the limits or the clearance fail, or the drives cannot follow; on a
+    calibrated machine (`calibration`, a CalibratedModel) through its tool IK (machining.joints)."""
     start = time.perf_counter()
     for name, x in (("tolerance", tolerance), ("angle tolerance", angle_tolerance), ("rate", rate)):
         if not (np.isfinite(x) and x > 0):
@@ -210,7 +211,7 @@ def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits
     path = machining_path(program, tolerance, angle_tolerance, exact_stop)
     s, piece, edge = _grid(path)
     run = path.run[piece]
-    js = _checked(geom, limits, tool, part, path, s, piece, clearance)
+    js = _checked(geom, limits, tool, part, path, s, piece, clearance, calibration)
     feed = path.feed[piece]
     vel, acc, jerk = (actuator_limits.array(k) for k in ("velocity", "acceleration", "jerk"))
     effort_limit = actuator_limits.array("effort")
@@ -227,7 +228,7 @@ def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits
                               margin)
             duration, state, starts = _topp(s, run, js, caps, acc, margin[:, 1])
         t = sample_times(duration, rate)
-        smp = _samples(geom, tool, part, mass, path, steps, t, state, caps, s, W)
+        smp = _samples(geom, tool, part, mass, path, steps, t, state, caps, s, W, calibration)
         over = np.max(np.abs(smp.effort[:, :5]) / effort_limit, axis=1)
         use = limit_use(smp, *judged)
         if not np.any(over > EFFORT_MARGIN) and not np.any(use > 1.0):
@@ -246,7 +247,7 @@ def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits
                     f"(the load at rest, or its inertia, is at an effort limit: {over[k]:.3g} x the limit)",
                     smp.s[k])
         duration, smp = _slowed(geom, tool, part, mass, path, steps, caps, s, W, rate, duration, state, starts,
-                                smp, judged)
+                                smp, judged, calibration)
     _check_samples(geom, limits, tool, part, path, smp, clearance)
     return MachiningPlan(path=path, samples=smp, duration=duration, rate=rate,
                          solve_time_s=time.perf_counter() - start, jerk_limited=jerk_limit)
@@ -261,7 +262,7 @@ def _within(grid_s, hot, radius):
     return np.minimum(lo, hi) <= radius
 
 
-def _slowed(geom, tool, part, mass, path, steps, caps, grid_s, W, rate, duration, state, starts, smp, judged):
+def _slowed(geom, tool, part, mass, path, steps, caps, grid_s, W, rate, duration, state, starts, smp, judged, cal):
     """The plan with each run whose samples still exceed a limit slowed as a whole (module docstring);
     MachiningRefusedError if a run still does after SLOW_ROUNDS."""
     bounds = np.append(starts, duration)
@@ -284,7 +285,7 @@ def _slowed(geom, tool, part, mass, path, steps, caps, grid_s, W, rate, duration
             ss, sd, sdd, sddd, sec = state(np.minimum(bounds[i] + (t - new[i]) * k[i], bounds[i + 1]))
             return ss, sd * k[i], sdd * k[i] ** 2, sddd * k[i] ** 3, sec
         duration = float(new[-1])
-        smp = _samples(geom, tool, part, mass, path, steps, sample_times(duration, rate), scaled, caps, grid_s, W)
+        smp = _samples(geom, tool, part, mass, path, steps, sample_times(duration, rate), scaled, caps, grid_s, W, cal)
     i = int(np.argmax(np.max(worst, axis=1)))
     _refuse(path, int(path.piece_at(smp.s[i:i + 1])[0]), "the drives cannot follow the path there (a limit still "
             f"exceeded {np.max(worst[i]):.3g} x after slowing the run)", smp.s[i])
@@ -317,18 +318,18 @@ def _topp(s, run, js, caps, acc, margin):
     return t0, state, offsets
 
 
-def _samples(geom, tool, part, mass, path, steps, t, state, caps, grid_s, W) -> MachiningSamples:
+def _samples(geom, tool, part, mass, path, steps, t, state, caps, grid_s, W, calibration=None) -> MachiningSamples:
     ss, sd, sdd, sddd, _ = state(t)
     ss = np.clip(ss, 0.0, path.length)
     piece = path.piece_at(ss)
-    js = joint_samples(geom, tool, part, path, ss, piece, steps, third=False)
+    js = joint_samples(geom, tool, part, path, ss, piece, steps, third=False, calibration=calibration)
     if not js.ok.all():
         k = int(np.flatnonzero(~js.ok)[0])
         _refuse(path, int(piece[k]), "the tool cannot reach there", ss[k])
     v = js.A * sd[:, None]
     a = js.A * sdd[:, None] + js.B * (sd**2)[:, None]
     effort = _efforts(geom, tool, part, mass, js, t, sd, sdd, W)
-    tip_b, axis_b = tool_pose(geom, tool, js.q)
+    tip_b, axis_b = tool_frames(geom, tool, js)
     R, o = part.rotation, np.asarray(part.position)
     tip, axis = (tip_b - o) @ R, axis_b @ R
     contour, angle = path.deviations(ss, piece, tip, axis)
