@@ -15,6 +15,7 @@ every sample is within its limits by that judgement.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Optional
@@ -34,26 +35,23 @@ from ..pose import pose_from_q
 from ..rates import accel_from_rates, twist_from_rates
 from ..tool import Tool, Workpiece
 from ..tool_kinematics import tool_pose
+from .judge import cap_limits, checked_samples, judged_limits, limit_use, lower_fractions
 from .joints import MIN_SPAN, JointSamples, first_unreachable, joint_samples, piece_steps, tool_frames
 from .path import MachiningPath, machining_path
 from .program import Program, ProgramError
+from .refine import refined
 from .timing import PLAN_MARGIN, jerk_limited_profile, run_starts, speed_caps
 
 GRID_STEP = 5e-4          # m of s between grid points along the moves
 #: Grid points over a lone blend (one that stays within half of either move).
 BLEND_POINTS = 9
 ROUNDS = 6
+#: Refine the double-S to the time-optimal timing (machining.refine) where it can.
+REFINE = True
 #: Rounds of slowing a run that still exceeds a limit after ROUNDS (each by what its worst sample needs).
 SLOW_ROUNDS = 8
 #: The efforts are kept within this fraction of their limits (they are interpolated between samples).
 EFFORT_MARGIN = 0.97
-#: A limit's fraction is lowered over this many grid points on either side of a sample that exceeds it.
-NEAR = 2
-#: What a lowered fraction keeps below the limit (the judged excess removed, and this much more).
-BACKOFF = 0.995
-#: The output samples are checked (stroke, angles, condition, clearance) at least this often along the path (m of s);
-#: the grid, at most GRID_STEP apart, is checked at every point.
-CHECK_STEP = 5e-4
 #: A sample at this fraction of its move's programmed feed or more is "at the feed" (MachiningPlan.time_at_feed).
 AT_FEED = 0.99
 #: The efforts are computed at every this many output samples and interpolated in between.
@@ -169,31 +167,6 @@ class MachiningPlan:
         return np.max(np.abs(np.diff(a, axis=0)) / np.diff(t)[:, None], axis=0)
 
 
-def limit_use(smp: MachiningSamples, vel, acc, jerk) -> NDArray[np.float64]:
-    """(n, 3, 5): each sample's use of each drive's velocity, acceleration and jerk limit, judged at the output
-    rate: the larger of the reported value and the finite differences over the intervals on either side (the
-    actuators for the velocity, the velocities for the acceleration; the jerk from the accelerations only)."""
-    n = len(smp.t)
-    out = np.zeros((n, 3, 5))
-    out[:, 0] = np.abs(smp.velocity) / vel
-    out[:, 1] = np.abs(smp.acceleration) / acc
-    if n < 2:
-        return out
-    dt = np.diff(smp.t)[:, None]
-    for i, (x, lim) in enumerate(((smp.actuators, vel), (smp.velocity, acc), (smp.acceleration, jerk))):
-        d = np.abs(np.diff(x, axis=0)) / dt / lim
-        out[:-1, i] = np.maximum(out[:-1, i], d)
-        out[1:, i] = np.maximum(out[1:, i], d)
-    return out
-
-
-def _near(grid_s, s, radius):
-    """The grid indices within `radius` grid points of each of s (flattened, with the index of its s)."""
-    g = np.searchsorted(grid_s, s)
-    idx = (g[:, None] + np.arange(-radius, radius + 1)[None]).clip(0, len(grid_s) - 1)
-    return idx.ravel(), np.repeat(np.arange(len(s)), 2 * radius + 1)
-
-
 def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits, mass: MassModel, tool: Tool,
                  part: Workpiece, program: Program, rate: float, tolerance: float = 1e-5,
                  angle_tolerance: float = 1e-3, exact_stop: bool = False, jerk_limit: bool = True,
@@ -218,6 +191,7 @@ def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits
     scale, margin = np.ones(len(s)), np.full((len(s), 3), PLAN_MARGIN)
     steps = piece_steps(path)
     judged = (vel, acc, jerk if jerk_limit else np.full(5, np.inf))
+    slowed = False
     for _ in range(ROUNDS):
         if jerk_limit:
             caps = speed_caps(js.A, js.B, js.C, js.dtip, feed, vel, acc, jerk, scale, margin)
@@ -235,11 +209,7 @@ def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits
             break
         if np.any(over > EFFORT_MARGIN):
             scale[_within(s, smp.s[over > EFFORT_MARGIN], 5 * GRID_STEP)] *= 0.8
-        k, kind = np.nonzero(np.max(use, axis=2) > 1.0)
-        if len(k):
-            f = np.clip(BACKOFF / np.max(use[k, kind], axis=1), 0.5, BACKOFF)
-            g, which = _near(s, smp.s[k], NEAR)
-            np.minimum.at(margin, (g, kind[which]), margin[g, kind[which]] * f[which])
+        lower_fractions(margin, s, smp.s, use)
     else:
         if np.any(over > EFFORT_MARGIN):
             k = int(np.argmax(over))
@@ -248,9 +218,44 @@ def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits
                     smp.s[k])
         duration, smp = _slowed(geom, tool, part, mass, path, steps, caps, s, W, rate, duration, state, starts,
                                 smp, judged, calibration)
+        slowed = True
+    if jerk_limit and REFINE and not slowed:
+        grid = (s, piece, run, edge, path.in_blend(s, piece, True))
+        better = _refine(geom, tool, part, mass, path, steps, caps, grid, state, starts, smp, duration, W, rate,
+                         (vel, acc, jerk), effort_limit, judged, calibration)
+        duration, smp = better if better is not None else (duration, smp)
     _check_samples(geom, limits, tool, part, path, smp, clearance)
     return MachiningPlan(path=path, samples=smp, duration=duration, rate=rate,
                          solve_time_s=time.perf_counter() - start, jerk_limited=jerk_limit)
+
+
+def _refine(geom, tool, part, mass, path, steps, caps, grid, state, starts, smp0, duration, W, rate, lims,
+            effort_limit, judged, cal):
+    """machining.refine's plan, its samples named after what binds (judge.judged_limits); None: the double-S's."""
+    def joints(s, run):
+        piece = path.piece_at(s, run)
+        return joint_samples(geom, tool, part, path, s, piece, steps, calibration=cal), piece
+
+    def sample(t, st):
+        return _samples(geom, tool, part, mass, path, steps, t, st, caps, grid[0], W, cal)
+
+    def efforts(smp):
+        return np.abs(smp.effort[:, :5]) / effort_limit
+
+    def feed_use(smp):
+        F = path.feed[path.piece_at(smp.s)]
+        return np.where(np.isfinite(F), smp.feed / F, 0.0)
+
+    worst = np.maximum.reduce([np.max(limit_use(smp0, *judged), axis=(1, 2)), np.max(efforts(smp0), axis=1),
+                               feed_use(smp0)])
+    out = refined(grid, state, starts, (smp0.t, worst, feed_use(smp0) >= AT_FEED), joints, lambda p: path.feed[p],
+                  lims, sample, lambda smp: (limit_use(smp, *judged), np.max(efforts(smp), axis=1) > EFFORT_MARGIN),
+                  duration, rate)
+    if out is None:
+        return None
+    names = judged_limits(limit_use(out[1], *judged), feed_use(out[1]), efforts(out[1]),
+                          path.in_blend(out[1].s, path.piece_at(out[1].s), lone_only=True), out[1].feed <= 1e-9)
+    return out[0], dataclasses.replace(out[1], limit=names)
 
 
 def _within(grid_s, hot, radius):
@@ -333,7 +338,7 @@ def _samples(geom, tool, part, mass, path, steps, t, state, caps, grid_s, W, cal
     R, o = part.rotation, np.asarray(part.position)
     tip, axis = (tip_b - o) @ R, axis_b @ R
     contour, angle = path.deviations(ss, piece, tip, axis)
-    limit = _limits(path, piece, ss, sd, sdd, sddd, caps, grid_s)
+    limit = cap_limits(path, piece, ss, sd, sdd, sddd, caps, grid_s)
     return MachiningSamples(t=t, s=ss, q=js.q, actuators=js.act, velocity=v, acceleration=a, effort=effort,
                             tool_position=tip, tool_axis=axis, feed=js.dtip * sd, limit=limit,
                             contour_error=contour, axis_error=angle)
@@ -351,41 +356,6 @@ def _efforts(geom, tool, part, mass, js, t, sd, sdd, W) -> NDArray[np.float64]:
     if len(k) == len(t):
         return effort
     return np.column_stack([np.interp(t, t[k], effort[:, i]) for i in range(effort.shape[1])])
-
-
-def _limits(path, piece, s, sd, sdd, sddd, caps, grid_s) -> list:
-    """What binds at each sample: the cap's term at the cap ("corner" for a curvature term within a lone blend),
-    else the path jerk or acceleration bound; "stop" at rest. Between them (a change of speed below the bounds of
-    this point, held by those elsewhere in its section): the bound of the phase it is in."""
-    g = np.clip(np.searchsorted(grid_s, s), 0, len(grid_s) - 1)
-    cap = np.interp(s, grid_s, caps.cap)
-    name = caps.cap_name[g].astype(str)
-    at_cap = sd >= 0.99 * cap
-    out = np.where(at_cap, name, None)
-    curve = np.char.startswith(name, "acceleration") | np.char.startswith(name, "jerk")
-    out = np.where(at_cap & curve & path.in_blend(s, piece, lone_only=True), "corner", out)
-    free = out == None  # noqa: E711
-    out = np.where(free & (np.abs(sddd) >= 0.98 * caps.jmax[g]), caps.jmax_name[g], out)
-    free = out == None  # noqa: E711
-    out = np.where(free & (np.abs(sdd) >= 0.98 * caps.amax[g]), caps.amax_name[g], out)
-    free = out == None  # noqa: E711
-    out = np.where(free & (sd <= 1e-9), "stop", out)
-    free = out == None  # noqa: E711
-    out = np.where(free & (sddd != 0), caps.jmax_name[g], out)
-    free = out == None  # noqa: E711
-    out = np.where(free & (sdd != 0), caps.amax_name[g], out)
-    out = np.where(out == None, name, out)  # noqa: E711
-    return [str(x) for x in out]
-
-
-def checked_samples(s: NDArray[np.float64], step: float = CHECK_STEP) -> NDArray[np.int64]:
-    """The samples check_path sees: the first of every `step` / 2 of s, and the last before each gap, so that the
-    checked ones are at most `step` apart along the path where the samples are closer (and every sample where
-    they are farther apart); the last sample too."""
-    b = np.floor(np.asarray(s) / (0.5 * step)).astype(np.int64)
-    first = np.concatenate([[True], b[1:] != b[:-1]])
-    before_gap = np.concatenate([np.abs(np.diff(b)) > 1, [True]])
-    return np.flatnonzero(first | before_gap)
 
 
 def _check_samples(geom, limits, tool, part, path, smp, clearance) -> None:

@@ -1,0 +1,227 @@
+"""The double-S plan refined to the time-optimal jerk-limited timing (machining.optimal), judged as the plan is.
+
+Which runs: those the feed does not cap (no double-S sample at the programmed feed) with fewer than RUN_SHARE of
+their double-S samples within 1 % of a limit, lasting MIN_RUN_TIME at least and not through a lone blend (a sharp
+corner: its curvature terms change faster than the knots resolve), the most slack seconds first, up to MAX_KNOTS
+knots in all. The other runs keep the double-S, and the plan is the runs in order (Spliced).
+
+The knots: each run's ends, the grid's piece boundaries, and the points the double-S passes every KNOT_TIME (close
+where the motion is slow). At each run end the first interval is a constant-jerk ramp from rest, as long as such a
+ramp goes before its curvature terms, 3 B sd sdd + C sd^3, take RAMP_MIXED of a jerk limit (so its one jerk keeps
+the binding drive at its limit).
+
+The timing takes the limits at OPTIMAL_MARGIN of themselves; the output samples are judged as machining.plan judges
+the double-S's, and where one exceeds a limit that limit's fraction is lowered around it (judge.lower_fractions);
+from round DROP_AFTER a run that still breaks a limit keeps the double-S. The double-S stays when no run is refined
+or the refined plan is no faster.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..planning.sampling import sample_times
+from .judge import lower_fractions
+from .optimal import OptimalTiming, optimal_timing
+
+#: The double-S's time between the knots (s).
+KNOT_TIME = 4e-3
+#: Knots closer than this (m) are one (the rows' coefficients grow as 1 / h^2).
+MIN_GAP = 1e-6
+#: A ramp from rest ends before its curvature terms take this fraction of a jerk limit; candidate lengths shrink
+#: by RAMP_SHRINK from the one that reaches the smallest acceleration bound.
+RAMP_MIXED, RAMP_SHRINK = 0.005, 0.8
+#: The fraction of the velocity, acceleration and jerk limits the refined timing takes at first (the acceleration
+#: and jerk rows hold at the knots and a few points between them, the speed cap everywhere).
+OPTIMAL_MARGIN = np.array([0.997, 0.995, 0.995])
+ROUNDS = 5
+#: From this round on, a run whose samples still break a limit keeps the double-S (the others go on).
+DROP_AFTER = 2
+#: A run is refined when fewer than RUN_SHARE of its double-S samples have a limit within WITHIN of it ...
+RUN_SHARE, WITHIN = 0.95, 0.99
+#: ... and lasts MIN_RUN_TIME (s) at least (a shorter run is its ramps, which the double-S times near the optimum) ...
+MIN_RUN_TIME = 0.1
+#: ... as long as the refined runs have at most MAX_KNOTS knots in all (the programmes' time grows with them).
+MAX_KNOTS = 1000
+
+
+def _ends(run: NDArray[np.int64]):
+    first = np.flatnonzero(np.concatenate([[True], run[1:] != run[:-1]]))
+    return first, np.append(first[1:] - 1, len(run) - 1)
+
+
+def knots(s, piece, run, edge, times: NDArray[np.float64]):
+    """(s, run) of the knots (module docstring) from the grid (s, piece, run, edge) and the double-S's time at each
+    grid point."""
+    first, last = _ends(run)
+    keep = edge.copy()
+    keep[first] = keep[last] = True
+    change = np.flatnonzero(piece[1:] != piece[:-1])
+    keep[change] = keep[change + 1] = True
+    ks, kr = [s[keep]], [run[keep]]
+    for f, l in zip(first, last):
+        t = np.arange(times[f], times[l], KNOT_TIME)[1:]
+        if len(t):
+            ks.append(np.interp(t, times[f:l + 1], s[f:l + 1]))
+            kr.append(np.full(len(t), run[f]))
+    ks, kr = np.concatenate(ks), np.concatenate(kr)
+    order = np.lexsort((ks, kr))
+    ks, kr = ks[order], kr[order]
+    distinct = np.concatenate([[True], (np.diff(ks) > MIN_GAP) | (kr[1:] != kr[:-1])])
+    return ks[distinct], kr[distinct]
+
+
+def ramp_knots(s, run, A, B, C, acc, jerk):
+    """(s, run) with each run's first and last interval the ramp from rest of the module docstring (at most a
+    quarter of the run), from the knots' A, B, C (n, 5) and the limits (5,)."""
+    first, last = _ends(run)
+    aA = np.abs(A) + 1e-300
+    keep = np.ones(len(s), dtype=bool)
+    extra_s, extra_run = [], []
+    for f, l in zip(first, last):
+        length = s[l] - s[f]
+        for rest, sign in ((f, 1.0), (l, -1.0)):
+            j0 = float(np.min(jerk / aA[rest]))
+            tau = float(np.min(acc / aA[rest])) / j0 * RAMP_SHRINK ** np.arange(40)      # the longest first
+            v, a = j0 * tau**2 / 2, j0 * tau
+            mixed = np.max(np.abs(3 * B[rest][None] * (v * a)[:, None] + C[rest][None] * (v**3)[:, None])
+                           / jerk[None], axis=1)
+            k = int(np.argmax(mixed <= RAMP_MIXED))
+            d = min(j0 * tau[k] ** 3 / 6.0, 0.25 * length)
+            keep &= ~((run == run[rest]) & (np.abs(s - s[rest]) < d) & (np.arange(len(s)) != rest))
+            extra_s.append(s[rest] + sign * d)
+            extra_run.append(run[rest])
+            if sign > 0:                                # two knots between the ramps at least
+                extra_s.extend(s[rest] + d + (length - 2 * d) * np.array([1.0, 2.0]) / 3.0)
+                extra_run.extend([run[rest]] * 2)
+    s2, r2 = np.concatenate([s[keep], extra_s]), np.concatenate([run[keep], extra_run])
+    order = np.lexsort((s2, r2))
+    s2, r2 = s2[order], r2[order]
+    distinct = np.concatenate([[True], (np.diff(s2) > MIN_GAP) | (r2[1:] != r2[:-1])])
+    return s2[distinct], r2[distinct]
+
+
+@dataclass(frozen=True)
+class Spliced:
+    """The runs in order, each timed by the double-S (`old`, a state function) or the refined timing (`new`):
+    each run's start in its own clock (`start`), its duration, and its start in the spliced clock (`offset`)."""
+
+    old: Callable
+    new: Optional[OptimalTiming]
+    refined: NDArray[np.bool_]
+    start: NDArray[np.float64]
+    length: NDArray[np.float64]
+
+    @property
+    def offset(self) -> NDArray[np.float64]:
+        return np.concatenate([[0.0], np.cumsum(self.length)[:-1]])
+
+    @property
+    def duration(self) -> float:
+        return float(np.sum(self.length))
+
+    def state(self, t):
+        t = np.asarray(t, dtype=np.float64)
+        off = self.offset
+        k = np.clip(np.searchsorted(off, t, side="right") - 1, 0, len(off) - 1)
+        own = self.start[k] + np.clip(t - off[k], 0.0, self.length[k])
+        out = [np.zeros(len(t)) for _ in range(4)]
+        for source, m in ((self.new, self.refined[k]), (self.old, ~self.refined[k])):
+            if np.any(m):
+                got = (source.state if source is self.new else source)(own[m])
+                for o, x in zip(out, got[:4]):
+                    o[m] = x
+        return out[0], out[1], out[2], out[3], k
+
+
+def chosen_runs(grid_run, knot_run, starts, duration, t, worst, at_feed, rate):
+    """Which runs (in order) are refined: those the feed does not cap (no double-S sample at WITHIN of its feed:
+    `at_feed`) whose double-S samples (times t, their most used limit `worst`) have fewer than RUN_SHARE within
+    1 % of a limit and that last MIN_RUN_TIME at least, the most slack seconds first, as long as their knots stay
+    within MAX_KNOTS."""
+    runs = np.unique(grid_run)
+    r = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(runs) - 1)
+    near = np.bincount(r, weights=worst >= WITHIN, minlength=len(runs))
+    count = np.bincount(r, minlength=len(runs))
+    capped = np.bincount(r, weights=at_feed, minlength=len(runs)) > 0
+    cost = np.array([np.count_nonzero(knot_run == x) for x in runs])
+    slack = (count - near) / rate
+    pick = np.zeros(len(runs), dtype=bool)
+    used = 0
+    for i in np.argsort(-slack, kind="stable"):
+        if capped[i] or count[i] < MIN_RUN_TIME * rate or near[i] >= RUN_SHARE * count[i] or used + cost[i] > MAX_KNOTS:
+            continue
+        pick[i], used = True, used + cost[i]
+    return runs, pick
+
+
+def refined(grid, start_state, starts, first: tuple, joints: Callable, feed_of: Callable, limits,
+            sample: Callable, judge: Callable, duration: float, rate: float) -> Optional[tuple]:
+    """(duration, samples) of the refined plan, or None (the double-S stays). grid: (s, piece, run, edge, in a lone
+    blend); start_state: the double-S's state function (s, sd, sdd, ... at times), starts: its runs' start times,
+    first_samples: its samples; joints(s, run) -> (JointSamples, piece) at knots; feed_of(piece) the programmed
+    feed (m/s, inf for RAPID); limits: (vel, acc, jerk) (5,) each; sample(t, state) -> samples;
+    judge(samples) -> (use (n, 3, 5) of the velocity, acceleration and jerk limits, whether an effort exceeds its
+    margin (n,))."""
+    vel, acc, jerk = limits
+    grid_run = grid[2]
+    if len(starts) != len(np.unique(grid_run)):
+        return None
+    tt = np.linspace(0.0, duration, max(20 * len(grid[0]), 1000))
+    ss, sd, sdd, *_ = start_state(tt)
+    s, run = knots(*grid[:4], np.interp(grid[0], ss, tt))
+    runs, pick = chosen_runs(grid_run, run, starts, duration, *first, rate)
+    pick &= ~np.isin(runs, grid_run[grid[4]])          # a run through a lone blend keeps the double-S
+    if not np.any(pick):
+        return None
+    keep = np.isin(run, runs[pick])
+    s, run = s[keep], run[keep]
+    js, _ = joints(s, run)
+    s, run = ramp_knots(s, run, js.A, js.B, js.C, acc * OPTIMAL_MARGIN[1], jerk * OPTIMAL_MARGIN[2])
+    js, piece = joints(s, run)
+    A, B, C = js.A, js.B, js.C
+    with np.errstate(divide="ignore"):
+        v_feed = np.where(js.dtip > 1e-12, feed_of(piece) / np.maximum(js.dtip, 1e-300), np.inf)
+    b, a = np.interp(s, ss, sd) ** 2, np.interp(s, ss, sdd)
+    margin = np.tile(OPTIMAL_MARGIN, (len(s), 1))
+    ends = np.append(starts[1:], duration)
+    for rnd in range(ROUNDS + 1):
+        aA = np.abs(A) + 1e-300
+        cap = np.minimum(np.min(margin[:, :1] * vel / aA, axis=1), margin[:, 0] * v_feed)
+        tm = optimal_timing(s, run, A, B, C, cap, margin[:, 1:2] * acc, margin[:, 2:3] * jerk, b, a)
+        if tm is None:
+            return None
+        run_first = np.flatnonzero(np.concatenate([[True], run[1:] != run[:-1]]))
+        new_start = np.append(tm.t0, tm.duration)[run_first]
+        start, length = starts.copy(), ends - starts
+        start[pick], length[pick] = new_start, np.diff(np.append(new_start, tm.duration))
+        spliced = Spliced(start_state, tm, pick, start, length)
+        if not spliced.duration < duration:
+            return None
+        smp = sample(sample_times(spliced.duration, rate), spliced.state)
+        use, effort_over = judge(smp)
+        over = effort_over | np.any(use > 1.0, axis=(1, 2))
+        if not np.any(over):
+            return spliced.duration, smp
+        if rnd == ROUNDS:
+            break
+        if rnd >= DROP_AFTER or np.any(effort_over):      # the runs that still break a limit keep the double-S
+            r = np.clip(np.searchsorted(spliced.offset, smp.t, side="right") - 1, 0, len(runs) - 1)
+            bad = np.zeros(len(runs), dtype=bool)
+            bad[r[over]] = True
+            pick &= ~bad
+            if not np.any(pick):
+                return None
+            keep = ~np.isin(run, runs[bad])
+            s, run, A, B, C, v_feed, margin = s[keep], run[keep], A[keep], B[keep], C[keep], v_feed[keep], margin[keep]
+            b, a = np.minimum(tm.b, cap**2)[keep], tm.a[keep]
+            continue
+        lower_fractions(margin, s, smp.s, use)
+        b, a = np.minimum(tm.b, cap**2), tm.a
+    return None
+
+
+__all__ = ["refined", "Spliced", "chosen_runs", "knots", "ramp_knots", "KNOT_TIME", "OPTIMAL_MARGIN", "MAX_KNOTS"]
