@@ -37,12 +37,13 @@ PASSES = 3
 TRUST = 2.5
 #: Gauss-Legendre points per interval for the time integral.
 GAUSS = 8
+#: Newton steps for s(t) within an interval.
 NEWTON = 12
-#: Grid points per window of the programme (machining.optimal._windows).
+#: Grid points per window of a long run's programme (_solve).
 WINDOW = 120
 #: A run of at most this many grid points is one programme.
 BLOCK = 3 * WINDOW
-#: The held points' rows are relaxed by this (relative): the last solution's rounding.
+#: A window's rows are relaxed by this (relative to their bound): the rounding of the held points' solution.
 HOLD_TOLERANCE = 1e-9
 #: Inside an interval b stays above this fraction of its ends' mean (the time integral stays finite).
 DIP = 0.5
@@ -50,6 +51,8 @@ DIP = 0.5
 JERK_AT = (0.0, 0.5, 1.0)
 #: The linear programme solver (scipy.optimize.linprog's HiGHS dual simplex).
 METHOD = "highs-ds"
+#: Its feasibility tolerances (on the rows scaled to a bound of 1: relative).
+OPTIONS = {"primal_feasibility_tolerance": 1e-9, "dual_feasibility_tolerance": 1e-9}
 _GX, _GW = np.polynomial.legendre.leggauss(GAUSS)
 _GX, _GW = 0.5 * (_GX + 1.0), 0.5 * _GW
 
@@ -115,15 +118,21 @@ class OptimalTiming:
         return s, v, a, j, k
 
 
-def _timing(s, run, b, a) -> OptimalTiming:
-    n = len(s)
-    kind = np.zeros(n - 1, dtype=np.int64)
+def _kinds(run: NDArray[np.int64]) -> tuple:
+    """(kind of each interval: 0 Hermite, 1 ramp from rest, 2 ramp to rest, -1 between runs; run ends (bool))."""
     same = run[1:] == run[:-1]
-    first = np.concatenate([[True], ~same])           # the first grid point of a run
+    first = np.concatenate([[True], ~same])
     last = np.concatenate([~same, [True]])
+    kind = np.zeros(len(run) - 1, dtype=np.int64)
     kind[~same] = -1
     kind[first[:-1] & same] = 1
     kind[last[1:] & same] = 2
+    return kind, first | last
+
+
+def _timing(s, run, b, a) -> OptimalTiming:
+    n = len(s)
+    kind, _ = _kinds(run)
     h = np.diff(s)
     dur = np.zeros(n - 1)
     up, down, mid = kind == 1, kind == 2, kind == 0
@@ -183,22 +192,23 @@ def _rows(n, A, B, C, acc, jerk, b0, a0, h, kind):
                 coef = [sign * (Ai * p + 3 * Bi * a + Ci * b) + tangent * b for p, a, b in zip(cp, ca, cb)]
                 add([k, k + 1, n + k, n + k + 1], coef, 1.5 * Ji * beta)
     rows, cols = np.concatenate(rows), np.concatenate(cols)
-    vals = np.concatenate(vals)
-    scale = np.zeros(r)                                # each row over its largest coefficient
-    np.maximum.at(scale, rows, np.abs(vals))
-    scale = 1.0 / np.where(scale > 0, scale, 1.0)
+    vals, g = np.concatenate(vals), np.concatenate(rhs)
+    big = np.zeros(r)                                  # each row over its bound (the solver's tolerances are
+    np.maximum.at(big, rows, np.abs(vals))             # absolute), a row bounded by 0 over its largest coefficient
+    scale = 1.0 / np.where(g > 0, g, np.where(big > 0, big, 1.0))
     G = sparse.csr_matrix((vals * scale[rows], (rows, cols)), shape=(r, 2 * n))
-    return G, np.concatenate(rhs) * scale
+    return G, g * scale
 
 
 def _ramp_jerk(A, B, C, jerk, b0, a0, rest, far):
     """The path jerk a ramp from (or to) rest may take: each drive's limit less the last pass's curvature terms at
-    the ramp's far point, 3 B sd sdd + C sd^3, over |A| (the smallest of both ends' A)."""
+    the ramp's far point, 3 B sd sdd + C sd^3 (with their sign: the ramp's path jerk is positive both from and to
+    rest), over |A| there, and the limit over |A| at rest."""
     v, a = np.sqrt(np.maximum(b0[far], 0.0)), a0[far]
-    mixed = np.abs(3 * B[far] * (v * a)[:, None] + C[far] * (v**3)[:, None])
-    room = np.maximum(jerk[far] - mixed, 0.25 * jerk[far])
-    big = np.maximum(np.abs(A[rest]), np.abs(A[far]))
-    return np.min(room / np.maximum(big, 1e-300), axis=1)
+    mixed = 3 * B[far] * (v * a)[:, None] + C[far] * (v**3)[:, None]     # the ramp's jerk j > 0 at both ends:
+    room = np.maximum(jerk[far] - np.sign(A[far]) * mixed, 0.25 * jerk[far])   # A j + mixed <= J there,
+    at_rest = jerk[rest] / np.maximum(np.abs(A[rest]), 1e-300)                    # A j <= J at rest
+    return np.min(np.minimum(at_rest, room / np.maximum(np.abs(A[far]), 1e-300)), axis=1)
 
 
 def _span(G, Gc, g, E, Ec, lo, hi, w, x, i0, i1) -> bool:
@@ -217,7 +227,7 @@ def _span(G, Gc, g, E, Ec, lo, hi, w, x, i0, i1) -> bool:
     if len(erows):
         kw.update(A_eq=E[erows][:, cols], b_eq=-(E[erows] @ rest))
     res = linprog(w[cols] / max(np.max(np.abs(w[cols])), 1e-300), bounds=np.column_stack([lo[cols], hi[cols]]),
-                  method=METHOD, **kw)
+                  method=METHOD, options=OPTIONS, **kw)
     if res.status != 0:
         return False
     x[cols] = res.x
@@ -251,14 +261,7 @@ def optimal_timing(s, run, A, B, C, cap, acc, jerk, b_start, a_start=None):
     b_start (n,) a feasible profile's sd^2 (zero at the run ends)."""
     n = len(s)
     h = np.diff(s)
-    same = run[1:] == run[:-1]
-    first = np.concatenate([[True], ~same])
-    last = np.concatenate([~same, [True]])
-    kind = np.zeros(n - 1, dtype=np.int64)
-    kind[~same] = -1
-    kind[first[:-1] & same] = 1
-    kind[last[1:] & same] = 2
-    ends = first | last
+    kind, ends = _kinds(run)
     if np.any((kind[1:] == 2) & (kind[:-1] == 1)) or np.any(b_start[~ends] <= 0.0):
         return None                                                  # a run of two intervals: no room to move
     b0 = np.where(ends, 0.0, b_start)

@@ -34,8 +34,8 @@ MIN_GAP = 1e-6
 #: A ramp from rest ends before its curvature terms take this fraction of a jerk limit; candidate lengths shrink
 #: by RAMP_SHRINK from the one that reaches the smallest acceleration bound.
 RAMP_MIXED, RAMP_SHRINK = 0.005, 0.8
-#: The fraction of the velocity, acceleration and jerk limits the refined timing takes at first (the acceleration
-#: and jerk rows hold at the knots and a few points between them, the speed cap everywhere).
+#: The fraction of the velocity, acceleration and jerk limits the refined timing takes at first (its rows hold at
+#: the knots and a few points between them; between those the samples may pass them by a little).
 OPTIMAL_MARGIN = np.array([0.997, 0.995, 0.995])
 ROUNDS = 5
 #: From this round on, a run whose samples still break a limit keeps the double-S (the others go on).
@@ -212,7 +212,7 @@ def refined(grid, start_state, starts, first: tuple, joints: Callable, feed_of: 
             r = np.clip(np.searchsorted(spliced.offset, smp.t, side="right") - 1, 0, len(runs) - 1)
             bad = np.zeros(len(runs), dtype=bool)
             bad[r[over]] = True
-            pick &= ~bad
+            pick = pick & ~bad
             if not np.any(pick):
                 return None
             keep = ~np.isin(run, runs[bad])
