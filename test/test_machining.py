@@ -115,7 +115,8 @@ def test_cone_frustum_feed_and_every_limit_from_finite_differences(settings, con
     # near the optimum: the cycle is within 10 % of length / feed
     assert plan.duration <= 1.1 * program.length / (1000e-3 / 60) + 1.0
     assert set(smp.limit) <= {"feed", "corner", "stop", "effort"} | {f"{k} {d}" for k in ("velocity",
-                                                                                             "acceleration", "jerk")
+                                                                                             "acceleration", "jerk",
+                                                                                             "effort")
                                                                      for d in ("r1", "r2", "r3", "alpha", "lambda")}
 
 
