@@ -354,27 +354,25 @@ def test_judged_limits_name_the_most_used_limit():
 
 # ---- plans -----------------------------------------------------------------------------------------------------------
 
-def test_a_run_through_a_lone_blend_keeps_the_double_s(settings, monkeypatch):
-    """Two straight rapids at a right angle, blended: one run through a lone blend. chosen_runs would refine it
-    (seen by wrapping it), the lone blend keeps its double-S: every sample is the REFINE=False plan's. With an
-    exact stop at the corner the same moves are refined (faster)."""
-    program = read_apt("UNITS/MM\nRAPID\nGOTO/100,-70,0,0,0,1\nRAPID\nGOTO/100,30,0,0,0,1\nRAPID\n"
-                       "GOTO/140,30,10,0,0,1\n", "corner.apt")
-    chosen, real = [], refine.chosen_runs
-
-    def spy(*a):
-        runs, pick = real(*a)
-        chosen.append(pick.copy())                    # refined() narrows pick in place
-        return runs, pick
-    monkeypatch.setattr(refine, "chosen_runs", spy)
-    blended = _plan(settings, program)
-    assert blended.path.lone_blends()[1] and len(chosen) == 1 and chosen[0].tolist() == [True]
-    plain = _plain(settings, program)
-    assert blended.duration == plain.duration
-    for field in ("t", "s", "actuators", "velocity", "acceleration", "effort"):
-        np.testing.assert_array_equal(getattr(blended.samples, field), getattr(plain.samples, field))
-    assert blended.samples.limit == plain.samples.limit
-    assert _plan(settings, program, exact_stop=True).duration < _plain(settings, program, exact_stop=True).duration
+def test_a_lone_blend_keeps_the_double_s_and_rapids_around_it_are_refined(settings):
+    """Three straight rapids with two lone blends: the straight units between them are refined from and to the
+    double-S's state at the blends' ends (faster, within every limit), the blends keep the double-S (the tip's speed
+    there as a function of s is the REFINE=False plan's). The same corner at a feed keeps the double-S whole."""
+    text = "UNITS/MM\nRAPID\nGOTO/100,-70,0,0,0,1\nRAPID\nGOTO/100,30,0,0,0,1\nRAPID\nGOTO/140,30,10,0,0,1\n"
+    blended, plain = _plan(settings, read_apt(text, "corner.apt")), _plain(settings, read_apt(text, "corner.apt"))
+    assert blended.path.lone_blends()[1] and blended.duration < 0.95 * plain.duration
+    _assert_within_limits(settings, blended)
+    assert np.max(_worst(settings, blended)) <= 1.0 + 1e-9
+    smp = blended.samples
+    inside = blended.path.in_blend(smp.s, blended.path.piece_at(smp.s), lone_only=True)
+    assert np.count_nonzero(inside) > 5
+    order = np.argsort(plain.samples.s, kind="stable")
+    np.testing.assert_allclose(smp.feed[inside], np.interp(smp.s[inside], plain.samples.s[order],
+                                                            plain.samples.feed[order]), rtol=2e-2, atol=2e-4)
+    fed = read_apt(text.replace("RAPID", "FEDRAT/100000"), "fed.apt")
+    fed_refined, fed_plain = _plan(settings, fed), _plain(settings, fed)
+    assert fed_refined.duration == fed_plain.duration
+    np.testing.assert_array_equal(fed_refined.samples.actuators, fed_plain.samples.actuators)
 
 
 def test_refined_samples_name_their_most_used_limit_from_the_documented_set(settings, straight):

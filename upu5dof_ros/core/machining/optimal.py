@@ -118,11 +118,13 @@ class OptimalTiming:
         return s, v, a, j, k
 
 
-def _kinds(run: NDArray[np.int64]) -> tuple:
-    """(kind of each interval: 0 Hermite, 1 ramp from rest, 2 ramp to rest, -1 between runs; run ends (bool))."""
+def _kinds(run: NDArray[np.int64], held=None) -> tuple:
+    """(kind of each interval: 0 Hermite, 1 ramp from rest, 2 ramp to rest, -1 between runs; the run ends at rest
+    (bool)). A `held` run end (bool (n,)) is not at rest: it keeps a given state, and its interval is a Hermite's."""
+    held = np.zeros(len(run), dtype=bool) if held is None else held
     same = run[1:] == run[:-1]
-    first = np.concatenate([[True], ~same])
-    last = np.concatenate([~same, [True]])
+    first = np.concatenate([[True], ~same]) & ~held
+    last = np.concatenate([~same, [True]]) & ~held
     kind = np.zeros(len(run) - 1, dtype=np.int64)
     kind[~same] = -1
     kind[first[:-1] & same] = 1
@@ -130,9 +132,9 @@ def _kinds(run: NDArray[np.int64]) -> tuple:
     return kind, first | last
 
 
-def _timing(s, run, b, a) -> OptimalTiming:
+def _timing(s, run, b, a, held=None) -> OptimalTiming:
     n = len(s)
-    kind, _ = _kinds(run)
+    kind, _ = _kinds(run, held)
     h = np.diff(s)
     dur = np.zeros(n - 1)
     up, down, mid = kind == 1, kind == 2, kind == 0
@@ -255,17 +257,20 @@ def _solve(G, g, E, lo, hi, w, x, run, offset):
     return x
 
 
-def optimal_timing(s, run, A, B, C, cap, acc, jerk, b_start, a_start=None):
+def optimal_timing(s, run, A, B, C, cap, acc, jerk, b_start, a_start=None, held=None):
     """OptimalTiming of the grid s (ascending per run, the run's index `run`), or None where a programme fails.
     A, B, C (n, 5); cap (n,) the speed cap (velocity and feed); acc, jerk (n, 5) the limits at their fractions;
-    b_start (n,) a feasible profile's sd^2 (zero at the run ends)."""
+    b_start (n,) a feasible profile's sd^2 (zero at the run ends at rest), a_start its sdd; `held` (bool (n,)) the
+    run ends that keep b_start and a_start instead of resting (where a run is joined to another timing)."""
     n = len(s)
     h = np.diff(s)
-    kind, ends = _kinds(run)
+    held = np.zeros(n, dtype=bool) if held is None else np.asarray(held, dtype=bool)
+    kind, ends = _kinds(run, held)
     if np.any((kind[1:] == 2) & (kind[:-1] == 1)) or np.any(b_start[~ends] <= 0.0):
         return None                                                  # a run of two intervals: no room to move
     b0 = np.where(ends, 0.0, b_start)
     a_prev = np.zeros(n) if a_start is None else a_start
+    a_prev0 = a_prev.copy()
     for p in range(PASSES):
         bb = np.where(ends, 1.0, b0)
         G, g = _rows(n, A, B, C, acc, jerk, bb, a_prev, h, kind)
@@ -279,13 +284,15 @@ def optimal_timing(s, run, A, B, C, cap, acc, jerk, b_start, a_start=None):
         hi[:n] = np.where(ends, 0.0, np.minimum(cap**2, TRUST * bb))
         lo[n:], hi[n:] = -np.inf, np.inf
         lo[n:][ends], hi[n:][ends] = 0.0, 0.0
+        lo[:n][held], hi[:n][held] = b_start[held], b_start[held]
+        lo[n:][held], hi[n:][held] = a_prev0[held], a_prev0[held]
         j0u = _ramp_jerk(A, B, C, jerk, b0, a_prev, up, up + 1)
         j0d = _ramp_jerk(A, B, C, jerk, b0, a_prev, down + 1, down)
         lo[n + up + 1], hi[n + up + 1] = 0.0, np.cbrt(6 * h[up] * j0u**2)
         lo[n + down], hi[n + down] = -np.cbrt(6 * h[down] * j0d**2), 0.0
         w = np.zeros(2 * n)
         ds = np.concatenate([[0.0], h]) + np.concatenate([h, [0.0]])
-        w[:n] = np.where(ends, 0.0, -ds * bb**-1.5)
+        w[:n] = np.where(ends | held, 0.0, -ds * bb**-1.5)
         x = np.concatenate([b0, a_prev])
         x = _solve(G, g, E, lo, hi, w, x, run, offset=(WINDOW // 2) * (p % 2))
         if x is None:
@@ -295,7 +302,7 @@ def optimal_timing(s, run, A, B, C, cap, acc, jerk, b_start, a_start=None):
         if np.any(b[~ends] <= 0.0):
             return None
         b0, a_prev = b, a
-    return _timing(s, run, b, a)
+    return _timing(s, run, b, a, held)
 
 
 __all__ = ["OptimalTiming", "optimal_timing"]

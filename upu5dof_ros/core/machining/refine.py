@@ -1,9 +1,10 @@
 """The double-S plan refined to the time-optimal jerk-limited timing (machining.optimal), judged as the plan is.
 
-Which runs: those the feed does not cap (no double-S sample at the programmed feed) with fewer than RUN_SHARE of
-their double-S samples within 1 % of a limit, lasting MIN_RUN_TIME at least and not through a lone blend (a sharp
-corner: its curvature terms change faster than the knots resolve), the most slack seconds first, up to MAX_KNOTS
-knots in all. The other runs keep the double-S, and the plan is the runs in order (Spliced).
+Which runs: each run cut at the ends of its lone blends (units: a blend keeps the double-S, its curvature terms
+change faster than the knots resolve; a straight unit next to one starts or ends at the double-S's state there).
+Refined are the units the feed does not cap (no double-S sample at the programmed feed) with fewer than RUN_SHARE
+of their double-S samples within 1 % of a limit, lasting MIN_RUN_TIME at least, at rest at both ends or a rapid's,
+the most slack first, up to MAX_KNOTS knots in all. The plan is the units in order (Spliced).
 
 The knots: each run's ends, the grid's piece boundaries, and the points the double-S passes every KNOT_TIME (close
 where the motion is slow). At each run end the first interval is a constant-jerk ramp from rest, as long as such a
@@ -74,16 +75,22 @@ def knots(s, piece, run, edge, times: NDArray[np.float64]):
     return ks[distinct], kr[distinct]
 
 
-def ramp_knots(s, run, A, B, C, acc, jerk):
+def ramp_knots(s, run, A, B, C, acc, jerk, rest_first=None, rest_last=None):
     """(s, run) with each run's first and last interval the ramp from rest of the module docstring (at most a
-    quarter of the run), from the knots' A, B, C (n, 5) and the limits (5,)."""
+    quarter of the run), from the knots' A, B, C (n, 5) and the limits (5,); only at the ends that rest (per run
+    id: rest_first, rest_last; default all), and two knots inside every run at least."""
     first, last = _ends(run)
+    n_runs = int(np.max(run)) + 1
+    rest_first = np.ones(n_runs, dtype=bool) if rest_first is None else rest_first
+    rest_last = np.ones(n_runs, dtype=bool) if rest_last is None else rest_last
     aA = np.abs(A) + 1e-300
     keep = np.ones(len(s), dtype=bool)
     extra_s, extra_run = [], []
     for f, l in zip(first, last):
         length = s[l] - s[f]
-        for rest, sign in ((f, 1.0), (l, -1.0)):
+        for rest, sign, rests in ((f, 1.0, rest_first[run[f]]), (l, -1.0, rest_last[run[l]])):
+            if not rests:
+                continue
             j0 = float(np.min(jerk / aA[rest]))
             tau = float(np.min(acc / aA[rest])) / j0 * RAMP_SHRINK ** np.arange(40)      # the longest first
             v, a = j0 * tau**2 / 2, j0 * tau
@@ -94,9 +101,8 @@ def ramp_knots(s, run, A, B, C, acc, jerk):
             keep &= ~((run == run[rest]) & (np.abs(s - s[rest]) < d) & (np.arange(len(s)) != rest))
             extra_s.append(s[rest] + sign * d)
             extra_run.append(run[rest])
-            if sign > 0:                                # two knots between the ramps at least
-                extra_s.extend(s[rest] + d + (length - 2 * d) * np.array([1.0, 2.0]) / 3.0)
-                extra_run.extend([run[rest]] * 2)
+        extra_s.extend(s[f] + 0.25 * length + 0.5 * length * np.array([0.0, 1.0]))   # two knots inside at least
+        extra_run.extend([run[f]] * 2)
     s2, r2 = np.concatenate([s[keep], extra_s]), np.concatenate([run[keep], extra_run])
     order = np.lexsort((s2, r2))
     s2, r2 = s2[order], r2[order]
@@ -158,40 +164,88 @@ def chosen_runs(grid_run, knot_run, starts, duration, t, worst, at_feed, rate):
     return runs, pick
 
 
+def units(run: NDArray[np.int64], edge: NDArray[np.bool_], in_blend: NDArray[np.bool_]):
+    """The grid cut at the ends of its lone blends: (index (m,) of each unit point into the grid, every edge point
+    twice; unit (m,); per unit: straight (no lone blend inside), rests at its first point, rests at its last)."""
+    idx = np.repeat(np.arange(len(run)), 1 + edge.astype(np.int64))
+    new_run = np.concatenate([[True], run[idx[1:]] != run[idx[:-1]]])
+    second = np.concatenate([[False], idx[1:] == idx[:-1]])            # an edge point's second copy opens a unit
+    unit = np.cumsum(new_run | second) - 1
+    n_units = int(unit[-1]) + 1
+    first = np.flatnonzero(np.concatenate([[True], unit[1:] != unit[:-1]]))
+    last = np.append(first[1:] - 1, len(unit) - 1)
+    inner = np.ones(len(unit), dtype=bool)
+    inner[first] = inner[last] = False
+    blend = np.bincount(unit, weights=inner & in_blend[idx], minlength=n_units) > 0
+    return idx, unit, ~blend, new_run[first], np.append(new_run[1:], True)[last]
+
+
+def _times_at(state, s_target, tt, ss):
+    """The double-S's time at each s_target (where it moves): Newton on s(t) from the table (tt, ss)."""
+    t = np.interp(s_target, ss, tt)
+    for _ in range(6):
+        s_now, sd = state(t)[:2]
+        t = np.clip(t - (s_now - s_target) / np.maximum(sd, 1e-12), tt[0], tt[-1])
+    return t
+
+
 def refined(grid, start_state, starts, first: tuple, joints: Callable, feed_of: Callable, limits,
             sample: Callable, judge: Callable, duration: float, rate: float) -> Optional[tuple]:
     """(duration, samples) of the refined plan, or None (the double-S stays). grid: (s, piece, run, edge, in a lone
     blend); start_state: the double-S's state function (s, sd, sdd, ... at times), starts: its runs' start times,
-    first_samples: its samples; joints(s, run) -> (JointSamples, piece) at knots; feed_of(piece) the programmed
-    feed (m/s, inf for RAPID); limits: (vel, acc, jerk) (5,) each; sample(t, state) -> samples;
-    judge(samples) -> (use (n, 3, 5) of the velocity, acceleration and jerk limits, whether an effort exceeds its
-    margin (n,))."""
+    first: its samples' times, the use of the most used limit at each (the feed and the efforts included) and
+    whether the tip is at WITHIN of the programmed feed there; joints(s, run) -> (JointSamples, piece) at knots;
+    feed_of(piece) the programmed feed (m/s, inf for RAPID); limits: (vel, acc, jerk) (5,) each;
+    sample(t, state) -> samples; judge(samples) -> (use (n, 3, 5) of the velocity, acceleration and jerk limits,
+    whether an effort exceeds its margin (n,)). The units timed (Spliced's pieces) are the runs cut at the ends
+    of their lone blends: a blend keeps the double-S, a straight unit between two is refined from and to the
+    double-S's state at the blend's ends (held), one at a run's end from or to rest. A unit that touches a blend
+    is refined only when it is a rapid's (feed moves through corners are many and short: their programmes would
+    cost seconds per program for little)."""
     vel, acc, jerk = limits
-    grid_run = grid[2]
-    if len(starts) != len(np.unique(grid_run)):
+    gs, gpiece, grun, gedge, gblend = grid
+    if len(starts) != len(np.unique(grun)):
         return None
-    tt = np.linspace(0.0, duration, max(20 * len(grid[0]), 1000))
+    tt = np.linspace(0.0, duration, max(20 * len(gs), 1000))
     ss, sd, sdd, *_ = start_state(tt)
-    s, run = knots(*grid[:4], np.interp(grid[0], ss, tt))
-    runs, pick = chosen_runs(grid_run, run, starts, duration, *first, rate)
-    pick &= ~np.isin(runs, grid_run[grid[4]])          # a run through a lone blend keeps the double-S
+    idx, unit, straight, rest_first, rest_last = units(grun, gedge, gblend)
+    ufirst, ulast = _ends(unit)
+    path_run = grun[idx[ufirst]]                                        # each unit's run
+    ustart = np.where(rest_first, starts[np.searchsorted(np.unique(grun), path_run)],
+                      _times_at(start_state, gs[idx[ufirst]], tt, ss))
+    times = np.interp(gs[idx], ss, tt)
+    times[ufirst] = ustart                                              # exact at the units' ends
+    s, kunit = knots(gs[idx], gpiece[idx], unit, gedge[idx], times)
+    ids, pick = chosen_runs(unit, kunit, ustart, duration, *first, rate)
+    fed = np.bincount(unit, weights=np.isfinite(feed_of(gpiece[idx])), minlength=len(ids)) > 0
+    pick &= straight & ((rest_first & rest_last) | ~fed)         # touching a blend: rapids only
     if not np.any(pick):
         return None
-    keep = np.isin(run, runs[pick])
-    s, run = s[keep], run[keep]
-    js, _ = joints(s, run)
-    s, run = ramp_knots(s, run, js.A, js.B, js.C, acc * OPTIMAL_MARGIN[1], jerk * OPTIMAL_MARGIN[2])
-    js, piece = joints(s, run)
+    keep = np.isin(kunit, ids[pick])
+    s, kunit = s[keep], kunit[keep]
+    js, _ = joints(s, path_run[kunit])
+    s, kunit = ramp_knots(s, kunit, js.A, js.B, js.C, acc * OPTIMAL_MARGIN[1], jerk * OPTIMAL_MARGIN[2],
+                          rest_first, rest_last)
+    js, piece = joints(s, path_run[kunit])
     A, B, C = js.A, js.B, js.C
     with np.errstate(divide="ignore"):
         v_feed = np.where(js.dtip > 1e-12, feed_of(piece) / np.maximum(js.dtip, 1e-300), np.inf)
-    b, a = np.interp(s, ss, sd) ** 2, np.interp(s, ss, sdd)
+    kf, kl = _ends(kunit)
+    held = np.zeros(len(s), dtype=bool)
+    held[kf[~rest_first[kunit[kf]]]] = True
+    held[kl[~rest_last[kunit[kl]]]] = True
+    t_knot = np.interp(s, ss, tt)
+    t_knot[held] = _times_at(start_state, s[held], tt, ss)
+    _, v_knot, a_knot, *_ = start_state(t_knot)
+    b, a = v_knot**2, a_knot
+    b_hold, a_hold = b.copy(), a.copy()
     margin = np.tile(OPTIMAL_MARGIN, (len(s), 1))
-    ends = np.append(starts[1:], duration)
+    starts, run = ustart, kunit
+    ends = np.append(ustart[1:], duration)
     for rnd in range(ROUNDS + 1):
         aA = np.abs(A) + 1e-300
         cap = np.minimum(np.min(margin[:, :1] * vel / aA, axis=1), margin[:, 0] * v_feed)
-        tm = optimal_timing(s, run, A, B, C, cap, margin[:, 1:2] * acc, margin[:, 2:3] * jerk, b, a)
+        tm = optimal_timing(s, run, A, B, C, cap, margin[:, 1:2] * acc, margin[:, 2:3] * jerk, b, a, held)
         if tm is None:
             return None
         run_first = np.flatnonzero(np.concatenate([[True], run[1:] != run[:-1]]))
@@ -209,19 +263,21 @@ def refined(grid, start_state, starts, first: tuple, joints: Callable, feed_of: 
         if rnd == ROUNDS:
             break
         if rnd >= DROP_AFTER or np.any(effort_over):      # the runs that still break a limit keep the double-S
-            r = np.clip(np.searchsorted(spliced.offset, smp.t, side="right") - 1, 0, len(runs) - 1)
-            bad = np.zeros(len(runs), dtype=bool)
+            r = np.clip(np.searchsorted(spliced.offset, smp.t, side="right") - 1, 0, len(ids) - 1)
+            bad = np.zeros(len(ids), dtype=bool)
             bad[r[over]] = True
             pick = pick & ~bad
             if not np.any(pick):
                 return None
-            keep = ~np.isin(run, runs[bad])
+            keep = ~np.isin(run, ids[bad])
             s, run, A, B, C, v_feed, margin = s[keep], run[keep], A[keep], B[keep], C[keep], v_feed[keep], margin[keep]
-            b, a = np.minimum(tm.b, cap**2)[keep], tm.a[keep]
-            continue
-        lower_fractions(margin, s, smp.s, use)
-        b, a = np.minimum(tm.b, cap**2), tm.a
+            b, a, held, b_hold, a_hold = (x[keep] for x in (np.minimum(tm.b, cap**2), tm.a, held, b_hold, a_hold))
+        else:
+            lower_fractions(margin, s, smp.s, use)
+            b, a = np.minimum(tm.b, cap**2), tm.a
+        b, a = np.where(held, b_hold, b), np.where(held, a_hold, a)      # the blends' double-S state stays
     return None
 
 
-__all__ = ["refined", "Spliced", "chosen_runs", "knots", "ramp_knots", "KNOT_TIME", "OPTIMAL_MARGIN", "MAX_KNOTS"]
+__all__ = ["refined", "Spliced", "chosen_runs", "units", "knots", "ramp_knots", "KNOT_TIME", "OPTIMAL_MARGIN",
+           "MAX_KNOTS"]
