@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from test_machining_timing import RAPIDS, _assert_within_limits, _plan
+from test_machining_timing import RAPIDS, _assert_within_limits, _plan, goto, tilted_axis
 from upu5dof_ros.config import load_settings
 from upu5dof_ros.core.machining import plan as machining_plan
 from upu5dof_ros.core.machining import refine
@@ -93,11 +93,10 @@ def _random_straight(rng, moves):
             pts.append(p)
     lines = ["UNITS/MM"]
     for k, p in enumerate(pts):
-        tilt, az = math.radians(rng.uniform(0, 5)), rng.uniform(0, 2 * math.pi)
-        axis = (math.sin(tilt) * math.cos(az), math.sin(tilt) * math.sin(az), math.cos(tilt))
+        axis = tilted_axis(rng, 5.0)
         if k:
             lines.append("RAPID" if rng.random() < 0.5 else "FEDRAT/100000")
-        lines.append("GOTO/" + ",".join(f"{x:.4f}" for x in (*p, *axis)))
+        lines.append(goto(p, axis))
     return "\n".join(lines) + "\n"
 
 
@@ -315,7 +314,7 @@ def _runs(spec, rate=100.0):
     at_feed = [(np.arange(k) == k // 2) & capped for k, (_, _, capped, _) in zip(n, spec)]
     cat = np.concatenate
     return (np.repeat(np.arange(len(spec)), 3), cat([np.full(c, r) for r, (*_, c) in enumerate(spec)]), starts,
-            sum(n) / rate, np.arange(sum(n)) / rate, cat(worst), cat(at_feed), rate)
+            np.arange(sum(n)) / rate, cat(worst), cat(at_feed), rate)
 
 
 def test_chosen_runs_skip_capped_near_and_short_runs_and_keep_the_budget_most_slack_first(monkeypatch):

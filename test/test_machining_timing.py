@@ -103,6 +103,16 @@ def test_the_dense_freeform_pass_runs_at_its_feed_within_the_tolerance(shipped):
     assert np.count_nonzero(plan.path.blend_sizes > 0) > 2400 and np.count_nonzero(lone) < 100
 
 
+def tilted_axis(rng, max_tilt_deg: float) -> tuple:
+    """A unit axis tilted from +z by up to max_tilt_deg, in a random direction."""
+    tilt, az = math.radians(rng.uniform(0, max_tilt_deg)), rng.uniform(0, 2 * math.pi)
+    return math.sin(tilt) * math.cos(az), math.sin(tilt) * math.sin(az), math.cos(tilt)
+
+
+def goto(p, axis) -> str:
+    return "GOTO/" + ",".join(f"{x:.4f}" for x in (*p, *axis))
+
+
 def _random_program(rng, n):
     """A random walk of the tip about (100, 0, 0) mm in the part frame, the axis tilted up to 12 deg, with feed
     moves (300-6000 mm/min) and a few rapids, some gentle and some sharp turns."""
@@ -112,10 +122,9 @@ def _random_program(rng, n):
         step = rng.choice([rng.uniform(0.5, 2.0), rng.uniform(2.0, 15.0)])
         p = p + step * np.array([math.cos(heading), math.sin(heading), rng.normal(0, 0.1)])
         p = np.clip(p, [60, -40, -10], [140, 40, 10])
-        tilt, az = math.radians(rng.uniform(0, 12)), rng.uniform(0, 2 * math.pi)
-        n_ = (math.sin(tilt) * math.cos(az), math.sin(tilt) * math.sin(az), math.cos(tilt))
+        n_ = tilted_axis(rng, 12.0)
         lines.append("RAPID" if rng.random() < 0.1 else f"FEDRAT/{rng.uniform(300, 6000):.0f}")
-        lines.append("GOTO/" + ",".join(f"{x:.4f}" for x in (*p, *n_)))
+        lines.append(goto(p, n_))
     return "\n".join(lines) + "\n"
 
 

@@ -221,7 +221,7 @@ def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits
         slowed = True
     if jerk_limit and REFINE and not slowed:
         grid = (s, piece, run, edge, path.in_blend(s, piece, True))
-        better = _refine(geom, tool, part, mass, path, steps, caps, grid, state, starts, smp, duration, W, rate,
+        better = _refine(geom, tool, part, mass, path, steps, caps, grid, state, starts, smp, use, duration, W, rate,
                          (vel, acc, jerk), effort_limit, judged, calibration)
         duration, smp = better if better is not None else (duration, smp)
     _check_samples(geom, limits, tool, part, path, smp, clearance)
@@ -229,9 +229,10 @@ def plan_program(geom: Geometry, limits: Limits, actuator_limits: ActuatorLimits
                          solve_time_s=time.perf_counter() - start, jerk_limited=jerk_limit)
 
 
-def _refine(geom, tool, part, mass, path, steps, caps, grid, state, starts, smp0, duration, W, rate, lims,
+def _refine(geom, tool, part, mass, path, steps, caps, grid, state, starts, smp0, use0, duration, W, rate, lims,
             effort_limit, judged, cal):
-    """machining.refine's plan, its samples named after what binds (judge.judged_limits); None: the double-S's."""
+    """machining.refine's plan, its samples named after what binds (judge.judged_limits); None: the double-S's
+    (smp0, judged as use0)."""
     def joints(s, run):
         piece = path.piece_at(s, run)
         return joint_samples(geom, tool, part, path, s, piece, steps, calibration=cal), piece
@@ -246,14 +247,13 @@ def _refine(geom, tool, part, mass, path, steps, caps, grid, state, starts, smp0
         F = path.feed[path.piece_at(smp.s)]
         return np.where(np.isfinite(F), smp.feed / F, 0.0)
 
-    worst = np.maximum.reduce([np.max(limit_use(smp0, *judged), axis=(1, 2)), np.max(efforts(smp0), axis=1),
-                               feed_use(smp0)])
+    worst = np.maximum.reduce([np.max(use0, axis=(1, 2)), np.max(efforts(smp0), axis=1), feed_use(smp0)])
     out = refined(grid, state, starts, (smp0.t, worst, feed_use(smp0) >= AT_FEED), joints, lambda p: path.feed[p],
                   lims, sample, lambda smp: (limit_use(smp, *judged), np.max(efforts(smp), axis=1) > EFFORT_MARGIN),
                   duration, rate)
     if out is None:
         return None
-    names = judged_limits(limit_use(out[1], *judged), feed_use(out[1]), efforts(out[1]),
+    names = judged_limits(out[2], feed_use(out[1]), efforts(out[1]),
                           path.in_blend(out[1].s, path.piece_at(out[1].s), lone_only=True), out[1].feed <= 1e-9)
     return out[0], dataclasses.replace(out[1], limit=names)
 

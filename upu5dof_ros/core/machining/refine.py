@@ -54,6 +54,14 @@ def _ends(run: NDArray[np.int64]):
     return first, np.append(first[1:] - 1, len(run) - 1)
 
 
+def _distinct(s, run):
+    """(s, run) sorted by run and s, points closer than MIN_GAP within a run merged into one."""
+    order = np.lexsort((s, run))
+    s, run = s[order], run[order]
+    keep = np.concatenate([[True], (np.diff(s) > MIN_GAP) | (run[1:] != run[:-1])])
+    return s[keep], run[keep]
+
+
 def knots(s, piece, run, edge, times: NDArray[np.float64]):
     """(s, run) of the knots (module docstring) from the grid (s, piece, run, edge) and the double-S's time at each
     grid point."""
@@ -68,11 +76,7 @@ def knots(s, piece, run, edge, times: NDArray[np.float64]):
         if len(t):
             ks.append(np.interp(t, times[f:l + 1], s[f:l + 1]))
             kr.append(np.full(len(t), run[f]))
-    ks, kr = np.concatenate(ks), np.concatenate(kr)
-    order = np.lexsort((ks, kr))
-    ks, kr = ks[order], kr[order]
-    distinct = np.concatenate([[True], (np.diff(ks) > MIN_GAP) | (kr[1:] != kr[:-1])])
-    return ks[distinct], kr[distinct]
+    return _distinct(np.concatenate(ks), np.concatenate(kr))
 
 
 def ramp_knots(s, run, A, B, C, acc, jerk, rest_first=None, rest_last=None):
@@ -103,11 +107,7 @@ def ramp_knots(s, run, A, B, C, acc, jerk, rest_first=None, rest_last=None):
             extra_run.append(run[rest])
         extra_s.extend(s[f] + 0.25 * length + 0.5 * length * np.array([0.0, 1.0]))   # two knots inside at least
         extra_run.extend([run[f]] * 2)
-    s2, r2 = np.concatenate([s[keep], extra_s]), np.concatenate([run[keep], extra_run])
-    order = np.lexsort((s2, r2))
-    s2, r2 = s2[order], r2[order]
-    distinct = np.concatenate([[True], (np.diff(s2) > MIN_GAP) | (r2[1:] != r2[:-1])])
-    return s2[distinct], r2[distinct]
+    return _distinct(np.concatenate([s[keep], extra_s]), np.concatenate([run[keep], extra_run]))
 
 
 @dataclass(frozen=True)
@@ -135,25 +135,26 @@ class Spliced:
         k = np.clip(np.searchsorted(off, t, side="right") - 1, 0, len(off) - 1)
         own = self.start[k] + np.clip(t - off[k], 0.0, self.length[k])
         out = [np.zeros(len(t)) for _ in range(4)]
-        for source, m in ((self.new, self.refined[k]), (self.old, ~self.refined[k])):
+        sources = ((self.new.state if self.new is not None else None, self.refined[k]), (self.old, ~self.refined[k]))
+        for state, m in sources:
             if np.any(m):
-                got = (source.state if source is self.new else source)(own[m])
+                got = state(own[m])
                 for o, x in zip(out, got[:4]):
                     o[m] = x
         return out[0], out[1], out[2], out[3], k
 
 
-def chosen_runs(grid_run, knot_run, starts, duration, t, worst, at_feed, rate):
+def chosen_runs(grid_run, knot_run, starts, t, worst, at_feed, rate):
     """Which runs (in order) are refined: those the feed does not cap (no double-S sample at WITHIN of its feed:
     `at_feed`) whose double-S samples (times t, their most used limit `worst`) have fewer than RUN_SHARE within
     1 % of a limit and that last MIN_RUN_TIME at least, the most slack seconds first, as long as their knots stay
-    within MAX_KNOTS."""
+    within MAX_KNOTS. The run ids are 0, 1, ... (those of grid_run and knot_run)."""
     runs = np.unique(grid_run)
     r = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(runs) - 1)
     near = np.bincount(r, weights=worst >= WITHIN, minlength=len(runs))
     count = np.bincount(r, minlength=len(runs))
     capped = np.bincount(r, weights=at_feed, minlength=len(runs)) > 0
-    cost = np.array([np.count_nonzero(knot_run == x) for x in runs])
+    cost = np.bincount(knot_run, minlength=len(runs))
     slack = (count - near) / rate
     pick = np.zeros(len(runs), dtype=bool)
     used = 0
@@ -172,8 +173,7 @@ def units(run: NDArray[np.int64], edge: NDArray[np.bool_], in_blend: NDArray[np.
     second = np.concatenate([[False], idx[1:] == idx[:-1]])            # an edge point's second copy opens a unit
     unit = np.cumsum(new_run | second) - 1
     n_units = int(unit[-1]) + 1
-    first = np.flatnonzero(np.concatenate([[True], unit[1:] != unit[:-1]]))
-    last = np.append(first[1:] - 1, len(unit) - 1)
+    first, last = _ends(unit)
     inner = np.ones(len(unit), dtype=bool)
     inner[first] = inner[last] = False
     blend = np.bincount(unit, weights=inner & in_blend[idx], minlength=n_units) > 0
@@ -191,17 +191,19 @@ def _times_at(state, s_target, tt, ss):
 
 def refined(grid, start_state, starts, first: tuple, joints: Callable, feed_of: Callable, limits,
             sample: Callable, judge: Callable, duration: float, rate: float) -> Optional[tuple]:
-    """(duration, samples) of the refined plan, or None (the double-S stays). grid: (s, piece, run, edge, in a lone
-    blend); start_state: the double-S's state function (s, sd, sdd, ... at times), starts: its runs' start times,
-    first: its samples' times, the use of the most used limit at each (the feed and the efforts included) and
-    whether the tip is at WITHIN of the programmed feed there; joints(s, run) -> (JointSamples, piece) at knots;
-    feed_of(piece) the programmed feed (m/s, inf for RAPID); limits: (vel, acc, jerk) (5,) each;
-    sample(t, state) -> samples; judge(samples) -> (use (n, 3, 5) of the velocity, acceleration and jerk limits,
-    whether an effort exceeds its margin (n,)). The units timed (Spliced's pieces) are the runs cut at the ends
-    of their lone blends: a blend keeps the double-S, a straight unit between two is refined from and to the
-    double-S's state at the blend's ends (held), one at a run's end from or to rest. A unit that touches a blend
-    is refined only when it is a rapid's (feed moves through corners are many and short: their programmes would
-    cost seconds per program for little)."""
+    """(duration, samples, their judged use) of the refined plan, or None (the double-S stays).
+
+    grid: (s, piece, run, edge, in a lone blend); start_state: the double-S's state function (s, sd, sdd, ... at
+    times); starts: its runs' start times; first: its samples' times, the use of the most used limit at each (the
+    feed and the efforts included) and whether the tip is at WITHIN of the programmed feed there; joints(s, run) ->
+    (JointSamples, piece) at knots; feed_of(piece): the programmed feed (m/s, inf for RAPID); limits: (vel, acc,
+    jerk) (5,) each; sample(t, state) -> samples; judge(samples) -> (use (n, 3, 5) of the velocity, acceleration and
+    jerk limits, whether an effort exceeds its margin (n,)).
+
+    The units timed (Spliced's pieces) are the runs cut at the ends of their lone blends: a blend keeps the
+    double-S, a straight unit between two is refined from and to the double-S's state at the blend's ends (held),
+    one at a run's end from or to rest. A unit that touches a blend is refined only when it is a rapid's (feed moves
+    through corners are many and short: their programmes would cost seconds per program for little)."""
     vel, acc, jerk = limits
     gs, gpiece, grun, gedge, gblend = grid
     if len(starts) != len(np.unique(grun)):
@@ -209,14 +211,14 @@ def refined(grid, start_state, starts, first: tuple, joints: Callable, feed_of: 
     tt = np.linspace(0.0, duration, max(20 * len(gs), 1000))
     ss, sd, sdd, *_ = start_state(tt)
     idx, unit, straight, rest_first, rest_last = units(grun, gedge, gblend)
-    ufirst, ulast = _ends(unit)
+    ufirst, _ = _ends(unit)
     path_run = grun[idx[ufirst]]                                        # each unit's run
     ustart = np.where(rest_first, starts[np.searchsorted(np.unique(grun), path_run)],
                       _times_at(start_state, gs[idx[ufirst]], tt, ss))
     times = np.interp(gs[idx], ss, tt)
     times[ufirst] = ustart                                              # exact at the units' ends
     s, kunit = knots(gs[idx], gpiece[idx], unit, gedge[idx], times)
-    ids, pick = chosen_runs(unit, kunit, ustart, duration, *first, rate)
+    ids, pick = chosen_runs(unit, kunit, ustart, *first, rate)
     fed = np.bincount(unit, weights=np.isfinite(feed_of(gpiece[idx])), minlength=len(ids)) > 0
     pick &= straight & ((rest_first & rest_last) | ~fed)         # touching a blend: rapids only
     if not np.any(pick):
@@ -248,8 +250,7 @@ def refined(grid, start_state, starts, first: tuple, joints: Callable, feed_of: 
         tm = optimal_timing(s, run, A, B, C, cap, margin[:, 1:2] * acc, margin[:, 2:3] * jerk, b, a, held)
         if tm is None:
             return None
-        run_first = np.flatnonzero(np.concatenate([[True], run[1:] != run[:-1]]))
-        new_start = np.append(tm.t0, tm.duration)[run_first]
+        new_start = np.append(tm.t0, tm.duration)[_ends(run)[0]]
         start, length = starts.copy(), ends - starts
         start[pick], length[pick] = new_start, np.diff(np.append(new_start, tm.duration))
         spliced = Spliced(start_state, tm, pick, start, length)
@@ -259,7 +260,7 @@ def refined(grid, start_state, starts, first: tuple, joints: Callable, feed_of: 
         use, effort_over = judge(smp)
         over = effort_over | np.any(use > 1.0, axis=(1, 2))
         if not np.any(over):
-            return spliced.duration, smp
+            return spliced.duration, smp, use
         if rnd == ROUNDS:
             break
         if rnd >= DROP_AFTER or np.any(effort_over):      # the runs that still break a limit keep the double-S
