@@ -57,6 +57,15 @@ _GX, _GW = np.polynomial.legendre.leggauss(GAUSS)
 _GX, _GW = 0.5 * (_GX + 1.0), 0.5 * _GW
 
 
+def _basis(x):
+    """The cubic Hermite's weights of (b0, m0, b1, m1) at the fraction x of an interval, for its value and its first
+    and second derivatives in x (each (4, ...); m = the slopes in x, 2 a h)."""
+    x2, x3 = x * x, x * x * x
+    return (np.array([2 * x3 - 3 * x2 + 1, x3 - 2 * x2 + x, -2 * x3 + 3 * x2, x3 - x2]),
+            np.array([6 * x2 - 6 * x, 3 * x2 - 4 * x + 1, -6 * x2 + 6 * x, 3 * x2 - 2 * x]),
+            np.array([12 * x - 6, 6 * x - 4, -12 * x + 6, 6 * x - 2]))
+
+
 @dataclass(frozen=True)
 class OptimalTiming:
     """s(t) over the grid's intervals: b, a at the grid points; ramps at the run ends."""
@@ -75,11 +84,8 @@ class OptimalTiming:
     def _hermite(self, k, x):
         """b, db/ds, d2b/ds2 on interval k at fraction x."""
         h = self.s[k + 1] - self.s[k]
-        b0, b1, m0, m1 = self.b[k], self.b[k + 1], 2 * self.a[k] * h, 2 * self.a[k + 1] * h
-        x2, x3 = x * x, x * x * x
-        b = (2 * x3 - 3 * x2 + 1) * b0 + (x3 - 2 * x2 + x) * m0 + (-2 * x3 + 3 * x2) * b1 + (x3 - x2) * m1
-        d1 = (6 * x2 - 6 * x) * b0 + (3 * x2 - 4 * x + 1) * m0 + (-6 * x2 + 6 * x) * b1 + (3 * x2 - 2 * x) * m1
-        d2 = (12 * x - 6) * b0 + (6 * x - 4) * m0 + (-12 * x + 6) * b1 + (6 * x - 2) * m1
+        ends = (self.b[k], 2 * self.a[k] * h, self.b[k + 1], 2 * self.a[k + 1] * h)
+        b, d1, d2 = (sum(w[i] * e for i, e in enumerate(ends)) for w in _basis(x))
         return b, d1 / h, d2 / h**2
 
     def _elapsed(self, k, x):
@@ -171,13 +177,10 @@ def _rows(n, A, B, C, acc, jerk, b0, a0, h, kind):
     for x in JERK_AT:
         # at fraction x of interval k: b, a, a' of the Hermite (b0, b1, a0, a1) (module docstring), and its
         # A, B, C interpolated linearly (the grid points' own at the ends)
-        x2, x3 = x * x, x * x * x
-        bc = np.array([2 * x3 - 3 * x2 + 1, -2 * x3 + 3 * x2, 2 * (x3 - 2 * x2 + x) * 1.0, 2 * (x3 - x2) * 1.0])
-        ac = np.array([(6 * x2 - 6 * x) / 2, (-6 * x2 + 6 * x) / 2, (3 * x2 - 4 * x + 1), (3 * x2 - 2 * x)])
-        pc = np.array([(12 * x - 6) / 2, (-12 * x + 6) / 2, (6 * x - 4), (6 * x - 2)])
-        cb = [bc[0] + 0 * hk, bc[1] + 0 * hk, bc[2] * hk, bc[3] * hk]      # b = sum cb * (b0, b1, a0, a1)
-        ca = [ac[0] / hk, ac[1] / hk, ac[2] + 0 * hk, ac[3] + 0 * hk]      # a
-        cp = [pc[0] / hk**2, pc[1] / hk**2, pc[2] / hk, pc[3] / hk]        # a'
+        wv, w1, w2 = _basis(x)                     # with m = 2 a h: b, a = b' / 2, a' = b'' / 2 on (b0, b1, a0, a1)
+        cb = [wv[0] + 0 * hk, wv[2] + 0 * hk, 2 * wv[1] * hk, 2 * wv[3] * hk]
+        ca = [w1[0] / (2 * hk), w1[2] / (2 * hk), w1[1] + 0 * hk, w1[3] + 0 * hk]
+        cp = [w2[0] / (2 * hk**2), w2[2] / (2 * hk**2), w2[1] / hk, w2[3] / hk]
         bx = sum(c * v for c, v in zip(cb, (b0[k], b0[k + 1], a0[k], a0[k + 1])))
         if 0.0 < x < 1.0:                          # b stays above DIP of its ends' mean inside an interval
             add([k, k + 1, n + k, n + k + 1], [0.5 * DIP - cb[0], 0.5 * DIP - cb[1], -cb[2], -cb[3]], 0.0 * hk)
